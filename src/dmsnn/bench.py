@@ -1,0 +1,51 @@
+"""Engine benchmark: ms per 80 ms training iteration (exact STDP, one core, after JIT)."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from .config import load_config
+from .engine import Simulator
+from .model.layouts import theta_name, thetadot_name, xdot_name
+from .training.trainer import build_spec
+
+SIZES = {"2dof": (2, 2, 36), "4dof": (4, 3, 136)}  # joints, task dims, neurons per bundle
+TARGET_MS = {"2dof": 0.1, "4dof": 0.5}
+PAPER_MS = 10.0  # paper Table compare: 80 ms of simulated time took 10 ms on NeMo
+
+
+def bench_network(n_joints: int, task_dim: int, neurons: int, iterations: int = 2000, seed: int = 0) -> dict[str, Any]:
+    """Time ``Simulator.train`` on random stimuli for a network of the given size; returns figures."""
+    cfg = load_config(None, [f"network.neurons_per_bundle={neurons}"])
+    names = [theta_name(k) for k in range(n_joints)] + [xdot_name(k) for k in range(task_dim)] + [thetadot_name(k) for k in range(n_joints)]
+    spec = build_spec(cfg, {n: [-1.0, 1.0] for n in names}, n_joints, task_dim)
+    rng = np.random.default_rng(seed)
+    values = {n: rng.uniform(-1, 1, iterations) for n in names}
+    ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
+    steps = spec.timing.steps_per_iteration
+    Simulator(spec).train(ext[:2], steps)  # compile
+    sim = Simulator(spec)
+    t0 = time.perf_counter()
+    counts = sim.train(ext, steps)
+    elapsed = time.perf_counter() - t0
+    ms = 1e3 * elapsed / iterations
+    return {
+        "n_neurons": spec.n_neurons, "n_synapse_pairs": spec.n_inputs * spec.n_outputs, "iterations": iterations,
+        "ms_per_iteration": ms, "spikes_per_iteration": float(counts.sum() / iterations),
+        "realtime_factor": spec.timing.iteration_ms / ms,
+    }
+
+
+def run_bench(iterations: int = 2000) -> dict[str, Any]:
+    """Both standard sizes, with their targets and the paper's figure for comparison."""
+    out: dict[str, Any] = {}
+    for name, (m, n, nb) in SIZES.items():
+        r = bench_network(m, n, nb, iterations)
+        r["target_ms"] = TARGET_MS[name]
+        r["ratio_to_target"] = r["ms_per_iteration"] / TARGET_MS[name]
+        r["speedup_vs_paper"] = PAPER_MS / r["ms_per_iteration"]
+        out[name] = r
+    return out

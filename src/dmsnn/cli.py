@@ -1,0 +1,165 @@
+"""Command line: ``dmsnn train | servo | reproduce | bench | demo``; a thin layer over the library."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .config import load_config, preset_names
+from .errors import DmsnnError
+
+
+def _add_config_args(p: argparse.ArgumentParser, default: str | None = "planar2dof") -> None:
+    p.add_argument("config", nargs="?" if default else None, default=default,
+                   help=f"TOML file or preset name ({', '.join(preset_names())})")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override any config value, e.g. --set training.iterations=500 (repeatable)")
+
+
+def _print_table(rows: list[dict]) -> None:
+    print(f"{'controller':<10} {'success':>8} {'e_mean mm':>10} {'sigma mm':>9} {'dir err deg':>12} {'xi':>7}")
+    for s in rows:
+        print(f"{s['controller']:<10} {s['success_rate']:>8.0%} {s['e_mean_mm']:>10.2f} {s['sigma_servoing_mm']:>9.2f}"
+              f" {s['direction_error_deg']:>12.1f} {s['xi']:>7.3f}")
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from .modelio import save_model
+    from .training import train
+
+    cfg = load_config(args.config, args.overrides)
+    run = train(cfg, progress=not args.quiet)
+    save_model(run.model, args.out)
+    print(f"trained {run.model.iterations} iterations in {run.wall_s:.1f} s "
+          f"({run.ms_per_iteration:.3f} ms per iteration); model written to {args.out}")
+    return 0
+
+
+def cmd_servo(args: argparse.Namespace) -> int:
+    from .experiments.evaluate import servo_report
+    from .modelio import load_model, write_json
+
+    model = load_model(args.model)
+    servo = {"targets": args.targets, "repeats": args.repeats, "seed": args.seed}
+    summary = servo_report(model, args.controller, servo).summary()
+    _print_table([summary])
+    if args.json:
+        write_json(args.json, summary)
+    return 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from .experiments import planar2dof
+
+    experiments = {"planar2dof": planar2dof.reproduce}
+    if args.experiment not in experiments:
+        raise DmsnnError(f"unknown experiment {args.experiment!r}; available: {sorted(experiments)}")
+    cfg = load_config(args.config or args.experiment, args.overrides)
+    results = experiments[args.experiment](cfg, args.out, quick=args.quick, workers=args.workers)
+    print((Path(args.out) / "report.md").read_text())
+    print(f"results written to {args.out}/results.json in {results['timing']['wall_s']:.0f} s")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import run_bench
+    from .modelio import write_json
+
+    res = run_bench(args.iterations)
+    for name, r in res.items():
+        print(f"{name}: {r['n_neurons']} neurons, {r['ms_per_iteration']:.4f} ms per 80 ms iteration "
+              f"(target {r['target_ms']} ms, ratio {r['ratio_to_target']:.2f}; {r['speedup_vs_paper']:.0f}x the paper's 10 ms; "
+              f"{r['realtime_factor']:.0f}x real time)")
+    if args.json:
+        write_json(args.json, {k: dict(v) for k, v in res.items()})
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from .control import ServoSettings, servo_trial, trial_pairs
+    from .experiments import figures
+    from .experiments.evaluate import make_controller, servo_report
+    from .modelio import save_model, write_json
+    from .training import train
+
+    cfg = load_config("planar2dof", args.overrides)
+    out = Path(args.out)
+    print(f"training the 2-DOF map: {cfg['training']['iterations']} iterations, 216 neurons ...")
+    run = train(cfg, progress=True)
+    print(f"  {run.wall_s:.1f} s ({run.ms_per_iteration:.3f} ms per 80 ms iteration)")
+    model = run.model
+    save_model(model, out / "model.npz")
+    print(f"servoing to {cfg['servo']['targets']} targets x {cfg['servo']['repeats']} repeats ...")
+    rows = [servo_report(model, k).summary() for k in ("dmsnn", "pinv", "linear")]
+    _print_table(rows)
+    write_json(out / "results.json", {r["controller"]: r for r in rows})
+    spec = model.spec
+    ins = [(b.name, spec.slices[b.name].start, spec.slices[b.name].stop) for b in spec.inputs]
+    outs = [(b.name, spec.slices[b.name].start - spec.n_inputs, spec.slices[b.name].stop - spec.n_inputs) for b in spec.outputs]
+    first = run.checkpoints[0]
+    figures.plot_weights([(first[0], first[1].exc), (model.iterations, model.weights.exc)], ins, outs, out / "weights.png",
+                         vmax=spec.synapses.c_e)
+    robot = model.robot
+    q0, xd = trial_pairs(robot, 1, cfg["servo"]["seed"])[0]
+    trial = servo_trial(robot, make_controller(model), q0, xd, ServoSettings.from_config(cfg))
+    figures.plot_servo_2d(trial.path, trial.target_x, trial.v_desired, trial.v_achieved, out / "servo_2d.png",
+                          arm_points=robot.joint_positions(q0))
+    print(f"model, results.json, weights.png and servo_2d.png written to {out}/")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="dmsnn", description="Differential Mapping Spiking Neural Network for robot control")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("train", help="train a DMSNN from a config and save the model")
+    _add_config_args(p, default=None)
+    p.add_argument("--out", required=True, help="model file to write (.npz)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("servo", help="run the servo protocol with a trained model")
+    p.add_argument("model", help="model file written by 'dmsnn train'")
+    p.add_argument("--targets", type=int, default=15)
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--seed", type=int, default=100)
+    p.add_argument("--controller", default="dmsnn", choices=["dmsnn", "pinv", "linear"])
+    p.add_argument("--json", help="write the metrics as JSON here")
+    p.set_defaults(func=cmd_servo)
+
+    p = sub.add_parser("reproduce", help="reproduce a paper experiment (figures, results.json, report.md)")
+    p.add_argument("experiment", help="planar2dof")
+    p.add_argument("--config", help="config file or preset (default: the experiment's preset)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--quick", action="store_true", help="reduced run (minutes → seconds)")
+    p.add_argument("--workers", type=int, default=2, help="parallel training runs")
+    p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("bench", help="engine speed: ms per training iteration for 2-DOF and 4-DOF networks")
+    p.add_argument("--iterations", type=int, default=2000)
+    p.add_argument("--json", help="write the figures as JSON here")
+    p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("demo", help="train the 2-DOF map, servo, print the table, write figures (about a minute)")
+    p.add_argument("--out", default="dmsnn-demo", help="output directory (default ./dmsnn-demo)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    p.set_defaults(func=cmd_demo)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except DmsnnError as exc:
+        print(f"dmsnn: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,284 @@
+"""Experiment configuration: TOML files, command-line overrides and validation.
+
+A config is a nested dict with the sections ``robot``, ``network``, ``training``,
+``control`` and ``servo``. :func:`load_config` merges a file over the built-in defaults
+(:data:`DEFAULTS`), applies ``--set section.key=value`` overrides, and validates every
+value, raising :class:`~dmsnn.errors.ConfigError` with the field name and allowed range.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from collections.abc import Callable, Iterable, Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from .errors import ConfigError
+
+Validator = Callable[[str, Any], Any]
+
+
+def _num(lo: float, hi: float, integer: bool = False, lo_open: bool = False) -> Validator:
+    kind = "an integer" if integer else "a number"
+    left = "(" if lo_open else "["
+
+    def check(field: str, value: Any) -> Any:
+        ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))
+        if isinstance(value, bool) or not ok_type or not math.isfinite(value):
+            raise ConfigError(f"{field} must be {kind} in {left}{lo}, {hi}], got {value!r}")
+        if value < lo or value > hi or (lo_open and value == lo):
+            raise ConfigError(f"{field} must be {kind} in {left}{lo}, {hi}], got {value!r}")
+        return int(value) if integer else float(value)
+
+    return check
+
+
+def _choice(*options: str) -> Validator:
+    def check(field: str, value: Any) -> Any:
+        if value not in options:
+            raise ConfigError(f"{field} must be one of {list(options)}, got {value!r}")
+        return value
+
+    return check
+
+
+def _optional(inner: Validator) -> Validator:
+    """Accept ``false`` (TOML has no null), 0 or None as 'off', else validate with ``inner``."""
+
+    def check(field: str, value: Any) -> Any:
+        if value is None or value is False or value == 0:
+            return None
+        return inner(field, value)
+
+    return check
+
+
+def _range_or_data(field: str, value: Any) -> Any:
+    if value == "data":
+        return value
+    pair = _pair(-1e6, 1e6)(field, value)
+    return pair
+
+
+def _pair(lo: float, hi: float) -> Validator:
+    def check(field: str, value: Any) -> Any:
+        if not isinstance(value, (list, tuple)) or len(value) != 2:
+            raise ConfigError(f"{field} must be a pair [low, high] within [{lo}, {hi}], got {value!r}")
+        a = _num(lo, hi)(field, value[0])
+        b = _num(lo, hi)(field, value[1])
+        if not a < b:
+            raise ConfigError(f"{field} must have low < high, got {value!r}")
+        return [a, b]
+
+    return check
+
+
+def _neuron(field: str, value: Any) -> Any:
+    if not isinstance(value, Mapping) or set(value) != {"a", "b", "c", "d"}:
+        raise ConfigError(f"{field} must be a table with exactly the keys a, b, c, d, got {value!r}")
+    return {
+        "a": _num(0.0, 1.0, lo_open=True)(f"{field}.a", value["a"]),
+        "b": _num(-1.0, 1.0)(f"{field}.b", value["b"]),
+        "c": _num(-100.0, 0.0)(f"{field}.c", value["c"]),
+        "d": _num(-50.0, 50.0)(f"{field}.d", value["d"]),
+    }
+
+
+def _seeds(field: str, value: Any) -> Any:
+    if not isinstance(value, list) or not value:
+        raise ConfigError(f"{field} must be a non-empty list of integers in [0, 2**32-1], got {value!r}")
+    return [_num(0, 2**32 - 1, integer=True)(f"{field}[{k}]", v) for k, v in enumerate(value)]
+
+
+def _floats(lo: float, hi: float) -> Validator:
+    def check(field: str, value: Any) -> Any:
+        if not isinstance(value, list) or not value:
+            raise ConfigError(f"{field} must be a non-empty list of numbers in [{lo}, {hi}], got {value!r}")
+        return [_num(lo, hi)(f"{field}[{k}]", v) for k, v in enumerate(value)]
+
+    return check
+
+
+SCHEMA: dict[str, dict[str, Validator]] = {
+    "network": {
+        "neurons_per_bundle": _num(2, 4096, integer=True),
+        "tuning_width_steps": _num(0.0, 100.0, lo_open=True),
+        "xdot_range": _range_or_data,
+        "thetadot_range": _range_or_data,
+        "input_neuron": _neuron,
+        "output_neuron": _neuron,
+    },
+    "network.timing": {
+        "dt_ms": _num(0.01, 10.0),
+        "substeps": _num(1, 100, integer=True),
+        "iteration_ms": _num(1.0, 10000.0),
+    },
+    "network.drive": {
+        "input_current": _num(0.0, 1000.0),
+        "teacher_current": _num(0.0, 1000.0),
+        "output_bias": _num(0.0, 10.0),
+    },
+    "network.synapses": {
+        "c_e": _num(0.0, 1000.0, lo_open=True),
+        "c_i": _num(-1000.0, 0.0),
+        "initial_e": _num(0.0, 1000.0),
+        "initial_i": _num(-1000.0, 0.0),
+        "inhibitory_update": _choice("same", "opposite"),
+        "incoming_budget": _optional(_num(0.0, 1e9, lo_open=True)),
+    },
+    "network.stdp": {
+        "kind": _choice("symmetric", "antisymmetric"),
+        "s": _num(0.0, 100.0),
+        "tau1_ms": _num(0.0, 1000.0, lo_open=True),
+        "tau2_ms": _num(0.0, 1000.0, lo_open=True),
+        "s_a": _num(0.0, 100.0),
+        "s_b": _num(0.0, 100.0),
+        "tau_a_ms": _num(0.0, 1000.0, lo_open=True),
+        "tau_b_ms": _num(0.0, 1000.0, lo_open=True),
+        "window_ms": _num(0.0, 1000.0, lo_open=True),
+        "decay_sign": _choice("negative", "printed"),
+        "pairing": _choice("nearest", "all"),
+    },
+    "network.inhibition": {
+        "sigma_n": _num(0.0, 10.0, lo_open=True),
+        "gain": _num(0.0, 1000.0),
+    },
+    "training": {
+        "iterations": _num(1, 10_000_000, integer=True),
+        "seed": _num(0, 2**32 - 1, integer=True),
+        "data": _choice("paper", "babbling"),
+        "speed_m_s": _num(0.0, 100.0, lo_open=True),
+        "checkpoint_every": _num(1, 10_000_000, integer=True),
+    },
+    "training.babbling": {
+        "kappa_range_rad_s": _pair(1e-6, 100.0),
+        "sample_rate_hz": _num(0.1, 10000.0),
+    },
+    "control": {
+        "period_ms": _num(1.0, 1000.0),
+        "readout_ms": _num(1.0, 10000.0),
+        "warmup_ms": _num(0.0, 10000.0),
+    },
+    "servo": {
+        "targets": _num(1, 100000, integer=True),
+        "repeats": _num(1, 100000, integer=True),
+        "seed": _num(0, 2**32 - 1, integer=True),
+        "max_steps": _num(1, 10_000_000, integer=True),
+        "success_mm": _num(0.0, 1e6, lo_open=True),
+        "max_speed_m_s": _num(0.0, 100.0, lo_open=True),
+        "gain_per_s": _num(0.0, 1e6, lo_open=True),
+    },
+    "reproduce": {
+        "output_b": _floats(-1.0, 1.0),
+        "seeds": _seeds,
+        "extra_iterations": _num(0, 10_000_000, integer=True),
+    },
+}
+"""Every settable key, by dotted section, with its validator (``robot`` is checked by the robot factory)."""
+
+
+def _defaults() -> dict[str, Any]:
+    text = resources.files("dmsnn.presets").joinpath("defaults.toml").read_text()
+    return tomllib.loads(text)
+
+
+def preset_names() -> list[str]:
+    """Names of the configs shipped in :mod:`dmsnn.presets` (without ``.toml``)."""
+    return sorted(
+        p.name[:-5] for p in resources.files("dmsnn.presets").iterdir() if p.name.endswith(".toml") and p.name != "defaults.toml"
+    )
+
+
+def _read(source: str | Path) -> dict[str, Any]:
+    path = Path(source)
+    if not path.exists() and str(source) in preset_names():
+        text = resources.files("dmsnn.presets").joinpath(f"{source}.toml").read_text()
+    elif path.exists():
+        text = path.read_text()
+    else:
+        raise ConfigError(f"config {source!s}: no such file and not a preset (presets: {preset_names()})")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"config {source!s} is not valid TOML: {exc}") from exc
+
+
+def _merge(base: dict[str, Any], over: Mapping[str, Any], prefix: str = "") -> None:
+    for key, value in over.items():
+        dotted = f"{prefix}{key}"
+        if isinstance(value, Mapping) and isinstance(base.get(key), dict):
+            _merge(base[key], value, dotted + ".")
+        else:
+            base[key] = copy.deepcopy(value)
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """Split ``section.key=value``; the value is read as a TOML literal, else kept as a string."""
+    if "=" not in text:
+        raise ConfigError(f"override {text!r} must look like section.key=value")
+    path, raw = text.split("=", 1)
+    keys = path.strip().split(".")
+    if len(keys) < 2 or not all(keys):
+        raise ConfigError(f"override {text!r}: the key must be dotted, e.g. training.iterations=500")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return keys, value
+
+
+def apply_overrides(cfg: dict[str, Any], overrides: Iterable[str]) -> None:
+    """Set each ``section.key=value`` in ``cfg`` (in place)."""
+    for text in overrides:
+        keys, value = parse_override(text)
+        node = cfg
+        for k in keys[:-1]:
+            node = node.setdefault(k, {})
+            if not isinstance(node, dict):
+                raise ConfigError(f"override {text!r}: {k} is not a section")
+        node[keys[-1]] = value
+
+
+def validate(cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """Return a validated deep copy of ``cfg``; unknown sections or keys are errors."""
+    from .robots import make_robot
+
+    out: dict[str, Any] = copy.deepcopy(dict(cfg))
+    known_top = {name.split(".")[0] for name in SCHEMA} | {"robot", "experiment"}
+    for key in out:
+        if key not in known_top:
+            raise ConfigError(f"unknown config section [{key}]; allowed: {sorted(known_top)}")
+    for section, fields in SCHEMA.items():
+        node: Any = out
+        for part in section.split("."):
+            node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise ConfigError(f"[{section}] must be a table")
+        subsections = {s.split(".")[-1] for s in SCHEMA if s.startswith(section + ".") and s.count(".") == section.count(".") + 1}
+        for key in node:
+            if key not in fields and key not in subsections:
+                raise ConfigError(f"unknown key {section}.{key}; allowed: {sorted(fields) + sorted(subsections)}")
+        for key, check in fields.items():
+            if key not in node:
+                raise ConfigError(f"{section}.{key} is required")
+            node[key] = check(f"{section}.{key}", node[key])
+    if "robot" not in out or not isinstance(out["robot"], dict):
+        raise ConfigError("[robot] section is required (e.g. kind = \"planar\")")
+    try:
+        make_robot(out["robot"])
+    except ValueError as exc:
+        msg = str(exc)
+        raise ConfigError(msg if msg.startswith("robot.") else f"robot.{msg}") from exc
+    return out
+
+
+def load_config(source: str | Path | Mapping[str, Any] | None = None, overrides: Iterable[str] = ()) -> dict[str, Any]:
+    """Defaults ← file or preset name (or dict) ← overrides, validated."""
+    cfg = _defaults()
+    if source is not None:
+        _merge(cfg, source if isinstance(source, Mapping) else _read(source))
+    apply_overrides(cfg, overrides)
+    return validate(cfg)

@@ -1,0 +1,158 @@
+"""Closed-loop servoing toward task-space targets and the paper's servo metrics.
+
+Loop (every control period T): e = x_d - x, v_d = kappa_x e / ||e|| with the gain
+schedule kappa_x = min(max_speed, gain * ||e||) (constant speed far away, exponential
+approach near the target), theta_dot = controller(q, v_d), q += theta_dot T. A trial
+succeeds when ||e|| < success_mm; it stops then, or after max_steps periods.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import SensorError, WorkspaceError
+from ..robots import Kinematics
+from .controllers import Controller
+from .metrics import algorithm2_max_deviation, direction_error_deg, e_mean_sigma, straight_reference
+
+
+@dataclass
+class Trial:
+    """One servo run: positions visited (m), desired and achieved task velocities (m/s)."""
+
+    target_index: int
+    start_q: np.ndarray
+    target_x: np.ndarray
+    path: np.ndarray
+    v_desired: np.ndarray
+    v_achieved: np.ndarray
+    success: bool
+    final_error_m: float
+    steps: int
+
+    @property
+    def max_deviation_m(self) -> float:
+        """Algorithm 2: the largest distance of the path from the straight segment x_i → x_d."""
+        return algorithm2_max_deviation(self.path, straight_reference(self.path[0], self.target_x))
+
+
+@dataclass(frozen=True)
+class ServoSettings:
+    period_s: float = 0.02
+    max_steps: int = 1500
+    success_m: float = 1e-3
+    max_speed_m_s: float = 0.1
+    gain_per_s: float = 2.0
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any]) -> "ServoSettings":
+        s = cfg["servo"]
+        return cls(
+            cfg["control"]["period_ms"] / 1e3, s["max_steps"], s["success_mm"] / 1e3, s["max_speed_m_s"], s["gain_per_s"]
+        )
+
+
+def check_target(robot: Kinematics, x_target: np.ndarray) -> np.ndarray:
+    """Reject NaN/inf targets and targets outside the arm's reach (WorkspaceError names the bound)."""
+    x = np.asarray(x_target, dtype=float)
+    if x.shape != (robot.task_dim,) or not np.all(np.isfinite(x)):
+        raise SensorError(f"target must be {robot.task_dim} finite numbers (m), got {x_target!r}")
+    reach = getattr(robot, "workspace_reach_m", None)
+    if reach is not None and np.linalg.norm(x) > reach:
+        raise WorkspaceError(f"target {x.tolist()} is {np.linalg.norm(x):.4f} m from the base; reach is {reach:.4f} m")
+    return x
+
+
+def servo_trial(
+    robot: Kinematics, controller: Controller, q_start: np.ndarray, x_target: np.ndarray, settings: ServoSettings,
+    target_index: int = 0,
+) -> Trial:
+    """Drive from ``q_start`` toward ``x_target`` with ``controller``; never runs past ``max_steps``."""
+    x_target = check_target(robot, x_target)
+    q = np.array(q_start, dtype=float)
+    controller.reset(q)
+    path, vds, vas = [robot.fk(q)], [], []
+    steps = 0
+    for steps in range(1, settings.max_steps + 1):
+        x = path[-1]
+        e = x_target - x
+        dist = float(np.linalg.norm(e))
+        if dist < settings.success_m:
+            steps -= 1
+            break
+        v_d = min(settings.max_speed_m_s, settings.gain_per_s * dist) * e / dist
+        qdot = controller.command(q, v_d)
+        if not np.all(np.isfinite(qdot)):
+            raise SensorError(f"controller {controller.name} returned a non-finite joint velocity {qdot.tolist()}")
+        vds.append(v_d)
+        vas.append(robot.jacobian(q) @ qdot)
+        q = q + qdot * settings.period_s
+        path.append(robot.fk(q))
+    final = float(np.linalg.norm(x_target - path[-1]))
+    dim = robot.task_dim
+    return Trial(
+        target_index, np.array(q_start, dtype=float), x_target, np.array(path),
+        np.array(vds).reshape(-1, dim), np.array(vas).reshape(-1, dim), final < settings.success_m, final, steps,
+    )
+
+
+def trial_pairs(robot: Kinematics, n_targets: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Seeded (start joints, target position) pairs, both drawn uniformly in the joint ranges (so reachable)."""
+    rng = np.random.default_rng(seed)
+    starts = robot.sample_joints(rng, n_targets)
+    goals = robot.sample_joints(rng, n_targets)
+    return [(s, robot.fk(g)) for s, g in zip(starts, goals)]
+
+
+@dataclass
+class ServoReport:
+    """Aggregate metrics of a servo protocol (the JSON contract of ``dmsnn servo``)."""
+
+    controller: str
+    trials: list[Trial] = field(repr=False)
+
+    def summary(self) -> dict[str, Any]:
+        """success_rate, e_mean/sigma over successful trials (Algorithm 2), xi, direction error, ..."""
+        ok = [t for t in self.trials if t.success]
+        e_mean, sigma = e_mean_sigma([t.max_deviation_m for t in ok])
+        vd = np.concatenate([t.v_desired for t in self.trials])
+        va = np.concatenate([t.v_achieved for t in self.trials])
+        speed = np.linalg.norm(vd, axis=1, keepdims=True)
+        moving = speed[:, 0] > 0
+        xi = float(np.mean(np.linalg.norm(vd[moving] / speed[moving] - va[moving] / speed[moving], axis=1))) if moving.any() else float("nan")
+        ang = direction_error_deg(vd, va)
+        per_target: dict[int, list[float]] = {}
+        for t in ok:
+            per_target.setdefault(t.target_index, []).append(t.max_deviation_m)
+        return {
+            "controller": self.controller,
+            "n_trials": len(self.trials),
+            "n_success": len(ok),
+            "success_rate": len(ok) / len(self.trials) if self.trials else float("nan"),
+            "e_mean_mm": 1e3 * e_mean,
+            "sigma_servoing_mm": 1e3 * sigma,
+            "xi": xi,
+            "direction_error_deg": float(np.nanmean(ang)) if len(ang) and not np.all(np.isnan(ang)) else float("nan"),
+            "median_steps": float(np.median([t.steps for t in self.trials])) if self.trials else float("nan"),
+            "final_error_mm": [1e3 * t.final_error_m for t in self.trials],
+            "per_target": {
+                str(k): {"e_mean_mm": 1e3 * float(np.mean(v)), "sigma_mm": 1e3 * float(np.std(v, ddof=1)) if len(v) > 1 else 0.0, "n": len(v)}
+                for k, v in sorted(per_target.items())
+            },
+        }
+
+
+def run_protocol(
+    robot: Kinematics, controller: Controller, settings: ServoSettings, n_targets: int, repeats: int, seed: int,
+) -> ServoReport:
+    """The paper's protocol: ``repeats`` servo runs to each of ``n_targets`` seeded random targets."""
+    trials = [
+        servo_trial(robot, controller, q0, xd, settings, target_index=k)
+        for _ in range(repeats)
+        for k, (q0, xd) in enumerate(trial_pairs(robot, n_targets, seed))
+    ]
+    return ServoReport(controller.name, trials)

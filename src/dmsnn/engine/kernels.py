@@ -1,0 +1,220 @@
+"""Numba kernels: Izhikevich integration with event-driven synapses, and STDP from a spike raster.
+
+Integration scheme (per time step ``dt``): the total current I = external + synaptic
+pulses received from spikes of the previous step; v advances by ``substeps`` forward-Euler
+sub-steps of dt/substeps (stopping early once v >= 30 mV), then u advances by one Euler
+step of dt, then a neuron with v >= 30 mV spikes and is reset (v <- c, u <- u + d). This
+is NeMo's scheme (the simulator the paper used) with 4 sub-steps of 0.25 ms.
+
+Synapse model: a spike of neuron i at step t adds W[i, j] to the current of neuron j at
+step t + 1 only (a one-step current pulse). Only rows of neurons that spiked are touched.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+THRESHOLD = 30.0
+
+
+@njit(cache=True)
+def run_steps(
+    v: np.ndarray,
+    u: np.ndarray,
+    syn: np.ndarray,
+    params: np.ndarray,
+    ext: np.ndarray,
+    n_steps: int,
+    dt: float,
+    substeps: int,
+    n_in: int,
+    w_exc: np.ndarray,
+    w_inh: np.ndarray,
+    lateral: np.ndarray,
+    out_bundle_lo: np.ndarray,
+    out_bundle_hi: np.ndarray,
+    spk_t: np.ndarray,
+    spk_i: np.ndarray,
+) -> int:
+    """Advance the network ``n_steps`` steps in place; return the number of spikes written.
+
+    ``params`` is (4, n): rows a, b, c, d. ``spk_t``/``spk_i`` receive step index and
+    neuron index of each spike, in time order; they must hold at least ``n_steps * n``
+    entries. ``out_bundle_lo/hi[k]`` give, for output neuron k, the output-index range
+    of its own bundle (lateral targets).
+    """
+    n = v.shape[0]
+    n_out = n - n_in
+    h = dt / substeps
+    pa = params[0]
+    pb = params[1]
+    pc = params[2]
+    pd = params[3]
+    cur = np.empty(n)
+    ns = 0
+    for t in range(n_steps):
+        # currents of this step: external + pulses from last step's spikes (vectorisable)
+        for i in range(n):
+            cur[i] = ext[i] + syn[i]
+            syn[i] = 0.0
+        # v sub-steps; a neuron that crossed threshold stops integrating (NeMo)
+        for _ in range(substeps):
+            for i in range(n):
+                vi = v[i]
+                nv = vi + h * ((0.04 * vi + 5.0) * vi + 140.0 - u[i] + cur[i])
+                v[i] = nv if vi < THRESHOLD else vi
+        for i in range(n):
+            u[i] += dt * pa[i] * (pb[i] * v[i] - u[i])
+        first = ns
+        for i in range(n):
+            if v[i] >= THRESHOLD:
+                v[i] = pc[i]
+                u[i] += pd[i]
+                spk_t[ns] = t
+                spk_i[ns] = i
+                ns += 1
+        for f in range(first, ns):
+            i = spk_i[f]
+            if i < n_in:
+                for j in range(n_out):
+                    syn[n_in + j] += w_exc[i, j] + w_inh[i, j]
+            else:
+                k = i - n_in
+                for j in range(out_bundle_lo[k], out_bundle_hi[k]):
+                    syn[n_in + j] += lateral[k, j]
+    return ns
+
+
+@njit(cache=True)
+def stdp_update(
+    spk_t: np.ndarray,
+    spk_i: np.ndarray,
+    ns: int,
+    n_in: int,
+    n_out: int,
+    table: np.ndarray,
+    nearest: bool,
+    w_exc: np.ndarray,
+    w_inh: np.ndarray,
+    c_e: float,
+    c_i: float,
+    inh_sign: float,
+    budget: float,
+) -> int:
+    """Apply STDP for all pre/post pairs of one raster; return the number of synapse pairs changed.
+
+    ``table[k]`` is the weight change for Dt = t_post - t_pre = k - K steps (|Dt| <= K).
+    With ``nearest`` each post spike pairs, per presynaptic neuron, with its nearest pre
+    spike in the potentiating part (table > 0) and its nearest in the depressing part
+    (table < 0); otherwise with every pre spike in the window. Changes are summed over
+    the raster, then added to ``w_exc`` (clipped to [0, c_e]) and ``inh_sign`` times to
+    ``w_inh`` (clipped to [c_i, 0]). With ``budget`` > 0, each touched output neuron's
+    incoming weights are rescaled so that sum |w_exc| + |w_inh| <= budget.
+    """
+    n = n_in + n_out
+    half = (table.shape[0] - 1) // 2
+    counts = np.zeros(n, dtype=np.int64)
+    for s in range(ns):
+        counts[spk_i[s]] += 1
+    start = np.zeros(n + 1, dtype=np.int64)
+    for i in range(n):
+        start[i + 1] = start[i] + counts[i]
+    times = np.empty(ns, dtype=np.int64)
+    fill = start[:n].copy()
+    for s in range(ns):
+        i = spk_i[s]
+        times[fill[i]] = spk_t[s]
+        fill[i] += 1
+    pre = np.empty(n_in, dtype=np.int64)
+    npre = 0
+    for i in range(n_in):
+        if counts[i] > 0:
+            pre[npre] = i
+            npre += 1
+    changed = 0
+    for jo in range(n_out):
+        j = n_in + jo
+        if counts[j] == 0:
+            continue
+        for pi in range(npre):
+            i = pre[pi]
+            dw = 0.0
+            for a in range(start[j], start[j + 1]):
+                tp = times[a]
+                best_pos = half + 1
+                best_neg = half + 1
+                val_pos = 0.0
+                val_neg = 0.0
+                for b in range(start[i], start[i + 1]):
+                    d = tp - times[b]
+                    ad = d if d >= 0 else -d
+                    if ad > half:
+                        continue
+                    val = table[d + half]
+                    if not nearest:
+                        dw += val
+                    elif val > 0.0 and ad < best_pos:
+                        best_pos = ad
+                        val_pos = val
+                    elif val < 0.0 and ad < best_neg:
+                        best_neg = ad
+                        val_neg = val
+                dw += val_pos + val_neg
+            if dw != 0.0:
+                changed += 1
+                we = w_exc[i, jo] + dw
+                w_exc[i, jo] = min(max(we, 0.0), c_e)
+                wi = w_inh[i, jo] + inh_sign * dw
+                w_inh[i, jo] = min(max(wi, c_i), 0.0)
+        if budget > 0.0:
+            total = 0.0
+            for i in range(n_in):
+                total += w_exc[i, jo] - w_inh[i, jo]
+            if total > budget:
+                scale = budget / total
+                for i in range(n_in):
+                    w_exc[i, jo] *= scale
+                    w_inh[i, jo] *= scale
+    return changed
+
+
+@njit(cache=True)
+def train_batch(
+    v: np.ndarray,
+    u: np.ndarray,
+    syn: np.ndarray,
+    params: np.ndarray,
+    ext_batch: np.ndarray,
+    n_steps: int,
+    dt: float,
+    substeps: int,
+    n_in: int,
+    w_exc: np.ndarray,
+    w_inh: np.ndarray,
+    lateral: np.ndarray,
+    out_bundle_lo: np.ndarray,
+    out_bundle_hi: np.ndarray,
+    table: np.ndarray,
+    nearest: bool,
+    c_e: float,
+    c_i: float,
+    inh_sign: float,
+    budget: float,
+    spike_counts: np.ndarray,
+) -> None:
+    """Run one training iteration per row of ``ext_batch`` (run_steps, then stdp_update).
+
+    ``spike_counts[k, i]`` receives the spikes of neuron i during iteration k.
+    """
+    n = v.shape[0]
+    spk_t = np.empty(n_steps * n, dtype=np.int64)
+    spk_i = np.empty(n_steps * n, dtype=np.int64)
+    for k in range(ext_batch.shape[0]):
+        ns = run_steps(
+            v, u, syn, params, ext_batch[k], n_steps, dt, substeps, n_in, w_exc, w_inh, lateral,
+            out_bundle_lo, out_bundle_hi, spk_t, spk_i,
+        )
+        for s in range(ns):
+            spike_counts[k, spk_i[s]] += 1
+        stdp_update(spk_t, spk_i, ns, n_in, n - n_in, table, nearest, w_exc, w_inh, c_e, c_i, inh_sign, budget)

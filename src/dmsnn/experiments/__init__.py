@@ -1,0 +1,1 @@
+"""Paper experiments: functions from a config to results, figures and a report."""

@@ -1,0 +1,217 @@
+"""The network *description*: bundles, synapses, plasticity, inhibition and drive.
+
+A :class:`NetworkSpec` is inert data, validated on construction; it knows nothing of how
+it is simulated (see :mod:`dmsnn.engine`). Neurons are numbered inputs first, in bundle
+order, then outputs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Literal
+
+import numpy as np
+
+from .coding import PopulationCode
+from .inhibition import lateral_inhibition
+from .neuron import IzhikevichParams
+from .stdp import StdpRule
+
+Role = Literal["input", "output"]
+
+
+@dataclass(frozen=True)
+class Bundle:
+    """A population of neurons coding one variable (or a product code over several).
+
+    With several ``codes`` the bundle holds ``prod(code.size)`` neurons whose activation
+    is the product of the per-variable Gaussians (the joint layout of paper §III-A).
+    """
+
+    name: str
+    role: Role
+    codes: tuple[PopulationCode, ...]
+    neuron: IzhikevichParams
+
+    @cached_property
+    def size(self) -> int:
+        return int(np.prod([c.size for c in self.codes]))
+
+    def encode(self, values: np.ndarray | float) -> np.ndarray:
+        """Activation in [0, 1] of every neuron for one value per code, shape (size,)."""
+        vals = np.atleast_1d(np.asarray(values, dtype=float))
+        if vals.shape != (len(self.codes),):
+            raise ValueError(f"bundle {self.name!r} expects {len(self.codes)} value(s), got {vals.shape}")
+        return self.encode_batch(vals[None, :])[0]
+
+    def encode_batch(self, values: np.ndarray) -> np.ndarray:
+        """Activations for k samples: ``values`` (k,) for a 1-D bundle or (k, n_codes); returns (k, size)."""
+        vals = np.atleast_1d(np.asarray(values, dtype=float))
+        vals = vals.reshape(vals.shape[0], -1)
+        if vals.shape[1] != len(self.codes):
+            raise ValueError(f"bundle {self.name!r} expects {len(self.codes)} value(s) per sample, got {vals.shape[1]}")
+        act = self.codes[0].encode(vals[:, 0])
+        for col, code in enumerate(self.codes[1:], start=1):
+            act = (act[:, :, None] * code.encode(vals[:, col])[:, None, :]).reshape(len(vals), -1)
+        return act
+
+    def decode(self, counts: np.ndarray) -> float:
+        """Central-neuron voting over spike counts (1-D bundles only); NaN when silent."""
+        if len(self.codes) != 1:
+            raise ValueError(f"bundle {self.name!r} is a product code; decoding is defined for 1-D bundles")
+        return self.codes[0].decode(counts)
+
+
+@dataclass(frozen=True)
+class SynapseSpec:
+    """Plastic input→output synapses: one excitatory and one inhibitory per pair.
+
+    Weights are the current (model units) that one presynaptic spike injects into the
+    postsynaptic neuron during the next time step (a 1-step current pulse; the paper,
+    run on NeMo, leaves the synapse model implicit). ``inhibitory_update="same"`` adds
+    the same STDP change to both synapses of a pair (as NeMo does for every plastic
+    synapse), ``"opposite"`` subtracts it from the inhibitory one.
+    ``incoming_budget`` (None = off) rescales each output neuron's incoming weights after
+    every update so that sum |w| does not exceed it; this is **not** in the paper and is
+    needed for learning to stay stable past ~3000 iterations (docs/model.md).
+    """
+
+    c_e: float = 4.0
+    c_i: float = -4.0
+    initial_e: float = 0.0
+    initial_i: float = 0.0
+    inhibitory_update: Literal["same", "opposite"] = "same"
+    incoming_budget: float | None = 128.0
+
+
+@dataclass(frozen=True)
+class InhibitionSpec:
+    """Lateral inhibition inside each output bundle (eq. inter_inhib), scaled by ``gain``."""
+
+    sigma_n: float = 0.1
+    gain: float = 3.0
+
+
+@dataclass(frozen=True)
+class DriveSpec:
+    """External currents, each as a multiple of the receiving neuron's I*.
+
+    ``input_current``: peak current of an input neuron (times alpha_i); ``teacher_current``:
+    peak current on output neurons during training; ``output_bias``: tonic current on
+    output neurons at control time only (below their bifurcation current, so they fire
+    only when the input synapses push them over).
+    """
+
+    input_current: float = 4.0
+    teacher_current: float = 4.0
+    output_bias: float = 0.75
+
+
+@dataclass(frozen=True)
+class TimingSpec:
+    """Simulation clock: ``dt_ms`` per step, ``substeps`` Euler sub-steps for v, ``iteration_ms`` per training sample."""
+
+    dt_ms: float = 1.0
+    substeps: int = 4
+    iteration_ms: float = 80.0
+
+    @property
+    def steps_per_iteration(self) -> int:
+        return int(round(self.iteration_ms / self.dt_ms))
+
+
+@dataclass(frozen=True)
+class NetworkSpec:
+    """Complete description of a two-layer DMSNN."""
+
+    bundles: tuple[Bundle, ...]
+    synapses: SynapseSpec = field(default_factory=SynapseSpec)
+    stdp: StdpRule = field(default_factory=StdpRule)
+    inhibition: InhibitionSpec = field(default_factory=InhibitionSpec)
+    drive: DriveSpec = field(default_factory=DriveSpec)
+    timing: TimingSpec = field(default_factory=TimingSpec)
+
+    def __post_init__(self) -> None:
+        names = [b.name for b in self.bundles]
+        if len(set(names)) != len(names):
+            raise ValueError(f"bundle names must be unique, got {names}")
+        if not self.inputs or not self.outputs:
+            raise ValueError("a network needs at least one input and one output bundle")
+
+    @cached_property
+    def inputs(self) -> tuple[Bundle, ...]:
+        return tuple(b for b in self.bundles if b.role == "input")
+
+    @cached_property
+    def outputs(self) -> tuple[Bundle, ...]:
+        return tuple(b for b in self.bundles if b.role == "output")
+
+    @cached_property
+    def n_inputs(self) -> int:
+        return sum(b.size for b in self.inputs)
+
+    @cached_property
+    def n_outputs(self) -> int:
+        return sum(b.size for b in self.outputs)
+
+    @property
+    def n_neurons(self) -> int:
+        return self.n_inputs + self.n_outputs
+
+    @cached_property
+    def slices(self) -> dict[str, slice]:
+        """Global neuron index range of each bundle (inputs first)."""
+        out: dict[str, slice] = {}
+        start = 0
+        for b in self.inputs + self.outputs:
+            out[b.name] = slice(start, start + b.size)
+            start += b.size
+        return out
+
+    def bundle(self, name: str) -> Bundle:
+        for b in self.bundles:
+            if b.name == name:
+                return b
+        raise KeyError(f"no bundle named {name!r}; have {[b.name for b in self.bundles]}")
+
+    def neuron_params(self) -> np.ndarray:
+        """Per-neuron (a, b, c, d), shape (n_neurons, 4)."""
+        rows = [np.tile([b.neuron.a, b.neuron.b, b.neuron.c, b.neuron.d], (b.size, 1)) for b in self.inputs + self.outputs]
+        return np.vstack(rows)
+
+    def lateral_matrix(self) -> np.ndarray:
+        """Block-diagonal lateral inhibition over the output neurons, shape (n_outputs, n_outputs)."""
+        lat = np.zeros((self.n_outputs, self.n_outputs))
+        start = 0
+        for b in self.outputs:
+            lat[start : start + b.size, start : start + b.size] = lateral_inhibition(
+                b.size, self.inhibition.sigma_n, self.inhibition.gain
+            )
+            start += b.size
+        return lat
+
+    def input_currents(self, values: Mapping[str, np.ndarray]) -> np.ndarray:
+        """External current of every input neuron for k samples, shape (k, n_inputs).
+
+        ``values[name]`` holds the k values of each input bundle ((k,) or (k, n_codes)).
+        """
+        return self._currents(self.inputs, values, self.drive.input_current)
+
+    def teacher_currents(self, values: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Teaching current of every output neuron (training phase) for k samples, shape (k, n_outputs)."""
+        return self._currents(self.outputs, values, self.drive.teacher_current)
+
+    @staticmethod
+    def _currents(bundles: tuple[Bundle, ...], values: Mapping[str, np.ndarray], scale: float) -> np.ndarray:
+        missing = [b.name for b in bundles if b.name not in values]
+        if missing:
+            raise KeyError(f"no values for bundle(s) {missing}")
+        return np.concatenate(
+            [scale * b.neuron.bifurcation_current * b.encode_batch(values[b.name]) for b in bundles], axis=1
+        )
+
+    def bias_currents(self) -> np.ndarray:
+        """Tonic control-time current of every output neuron, shape (n_outputs,)."""
+        return np.concatenate([np.full(b.size, self.drive.output_bias * b.neuron.bifurcation_current) for b in self.outputs])

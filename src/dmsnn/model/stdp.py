@@ -1,0 +1,64 @@
+"""STDP learning windows: the paper's symmetric rule (eq. sym_STDP) and antisymmetric rule (eq. asym_STDP)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+RuleKind = Literal["symmetric", "antisymmetric"]
+DecaySign = Literal["negative", "printed"]
+Pairing = Literal["nearest", "all"]
+
+
+@dataclass(frozen=True)
+class StdpRule:
+    """A spike-timing window Delta w(Delta t), Delta t = t_post - t_pre in ms.
+
+    symmetric:      S (1 - (Dt/tau1)^2) exp(-|Dt|/tau2)   (potentiation for |Dt| < tau1)
+    antisymmetric:  -S_a exp(Dt/tau_a) for Dt <= 0, S_b exp(-Dt/tau_b) for Dt > 0
+
+    The paper prints the symmetric decay as exp(+|Dt|/tau2), which grows with |Dt|:
+    within the 30 ms window the depression lobe then outweighs potentiation and drives
+    every weight to C_I. ``decay_sign="negative"`` (default) uses exp(-|Dt|/tau2); the
+    printed form stays selectable as ``decay_sign="printed"``. The printed
+    antisymmetric depression term exp(-Dt/tau_a) for Dt <= 0 likewise grows with |Dt|;
+    we use the decaying exp(Dt/tau_a) = exp(-|Dt|/tau_a).
+
+    ``pairing`` chooses which spike pairs inside ``window_ms`` count: ``"nearest"``
+    (NeMo-style: for each post spike, the nearest pre spike among those whose Dt falls
+    in the potentiating part of the window and the nearest among those in the
+    depressing part) or ``"all"`` (every pair).
+    """
+
+    kind: RuleKind = "symmetric"
+    s: float = 0.005
+    tau1_ms: float = 20.0
+    tau2_ms: float = 18.0
+    s_a: float = 0.005
+    s_b: float = 0.005
+    tau_a_ms: float = 20.0
+    tau_b_ms: float = 20.0
+    window_ms: float = 30.0
+    decay_sign: DecaySign = "negative"
+    pairing: Pairing = "nearest"
+
+    def __call__(self, dt_ms: float | np.ndarray) -> np.ndarray:
+        """Weight change for spike-time differences ``dt_ms`` (0 outside the window)."""
+        dt = np.asarray(dt_ms, dtype=float)
+        if self.kind == "symmetric":
+            sign = -1.0 if self.decay_sign == "negative" else 1.0
+            dw = self.s * (1.0 - (dt / self.tau1_ms) ** 2) * np.exp(sign * np.abs(dt) / self.tau2_ms)
+        else:
+            dw = np.where(
+                dt <= 0,
+                -self.s_a * np.exp(-np.abs(dt) / self.tau_a_ms),
+                self.s_b * np.exp(-dt / self.tau_b_ms),
+            )
+        return np.where(np.abs(dt) <= self.window_ms, dw, 0.0)
+
+    def table(self, dt_step_ms: float) -> np.ndarray:
+        """Window sampled at multiples of the time step: entry k is Dt = (k - K) * step, |Dt| <= window."""
+        half = int(np.floor(self.window_ms / dt_step_ms + 1e-9))
+        return self(np.arange(-half, half + 1) * dt_step_ms)

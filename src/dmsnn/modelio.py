@@ -1,0 +1,114 @@
+"""Saving and loading trained models and results: one file per model, written atomically.
+
+A model file is a NumPy ``.npz`` archive holding the weights, the least-squares linear
+map and a JSON header (format version, full config, bundle ranges, provenance). Any
+file that cannot be read back completely raises :class:`~dmsnn.errors.ModelFileError`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from .config import validate
+from .engine import Weights
+from .errors import ConfigError, ModelFileError
+from .training.trainer import TrainedModel
+
+FORMAT = "dmsnn-model"
+FORMAT_VERSION = 1
+
+
+def atomic_write(path: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
+    """Write via a temporary file in the same directory, fsync, then rename over ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_json(path: str | Path, data: Any) -> Path:
+    """Atomically write ``data`` as indented JSON (NaN written as null)."""
+    text = json.dumps(_jsonable(data), indent=2, allow_nan=False)
+    return atomic_write(path, lambda fh: fh.write(text.encode()))
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def save_model(model: TrainedModel, path: str | Path) -> Path:
+    """Write ``model`` to ``path`` (``.npz``) atomically."""
+    header = {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "config": model.config,
+        "ranges": model.ranges,
+        "reference_speed_m_s": model.reference_speed_m_s,
+        "iterations": model.iterations,
+        "meta": model.meta,
+    }
+    arrays = {
+        "header": np.frombuffer(json.dumps(_jsonable(header)).encode(), dtype=np.uint8),
+        "w_exc": model.weights.exc,
+        "w_inh": model.weights.inh,
+        "linear_map": model.linear_map,
+    }
+    return atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays))
+
+
+def load_model(path: str | Path) -> TrainedModel:
+    """Read a model file; ModelFileError if it is missing, corrupt, or of another format version."""
+    path = Path(path)
+    if not path.is_file():
+        raise ModelFileError(f"model file {path} does not exist")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            header = json.loads(bytes(z["header"]).decode())
+            w_exc, w_inh, lin = z["w_exc"], z["w_inh"], z["linear_map"]
+    except (zipfile.BadZipFile, KeyError, ValueError, OSError, EOFError, UnicodeDecodeError) as exc:
+        raise ModelFileError(f"model file {path} is corrupt or not a dmsnn model ({type(exc).__name__}: {exc})") from exc
+    if header.get("format") != FORMAT:
+        raise ModelFileError(f"model file {path} is not a dmsnn model (format {header.get('format')!r})")
+    if header.get("format_version") != FORMAT_VERSION:
+        raise ModelFileError(
+            f"model file {path} has format version {header.get('format_version')}, this dmsnn reads version {FORMAT_VERSION}"
+        )
+    try:
+        config = validate(header["config"])
+        model = TrainedModel(
+            config, header["ranges"], Weights(w_exc, w_inh), float(header["reference_speed_m_s"]),
+            int(header["iterations"]), lin, header.get("meta", {}),
+        )
+        spec = model.spec
+    except (ConfigError, KeyError, TypeError, ValueError) as exc:
+        raise ModelFileError(f"model file {path} holds an invalid model: {exc}") from exc
+    if w_exc.shape != (spec.n_inputs, spec.n_outputs) or w_inh.shape != w_exc.shape:
+        raise ModelFileError(f"model file {path}: weights of shape {w_exc.shape} do not fit the network ({spec.n_inputs}, {spec.n_outputs})")
+    return model

@@ -1,0 +1,1 @@
+"""Shipped experiment configs (TOML data files)."""

@@ -1,0 +1,54 @@
+"""Robot kinematics models and a config-driven factory."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from types import MappingProxyType
+from typing import Any
+
+from dmsnn.robots.base import Kinematics, regularized_pinv
+from dmsnn.robots.planar import PlanarArm
+
+__all__ = ["Kinematics", "PlanarArm", "make_robot", "regularized_pinv"]
+
+
+def _build_planar(params: Mapping[str, Any]) -> Kinematics:
+    """Build a :class:`PlanarArm` from the ``[robot]`` keys other than ``kind``."""
+    required = ("link_lengths_m", "joint_ranges_deg")
+    missing = [key for key in required if key not in params]
+    if missing:
+        raise ValueError(f"robot.{missing[0]} is required for kind 'planar'")
+    unknown = sorted(set(params) - set(required))
+    if unknown:
+        raise ValueError(
+            f"robot.{unknown[0]} is not a planar robot setting; "
+            f"allowed: {list(required)}"
+        )
+    return PlanarArm(params["link_lengths_m"], params["joint_ranges_deg"])
+
+
+# Read-only registry: kind -> builder taking the section without "kind".
+_BUILDERS: Mapping[str, Callable[[Mapping[str, Any]], Kinematics]] = MappingProxyType(
+    {"planar": _build_planar}
+)
+
+
+def make_robot(section: Mapping[str, Any]) -> Kinematics:
+    """Build a robot from a config section such as ``{"kind": "planar", ...}``.
+
+    Parameters
+    ----------
+    section : Mapping[str, Any]
+        ``kind`` selects the model; the remaining keys are its constructor
+        arguments (for ``"planar"``: ``link_lengths_m``, ``joint_ranges_deg``).
+
+    Returns
+    -------
+    Kinematics
+        The constructed robot.
+    """
+    kind = section.get("kind")
+    if not isinstance(kind, str) or kind not in _BUILDERS:
+        raise ValueError(f"robot.kind must be one of {sorted(_BUILDERS)}; got {kind!r}")
+    params = {key: value for key, value in section.items() if key != "kind"}
+    return _BUILDERS[kind](params)

@@ -1,0 +1,86 @@
+"""Kinematics interface shared by all robot models, and a damped pseudo-inverse."""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+__all__ = ["Kinematics", "regularized_pinv"]
+
+
+@runtime_checkable
+class Kinematics(Protocol):
+    """Forward and differential kinematics of a serial robot.
+
+    Joint angles are in radians, task-space positions in metres. The
+    controller only needs ``fk`` and ``jacobian`` to generate babbling data
+    (paper Eq. ``inv_j``) and to simulate servoing, so any robot that
+    provides them can be plugged in.
+    """
+
+    @property
+    def n_joints(self) -> int:
+        """Number of actuated joints ``m``."""
+        ...
+
+    @property
+    def task_dim(self) -> int:
+        """Dimension ``n`` of the task-space position."""
+        ...
+
+    @property
+    def joint_ranges_rad(self) -> np.ndarray:
+        """Joint limits ``[lo, hi]`` in radians, shape ``(n_joints, 2)``."""
+        ...
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """End-effector position in metres, shape ``(task_dim,)``."""
+        ...
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Jacobian ``dx/dq`` in metres per radian, shape ``(task_dim, n_joints)``."""
+        ...
+
+    def sample_joints(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """``n`` joint vectors uniform in the joint ranges, shape ``(n, n_joints)``."""
+        ...
+
+    def in_joint_range(self, q: np.ndarray) -> bool:
+        """Whether every joint angle lies within its (closed) range."""
+        ...
+
+
+def regularized_pinv(jac: np.ndarray, eps: float = 1e-5) -> np.ndarray:
+    """Damped least-squares pseudo-inverse ``J^T (J J^T + eps I)^-1``.
+
+    The paper adds ``1e-5`` to the determinant of the square 2-DOF Jacobian
+    near singular configurations so joint velocities stay bounded; this
+    generalises that to non-square ``J`` (``m >= n``). Each singular value
+    ``s`` of ``J`` maps to ``s / (s**2 + eps)``, so the result tends to
+    ``np.linalg.pinv(jac)`` away from singularities and its spectral norm is
+    at most ``1 / (2 sqrt(eps))`` everywhere.
+
+    Parameters
+    ----------
+    jac : np.ndarray
+        Jacobian, shape ``(n, m)``.
+    eps : float
+        Damping, finite and ``>= 0`` (units of ``J`` squared); ``0`` gives the
+        exact right pseudo-inverse of a full-row-rank ``J``.
+
+    Returns
+    -------
+    np.ndarray
+        Shape ``(m, n)``.
+    """
+    jac = np.asarray(jac, dtype=float)
+    if jac.ndim != 2 or jac.size == 0:
+        raise ValueError(f"jac must be a non-empty 2-D array; got shape {jac.shape}")
+    if not np.all(np.isfinite(jac)):
+        raise ValueError("jac must contain only finite values")
+    if not (np.isfinite(eps) and eps >= 0.0):
+        raise ValueError(f"eps must be finite and >= 0; got {eps!r}")
+    gram = jac @ jac.T + eps * np.eye(jac.shape[0])
+    # gram is symmetric, so solve(gram, J).T == J^T gram^-1.
+    return np.linalg.solve(gram, jac).T

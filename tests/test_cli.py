@@ -1,0 +1,57 @@
+"""Command line: the JSON contracts users script against, and clear errors."""
+
+import json
+
+import pytest
+
+from dmsnn.cli import main
+
+SERVO_KEYS = {"success_rate", "n_trials", "e_mean_mm", "sigma_servoing_mm", "direction_error_deg", "xi", "final_error_mm"}
+
+
+def test_train_then_servo_json(tmp_path, capsys):
+    model = tmp_path / "m.npz"
+    assert main(["train", "planar2dof", "--set", "training.iterations=300", "--out", str(model), "--quiet"]) == 0
+    out = tmp_path / "servo.json"
+    assert main(["servo", str(model), "--targets", "2", "--repeats", "1", "--seed", "3", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert SERVO_KEYS <= set(data)
+    assert data["n_trials"] == 2 and len(data["final_error_mm"]) == 2
+    assert main(["servo", str(model), "--targets", "2", "--repeats", "1", "--controller", "pinv", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["success_rate"] == 1.0
+
+
+def test_bad_inputs_exit_2_with_message(tmp_path, capsys):
+    assert main(["train", "planar2dof", "--set", "network.neurons_per_bundle=0", "--out", str(tmp_path / "m.npz")]) == 2
+    assert "network.neurons_per_bundle must be an integer in [2, 4096]" in capsys.readouterr().err
+    (tmp_path / "junk.npz").write_bytes(b"not a model")
+    assert main(["servo", str(tmp_path / "junk.npz")]) == 2
+    assert "corrupt" in capsys.readouterr().err
+
+
+def test_bench_json(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--iterations", "20", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    for size in ("2dof", "4dof"):
+        assert data[size]["ms_per_iteration"] > 0
+    assert data["2dof"]["n_neurons"] == 216 and data["4dof"]["n_neurons"] == 7 * 136 + 4 * 136
+
+
+@pytest.mark.slow
+def test_reproduce_quick_writes_everything(tmp_path, capsys):
+    out = tmp_path / "r"
+    assert main(["reproduce", "planar2dof", "--quick", "--out", str(out), "--workers", "1"]) == 0
+    for name in ("results.json", "report.md", "model.npz", "err_trials.png", "err_std.png", "firing.png",
+                 "weights_update.png", "stdp.png", "servo_2d.png"):
+        assert (out / name).stat().st_size > 0, name
+    res = json.loads((out / "results.json").read_text())
+    assert {"runs", "baselines", "timing"} <= set(res)
+    assert {"train_ms_per_iteration", "wall_s"} <= set(res["timing"])
+    assert set(res["baselines"]) == {"pinv", "linear"}
+    for run in res["runs"]:
+        assert {"output_b", "seed", "checkpoints"} <= set(run)
+        for cp in run["checkpoints"]:
+            assert {"iteration", "success_rate", "e_mean_mm", "direction_error_deg", "xi"} <= set(cp)
+    assert res["baselines"]["pinv"]["success_rate"] == 1.0
+    assert "| DMSNN |" in (out / "report.md").read_text()

@@ -1,0 +1,88 @@
+"""Model save/load round trip, atomic writes and clear errors on corrupt or incompatible files."""
+
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+from dmsnn.config import load_config
+from dmsnn.errors import ModelFileError
+from dmsnn.modelio import FORMAT_VERSION, load_model, save_model, write_json
+from dmsnn.training import train
+
+
+@pytest.fixture(scope="module")
+def model():
+    return train(load_config("planar2dof", ["training.iterations=60"])).model
+
+
+def test_round_trip(model, tmp_path):
+    path = save_model(model, tmp_path / "m.npz")
+    back = load_model(path)
+    np.testing.assert_array_equal(back.weights.exc, model.weights.exc)
+    np.testing.assert_array_equal(back.weights.inh, model.weights.inh)
+    np.testing.assert_array_equal(back.linear_map, model.linear_map)
+    assert back.config == model.config
+    assert back.ranges == model.ranges
+    assert back.iterations == model.iterations == 60
+    assert back.spec == model.spec
+    assert [p.name for p in tmp_path.iterdir()] == ["m.npz"]  # no temporary files left
+
+
+def test_truncated_file(model, tmp_path):
+    path = save_model(model, tmp_path / "m.npz")
+    data = path.read_bytes()
+    (tmp_path / "cut.npz").write_bytes(data[: len(data) // 2])
+    with pytest.raises(ModelFileError, match="corrupt"):
+        load_model(tmp_path / "cut.npz")
+
+
+def test_missing_and_foreign_files(tmp_path):
+    with pytest.raises(ModelFileError, match="does not exist"):
+        load_model(tmp_path / "nope.npz")
+    np.savez(tmp_path / "other.npz", x=np.zeros(3))
+    with pytest.raises(ModelFileError, match="not a dmsnn model"):
+        load_model(tmp_path / "other.npz")
+
+
+def _rewrite_header(src, dst, change):
+    with np.load(src) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(bytes(arrays["header"]).decode())
+    change(header)
+    arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    np.savez(dst, **arrays)
+
+
+def test_incompatible_version_and_invalid_config(model, tmp_path):
+    path = save_model(model, tmp_path / "m.npz")
+    _rewrite_header(path, tmp_path / "v.npz", lambda h: h.update(format_version=FORMAT_VERSION + 1))
+    with pytest.raises(ModelFileError, match=f"format version {FORMAT_VERSION + 1}"):
+        load_model(tmp_path / "v.npz")
+    _rewrite_header(path, tmp_path / "c.npz", lambda h: h["config"]["network"].update(neurons_per_bundle=1))
+    with pytest.raises(ModelFileError, match="neurons_per_bundle"):
+        load_model(tmp_path / "c.npz")
+    _rewrite_header(path, tmp_path / "s.npz", lambda h: h["config"]["network"].update(neurons_per_bundle=20))
+    with pytest.raises(ModelFileError, match="do not fit"):
+        load_model(tmp_path / "s.npz")
+
+
+def test_failed_write_keeps_old_file(model, tmp_path, monkeypatch):
+    path = save_model(model, tmp_path / "m.npz")
+    before = path.read_bytes()
+
+    def boom(*args, **kwargs):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(np, "savez_compressed", boom)
+    with pytest.raises(RuntimeError):
+        save_model(model, path)
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["m.npz"]
+    assert zipfile.is_zipfile(path)
+
+
+def test_write_json_nan_as_null(tmp_path):
+    p = write_json(tmp_path / "r.json", {"a": float("nan"), "b": np.float64(1.5), "c": np.arange(2)})
+    assert json.loads(p.read_text()) == {"a": None, "b": 1.5, "c": [0, 1]}

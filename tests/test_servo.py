@@ -1,0 +1,71 @@
+"""Servo loop and controllers: analytic ground truth, bad readings, unreachable targets, no hangs."""
+
+import numpy as np
+import pytest
+
+from dmsnn.control import LinearMapController, PinvController, ServoSettings, run_protocol, servo_trial, trial_pairs
+from dmsnn.errors import SensorError, WorkspaceError
+from dmsnn.robots import PlanarArm
+
+
+@pytest.fixture
+def arm():
+    return PlanarArm([0.3, 0.3], [[0, 90], [30, 120]])
+
+
+def test_pinv_goes_straight(arm):
+    rep = run_protocol(arm, PinvController(arm), ServoSettings(), n_targets=5, repeats=1, seed=3).summary()
+    assert rep["success_rate"] == 1.0
+    assert rep["e_mean_mm"] < 1.0  # resolved-rate control with the true Jacobian tracks the line
+    assert rep["direction_error_deg"] < 0.5
+    assert rep["xi"] < 1e-3
+    assert all(e < 1.0 for e in rep["final_error_mm"])
+
+
+def test_gain_schedule_caps_speed(arm):
+    q0, xd = trial_pairs(arm, 1, 0)[0]
+    t = servo_trial(arm, PinvController(arm), q0, xd, ServoSettings(max_speed_m_s=0.05))
+    speeds = np.linalg.norm(t.v_desired, axis=1)
+    assert speeds.max() <= 0.05 + 1e-12
+    dist = np.linalg.norm(t.target_x - t.path[:-1], axis=1)
+    np.testing.assert_allclose(speeds, np.minimum(0.05, 2.0 * dist))
+
+
+class _Zero:
+    name = "zero"
+
+    def reset(self, q):
+        pass
+
+    def command(self, q, v):
+        return np.zeros(2)
+
+
+class _Broken(_Zero):
+    name = "broken"
+
+    def command(self, q, v):
+        return np.array([np.nan, 0.0])
+
+
+def test_stuck_controller_is_flagged_not_hung(arm):
+    q0, xd = trial_pairs(arm, 1, 0)[0]
+    t = servo_trial(arm, _Zero(), q0, xd, ServoSettings(max_steps=25))
+    assert not t.success and t.steps == 25 and len(t.path) == 26
+
+
+def test_non_finite_command_and_readings(arm):
+    q0, xd = trial_pairs(arm, 1, 0)[0]
+    with pytest.raises(SensorError, match="non-finite joint velocity"):
+        servo_trial(arm, _Broken(), q0, xd, ServoSettings())
+    with pytest.raises(SensorError, match="q contains NaN"):
+        PinvController(arm).command(np.array([np.nan, 0.5]), np.zeros(2))
+    with pytest.raises(SensorError, match="v_desired contains NaN or inf"):
+        LinearMapController(np.eye(2)).command(np.zeros(2), np.array([np.inf, 0.0]))
+    with pytest.raises(SensorError, match="target must be 2 finite numbers"):
+        servo_trial(arm, PinvController(arm), q0, np.array([np.nan, 0.1]), ServoSettings())
+
+
+def test_unreachable_target(arm):
+    with pytest.raises(WorkspaceError, match="reach is 0.6000 m"):
+        servo_trial(arm, PinvController(arm), np.zeros(2), np.array([0.7, 0.1]), ServoSettings())
