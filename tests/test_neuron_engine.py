@@ -93,7 +93,7 @@ def simulate(p: IzhikevichParams, currents, n_steps: int = 2000, v0=None, u0=Non
     spk_i = np.empty(n_steps * n, np.int64)
     empty = np.empty(0, np.int64)
     ns = run_steps(
-        v, u, syn, params, cur, n_steps, 1.0, 4, n, np.zeros((n, 0)), np.zeros((n, 0)), np.zeros((0, 0)),
+        v, u, syn, params, cur, n_steps, 1.0, 4, n, np.zeros((n, 0)), np.zeros((0, 0)),
         empty, empty, spk_t, spk_i,
     )
     return spk_t[:ns].copy(), spk_i[:ns].copy(), v, u

@@ -130,7 +130,13 @@ def apply(rule, times, neurons, n_in, n_out, exc=None, inh=None, c_e=4.0, c_i=-4
     nearest = (rule.pairing == "nearest") if nearest is None else nearest
     t = np.array(times, dtype=np.int64)
     i = np.array(neurons, dtype=np.int64)
-    changed = stdp_update(t, i, len(t), n_in, n_out, rule.table(1.0), nearest, exc, inh, c_e, c_i, inh_sign, budget)
+    net = exc + inh
+    colsum = (exc - inh).sum(axis=0)
+    changed = stdp_update(
+        t, i, len(t), n_in, n_out, rule.table(1.0), nearest, exc, inh, net, colsum, c_e, c_i, inh_sign, budget
+    )
+    np.testing.assert_allclose(net, exc + inh)  # derived state kept in step
+    np.testing.assert_allclose(colsum, (exc - inh).sum(axis=0), atol=1e-12)
     return exc, inh, changed
 
 

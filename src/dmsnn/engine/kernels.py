@@ -29,8 +29,7 @@ def run_steps(
     dt: float,
     substeps: int,
     n_in: int,
-    w_exc: np.ndarray,
-    w_inh: np.ndarray,
+    w_net: np.ndarray,
     lateral: np.ndarray,
     out_bundle_lo: np.ndarray,
     out_bundle_hi: np.ndarray,
@@ -39,7 +38,8 @@ def run_steps(
 ) -> int:
     """Advance the network ``n_steps`` steps in place; return the number of spikes written.
 
-    ``params`` is (4, n): rows a, b, c, d. ``spk_t``/``spk_i`` receive step index and
+    ``params`` is (4, n): rows a, b, c, d. ``w_net`` (n_in, n_out) is the summed
+    excitatory + inhibitory weight of each input→output pair. ``spk_t``/``spk_i`` receive step index and
     neuron index of each spike, in time order; they must hold at least ``n_steps * n``
     entries. ``out_bundle_lo/hi[k]`` give, for output neuron k, the output-index range
     of its own bundle (lateral targets).
@@ -78,7 +78,7 @@ def run_steps(
             i = spk_i[f]
             if i < n_in:
                 for j in range(n_out):
-                    syn[n_in + j] += w_exc[i, j] + w_inh[i, j]
+                    syn[n_in + j] += w_net[i, j]
             else:
                 k = i - n_in
                 for j in range(out_bundle_lo[k], out_bundle_hi[k]):
@@ -97,6 +97,8 @@ def stdp_update(
     nearest: bool,
     w_exc: np.ndarray,
     w_inh: np.ndarray,
+    w_net: np.ndarray,
+    colsum: np.ndarray,
     c_e: float,
     c_i: float,
     inh_sign: float,
@@ -110,7 +112,9 @@ def stdp_update(
     (table < 0); otherwise with every pre spike in the window. Changes are summed over
     the raster, then added to ``w_exc`` (clipped to [0, c_e]) and ``inh_sign`` times to
     ``w_inh`` (clipped to [c_i, 0]). With ``budget`` > 0, each touched output neuron's
-    incoming weights are rescaled so that sum |w_exc| + |w_inh| <= budget.
+    incoming weights are rescaled so that sum |w_exc| + |w_inh| <= budget. ``w_net``
+    (= w_exc + w_inh) and ``colsum`` (= column sums of |w_exc| + |w_inh|) are kept in
+    step with every change, so the budget test costs O(changes), not O(n_in).
     """
     n = n_in + n_out
     half = (table.shape[0] - 1) // 2
@@ -163,12 +167,16 @@ def stdp_update(
                 dw += val_pos + val_neg
             if dw != 0.0:
                 changed += 1
-                we = w_exc[i, jo] + dw
-                w_exc[i, jo] = min(max(we, 0.0), c_e)
-                wi = w_inh[i, jo] + inh_sign * dw
-                w_inh[i, jo] = min(max(wi, c_i), 0.0)
-        if budget > 0.0:
-            total = 0.0
+                old_e = w_exc[i, jo]
+                old_i = w_inh[i, jo]
+                we = min(max(old_e + dw, 0.0), c_e)
+                wi = min(max(old_i + inh_sign * dw, c_i), 0.0)
+                w_exc[i, jo] = we
+                w_inh[i, jo] = wi
+                w_net[i, jo] = we + wi
+                colsum[jo] += (we - old_e) - (wi - old_i)
+        if budget > 0.0 and colsum[jo] > budget:
+            total = 0.0  # exact sum before rescaling, so rounding in colsum never accumulates
             for i in range(n_in):
                 total += w_exc[i, jo] - w_inh[i, jo]
             if total > budget:
@@ -176,6 +184,9 @@ def stdp_update(
                 for i in range(n_in):
                     w_exc[i, jo] *= scale
                     w_inh[i, jo] *= scale
+                    w_net[i, jo] = w_exc[i, jo] + w_inh[i, jo]
+                total = budget
+            colsum[jo] = total
     return changed
 
 
@@ -192,6 +203,8 @@ def train_batch(
     n_in: int,
     w_exc: np.ndarray,
     w_inh: np.ndarray,
+    w_net: np.ndarray,
+    colsum: np.ndarray,
     lateral: np.ndarray,
     out_bundle_lo: np.ndarray,
     out_bundle_hi: np.ndarray,
@@ -212,9 +225,11 @@ def train_batch(
     spk_i = np.empty(n_steps * n, dtype=np.int64)
     for k in range(ext_batch.shape[0]):
         ns = run_steps(
-            v, u, syn, params, ext_batch[k], n_steps, dt, substeps, n_in, w_exc, w_inh, lateral,
+            v, u, syn, params, ext_batch[k], n_steps, dt, substeps, n_in, w_net, lateral,
             out_bundle_lo, out_bundle_hi, spk_t, spk_i,
         )
         for s in range(ns):
             spike_counts[k, spk_i[s]] += 1
-        stdp_update(spk_t, spk_i, ns, n_in, n - n_in, table, nearest, w_exc, w_inh, c_e, c_i, inh_sign, budget)
+        stdp_update(
+            spk_t, spk_i, ns, n_in, n - n_in, table, nearest, w_exc, w_inh, w_net, colsum, c_e, c_i, inh_sign, budget
+        )

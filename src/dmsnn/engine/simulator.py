@@ -49,14 +49,13 @@ class Simulator:
 
     Deterministic: the same spec, weights and input sequence give bit-identical spikes.
     ``record=True`` keeps every raster (with absolute step offsets) in :attr:`recorded`.
+    :attr:`weights` is a read-only view of the live weights; change them with
+    :meth:`set_weights` (which also rebuilds the derived net weights and column sums).
     """
 
     def __init__(self, spec: NetworkSpec, weights: Weights | None = None, record: bool = False) -> None:
         self.spec = spec
-        self.weights = weights.copy() if weights is not None else Weights.initial(spec)
-        expected = (spec.n_inputs, spec.n_outputs)
-        if self.weights.exc.shape != expected or self.weights.inh.shape != expected:
-            raise ValueError(f"weights must have shape {expected}, got {self.weights.exc.shape}")
+        self.set_weights(weights if weights is not None else Weights.initial(spec))
         self._params = np.ascontiguousarray(spec.neuron_params().T)
         self._lateral = np.ascontiguousarray(spec.lateral_matrix())
         lo = np.empty(spec.n_outputs, dtype=np.int64)
@@ -72,6 +71,24 @@ class Simulator:
         self.record = record
         self.recorded: list[Raster] = []
         self.reset()
+
+    def set_weights(self, weights: Weights) -> None:
+        """Replace the plastic weights (copied)."""
+        expected = (self.spec.n_inputs, self.spec.n_outputs)
+        if weights.exc.shape != expected or weights.inh.shape != expected:
+            raise ValueError(f"weights must have shape {expected}, got {weights.exc.shape} and {weights.inh.shape}")
+        self._exc = np.array(weights.exc, dtype=float, order="C")
+        self._inh = np.array(weights.inh, dtype=float, order="C")
+        self._net = self._exc + self._inh
+        self._colsum = (self._exc - self._inh).sum(axis=0)
+
+    @property
+    def weights(self) -> Weights:
+        """Read-only view of the current weights (use ``.copy()`` to keep a snapshot)."""
+        exc, inh = self._exc.view(), self._inh.view()
+        exc.flags.writeable = False
+        inh.flags.writeable = False
+        return Weights(exc, inh)
 
     def reset(self) -> None:
         """Put every neuron at its resting state, clear pending synaptic currents and the clock."""
@@ -94,7 +111,7 @@ class Simulator:
     def _stdp_args(self) -> tuple:
         syn = self.spec.synapses
         return (
-            self.spec.stdp.pairing == "nearest", self.weights.exc, self.weights.inh, syn.c_e, syn.c_i,
+            self.spec.stdp.pairing == "nearest", self._exc, self._inh, self._net, self._colsum, syn.c_e, syn.c_i,
             1.0 if syn.inhibitory_update == "same" else -1.0, syn.incoming_budget or 0.0,
         )
 
@@ -111,10 +128,11 @@ class Simulator:
             raise ValueError("external current contains NaN or inf")
         counts = np.zeros(ext.shape, dtype=np.int64)
         timing = self.spec.timing
-        nearest, w_exc, w_inh, c_e, c_i, inh_sign, budget = self._stdp_args()
+        nearest, w_exc, w_inh, w_net, colsum, c_e, c_i, inh_sign, budget = self._stdp_args()
         train_batch(
             self.v, self.u, self.syn, self._params, ext, n_steps, timing.dt_ms, timing.substeps, self.spec.n_inputs,
-            w_exc, w_inh, self._lateral, self._lo, self._hi, self._table, nearest, c_e, c_i, inh_sign, budget, counts,
+            w_exc, w_inh, w_net, colsum, self._lateral, self._lo, self._hi, self._table, nearest, c_e, c_i, inh_sign,
+            budget, counts,
         )
         self.step_count += n_steps * ext.shape[0]
         return counts
@@ -134,7 +152,7 @@ class Simulator:
         timing = self.spec.timing
         ns = run_steps(
             self.v, self.u, self.syn, self._params, ext, n_steps, timing.dt_ms, timing.substeps,
-            self.spec.n_inputs, self.weights.exc, self.weights.inh, self._lateral, self._lo, self._hi, spk_t, spk_i,
+            self.spec.n_inputs, self._net, self._lateral, self._lo, self._hi, spk_t, spk_i,
         )
         if learn:
             stdp_update(spk_t, spk_i, ns, self.spec.n_inputs, self.spec.n_outputs, self._table, *self._stdp_args())

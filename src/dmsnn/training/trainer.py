@@ -136,7 +136,7 @@ def train(
     warm = {k: v[:1] for k, v in values.items()}
     Simulator(spec).train(np.concatenate([spec.input_currents(warm), spec.teacher_currents(warm)], axis=1), 1)  # JIT / cache load, untimed
     speed = float(np.median(np.linalg.norm(samples.xdot, axis=1)))
-    model = TrainedModel(dict(cfg), ranges, sim.weights, speed, 0, fit_linear_map(samples))
+    linear = fit_linear_map(samples)
     every = tr["checkpoint_every"]
     stops = sorted({*range(every, n_iter + 1, every), n_iter, *(k for k in extra_checkpoints if 0 < k <= n_iter)})
     steps = spec.timing.steps_per_iteration
@@ -155,13 +155,11 @@ def train(
         t_sim += time.perf_counter() - t1
         done = stop
         bar.update(stop - bar.n)
-        model.weights = sim.weights
-        model.iterations = done
         snapshot = sim.weights.copy()
         checkpoints.append((done, snapshot))
         if on_checkpoint is not None:
-            on_checkpoint(done, TrainedModel(model.config, ranges, snapshot, speed, done, model.linear_map))
+            on_checkpoint(done, TrainedModel(dict(cfg), ranges, snapshot, speed, done, linear))
     bar.close()
-    model.weights = sim.weights.copy()
-    model.meta = {"seed": tr["seed"], "n_neurons": spec.n_neurons, "data": tr["data"]}
+    meta = {"seed": tr["seed"], "n_neurons": spec.n_neurons, "data": tr["data"]}
+    model = TrainedModel(dict(cfg), ranges, sim.weights.copy(), speed, n_iter, linear, meta)
     return TrainingRun(model, checkpoints, 1e3 * t_sim / n_iter, time.perf_counter() - t0, counts)
