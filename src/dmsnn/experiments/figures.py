@@ -395,12 +395,16 @@ def plot_servo_2d(
             u = unit(v[idx])
             ax.quiver(p[idx, 0], p[idx, 1], u[:, 0], u[:, 1], color=colour, angles="xy",
                       scale_units="xy", scale=1.0, width=0.005, label=lab, zorder=5)
+    pad = 0.08 * (span if span > 0 else 1.0) + arrow_len  # keep markers and arrows inside the frame
+    lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small", framealpha=0.85)
     err = float(np.linalg.norm(p[-1] - xd))
-    ax.set_title(f"planar servoing, final error {err:.1f} mm")
+    ax.set_title(f"planar servoing, final error {err:.2f} mm")
     fig.tight_layout()
     return save_figure(fig, out)
