@@ -53,15 +53,16 @@ def cmd_servo(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from .experiments import planar2dof
+    from .experiments import planar2dof, summation
 
-    experiments = {"planar2dof": planar2dof.reproduce}
+    experiments = {"planar2dof": planar2dof.reproduce, "summation": summation.reproduce}
     if args.experiment not in experiments:
         raise DmsnnError(f"unknown experiment {args.experiment!r}; available: {sorted(experiments)}")
     cfg = load_config(args.config or args.experiment, args.overrides)
-    results = experiments[args.experiment](cfg, args.out, quick=args.quick, workers=args.workers)
+    kwargs = {"workers": args.workers} if args.experiment == "planar2dof" else {}
+    experiments[args.experiment](cfg, args.out, quick=args.quick, **kwargs)
     print((Path(args.out) / "report.md").read_text())
-    print(f"results written to {args.out}/results.json in {results['timing']['wall_s']:.0f} s")
+    print(f"results written to {args.out}/results.json")
     return 0
 
 
@@ -88,7 +89,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     cfg = load_config("planar2dof", args.overrides)
     out = Path(args.out)
-    print(f"training the 2-DOF map: {cfg['training']['iterations']} iterations, 216 neurons ...")
+    n_joints = len(cfg["robot"]["link_lengths_m"])
+    n_neurons = cfg["network"]["neurons_per_bundle"] * (2 * n_joints + 2)  # theta, thetadot per joint; xdot1, xdot2
+    print(f"training the 2-DOF map: {cfg['training']['iterations']} iterations, {n_neurons} neurons ...")
     run = train(cfg, progress=True)
     print(f"  {run.wall_s:.1f} s ({run.ms_per_iteration:.3f} ms per 80 ms iteration)")
     model = run.model
@@ -132,7 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_servo)
 
     p = sub.add_parser("reproduce", help="reproduce a paper experiment (figures, results.json, report.md)")
-    p.add_argument("experiment", help="planar2dof")
+    p.add_argument("experiment", help="planar2dof or summation")
     p.add_argument("--config", help="config file or preset (default: the experiment's preset)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")
     p.add_argument("--out", required=True, help="output directory")

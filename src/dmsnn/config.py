@@ -171,6 +171,15 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "max_speed_m_s": _num(0.0, 100.0, lo_open=True),
         "gain_per_s": _num(0.0, 1e6, lo_open=True),
     },
+    "summation": {
+        "value_range": _pair(-1e6, 1e6),
+        "neurons_per_bundle": _num(2, 256, integer=True),
+        "iterations": _num(1, 10_000_000, integer=True),
+        "test_samples": _num(1, 1_000_000, integer=True),
+        "seeds": _seeds,
+        "settle_ms": _num(0.0, 10000.0),
+        "readout_ms": _num(1.0, 10000.0),
+    },
     "reproduce": {
         "output_b": _floats(-1.0, 1.0),
         "seeds": _seeds,

@@ -399,12 +399,34 @@ def plot_servo_2d(
     lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
-    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small", framealpha=0.85)
     err = float(np.linalg.norm(p[-1] - xd))
     ax.set_title(f"planar servoing, final error {err:.2f} mm")
+    fig.tight_layout()
+    return save_figure(fig, out)
+
+
+# ---------------------------------------------------------------- summation (paper §III-A)
+
+
+def plot_summation(panels: Sequence[tuple[str, np.ndarray, np.ndarray]], out: Path) -> Path:
+    """Decoded vs true n_sum, one panel per layout (label, true values, decoded values; NaN = silent)."""
+    fig = _new_figure(4.2 * len(panels), 4.2)
+    for k, (label, true, decoded) in enumerate(panels, start=1):
+        ax: Axes = fig.add_subplot(1, len(panels), k)
+        t, d = np.asarray(true, dtype=float), np.asarray(decoded, dtype=float)
+        ok = np.isfinite(d)
+        ax.plot(t[ok], d[ok], ".", markersize=4, color="tab:blue", label="decoded")
+        lim = [float(np.nanmin(t)), float(np.nanmax(t))]
+        ax.plot(lim, lim, "--", color="gray", linewidth=1.0, label="ideal")
+        ax.set_xlabel("true $n_1 + n_2$")
+        ax.set_ylabel("decoded $n_{sum}$")
+        ax.set_title(label)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper left", fontsize="small")
     fig.tight_layout()
     return save_figure(fig, out)

@@ -11,7 +11,7 @@ import numpy as np
 from tqdm import tqdm
 
 from ..engine import Simulator, Weights
-from ..model import DriveSpec, InhibitionSpec, IzhikevichParams, NetworkSpec, StdpRule, SynapseSpec, TimingSpec
+from ..model import Bundle, DriveSpec, InhibitionSpec, IzhikevichParams, NetworkSpec, StdpRule, SynapseSpec, TimingSpec
 from ..model.layouts import data_ranges, differential_map_bundles, theta_name, thetadot_name, xdot_name
 from ..robots import Kinematics, make_robot
 from .datasets import Samples, babbling_samples, paper_samples
@@ -53,6 +53,12 @@ def build_spec(cfg: Mapping[str, Any], ranges: Mapping[str, list[float]], n_join
         IzhikevichParams(**net["input_neuron"]),
         IzhikevichParams(**net["output_neuron"]),
     )
+    return spec_from_config(cfg, bundles)
+
+
+def spec_from_config(cfg: Mapping[str, Any], bundles: tuple[Bundle, ...]) -> NetworkSpec:
+    """A network of the given bundles with the synapse, STDP, inhibition, drive and timing settings of ``cfg``."""
+    net = cfg["network"]
     return NetworkSpec(
         bundles,
         synapses=SynapseSpec(**net["synapses"]),
@@ -113,53 +119,85 @@ def fit_linear_map(samples: Samples) -> np.ndarray:
     return sol.T
 
 
+@dataclass
+class Learned:
+    """Result of :func:`learn`: the simulator after training, per-iteration spike counts, snapshots, engine time."""
+
+    sim: Simulator
+    spike_counts: np.ndarray  # (iterations, n_neurons)
+    checkpoints: list[tuple[int, Weights]]
+    engine_s: float
+
+
+def learn(
+    spec: NetworkSpec,
+    values: Mapping[str, np.ndarray],
+    stops: list[int],
+    on_stop: Callable[[int, Weights], None] | None = None,
+    progress: bool = False,
+) -> Learned:
+    """STDP training of any network on a stream of bundle values (one row = one iteration).
+
+    ``values[name]`` holds the per-iteration values of every input and output bundle
+    (outputs are taught); weights are snapshotted at each iteration count in ``stops``
+    (the last must equal the stream length).
+    """
+    n_iter = len(next(iter(values.values())))
+    if not stops or stops[-1] != n_iter:
+        raise ValueError(f"the last stop must be the number of iterations ({n_iter}), got {stops[-1:]}")
+    steps = spec.timing.steps_per_iteration
+
+    def currents(sl: slice) -> np.ndarray:
+        vals = {k: v[sl] for k, v in values.items()}
+        return np.concatenate([spec.input_currents(vals), spec.teacher_currents(vals)], axis=1)
+
+    Simulator(spec).train(currents(slice(0, 1)), 1)  # JIT compile / cache load, kept out of the timing
+    sim = Simulator(spec)
+    counts = np.zeros((n_iter, spec.n_neurons), dtype=np.int64)
+    checkpoints: list[tuple[int, Weights]] = []
+    done, engine_s = 0, 0.0
+    with tqdm(total=n_iter, desc="training", unit="it", disable=not progress, leave=False) as bar:
+        for stop in stops:
+            ext = currents(slice(done, stop))
+            t1 = time.perf_counter()
+            counts[done:stop] = sim.train(ext, steps)
+            engine_s += time.perf_counter() - t1
+            bar.update(stop - done)
+            done = stop
+            snapshot = sim.weights.copy()
+            checkpoints.append((done, snapshot))
+            if on_stop is not None:
+                on_stop(done, snapshot)
+    return Learned(sim, counts, checkpoints, engine_s)
+
+
 def train(
     cfg: Mapping[str, Any],
     progress: bool = False,
     on_checkpoint: Callable[[int, TrainedModel], None] | None = None,
-    extra_checkpoints: tuple[int, ...] = (),
 ) -> TrainingRun:
     """Train a DMSNN as the config says; snapshot weights every ``training.checkpoint_every`` iterations.
 
     The sample stream is drawn from ``numpy.random.default_rng(training.seed)``; the engine
     itself is deterministic, so a seed fixes the result bit for bit.
     """
+    t0 = time.perf_counter()
     tr = cfg["training"]
     robot = make_robot(cfg["robot"])
-    rng = np.random.default_rng(tr["seed"])
     n_iter = tr["iterations"]
-    samples = make_samples(cfg, robot, n_iter, rng)
+    samples = make_samples(cfg, robot, n_iter, np.random.default_rng(tr["seed"]))
     ranges = bundle_ranges(cfg, robot, samples)
     spec = build_spec(cfg, ranges, robot.n_joints, robot.task_dim)
-    values = sample_values(samples)
-    sim = Simulator(spec)
-    warm = {k: v[:1] for k, v in values.items()}
-    Simulator(spec).train(np.concatenate([spec.input_currents(warm), spec.teacher_currents(warm)], axis=1), 1)  # JIT / cache load, untimed
     speed = float(np.median(np.linalg.norm(samples.xdot, axis=1)))
     linear = fit_linear_map(samples)
     every = tr["checkpoint_every"]
-    stops = sorted({*range(every, n_iter + 1, every), n_iter, *(k for k in extra_checkpoints if 0 < k <= n_iter)})
-    steps = spec.timing.steps_per_iteration
-    counts = np.zeros((n_iter, spec.n_neurons), dtype=np.int64)
-    checkpoints: list[tuple[int, Weights]] = []
-    done = 0
-    t_sim = 0.0
-    t0 = time.perf_counter()
-    bar = tqdm(total=n_iter, desc="training", unit="it", disable=not progress, leave=False)
-    for stop in stops:
-        sl = slice(done, stop)
-        batch_vals = {k: v[sl] for k, v in values.items()}
-        ext = np.concatenate([spec.input_currents(batch_vals), spec.teacher_currents(batch_vals)], axis=1)
-        t1 = time.perf_counter()
-        counts[sl] = sim.train(ext, steps)
-        t_sim += time.perf_counter() - t1
-        done = stop
-        bar.update(stop - bar.n)
-        snapshot = sim.weights.copy()
-        checkpoints.append((done, snapshot))
+    stops = sorted({*range(every, n_iter + 1, every), n_iter})
+
+    def snapshot(done: int, weights: Weights) -> None:
         if on_checkpoint is not None:
-            on_checkpoint(done, TrainedModel(dict(cfg), ranges, snapshot, speed, done, linear))
-    bar.close()
+            on_checkpoint(done, TrainedModel(dict(cfg), ranges, weights, speed, done, linear))
+
+    res = learn(spec, sample_values(samples), stops, snapshot, progress)
     meta = {"seed": tr["seed"], "n_neurons": spec.n_neurons, "data": tr["data"]}
-    model = TrainedModel(dict(cfg), ranges, sim.weights.copy(), speed, n_iter, linear, meta)
-    return TrainingRun(model, checkpoints, 1e3 * t_sim / n_iter, time.perf_counter() - t0, counts)
+    model = TrainedModel(dict(cfg), ranges, res.sim.weights.copy(), speed, n_iter, linear, meta)
+    return TrainingRun(model, res.checkpoints, 1e3 * res.engine_s / n_iter, time.perf_counter() - t0, res.spike_counts)

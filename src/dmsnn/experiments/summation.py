@@ -1,0 +1,138 @@
+"""``dmsnn reproduce summation``: paper §III-A, separate (1-D) vs joint (2-D) encoding of n1 + n2.
+
+Layout (a): input bundles n1 and n2 (N neurons each) → output bundle n_sum (N).
+Layout (b): one input bundle over (n1, n2) with N^2 neurons whose activation is the product
+of the two Gaussians → n_sum. Both are trained by the same STDP engine with the sum taught
+to the output, then tested on held-out pairs with the teacher off and the control-time bias on.
+The error is reported in percent of the n_sum range (the paper does not say of what its
+7.5 % and 2 % are; the range is the choice that stays defined near n_sum = 0), and also
+relative to the true sum.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..engine import Simulator, Weights
+from ..model import Bundle, IzhikevichParams, NetworkSpec, PopulationCode
+from ..modelio import write_json
+from ..training.trainer import learn, spec_from_config
+from . import figures
+
+LAYOUTS = ("1d", "2d")
+
+
+def summation_spec(cfg: Mapping[str, Any], layout: str) -> NetworkSpec:
+    """The network of one layout (``"1d"`` separate or ``"2d"`` joint encoding)."""
+    sm, net = cfg["summation"], cfg["network"]
+    lo, hi = sm["value_range"]
+    n = sm["neurons_per_bundle"]
+    code = PopulationCode(lo, hi, n, net["tuning_width_steps"])
+    inp, out = IzhikevichParams(**net["input_neuron"]), IzhikevichParams(**net["output_neuron"])
+    total = Bundle("n_sum", "output", (PopulationCode(2 * lo, 2 * hi, n, net["tuning_width_steps"]),), out)
+    if layout == "1d":
+        return spec_from_config(cfg, (Bundle("n1", "input", (code,), inp), Bundle("n2", "input", (code,), inp), total))
+    if layout == "2d":
+        return spec_from_config(cfg, (Bundle("n12", "input", (code, code), inp), total))
+    raise ValueError(f"layout must be one of {list(LAYOUTS)}, got {layout!r}")
+
+
+def _values(layout: str, pairs: np.ndarray) -> dict[str, np.ndarray]:
+    inputs = {"n1": pairs[:, 0], "n2": pairs[:, 1]} if layout == "1d" else {"n12": pairs}
+    return {**inputs, "n_sum": pairs.sum(axis=1)}
+
+
+def decode_sums(spec: NetworkSpec, weights: Weights, pairs: np.ndarray, settle_ms: float, readout_ms: float, layout: str) -> np.ndarray:
+    """Decoded n_sum for each test pair: fresh state, inputs + output bias, count after ``settle_ms``."""
+    sim = Simulator(spec, weights)
+    dt = spec.timing.dt_ms
+    settle, readout = int(round(settle_ms / dt)), int(round(readout_ms / dt))
+    vals = _values(layout, pairs)
+    ext_in = spec.input_currents({k: v for k, v in vals.items() if k != "n_sum"})
+    bias = spec.bias_currents()
+    out_slice = spec.slices["n_sum"]
+    decoded = np.empty(len(pairs))
+    for k, row in enumerate(ext_in):
+        sim.reset()
+        raster = sim.run(np.concatenate([row, bias]), settle + readout)
+        decoded[k] = spec.bundle("n_sum").decode(raster.counts(spec.n_neurons, from_step=settle)[out_slice])
+    return decoded
+
+
+def run_layout(cfg: Mapping[str, Any], layout: str, seed: int) -> dict[str, Any]:
+    """Train one layout on seeded random pairs and test it on held-out pairs."""
+    sm = cfg["summation"]
+    lo, hi = sm["value_range"]
+    rng = np.random.default_rng(seed)
+    train_pairs = rng.uniform(lo, hi, (sm["iterations"], 2))
+    test_pairs = rng.uniform(lo, hi, (sm["test_samples"], 2))
+    spec = summation_spec(cfg, layout)
+    t0 = time.perf_counter()
+    res = learn(spec, _values(layout, train_pairs), [sm["iterations"]])
+    decoded = decode_sums(spec, res.sim.weights, test_pairs, sm["settle_ms"], sm["readout_ms"], layout)
+    true = test_pairs.sum(axis=1)
+    silent = np.isnan(decoded)
+    err = np.abs(decoded - true)
+    return {
+        "layout": layout, "seed": seed, "n_neurons": spec.n_neurons, "n_input_neurons": spec.n_inputs,
+        "mean_error_pct_of_range": float(100 * np.nanmean(err) / (2 * (hi - lo))) if not silent.all() else float("nan"),
+        "mean_relative_error_pct": float(100 * np.nanmean(err / np.maximum(true, 1e-9))) if not silent.all() else float("nan"),
+        "silent_fraction": float(silent.mean()),
+        "train_ms_per_iteration": 1e3 * res.engine_s / sm["iterations"],
+        "wall_s": time.perf_counter() - t0,
+        "true": true, "decoded": decoded,
+    }
+
+
+def reproduce(cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, progress: bool = True) -> dict[str, Any]:
+    """Both layouts on every seed; writes results.json, report.md and the decoded-vs-true scatter plot."""
+    t0 = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    sm = dict(cfg["summation"])
+    if quick:
+        sm.update(iterations=1500, test_samples=40, seeds=sm["seeds"][:1])
+    cfg = {**cfg, "summation": sm}
+    runs = []
+    for seed in sm["seeds"]:
+        for layout in LAYOUTS:
+            r = run_layout(cfg, layout, seed)
+            runs.append(r)
+            if progress:
+                print(f"  layout {layout} seed {seed}: {r['n_neurons']} neurons, mean error "
+                      f"{r['mean_error_pct_of_range']:.2f} % of range ({r['mean_relative_error_pct']:.1f} % relative)")
+    by = {lay: [r for r in runs if r["layout"] == lay] for lay in LAYOUTS}
+    figures.plot_summation([(f"({'a' if lay == '1d' else 'b'}) {lay}: {by[lay][0]['n_neurons']} neurons", by[lay][0]["true"], by[lay][0]["decoded"]) for lay in LAYOUTS],
+                           out / "summation_scatter.png")
+    results = {
+        "experiment": "summation", "quick": quick, "config": cfg,
+        "mean_error_1d_pct": float(np.mean([r["mean_error_pct_of_range"] for r in by["1d"]])),
+        "mean_error_2d_pct": float(np.mean([r["mean_error_pct_of_range"] for r in by["2d"]])),
+        "n_neurons_1d": by["1d"][0]["n_neurons"], "n_neurons_2d": by["2d"][0]["n_neurons"],
+        "runs": [{k: v for k, v in r.items() if k not in ("true", "decoded")} for r in runs],
+        "wall_s": time.perf_counter() - t0,
+    }
+    write_json(out / "results.json", results)
+    (out / "report.md").write_text(report_markdown(results))
+    return results
+
+
+def report_markdown(results: Mapping[str, Any]) -> str:
+    sm = results["config"]["summation"]
+    lines = [
+        "# Summation: layout selection (paper §III-A)", "",
+        f"N = {sm['neurons_per_bundle']} per 1-D bundle, {sm['iterations']} training iterations, {sm['test_samples']} held-out "
+        f"test pairs per seed, seeds {sm['seeds']}. Error: mean |decoded − true| in % of the n_sum range.", "",
+        "| layout | neurons | seed | mean error (% of range) | relative error (%) | silent |", "|---|---|---|---|---|---|",
+    ]
+    for r in results["runs"]:
+        lines.append(f"| {r['layout']} | {r['n_neurons']} | {r['seed']} | {r['mean_error_pct_of_range']:.2f} | "
+                     f"{r['mean_relative_error_pct']:.1f} | {r['silent_fraction']:.0%} |")
+    lines += ["", f"Mean over seeds: 1-D {results['mean_error_1d_pct']:.2f} %, 2-D {results['mean_error_2d_pct']:.2f} % "
+              "(paper: 7.5 % and about 2 %).", ""]
+    return "\n".join(lines)
