@@ -55,3 +55,28 @@ def test_reproduce_quick_writes_everything(tmp_path, capsys):
             assert {"iteration", "success_rate", "e_mean_mm", "direction_error_deg", "xi"} <= set(cp)
     assert res["baselines"]["pinv"]["success_rate"] == 1.0
     assert "| DMSNN |" in (out / "report.md").read_text()
+
+
+def test_tune_single_neuron_json(capsys):
+    assert main(["tune", "--neuron", "0.1,0.2,-65,2", "--current", "3", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    for key in ("I_star", "equilibria", "eigenvalues", "classification", "rheobase_simulated"):
+        assert key in info
+    assert info["I_star"] == 4.0
+    assert sorted(e["v"] for e in info["equilibria"]) == pytest.approx([-65.0, -55.0])  # roots of 0.04v²+4.8v+143
+    assert sorted(info["classification"]) == ["saddle", "stable focus"]
+    assert main(["tune", "--neuron", "0.1,0.2"]) == 2
+
+
+@pytest.mark.slow
+def test_tune_writes_config_log_and_figures(tmp_path, capsys):
+    out = tmp_path / "t"
+    assert main(["tune", "planar2dof", "--set", "training.iterations=1500", "--set", "servo.targets=3",
+                 "--set", "servo.repeats=1", "--max-steps", "2", "--out", str(out)]) == 0
+    for name in ("tuned.toml", "tune_log.json", "report.md", "tuning_trace.png", "phase_portrait.png", "four_pre.png",
+                 "fi_curves.png", "stdp.png"):
+        assert (out / name).stat().st_size > 0, name
+    log = json.loads((out / "tune_log.json").read_text())
+    assert len(log["log"]) == 2 and set(log["comparison"]) == {"tuned", "preset"}
+    assert main(["train", str(out / "tuned.toml"), "--set", "training.iterations=50", "--out", str(tmp_path / "m.npz"),
+                 "--quiet"]) == 0

@@ -115,6 +115,32 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_tune(args: argparse.Namespace) -> int:
+    if args.neuron is not None:
+        from .model.neuron import IzhikevichParams
+        from .tuning.analysis import describe
+
+        try:
+            a, b, c, d = (float(x) for x in args.neuron.split(","))
+        except ValueError as exc:
+            raise DmsnnError(f"--neuron must be four numbers a,b,c,d, got {args.neuron!r}") from exc
+        p = IzhikevichParams(a, b, c, d)
+        info = describe(p, p.bifurcation_current if args.current is None else args.current)
+        print(json.dumps(info, indent=2) if args.json else info["note"])
+        return 0
+    if args.out is None:
+        raise DmsnnError("dmsnn tune CONFIG needs --out DIR (or use --neuron a,b,c,d for one neuron)")
+    from .experiments.tuning import run_tune
+    from .tuning.algorithm1 import TuneSettings
+
+    cfg = load_config(args.config, args.overrides)
+    result = run_tune(cfg, args.out, TuneSettings(max_steps=args.max_steps, e_th=args.e_th))
+    print((Path(args.out) / "report.md").read_text())
+    if args.json:
+        print(json.dumps({"best": result["log"][result["best_step"]], "comparison": result["comparison"]}, indent=2))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dmsnn", description="Differential Mapping Spiking Neural Network for robot control")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -142,6 +168,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="reduced run (minutes → seconds)")
     p.add_argument("--workers", type=int, default=2, help="parallel training runs")
     p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("tune", help="Algorithm 1: tune the output neurons, C_E and S; or analyse one neuron")
+    _add_config_args(p)
+    p.add_argument("--out", help="output directory (tuned.toml, tune_log.json, report.md, figures)")
+    p.add_argument("--max-steps", type=int, default=8, help="budget of Algorithm 1 steps")
+    p.add_argument("--e-th", type=float, default=0.5, help="stop when xi < e_th")
+    p.add_argument("--neuron", help="analyse one neuron instead: a,b,c,d")
+    p.add_argument("--current", type=float, help="constant input current for --neuron (default I*)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("bench", help="engine speed: ms per training iteration for 2-DOF and 4-DOF networks")
     p.add_argument("--iterations", type=int, default=2000)

@@ -291,3 +291,39 @@ def load_config(source: str | Path | Mapping[str, Any] | None = None, overrides:
         _merge(cfg, source if isinstance(source, Mapping) else _read(source))
     apply_overrides(cfg, overrides)
     return validate(cfg)
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, Mapping):
+        return "{ " + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + " }"
+    raise ConfigError(f"cannot write {value!r} to TOML")
+
+
+def dumps_toml(cfg: Mapping[str, Any]) -> str:
+    """A validated config as TOML that :func:`load_config` reads back to the same dict (None → false)."""
+    lines: list[str] = []
+
+    def section(name: str, node: Mapping[str, Any]) -> None:
+        scalars = {k: v for k, v in node.items() if not (isinstance(v, Mapping) and f"{name}.{k}".lstrip(".") in _TABLES)}
+        if scalars:
+            lines.append(f"[{name}]")
+            lines.extend(f"{k} = {_toml_value(False if v is None else v)}" for k, v in scalars.items())
+            lines.append("")
+        for k, v in node.items():
+            if k not in scalars:
+                section(f"{name}.{k}", v)
+
+    for top, node in cfg.items():
+        section(top, node)
+    return "\n".join(lines)
+
+
+_TABLES = set(SCHEMA) | {"robot", "experiment"}

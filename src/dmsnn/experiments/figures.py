@@ -24,6 +24,8 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from ..model.stdp import StdpRule
+
 __all__ = [
     "plot_err_trials",
     "plot_err_std",
@@ -44,7 +46,8 @@ Bundles = Sequence[tuple[str, int, int]]
 # ---------------------------------------------------------------- helpers
 
 
-def _new_figure(width_in: float, height_in: float) -> Figure:
+def new_figure(width_in: float, height_in: float) -> Figure:
+    """A stand-alone Agg figure (no pyplot state), size in inches."""
     fig = Figure(figsize=(width_in, height_in), dpi=DPI)
     FigureCanvasAgg(fig)
     return fig
@@ -104,7 +107,7 @@ def plot_err_trials(series: Sequence[Mapping[str, Any]], out: Path) -> Path:
     ``e_mean_mm`` (mm, NaN allowed), optional ``linestyle``. The error is drawn only where
     ``success_rate >= 0.8``.
     """
-    fig = _new_figure(6.4, 4.0)
+    fig = new_figure(6.4, 4.0)
     ax: Axes = fig.add_subplot(1, 1, 1)
     ax_err: Axes = ax.twinx()
     handles: list[Line2D] = []
@@ -155,7 +158,7 @@ def plot_err_std(per_target: Sequence[Mapping[str, Any]], out: Path) -> Path:
     """
     keys = sorted({str(k) for entry in per_target for k in entry["targets"]}, key=_sort_key)
     pos = {k: i for i, k in enumerate(keys)}
-    fig = _new_figure(max(6.4, 0.35 * len(keys) + 2.0), 4.0)
+    fig = new_figure(max(6.4, 0.35 * len(keys) + 2.0), 4.0)
     ax: Axes = fig.add_subplot(1, 1, 1)
     n_series = max(len(per_target), 1)
     width = 0.6
@@ -211,7 +214,7 @@ def plot_firing(
     t = steps.astype(float) * float(dt_ms)
     n_total = max([int(b) for _, _, b in bundles] + ([int(neurons.max()) + 1] if neurons.size else [1]))
     t_end = float(t.max()) + dt_ms if t.size else 1.0
-    fig = _new_figure(8.0, max(3.5, min(10.0, 0.45 * len(bundles) + 2.5)))
+    fig = new_figure(8.0, max(3.5, min(10.0, 0.45 * len(bundles) + 2.5)))
     ax: Axes = fig.add_subplot(1, 1, 1)
     ax.scatter(t, neurons, s=1.5, marker=".", c="black", linewidths=0, rasterized=True)
     borders = sorted({int(a) for _, a, _ in bundles} | {int(b) for _, _, b in bundles})
@@ -272,7 +275,7 @@ def plot_weights(
     aspect_ratio = n_out / max(n_in, 1)
     panel_w = 4.2
     panel_h = float(np.clip(panel_w * aspect_ratio, 2.0, 6.0))
-    fig = _new_figure(panel_w * n + 1.2, panel_h + 1.3)
+    fig = new_figure(panel_w * n + 1.2, panel_h + 1.3)
     axes = fig.subplots(1, n, squeeze=False)[0]
     im = None
     for ax, (iteration, _), w in zip(axes, snapshots, mats):
@@ -313,7 +316,7 @@ def plot_stdp(
     weight changes dw (same shape; scalar-only callables are vectorised).
     """
     dt = np.linspace(-float(window_ms), float(window_ms), 601)
-    fig = _new_figure(10.0, 4.0)
+    fig = new_figure(10.0, 4.0)
     ax_a, ax_b = fig.subplots(1, 2)
     for ax, curves, title in (
         (ax_a, antisymmetric, "(a) antisymmetric STDP"),
@@ -363,7 +366,7 @@ def plot_servo_2d(
     va = np.asarray(v_achieved, dtype=float).reshape(-1, 2)
     if len(p) == 0:
         raise ValueError("path must hold at least one point")
-    fig = _new_figure(6.0, 6.0)
+    fig = new_figure(6.0, 6.0)
     ax: Axes = fig.add_subplot(1, 1, 1)
     if arm_points is not None:
         arm = np.asarray(arm_points, dtype=float).reshape(-1, 2) * 1e3
@@ -415,7 +418,7 @@ def plot_servo_2d(
 
 def plot_summation(panels: Sequence[tuple[str, np.ndarray, np.ndarray]], out: Path) -> Path:
     """Decoded vs true n_sum, one panel per layout (label, true values, decoded values; NaN = silent)."""
-    fig = _new_figure(4.2 * len(panels), 4.2)
+    fig = new_figure(4.2 * len(panels), 4.2)
     for k, (label, true, decoded) in enumerate(panels, start=1):
         ax: Axes = fig.add_subplot(1, len(panels), k)
         t, d = np.asarray(true, dtype=float), np.asarray(decoded, dtype=float)
@@ -430,3 +433,14 @@ def plot_summation(panels: Sequence[tuple[str, np.ndarray, np.ndarray]], out: Pa
         ax.legend(loc="upper left", fontsize="small")
     fig.tight_layout()
     return save_figure(fig, out)
+
+
+def plot_stdp_windows(stdp: Mapping[str, Any], out: Path) -> Path:
+    """Fig. stdp from a ``[network.stdp]`` config table: symmetric windows for several tau2 (and the
+    printed exp(+|dt|/tau2) form), antisymmetric windows for several S_a/S_b."""
+    s = stdp["s"]
+    sym = [(f"tau2 = {t:g} ms", StdpRule(kind="symmetric", s=s, tau1_ms=stdp["tau1_ms"], tau2_ms=t)) for t in (10.0, 18.0, 30.0)]
+    sym.append(("tau2 = 18 ms, printed exp(+|dt|/tau2)", StdpRule(kind="symmetric", s=s, tau2_ms=18.0, decay_sign="printed")))
+    asym = [(f"S_a = {a:g}, S_b = {b:g}", StdpRule(kind="antisymmetric", s_a=a, s_b=b))
+            for a, b in ((s, s), (s / 2, s), (s, s / 2))]
+    return plot_stdp(sym, asym, stdp["window_ms"], out)

@@ -14,7 +14,6 @@ import numpy as np
 from ..config import validate
 from ..control import ServoSettings, servo_trial, trial_pairs
 from ..engine import Simulator
-from ..model import StdpRule
 from ..robots import make_robot
 from ..modelio import save_model, write_json
 from ..training.trainer import TrainedModel, bundle_ranges, build_spec, make_samples, sample_values, train
@@ -158,11 +157,7 @@ def _figures(cfg: Mapping[str, Any], out: Path, runs: list[dict[str, Any]], main
     final = final if final in snaps else max(snaps)
     figures.plot_weights([(first, snaps[first]), (final, snaps[final])], _bundle_rows(spec, "input"),
                          _bundle_rows(spec, "output"), out / "weights_update.png", vmax=cfg["network"]["synapses"]["c_e"])
-    st = cfg["network"]["stdp"]
-    sym = [(f"tau2 = {t:g} ms", StdpRule(kind="symmetric", s=st["s"], tau1_ms=st["tau1_ms"], tau2_ms=t)) for t in (10, 18, 30)]
-    sym.append(("tau2 = 18 ms, printed exp(+|dt|/tau2)", StdpRule(kind="symmetric", s=st["s"], tau2_ms=18, decay_sign="printed")))
-    asym = [(f"S_a = {a:g}, S_b = {b:g}", StdpRule(kind="antisymmetric", s_a=a, s_b=b)) for a, b in ((0.005, 0.005), (0.0025, 0.005), (0.005, 0.0025))]
-    figures.plot_stdp(sym, asym, st["window_ms"], out / "stdp.png")
+    figures.plot_stdp_windows(cfg["network"]["stdp"], out / "stdp.png")
     robot = model.robot
     q0, xd = trial_pairs(robot, 1, cfg["servo"]["seed"])[0]
     trial = servo_trial(robot, make_controller(model), q0, xd, ServoSettings.from_config(cfg))

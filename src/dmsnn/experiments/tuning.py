@@ -1,0 +1,68 @@
+"""``dmsnn tune``: Algorithm 1 on a config, with the tuning figures and a tuned-vs-preset comparison."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from ..config import dumps_toml
+from ..model.neuron import IzhikevichParams
+from ..modelio import atomic_write, write_json
+from ..training.trainer import train
+from ..tuning.algorithm1 import TuneSettings, tune
+from ..tuning.plots import plot_fi_curves, plot_four_pre, plot_phase_portrait, plot_tuning_trace
+from . import figures
+from .evaluate import servo_report
+
+COMPARED = ("success_rate", "e_mean_mm", "sigma_servoing_mm", "direction_error_deg", "xi")
+
+
+def neuron_figures(cfg: Mapping[str, Any], out: Path) -> list[Path]:
+    """Figs. phase_portrait, four_pre, f–I curves and stdp for the neurons and rule of ``cfg``."""
+    net = cfg["network"]
+    inp, outp = IzhikevichParams(**net["input_neuron"]), IzhikevichParams(**net["output_neuron"])
+    bias = net["drive"]["output_bias"] * outp.bifurcation_current
+    return [
+        plot_phase_portrait(outp, bias, out / "phase_portrait.png"),
+        plot_four_pre(IzhikevichParams(0.02, -0.1, -55.0, 6.0), None, out / "four_pre.png"),
+        plot_fi_curves([("input (fast spiking)", inp), ("output", outp), ("integrator (b = -0.1)", IzhikevichParams(0.02, -0.1, -55.0, 6.0))],
+                       out / "fi_curves.png"),
+        figures.plot_stdp_windows(net["stdp"], out / "stdp.png"),
+    ]
+
+
+def run_tune(cfg: Mapping[str, Any], out_dir: str | Path, settings: TuneSettings = TuneSettings(), progress: bool = True) -> dict[str, Any]:
+    """Tune, then servo the tuned and the given config on the config's own (unseen) servo targets."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    res = tune(cfg, settings, progress)
+    atomic_write(out / "tuned.toml", lambda fh: fh.write(dumps_toml(res.config).encode()))
+    compare = {
+        name: {k: servo_report(train(c).model).summary()[k] for k in COMPARED}
+        for name, c in (("tuned", res.config), ("preset", cfg))
+    }
+    plot_tuning_trace(res.log, out / "tuning_trace.png")
+    neuron_figures(res.config, out)
+    result = {"log": res.log, "best_step": res.best_step, "wall_s": res.wall_s, "settings": vars(settings),
+              "comparison": compare, "tuned_config": res.config}
+    write_json(out / "tune_log.json", result)
+    (out / "report.md").write_text(report_markdown(result))
+    return result
+
+
+def report_markdown(result: Mapping[str, Any]) -> str:
+    lines = ["# Algorithm 1 (paper §II-F), automated", "",
+             "| step | b | I* | rheobase (sim.) | C_E | S | xi | success | e_mean (mm) |", "|---|---|---|---|---|---|---|---|---|"]
+    for e in result["log"]:
+        mark = " **best**" if e["step"] == result["best_step"] else ""
+        lines.append(f"| {e['step']}{mark} | {e['b']:+.2f} | {e['I_star']:.2f} | {e['rheobase_simulated']:.2f} | {e['c_e']:.2f} | "
+                     f"{e['s']:.4f} | {e['xi']:.3f} | {e['success_rate']:.0%} | {e['e_mean_mm']:.1f} |")
+    lines += ["", "xi measured on held-out servo targets (servo seed + 1000). Comparison on the config's own servo targets:", "",
+              "| config | success | e_mean (mm) | sigma (mm) | direction error (deg) | xi |", "|---|---|---|---|---|---|"]
+    for name, s in result["comparison"].items():
+        lines.append(f"| {name} | {s['success_rate']:.0%} | {s['e_mean_mm']:.1f} | {s['sigma_servoing_mm']:.1f} | "
+                     f"{s['direction_error_deg']:.1f} | {s['xi']:.3f} |")
+    lines += ["", f"Tuning wall time {result['wall_s']:.0f} s. Figures: tuning_trace.png, phase_portrait.png, four_pre.png, "
+              "fi_curves.png, stdp.png.", ""]
+    return "\n".join(lines)

@@ -1,0 +1,567 @@
+"""Single-neuron analysis for parameter tuning (paper §II-C, §II-F, Algorithm 1).
+
+Model (eqs. update_v, update_u, reset), v in mV, u in the same units as dv/dt times ms
+("mV"), I in model current units, time in ms::
+
+    dv/dt = f(v, u) = 0.04 v^2 + 5 v + 140 - u + I
+    du/dt = g(v, u) = a (b v - u)
+    if v >= 30 mV:  v <- c,  u <- u + d
+
+Phase-plane facts used here:
+
+* v-nullcline: u = 0.04 v^2 + 5 v + 140 + I; u-nullcline: u = b v.
+* Equilibria: 0.04 v^2 + (5 - b) v + 140 + I = 0 -- two roots below, one double root at
+  and none above I* = (5 - b)^2 / 0.16 - 140 (:attr:`IzhikevichParams.bifurcation_current`),
+  where the stable equilibrium and the saddle merge at v_sn = -(5 - b) / 0.08.
+* Linearisation (eq. linearization): L = [[0.08 v + 5, -1], [a b, -a]], with
+  trace = 0.08 v + 5 - a and det = a (b - 0.08 v - 5).
+* trace = 0 at v_H = (a - 5) / 0.08 where det = a (b - a): an Andronov-Hopf point of the
+  rest branch only when b > a (then v_H < v_sn, on the lower branch, at I_H < I*).
+
+The simulated quantities (:func:`simulate_neuron`, :func:`firing_rate`, :func:`rheobase`,
+:func:`four_pre_response`) use the engine kernel :func:`dmsnn.engine.kernels.run_steps`
+(NeMo scheme, default dt = 1 ms with 4 Euler sub-steps for v), so they describe the network's
+neurons exactly as trained, discretisation included.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from dmsnn.engine.kernels import run_steps
+from dmsnn.model.neuron import IzhikevichParams
+
+__all__ = [
+    "Equilibrium",
+    "v_nullcline",
+    "u_nullcline",
+    "equilibria",
+    "linearization",
+    "classify",
+    "hopf_current",
+    "simulate_neuron",
+    "firing_rate",
+    "fi_curve",
+    "rheobase",
+    "describe",
+    "phase_trajectory",
+    "four_pre_response",
+    "min_weight_to_fire",
+]
+
+DOUBLE_ROOT_RTOL = 1e-9
+"""Relative tolerance (on the discriminant, relative to (5 - b)^2) for a double equilibrium."""
+
+CLASSIFY_TOL = 1e-9
+"""Relative tolerance of :func:`classify` for det == 0 and trace == 0."""
+
+DEFAULT_DT_MS = 1.0
+DEFAULT_SUBSTEPS = 4
+FOUR_PRE_ONSET_MS = 10.0
+
+
+# ---------------------------------------------------------------- nullclines, equilibria
+
+
+def v_nullcline(v: np.ndarray | float, current: float) -> np.ndarray | float:
+    """u (mV) on the v-nullcline dv/dt = 0: ``0.04 v^2 + 5 v + 140 + I``.
+
+    Parameters
+    ----------
+    v : membrane potential(s), mV.
+    current : constant input I, model current units.
+    """
+    v = np.asarray(v, dtype=float) if not np.isscalar(v) else float(v)
+    return 0.04 * v * v + 5.0 * v + 140.0 + current
+
+
+def u_nullcline(params: IzhikevichParams, v: np.ndarray | float) -> np.ndarray | float:
+    """u (mV) on the u-nullcline du/dt = 0: ``b v`` (v in mV)."""
+    v = np.asarray(v, dtype=float) if not np.isscalar(v) else float(v)
+    return params.b * v
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """One equilibrium (v*, u*) and its linear stability.
+
+    Attributes
+    ----------
+    v, u : equilibrium state, mV.
+    eigenvalues : complex ndarray (2,), 1/ms, eigenvalues of :func:`linearization`, sorted by
+        real part then imaginary part.
+    trace, det : trace (1/ms) and determinant (1/ms^2) of the linearisation.
+    kind : :func:`classify` result ("saddle", "stable node", ..., "saddle-node").
+    """
+
+    v: float
+    u: float
+    eigenvalues: np.ndarray = field(compare=False)
+    trace: float
+    det: float
+    kind: str
+
+    @property
+    def stable(self) -> bool:
+        """True for stable nodes and foci (both eigenvalues with negative real part)."""
+        return self.kind.startswith("stable")
+
+
+def linearization(params: IzhikevichParams, v: float) -> np.ndarray:
+    """Jacobian L of (f, g) at membrane potential ``v`` (mV) (paper eq. linearization).
+
+    ``L = [[0.08 v + 5, -1], [a b, -a]]`` (1/ms); it does not depend on u or I.
+    """
+    return np.array([[0.08 * v + 5.0, -1.0], [params.a * params.b, -params.a]], dtype=float)
+
+
+def classify(L: np.ndarray, tol: float = CLASSIFY_TOL) -> str:
+    """Type of a planar equilibrium from its 2x2 linearisation ``L``.
+
+    Returns one of "saddle" (det < 0), "saddle-node" (det == 0 within ``tol`` relative to
+    max(1, max|L_ij|)^2), "center" (trace == 0 within ``tol`` relative to max(1, max|L_ij|),
+    det > 0), "stable node" / "unstable node" (real eigenvalues, trace^2 >= 4 det),
+    "stable focus" / "unstable focus" (complex eigenvalues) by the sign of the trace.
+    """
+    L = np.asarray(L, dtype=float)
+    if L.shape != (2, 2):
+        raise ValueError(f"L must be 2x2, got shape {L.shape}")
+    scale = max(1.0, float(np.max(np.abs(L))))
+    tr = float(L[0, 0] + L[1, 1])
+    det = float(L[0, 0] * L[1, 1] - L[0, 1] * L[1, 0])
+    if abs(det) <= tol * scale * scale:
+        return "saddle-node"
+    if det < 0:
+        return "saddle"
+    if abs(tr) <= tol * scale:
+        return "center"
+    stability = "stable" if tr < 0 else "unstable"
+    shape = "node" if tr * tr - 4.0 * det >= 0 else "focus"
+    return f"{stability} {shape}"
+
+
+def _equilibrium(params: IzhikevichParams, v: float, kind: str | None = None) -> Equilibrium:
+    L = linearization(params, v)
+    ev = np.linalg.eigvals(L).astype(complex)
+    ev = ev[np.lexsort((ev.imag, ev.real))]
+    tr = float(np.trace(L))
+    det = float(np.linalg.det(L)) if kind is None else 0.0
+    return Equilibrium(float(v), float(params.b * v), ev, tr, det, kind or classify(L))
+
+
+def equilibria(params: IzhikevichParams, current: float) -> list[Equilibrium]:
+    """Equilibria of the model under constant input ``current``, ordered by increasing v.
+
+    Solves 0.04 v^2 + (5 - b) v + 140 + I = 0 on the u-nullcline u = b v: two equilibria for
+    I < I* (the lower one the rest state, the upper one a saddle), one double root
+    ("saddle-node", det = 0) when I equals I* within a relative tolerance of
+    :data:`DOUBLE_ROOT_RTOL` on the discriminant, and none for I > I* (tonic spiking).
+    """
+    p = 5.0 - params.b
+    disc = p * p - 0.16 * (140.0 + current)
+    if abs(disc) <= DOUBLE_ROOT_RTOL * p * p:
+        return [_equilibrium(params, -p / 0.08, kind="saddle-node")]
+    if disc < 0:
+        return []
+    sq = math.sqrt(disc)
+    # numerically stable quadratic roots (avoid cancellation in -p + sq)
+    q = -0.5 * (p + math.copysign(sq, p))
+    roots = sorted({q / 0.04, (140.0 + current) / q} if q != 0 else {0.0})
+    return [_equilibrium(params, v) for v in roots]
+
+
+def hopf_current(params: IzhikevichParams) -> float | None:
+    """Current I_H of the Andronov-Hopf bifurcation of the rest state, or None.
+
+    The trace of the linearisation vanishes at v_H = (a - 5) / 0.08, where det = a (b - a).
+    That is a Hopf point (eigenvalues ±i sqrt(det)) only if det > 0, i.e. b > a; then
+    v_H < v_sn = -(5 - b) / 0.08 lies on the lower (rest) branch, reached at
+
+        I_H = -(0.04 v_H^2 + (5 - b) v_H + 140)  <  I*.
+
+    So for b > a the rest state already loses stability at I_H, before the saddle-node
+    I* where it disappears: the paper's I* is then only an upper bound of the rheobase
+    (the Hopf is typically subcritical, so a spiking cycle may even coexist slightly below
+    I_H). For b <= a (e.g. the integrator a = 0.02, b = -0.1) the trace-zero point is a
+    neutral saddle on the upper branch, there is no Hopf point, and spiking starts at the
+    saddle-node I*: returns None.
+    """
+    if not params.b > params.a:
+        return None
+    v_h = (params.a - 5.0) / 0.08
+    return float(-(0.04 * v_h * v_h + (5.0 - params.b) * v_h + 140.0))
+
+
+# ---------------------------------------------------------------- simulation through the engine
+
+
+def _kernel_args(params: IzhikevichParams, n: int) -> tuple[np.ndarray, ...]:
+    """Engine arrays for ``n`` isolated neurons: params (4, n), w_net (n, 0), lateral, bundles."""
+    par = np.ascontiguousarray(np.repeat(np.array([[params.a], [params.b], [params.c], [params.d]], float), n, axis=1))
+    empty = np.empty(0, np.int64)
+    return par, np.zeros((n, 0)), np.zeros((0, 0)), empty, empty.copy()
+
+
+def _initial_state(params: IzhikevichParams, n: int, v0: float | None, u0: float | None) -> tuple[np.ndarray, np.ndarray]:
+    rv, ru = params.resting_state
+    v = np.full(n, rv if v0 is None else float(v0))
+    u = np.full(n, (ru if v0 is None else params.b * float(v0)) if u0 is None else float(u0))
+    return v, u
+
+
+def _run_constant(
+    params: IzhikevichParams,
+    currents: np.ndarray,
+    n_steps: int,
+    dt_ms: float,
+    substeps: int,
+    v0: float | None = None,
+    u0: float | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """One kernel call: independent neurons under constant currents; (spike steps, neuron idx)."""
+    cur = np.ascontiguousarray(np.atleast_1d(np.asarray(currents, dtype=float)).ravel())
+    n = cur.size
+    v, u = _initial_state(params, n, v0, u0)
+    par, w_net, lateral, lo, hi = _kernel_args(params, n)
+    spk_t = np.empty(n_steps * n, np.int64)
+    spk_i = np.empty(n_steps * n, np.int64)
+    ns = run_steps(v, u, np.zeros(n), par, cur, int(n_steps), float(dt_ms), int(substeps), n,
+                   w_net, lateral, lo, hi, spk_t, spk_i)
+    return spk_t[:ns].copy(), spk_i[:ns].copy()
+
+
+def _run_traced(
+    params: IzhikevichParams,
+    ext: np.ndarray,
+    dt_ms: float,
+    substeps: int,
+    v0: float | None,
+    u0: float | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Step one neuron through ``ext`` (current per step), one kernel call per step.
+
+    Returns spike times (ms, step index * dt), and v, u traces of length len(ext) + 1 (state
+    at t = k dt, k = 0..n_steps; v after a spike is the reset value c).
+    """
+    n_steps = int(ext.shape[0])
+    v, u = _initial_state(params, 1, v0, u0)
+    syn = np.zeros(1)
+    par, w_net, lateral, lo, hi = _kernel_args(params, 1)
+    spk_t = np.empty(1, np.int64)
+    spk_i = np.empty(1, np.int64)
+    cur = np.empty(1)
+    vs = np.empty(n_steps + 1)
+    us = np.empty(n_steps + 1)
+    vs[0], us[0] = v[0], u[0]
+    spikes: list[int] = []
+    for t in range(n_steps):
+        cur[0] = ext[t]
+        if run_steps(v, u, syn, par, cur, 1, float(dt_ms), int(substeps), 1, w_net, lateral, lo, hi, spk_t, spk_i):
+            spikes.append(t)
+        vs[t + 1] = v[0]
+        us[t + 1] = u[0]
+    return np.asarray(spikes, dtype=float) * dt_ms, vs, us
+
+
+def _n_steps(duration_ms: float, dt_ms: float) -> int:
+    if duration_ms <= 0 or dt_ms <= 0:
+        raise ValueError("duration_ms and dt_ms must be positive")
+    return int(round(duration_ms / dt_ms))
+
+
+def simulate_neuron(
+    params: IzhikevichParams,
+    current: float,
+    duration_ms: float = 1000.0,
+    dt_ms: float = DEFAULT_DT_MS,
+    substeps: int = DEFAULT_SUBSTEPS,
+    v0: float | None = None,
+    u0: float | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Simulate one isolated neuron under a constant current with the engine kernel.
+
+    Parameters
+    ----------
+    params : neuron parameters.
+    current : constant input I (model current units), applied from t = 0.
+    duration_ms : simulated time, ms (``round(duration_ms / dt_ms)`` steps).
+    dt_ms, substeps : engine step (ms) and number of Euler sub-steps of v per step.
+    v0, u0 : initial state (mV); default the rest state at I = 0
+        (:attr:`IzhikevichParams.resting_state`); u0 defaults to b v0 when only v0 is given.
+
+    Returns
+    -------
+    spike_times_ms : ndarray, spike times (ms) = step index * dt (the engine's raster time).
+    v, u : ndarrays of length n_steps + 1, state (mV) at t = k dt, k = 0..n_steps.
+    """
+    n = _n_steps(duration_ms, dt_ms)
+    return _run_traced(params, np.full(n, float(current)), dt_ms, substeps, v0, u0)
+
+
+def fi_curve(
+    params: IzhikevichParams,
+    currents: Sequence[float] | np.ndarray,
+    duration_ms: float = 2000.0,
+    transient_ms: float = 500.0,
+    dt_ms: float = DEFAULT_DT_MS,
+    substeps: int = DEFAULT_SUBSTEPS,
+    v0: float | None = None,
+    u0: float | None = None,
+) -> np.ndarray:
+    """Steady firing rate (Hz) for each constant current (all simulated in one kernel call).
+
+    Each neuron starts from (v0, u0) (default the I = 0 rest state); spikes at t >= transient_ms
+    are counted over (duration_ms - transient_ms) ms.
+    """
+    if not 0 <= transient_ms < duration_ms:
+        raise ValueError("need 0 <= transient_ms < duration_ms")
+    cur = np.atleast_1d(np.asarray(currents, dtype=float)).ravel()
+    if cur.size == 0:
+        return np.zeros(0)
+    n_steps = _n_steps(duration_ms, dt_ms)
+    spk_t, spk_i = _run_constant(params, cur, n_steps, dt_ms, substeps, v0, u0)
+    late = spk_t * dt_ms >= transient_ms
+    counts = np.bincount(spk_i[late], minlength=cur.size)
+    return counts / ((n_steps * dt_ms - transient_ms) / 1000.0)
+
+
+def firing_rate(
+    params: IzhikevichParams,
+    current: float,
+    duration_ms: float = 2000.0,
+    transient_ms: float = 500.0,
+    dt_ms: float = DEFAULT_DT_MS,
+    substeps: int = DEFAULT_SUBSTEPS,
+    v0: float | None = None,
+    u0: float | None = None,
+) -> float:
+    """Steady firing rate (Hz) under a constant current: spikes after ``transient_ms`` per second."""
+    return float(fi_curve(params, [current], duration_ms, transient_ms, dt_ms, substeps, v0, u0)[0])
+
+
+def rheobase(
+    params: IzhikevichParams,
+    lo: float | None = None,
+    hi: float | None = None,
+    duration_ms: float = 2000.0,
+    tol: float = 1e-3,
+    transient_ms: float = 500.0,
+    min_spikes: int = 2,
+    dt_ms: float = DEFAULT_DT_MS,
+    substeps: int = DEFAULT_SUBSTEPS,
+    v0: float | None = None,
+    u0: float | None = None,
+) -> float:
+    """Lowest constant current (model units) that gives sustained spiking, by bisection.
+
+    "Sustained" means at least ``min_spikes`` spikes at t >= ``transient_ms`` in a run of
+    ``duration_ms`` started from (v0, u0) (default: the I = 0 rest state), i.e. not just an
+    onset transient. The default bracket is [I* - 20, I* + 20]; an end on the wrong side is
+    moved outwards (doubling the step) until the bracket is valid. Bisection stops when the
+    bracket is narrower than ``tol`` (absolute, model current units) and returns its upper
+    end (the lowest current found to spike).
+    """
+    n_steps = _n_steps(duration_ms, dt_ms)
+    if not 0 <= transient_ms < n_steps * dt_ms:
+        raise ValueError("need 0 <= transient_ms < duration_ms")
+
+    def spikes(current: float) -> bool:
+        t, _ = _run_constant(params, np.array([current]), n_steps, dt_ms, substeps, v0, u0)
+        return int(np.count_nonzero(t * dt_ms >= transient_ms)) >= min_spikes
+
+    i_star = params.bifurcation_current
+    lo = i_star - 20.0 if lo is None else float(lo)
+    hi = i_star + 20.0 if hi is None else float(hi)
+    if not lo < hi:
+        raise ValueError(f"rheobase bracket needs lo < hi, got [{lo}, {hi}]")
+    step = hi - lo
+    for _ in range(40):
+        if not spikes(lo):
+            break
+        lo -= step
+        step *= 2.0
+    step = hi - lo
+    for _ in range(40):
+        if spikes(hi):
+            break
+        hi += step
+        step *= 2.0
+    assert not spikes(lo) and spikes(hi), f"no valid rheobase bracket found for {params} (last [{lo}, {hi}])"
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if spikes(mid):
+            hi = mid
+        else:
+            lo = mid
+    return float(hi)
+
+
+# ---------------------------------------------------------------- summaries, phase plane
+
+
+def describe(
+    params: IzhikevichParams,
+    current: float,
+    dt_ms: float = DEFAULT_DT_MS,
+    substeps: int = DEFAULT_SUBSTEPS,
+    agree_rtol: float = 0.01,
+) -> dict[str, Any]:
+    """JSON-friendly summary of one parameter set at one current (Algorithm 1, lines 3-7).
+
+    Keys: ``params`` ({a, b, c, d}), ``current``, ``I_star`` (saddle-node current),
+    ``hopf_current`` (float or None), ``equilibria`` (list of {"v", "u"} in mV),
+    ``eigenvalues`` (per equilibrium a list of [re, im] pairs, 1/ms), ``classification``
+    (list of str), ``rheobase_simulated`` (:func:`rheobase`, model units), ``firing_rate_hz``
+    (:func:`firing_rate` at ``current``) and ``note``: whether the simulated rheobase agrees
+    with I* within ``agree_rtol`` (relative to max(|I*|, 1)) and why not.
+    """
+    i_star = float(params.bifurcation_current)
+    i_h = hopf_current(params)
+    eqs = equilibria(params, current)
+    rheo = rheobase(params, dt_ms=dt_ms, substeps=substeps)
+    rate = firing_rate(params, current, dt_ms=dt_ms, substeps=substeps)
+    rel = (rheo - i_star) / max(abs(i_star), 1.0)
+    scheme = f"Euler discretisation (dt = {dt_ms:g} ms, {substeps} v sub-steps)"
+    if abs(rel) <= agree_rtol:
+        note = (f"Simulated rheobase {rheo:.4g} agrees with I* = {i_star:.4g} ({100 * rel:+.2f} %): "
+                + ("there is no Hopf point (b <= a), so spiking starts at the saddle-node; the residual "
+                   f"comes from {scheme} and the finite observation window."
+                   if i_h is None else
+                   f"the Andronov-Hopf current I_H = {i_h:.4g} lies just below I*, and {scheme} "
+                   "shifts the onset slightly."))
+    elif i_h is not None:
+        note = (f"Simulated rheobase {rheo:.4g} differs from I* = {i_star:.4g} ({100 * rel:+.2f} %) because "
+                f"b > a: the rest state loses stability at the Andronov-Hopf current I_H = {i_h:.4g} before "
+                "the saddle-node I* (a subcritical Hopf can let spiking start even slightly below I_H), so I* "
+                f"is only an upper bound of the rheobase; {scheme} shifts it slightly.")
+    else:
+        note = (f"Simulated rheobase {rheo:.4g} differs from I* = {i_star:.4g} ({100 * rel:+.2f} %) although "
+                f"b <= a (no Hopf point): the onset is shifted by {scheme}, the initial state "
+                "and the finite observation window (slow spiking near the saddle-node).")
+    return {
+        "params": {"a": params.a, "b": params.b, "c": params.c, "d": params.d},
+        "current": float(current),
+        "I_star": i_star,
+        "hopf_current": i_h,
+        "equilibria": [{"v": e.v, "u": e.u} for e in eqs],
+        "eigenvalues": [[[float(z.real), float(z.imag)] for z in e.eigenvalues] for e in eqs],
+        "classification": [e.kind for e in eqs],
+        "rheobase_simulated": rheo,
+        "firing_rate_hz": rate,
+        "note": note,
+    }
+
+
+def phase_trajectory(
+    params: IzhikevichParams,
+    current: float,
+    v0: float | None = None,
+    u0: float | None = None,
+    duration_ms: float = 200.0,
+    dt_ms: float = DEFAULT_DT_MS,
+    substeps: int = DEFAULT_SUBSTEPS,
+) -> dict[str, np.ndarray]:
+    """Trajectory (v(t), u(t)) for a phase portrait, from (v0, u0) (default the I = 0 rest state).
+
+    Returns ``t_ms`` (ms), ``v``, ``u`` (mV; state at t = k dt, k = 0..n_steps), and
+    ``spike_times_ms``, ``reset`` (bool per sample: True where a spike reset the state in the
+    step leading to that sample, so a plot can break the line at resets).
+    """
+    spikes, v, u = simulate_neuron(params, current, duration_ms, dt_ms, substeps, v0, u0)
+    t = np.arange(v.size) * dt_ms
+    reset = np.zeros(v.size, dtype=bool)
+    reset[np.round(spikes / dt_ms).astype(np.int64) + 1] = True
+    return {"t_ms": t, "v": v, "u": u, "spike_times_ms": spikes, "reset": reset}
+
+
+# ---------------------------------------------------------------- coincidence detection (Fig. four_pre)
+
+
+def four_pre_response(
+    params: IzhikevichParams,
+    weight: float,
+    n_pre: int = 4,
+    spacing_ms: float = 1.0,
+    bias: float = 0.0,
+    duration_ms: float = 100.0,
+    onset_ms: float = FOUR_PRE_ONSET_MS,
+    dt_ms: float = DEFAULT_DT_MS,
+    substeps: int = DEFAULT_SUBSTEPS,
+) -> dict[str, Any]:
+    """Response of one neuron to ``n_pre`` presynaptic spikes ``spacing_ms`` apart (Fig. four_pre).
+
+    As in the engine's synapse, each presynaptic spike adds ``weight`` (model current units)
+    to the input current for one step; the pulse of input k flows during the step starting at
+    ``onset_ms + k spacing_ms`` (rounded to the step grid; pulses in the same step add). The
+    neuron carries a constant ``bias`` current and starts at its rest state for that bias
+    (lowest equilibrium; the I = 0 rest state if there is none).
+
+    Returns ``t_ms``, ``v``, ``u`` (length n_steps + 1), ``spike_times_ms``,
+    ``input_times_ms`` (arrival times of the pulses) and ``fired`` (bool).
+    """
+    if n_pre < 0:
+        raise ValueError("n_pre must be >= 0")
+    n = _n_steps(duration_ms, dt_ms)
+    ext = np.full(n, float(bias))
+    inputs = onset_ms + spacing_ms * np.arange(n_pre)
+    idx = np.round(inputs / dt_ms).astype(np.int64)
+    if n_pre and (idx.min() < 0 or idx.max() >= n):
+        raise ValueError("input spikes fall outside the simulated window")
+    np.add.at(ext, idx, float(weight))
+    eqs = equilibria(params, bias)
+    v0, u0 = (eqs[0].v, eqs[0].u) if eqs else params.resting_state
+    spikes, v, u = _run_traced(params, ext, dt_ms, substeps, v0, u0)
+    return {
+        "t_ms": np.arange(n + 1) * dt_ms,
+        "v": v,
+        "u": u,
+        "spike_times_ms": spikes,
+        "input_times_ms": idx * dt_ms,
+        "fired": bool(spikes.size > 0),
+    }
+
+
+def min_weight_to_fire(
+    params: IzhikevichParams,
+    n_pre: int = 4,
+    spacing_ms: float = 1.0,
+    bias: float = 0.0,
+    duration_ms: float = 100.0,
+    tol: float = 1e-3,
+    hi: float = 10.0,
+    dt_ms: float = DEFAULT_DT_MS,
+    substeps: int = DEFAULT_SUBSTEPS,
+) -> float:
+    """Smallest pulse weight (model current units) for which ``n_pre`` inputs make the neuron fire.
+
+    Bisection on [0, hi] (``hi`` doubled until it fires) to an absolute ``tol``; returns the
+    upper end of the final bracket (a weight that fires). See :func:`four_pre_response`.
+    """
+    if n_pre < 1:
+        raise ValueError("n_pre must be >= 1")
+
+    def fires(w: float) -> bool:
+        return four_pre_response(params, w, n_pre, spacing_ms, bias, duration_ms, dt_ms=dt_ms,
+                                 substeps=substeps)["fired"]
+
+    lo = 0.0
+    if fires(lo):
+        raise ValueError(f"neuron fires without input at bias {bias}")
+    for _ in range(30):
+        if fires(hi):
+            break
+        lo, hi = hi, 2.0 * hi
+    else:
+        raise ValueError("no weight up to 2^30 * hi makes the neuron fire")
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if fires(mid):
+            hi = mid
+        else:
+            lo = mid
+    return float(hi)
