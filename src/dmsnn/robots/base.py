@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -84,3 +85,25 @@ def regularized_pinv(jac: np.ndarray, eps: float = 1e-5) -> np.ndarray:
     gram = jac @ jac.T + eps * np.eye(jac.shape[0])
     # gram is symmetric, so solve(gram, J).T == J^T gram^-1.
     return np.linalg.solve(gram, jac).T
+
+
+MAX_ABS_RANGE_DEG = 360.0
+
+
+def check_joint_ranges(joint_ranges_deg: Sequence[Sequence[float]], n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Validate ``n`` [lo, hi] pairs in degrees (finite, lo < hi, within ±360); return read-only (deg, rad) arrays."""
+    try:
+        ranges = np.array(joint_ranges_deg, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"joint_ranges_deg must be {n} [lo, hi] pairs; got {joint_ranges_deg!r}") from exc
+    if ranges.shape != (n, 2):
+        raise ValueError(f"joint_ranges_deg must be {n} [lo, hi] pairs (one per joint, i.e. one per link for a planar arm); got shape {ranges.shape}")
+    lim = MAX_ABS_RANGE_DEG
+    if not np.all(np.isfinite(ranges) & (np.abs(ranges) <= lim)):
+        raise ValueError(f"joint_ranges_deg must be finite and within [-{lim:g}, {lim:g}] deg; got {joint_ranges_deg!r}")
+    if not np.all(ranges[:, 0] < ranges[:, 1]):
+        raise ValueError(f"joint_ranges_deg pairs must satisfy lo < hi; got {joint_ranges_deg!r}")
+    rad = np.deg2rad(ranges)
+    ranges.setflags(write=False)
+    rad.setflags(write=False)
+    return ranges, rad

@@ -6,10 +6,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .base import check_joint_ranges
+
 __all__ = ["PlanarArm"]
-
-_MAX_ABS_RANGE_DEG = 360.0
-
 
 class PlanarArm:
     """Planar arm whose link ``k`` points at absolute angle ``q[0] + ... + q[k]``.
@@ -47,35 +46,9 @@ class PlanarArm:
             raise ValueError(
                 f"link_lengths_m must all be finite and > 0 m; got {link_lengths_m!r}"
             )
-        n = lengths.size
-        try:
-            ranges = np.array(joint_ranges_deg, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(
-                f"joint_ranges_deg must be {n} [lo, hi] pairs; got {joint_ranges_deg!r}"
-            ) from exc
-        if ranges.shape != (n, 2):
-            raise ValueError(
-                f"joint_ranges_deg must be {n} [lo, hi] pairs (one per link); "
-                f"got shape {ranges.shape}"
-            )
-        lim = _MAX_ABS_RANGE_DEG
-        if not np.all(np.isfinite(ranges) & (np.abs(ranges) <= lim)):
-            raise ValueError(
-                f"joint_ranges_deg must be finite and within [-{lim:g}, {lim:g}] deg; "
-                f"got {joint_ranges_deg!r}"
-            )
-        if not np.all(ranges[:, 0] < ranges[:, 1]):
-            raise ValueError(
-                f"joint_ranges_deg pairs must satisfy lo < hi; got {joint_ranges_deg!r}"
-            )
         lengths.setflags(write=False)
-        ranges.setflags(write=False)
-        ranges_rad = np.deg2rad(ranges)
-        ranges_rad.setflags(write=False)
+        self._ranges_deg, self._ranges_rad = check_joint_ranges(joint_ranges_deg, lengths.size)
         self._lengths = lengths
-        self._ranges_deg = ranges
-        self._ranges_rad = ranges_rad
 
     @property
     def n_joints(self) -> int:
