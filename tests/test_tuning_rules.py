@@ -17,7 +17,7 @@ def setup():
     cfg = load_config("planar2dof")
     robot = make_robot(cfg["robot"])
     samples = make_samples(cfg, robot, 3000, np.random.default_rng(0))
-    spec = build_spec(cfg, bundle_ranges(cfg, robot, samples), robot.n_joints, robot.task_dim)
+    spec = build_spec(cfg, bundle_ranges(cfg, robot.joint_ranges_rad, samples), robot.n_joints, robot.task_dim)
     return cfg, spec, sample_values(samples)
 
 

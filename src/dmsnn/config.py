@@ -180,6 +180,35 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "settle_ms": _num(0.0, 10000.0),
         "readout_ms": _num(1.0, 10000.0),
     },
+    "camera": {
+        "pos_m": _floats(-100.0, 100.0),
+        "look_at_m": _floats(-100.0, 100.0),
+        "width": _num(16, 4096, integer=True),
+        "height": _num(16, 4096, integer=True),
+        "focal_px": _num(1.0, 100000.0),
+        "depth_noise_m": _num(0.0, 1.0),
+    },
+    "vision": {
+        "hsv_lo": _floats(0, 255),
+        "hsv_hi": _floats(0, 255),
+        "blur_ksize": _num(1, 99, integer=True),
+        "morph_ksize": _num(1, 99, integer=True),
+        "min_area_px": _num(0.0, 1e7),
+        "marker_radius_m": _num(0.0, 1.0),
+        "depth_window_px": _num(0, 50, integer=True),
+        "filter_lambda": _num(0.0, 1.0, lo_open=True),
+    },
+    "visual_servo": {
+        "task": _choice("planar", "spatial"),
+        "targets": _num(1, 100000, integer=True),
+        "seed": _num(0, 2**32 - 1, integer=True),
+        "max_time_s": _num(0.1, 3600.0),
+        "success_px": _num(0.0, 1000.0, lo_open=True),
+        "success_depth_mm": _num(0.0, 1000.0, lo_open=True),
+        "max_speed_m_s": _num(0.0, 10.0, lo_open=True),
+        "gain_per_s": _num(0.0, 1000.0, lo_open=True),
+        "gif_stride": _num(1, 1000, integer=True),
+    },
     "reproduce": {
         "output_b": _floats(-1.0, 1.0),
         "seeds": _seeds,
@@ -288,7 +317,10 @@ def load_config(source: str | Path | Mapping[str, Any] | None = None, overrides:
     """Defaults ← file or preset name (or dict) ← overrides, validated."""
     cfg = _defaults()
     if source is not None:
-        _merge(cfg, source if isinstance(source, Mapping) else _read(source))
+        over = source if isinstance(source, Mapping) else _read(source)
+        if "robot" in over:  # a robot is described whole: its keys depend on its kind
+            cfg["robot"] = {}
+        _merge(cfg, over)
     apply_overrides(cfg, overrides)
     return validate(cfg)
 

@@ -80,7 +80,7 @@ def training_raster(cfg: Mapping[str, Any], n_iterations: int) -> tuple[np.ndarr
     """Replay the first training iterations with spike recording (identical to training: the engine is deterministic)."""
     robot = make_robot(cfg["robot"])
     samples = make_samples(cfg, robot, cfg["training"]["iterations"], np.random.default_rng(cfg["training"]["seed"]))
-    spec = build_spec(cfg, bundle_ranges(cfg, robot, samples), robot.n_joints, robot.task_dim)
+    spec = build_spec(cfg, bundle_ranges(cfg, robot.joint_ranges_rad, samples), robot.n_joints, robot.task_dim)
     values = {k: v[:n_iterations] for k, v in sample_values(samples).items()}
     ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
     sim = Simulator(spec, record=True)

@@ -6,10 +6,13 @@ from collections.abc import Callable, Mapping
 from types import MappingProxyType
 from typing import Any
 
+import numpy as np
+
 from dmsnn.robots.base import Kinematics, regularized_pinv
 from dmsnn.robots.planar import PlanarArm
+from dmsnn.robots.ur3 import UR3, JointSubset
 
-__all__ = ["Kinematics", "PlanarArm", "make_robot", "regularized_pinv"]
+__all__ = ["JointSubset", "Kinematics", "PlanarArm", "UR3", "make_robot", "regularized_pinv"]
 
 
 def _build_planar(params: Mapping[str, Any]) -> Kinematics:
@@ -27,9 +30,26 @@ def _build_planar(params: Mapping[str, Any]) -> Kinematics:
     return PlanarArm(params["link_lengths_m"], params["joint_ranges_deg"])
 
 
+def _build_ur3(params: Mapping[str, Any]) -> Kinematics:
+    """A UR3 seen through ``active_joints`` (1-based; the others stay at ``home_deg``), tool point = marker centre."""
+    required = ("active_joints", "home_deg", "joint_ranges_deg", "tool_offset_m")
+    missing = [key for key in required if key not in params]
+    if missing:
+        raise ValueError(f"robot.{missing[0]} is required for kind 'ur3'")
+    unknown = sorted(set(params) - set(required))
+    if unknown:
+        raise ValueError(f"robot.{unknown[0]} is not a ur3 robot setting; allowed: {list(required)}")
+    try:
+        active = [int(j) - 1 for j in params["active_joints"]]
+        home = [float(x) for x in params["home_deg"]]
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"robot.active_joints and robot.home_deg must be lists of numbers: {exc}") from exc
+    return JointSubset(UR3(tool_offset_m=params["tool_offset_m"]), active, np.deg2rad(home), params["joint_ranges_deg"])
+
+
 # Read-only registry: kind -> builder taking the section without "kind".
 _BUILDERS: Mapping[str, Callable[[Mapping[str, Any]], Kinematics]] = MappingProxyType(
-    {"planar": _build_planar}
+    {"planar": _build_planar, "ur3": _build_ur3}
 )
 
 

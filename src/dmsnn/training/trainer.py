@@ -26,16 +26,17 @@ def make_samples(cfg: Mapping[str, Any], robot: Kinematics, n: int, rng: np.rand
     return babbling_samples(robot, n, rng, tuple(bab["kappa_range_rad_s"]), bab["sample_rate_hz"])
 
 
-def bundle_ranges(cfg: Mapping[str, Any], robot: Kinematics, samples: Samples) -> dict[str, list[float]]:
+def bundle_ranges(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples: Samples) -> dict[str, list[float]]:
     """Value range of every bundle: joint ranges for theta, config or data min/max for the velocities."""
     net = cfg["network"]
+    n_joints, task_dim = samples.theta.shape[1], samples.xdot.shape[1]
     ranges: dict[str, list[float]] = {}
-    for k, r in enumerate(robot.joint_ranges_rad):
+    for k, r in enumerate(joint_ranges_rad):
         ranges[theta_name(k)] = [float(r[0]), float(r[1])]
-    xr = data_ranges(samples.xdot) if net["xdot_range"] == "data" else [net["xdot_range"]] * robot.task_dim
+    xr = data_ranges(samples.xdot) if net["xdot_range"] == "data" else [net["xdot_range"]] * task_dim
     for k, r in enumerate(xr):
         ranges[xdot_name(k)] = list(r)
-    tr = data_ranges(samples.thetadot) if net["thetadot_range"] == "data" else [net["thetadot_range"]] * robot.n_joints
+    tr = data_ranges(samples.thetadot) if net["thetadot_range"] == "data" else [net["thetadot_range"]] * n_joints
     for k, r in enumerate(tr):
         ranges[thetadot_name(k)] = list(r)
     return ranges
@@ -98,8 +99,9 @@ class TrainedModel:
 
     @property
     def spec(self) -> NetworkSpec:
-        r = self.robot
-        return build_spec(self.config, self.ranges, r.n_joints, r.task_dim)
+        n_joints = sum(1 for k in self.ranges if k.startswith("theta") and not k.startswith("thetadot"))
+        task_dim = sum(1 for k in self.ranges if k.startswith("xdot"))
+        return build_spec(self.config, self.ranges, n_joints, task_dim)
 
 
 @dataclass
@@ -176,18 +178,35 @@ def train(
     progress: bool = False,
     on_checkpoint: Callable[[int, TrainedModel], None] | None = None,
 ) -> TrainingRun:
-    """Train a DMSNN as the config says; snapshot weights every ``training.checkpoint_every`` iterations.
+    """Train a DMSNN as the config says, on samples drawn by ``training.data`` from the config's robot.
 
     The sample stream is drawn from ``numpy.random.default_rng(training.seed)``; the engine
     itself is deterministic, so a seed fixes the result bit for bit.
     """
+    robot = make_robot(cfg["robot"])
+    samples = make_samples(cfg, robot, cfg["training"]["iterations"], np.random.default_rng(cfg["training"]["seed"]))
+    return train_samples(cfg, robot.joint_ranges_rad, samples, progress, on_checkpoint)
+
+
+def train_samples(
+    cfg: Mapping[str, Any],
+    joint_ranges_rad: np.ndarray,
+    samples: Samples,
+    progress: bool = False,
+    on_checkpoint: Callable[[int, TrainedModel], None] | None = None,
+) -> TrainingRun:
+    """Train on given samples (e.g. recorded babbling), one per iteration, cycling if there are fewer
+    samples than ``training.iterations``; weights are snapshotted every ``training.checkpoint_every``."""
     t0 = time.perf_counter()
     tr = cfg["training"]
-    robot = make_robot(cfg["robot"])
     n_iter = tr["iterations"]
-    samples = make_samples(cfg, robot, n_iter, np.random.default_rng(tr["seed"]))
-    ranges = bundle_ranges(cfg, robot, samples)
-    spec = build_spec(cfg, ranges, robot.n_joints, robot.task_dim)
+    if len(samples) < n_iter:
+        idx = np.arange(n_iter) % len(samples)
+        samples = Samples(samples.theta[idx], samples.xdot[idx], samples.thetadot[idx])
+    samples = Samples(samples.theta[:n_iter], samples.xdot[:n_iter], samples.thetadot[:n_iter])
+    ranges = bundle_ranges(cfg, joint_ranges_rad, samples)
+    n_joints, task_dim = samples.theta.shape[1], samples.xdot.shape[1]
+    spec = build_spec(cfg, ranges, n_joints, task_dim)
     speed = float(np.median(np.linalg.norm(samples.xdot, axis=1)))
     linear = fit_linear_map(samples)
     every = tr["checkpoint_every"]

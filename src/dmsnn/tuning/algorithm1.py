@@ -60,7 +60,7 @@ def step_config(cfg: Mapping[str, Any], b: float, settings: TuneSettings) -> tup
     robot = make_robot(new["robot"])
     itr = new["training"]["iterations"]
     samples = make_samples(new, robot, itr, np.random.default_rng(new["training"]["seed"]))
-    spec = build_spec(new, bundle_ranges(new, robot, samples), robot.n_joints, robot.task_dim)
+    spec = build_spec(new, bundle_ranges(new, robot.joint_ranges_rad, samples), robot.n_joints, robot.task_dim)
     out = IzhikevichParams(**new["network"]["output_neuron"])
     analysis = describe(out, new["network"]["drive"]["output_bias"] * out.bifurcation_current)
     ce = excitatory_bound(spec, settings.target_rate_hz, settings.rho)

@@ -1,0 +1,1 @@
+"""Simulated robots and sensors (MuJoCo); the control loop never imports this package."""
