@@ -44,22 +44,32 @@ def cmd_servo(args: argparse.Namespace) -> int:
     from .modelio import load_model, write_json
 
     model = load_model(args.model)
-    servo = {"targets": args.targets, "repeats": args.repeats, "seed": args.seed}
-    summary = servo_report(model, args.controller, servo).summary()
-    _print_table([summary])
+    if model.config["robot"]["kind"] == "ur3":
+        from .experiments.ur3 import servo_model
+
+        summary = servo_model(model, args.targets, args.seed)
+        print(f"dmsnn visual servoing: success {summary['success_rate']:.0%} of {summary['n_targets']} targets, "
+              f"median time to reach {summary['median_time_to_reach_s']:.2f} s")
+    else:
+        servo = {"targets": args.targets, "repeats": args.repeats, "seed": args.seed}
+        summary = servo_report(model, args.controller, servo).summary()
+        _print_table([summary])
     if args.json:
         write_json(args.json, summary)
     return 0
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from .experiments import planar2dof, summation
+    from .experiments import planar2dof, summation, ur3
 
-    experiments = {"planar2dof": planar2dof.reproduce, "summation": summation.reproduce}
+    experiments = {"planar2dof": planar2dof.reproduce, "summation": summation.reproduce,
+                   "ur3-planar": ur3.reproduce, "ur3-spatial": ur3.reproduce}
     if args.experiment not in experiments:
         raise DmsnnError(f"unknown experiment {args.experiment!r}; available: {sorted(experiments)}")
     cfg = load_config(args.config or args.experiment, args.overrides)
-    kwargs = {"workers": args.workers} if args.experiment == "planar2dof" else {}
+    kwargs: dict = {"workers": args.workers} if args.experiment == "planar2dof" else {}
+    if args.experiment.startswith("ur3"):
+        kwargs["dataset"] = args.dataset
     experiments[args.experiment](cfg, args.out, quick=args.quick, **kwargs)
     print((Path(args.out) / "report.md").read_text())
     print(f"results written to {args.out}/results.json")
@@ -161,12 +171,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_servo)
 
     p = sub.add_parser("reproduce", help="reproduce a paper experiment (figures, results.json, report.md)")
-    p.add_argument("experiment", help="planar2dof or summation")
+    p.add_argument("experiment", help="planar2dof, summation, ur3-planar or ur3-spatial")
     p.add_argument("--config", help="config file or preset (default: the experiment's preset)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--quick", action="store_true", help="reduced run (minutes → seconds)")
-    p.add_argument("--workers", type=int, default=2, help="parallel training runs")
+    p.add_argument("--workers", type=int, default=2, help="parallel training runs (planar2dof)")
+    p.add_argument("--dataset", help="ur3-*: reuse a recorded babbling.npz instead of babbling again")
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("tune", help="Algorithm 1: tune the output neurons, C_E and S; or analyse one neuron")

@@ -7,6 +7,7 @@ analytic resolved-rate baseline and the linear reference map all implement it.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -42,21 +43,27 @@ class Controller(Protocol):
 
 
 class PinvController:
-    """Conventional resolved-rate control with the known model: theta_dot = J#(q) v_d."""
+    """Conventional resolved-rate control with the known model: theta_dot = J#(q) v_d.
+
+    ``jacobian`` maps q to the task Jacobian; by default the robot's own (task = its fk),
+    for visual servoing the camera model times the robot Jacobian.
+    """
 
     name = "pinv"
 
-    def __init__(self, robot: Kinematics, eps: float = 1e-5) -> None:
+    def __init__(self, robot: Kinematics, eps: float = 1e-5, jacobian: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
         self.robot = robot
         self.eps = eps
+        self.jacobian = jacobian if jacobian is not None else robot.jacobian
 
     def reset(self, q: np.ndarray) -> None:
         return None
 
     def command(self, q: np.ndarray, v_desired: np.ndarray) -> np.ndarray:
         q = check_reading("q", q, self.robot.n_joints)
-        v = check_reading("v_desired", v_desired, self.robot.task_dim)
-        return regularized_pinv(self.robot.jacobian(q), self.eps) @ v
+        jac = self.jacobian(q)
+        v = check_reading("v_desired", v_desired, jac.shape[0])
+        return regularized_pinv(jac, self.eps) @ v
 
 
 class LinearMapController:

@@ -444,3 +444,83 @@ def plot_stdp_windows(stdp: Mapping[str, Any], out: Path) -> Path:
     asym = [(f"S_a = {a:g}, S_b = {b:g}", StdpRule(kind="antisymmetric", s_a=a, s_b=b))
             for a, b in ((s, s), (s / 2, s), (s, s / 2))]
     return plot_stdp(sym, asym, stdp["window_ms"], out)
+
+
+# ---------------------------------------------------------------- UR3 (paper §IV)
+
+
+def plot_babbling(positions: np.ndarray, out: Path) -> Path:
+    """Fig. train_3dof/4dof: the marker's filtered camera-frame path during babbling (m)."""
+    p = np.asarray(positions, dtype=float)
+    fig = new_figure(6.0, 5.0)
+    if p.shape[1] == 3:
+        ax = fig.add_subplot(1, 1, 1, projection="3d")
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], linewidth=0.6)
+        ax.set_zlabel("x3 (depth, m)")
+    else:
+        ax = fig.add_subplot(1, 1, 1)
+        ax.plot(p[:, 0], p[:, 1], linewidth=0.6)
+        ax.invert_yaxis()
+        ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x1 (m, camera frame)")
+    ax.set_ylabel("x2 (m, camera frame)")
+    ax.set_title(f"motor babbling seen by the camera ({len(p)} samples)")
+    fig.tight_layout()
+    return save_figure(fig, out)
+
+
+def plot_velocity_comparison(times_s: np.ndarray, camera: np.ndarray, encoder: np.ndarray, out: Path, window_s: float = 12.0) -> Path:
+    """Fig. filter_3dof/4dof: camera velocity (filtered) against the velocity implied by the encoders (m/s)."""
+    t = np.asarray(times_s, float)
+    sel = t <= t[0] + window_s
+    dims = camera.shape[1]
+    fig = new_figure(7.0, 1.9 * dims + 0.6)
+    for k in range(dims):
+        ax: Axes = fig.add_subplot(dims, 1, k + 1)
+        ax.plot(t[sel], camera[sel, k], label="camera (filtered)", linewidth=1.0)
+        ax.plot(t[sel], encoder[sel, k], "--", label="encoders x J", linewidth=1.0)
+        ax.set_ylabel(f"dx{k + 1}/dt (m/s)")
+        ax.grid(True, alpha=0.3)
+        if k == 0:
+            ax.legend(loc="upper right", fontsize="small")
+    ax.set_xlabel("time (s)")
+    fig.tight_layout()
+    return save_figure(fig, out)
+
+
+def plot_error_traces(traces: Mapping[str, Sequence[tuple[np.ndarray, np.ndarray]]], success_px: float, out: Path) -> Path:
+    """Figs. 3dof/4dof_servoing: image error norm (px) against time for every servo run, one panel per controller."""
+    fig = new_figure(5.0 * len(traces), 3.8)
+    for k, (name, runs) in enumerate(traces.items(), start=1):
+        ax: Axes = fig.add_subplot(1, len(traces), k)
+        for t, e in runs:
+            ax.plot(t, e, linewidth=0.8)
+        ax.axhline(success_px, color="gray", linestyle=":", label=f"{success_px:g} px")
+        ax.set_yscale("log")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel(r"$\|e_x\|$ (px)")
+        ax.set_title(f"{name}: {len(runs)} runs")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right", fontsize="small")
+    fig.tight_layout()
+    return save_figure(fig, out)
+
+
+def write_gif(frames: Sequence[np.ndarray], out: Path, fps: int = 15, scale: float = 0.5) -> Path:
+    """An animated GIF of RGB frames (uint8, H x W x 3), downscaled by ``scale``, written atomically."""
+    from PIL import Image
+
+    images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
+    if scale != 1.0:
+        images = [im.resize((max(1, int(im.width * scale)), max(1, int(im.height * scale)))) for im in images]
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".gif")
+    os.close(fd)
+    try:
+        images[0].save(tmp, save_all=True, append_images=images[1:], duration=int(1000 / max(fps, 1)), loop=0)
+        os.replace(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return out

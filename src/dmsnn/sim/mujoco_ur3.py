@@ -83,6 +83,7 @@ class MujocoUR3:
     def wait(self, duration_s: float) -> None:
         n = max(1, int(round(duration_s / self.model.opt.timestep)))
         mujoco.mj_step(self.model, self.data, nstep=n)
+        mujoco.mj_kinematics(self.model, self.data)  # mj_step leaves body poses one step behind qpos
 
     def stop(self) -> None:
         self.data.ctrl[:] = 0.0

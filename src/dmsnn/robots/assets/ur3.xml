@@ -14,7 +14,7 @@
   <default>
     <joint damping="0.5" armature="0.05" range="-6.2832 6.2832" limited="true"/>
     <geom contype="0" conaffinity="0" rgba="0.7 0.72 0.75 1"/>
-    <velocity kv="60" ctrlrange="-3.14 3.14" ctrllimited="true"/>
+    <velocity kv="200" ctrlrange="-3.14 3.14" ctrllimited="true"/>
   </default>
   <worldbody>
     <light pos="0.5 -1.5 2.5" dir="-0.2 0.5 -1" diffuse="0.6 0.6 0.6"/>

@@ -1,0 +1,139 @@
+"""Visual servoing in sensor space through the :class:`RobotArm` and :class:`Camera` interfaces.
+
+Every control period: capture, track the marker, filter its camera-frame position (the
+paper's first-order filter), form the error to the target — given in the image (pixels)
+and, for spatial tasks, in depth — as a metric camera-frame vector (the target pixel is
+back-projected at the current depth for planar tasks, at the target depth for spatial
+ones), v_d = kappa_x e/||e|| with kappa_x = min(max_speed, gain ||e||), command the
+controller's joint velocities, wait one period. Success: the raw measurement within
+``success_px`` of the target in each image coordinate (and ``success_depth_m`` in depth).
+A marker lost for ``max_lost_frames`` periods stops the arm and ends the trial, flagged.
+This module imports no simulator: a real UR3 driver and a D415 plug in unchanged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..sensing import Camera, FirstOrderFilter, MarkerLost, MarkerTracker, Observation, RobotArm
+from .controllers import Controller
+
+
+@dataclass(frozen=True)
+class VisualServoSettings:
+    period_s: float = 0.02
+    max_time_s: float = 20.0
+    success_px: float = 3.0
+    success_depth_m: float = 0.005
+    max_speed_m_s: float = 0.05
+    gain_per_s: float = 2.0
+    spatial: bool = False
+    filter_lambda: float = 0.5
+    max_lost_frames: int = 5
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any]) -> "VisualServoSettings":
+        vs = cfg["visual_servo"]
+        return cls(cfg["control"]["period_ms"] / 1e3, vs["max_time_s"], vs["success_px"], vs["success_depth_mm"] / 1e3,
+                   vs["max_speed_m_s"], vs["gain_per_s"], vs["task"] == "spatial", cfg["vision"]["filter_lambda"])
+
+    @property
+    def dims(self) -> int:
+        """Task dimensions: image x1, x2 (planar) or x1, x2, x3 (spatial)."""
+        return 3 if self.spatial else 2
+
+
+@dataclass
+class VisualTrial:
+    """One visual servo run: per-period image error (px), depth error (m), and the outcome."""
+
+    times_s: np.ndarray
+    pixel_error: np.ndarray
+    depth_error_m: np.ndarray
+    success: bool
+    lost: bool
+    time_to_reach_s: float
+    frames: list[np.ndarray] = field(default_factory=list, repr=False)
+
+    @property
+    def final_error_px(self) -> float:
+        return float(np.abs(self.pixel_error[-1]).max()) if len(self.pixel_error) else float("nan")
+
+    @property
+    def final_error_depth_mm(self) -> float:
+        return 1e3 * float(abs(self.depth_error_m[-1])) if len(self.depth_error_m) else float("nan")
+
+
+def reached(obs: Observation, target: Observation, s: VisualServoSettings) -> bool:
+    ok = abs(obs.u - target.u) < s.success_px and abs(obs.v - target.v) < s.success_px
+    return ok and (not s.spatial or abs(obs.depth_m - target.depth_m) < s.success_depth_m)
+
+
+def visual_servo_trial(
+    arm: RobotArm, camera: Camera, tracker: MarkerTracker, controller: Controller, active: np.ndarray,
+    target: Observation, settings: VisualServoSettings, gif_stride: int = 0,
+) -> VisualTrial:
+    """Servo the marker to ``target``; ``active`` selects the controlled joints (0-based)."""
+    filt = FirstOrderFilter(settings.filter_lambda)
+    dims = settings.dims
+    q = arm.read_joints()
+    controller.reset(q[active])
+    times, pix, dep, frames = [], [], [], []
+    lost_run, success, lost = 0, False, False
+    n_periods = int(round(settings.max_time_s / settings.period_s))
+    for k in range(n_periods + 1):
+        frame = camera.capture()
+        try:
+            obs = tracker.detect(frame)
+            lost_run = 0
+        except MarkerLost:
+            lost_run += 1
+            arm.stop()
+            if lost_run >= settings.max_lost_frames:
+                lost = True
+                break
+            arm.wait(settings.period_s)
+            continue
+        if gif_stride and k % gif_stride == 0:
+            frames.append(frame.rgb)
+        times.append(k * settings.period_s)
+        pix.append((obs.u - target.u, obs.v - target.v))
+        dep.append(obs.depth_m - target.depth_m)
+        if reached(obs, target, settings):
+            success = True
+            break
+        if k == n_periods:
+            break
+        s_f = filt(obs.position_m)
+        z_goal = target.depth_m if settings.spatial else s_f[2]
+        goal = frame.intrinsics.back_project(target.u, target.v, z_goal)
+        e = (goal - s_f)[:dims]
+        dist = float(np.linalg.norm(e))
+        v_d = min(settings.max_speed_m_s, settings.gain_per_s * dist) * e / dist if dist > 0 else np.zeros(dims)
+        q = arm.read_joints()
+        qdot = np.zeros_like(q)
+        qdot[active] = controller.command(q[active], v_d)
+        arm.send_velocity(qdot)
+        arm.wait(settings.period_s)
+    arm.stop()
+    t_reach = times[-1] if success else float("nan")
+    return VisualTrial(np.array(times), np.array(pix).reshape(-1, 2), np.array(dep), success, lost, t_reach, frames)
+
+
+def summarize(trials: list[VisualTrial], spatial: bool) -> dict[str, Any]:
+    """The JSON contract of ``reproduce ur3-*``: success rate, median time to reach, final errors."""
+    ok = [t for t in trials if t.success]
+    out = {
+        "success_rate": len(ok) / len(trials) if trials else float("nan"),
+        "n_targets": len(trials),
+        "n_lost": sum(t.lost for t in trials),
+        "median_time_to_reach_s": float(np.median([t.time_to_reach_s for t in ok])) if ok else float("nan"),
+        "final_error_px": [t.final_error_px for t in trials],
+    }
+    if spatial:
+        out["final_error_depth_mm"] = [t.final_error_depth_mm for t in trials]
+    return out

@@ -1,0 +1,252 @@
+"""``dmsnn reproduce ur3-planar | ur3-spatial``: paper §IV, in MuJoCo with a rendered RGB-D camera.
+
+Babbling (joint-space moves toward random targets, kappa_theta random per target, sensor
+at 25 Hz) → marker tracking + first-order filter → camera-frame velocity (finite
+differences of the filtered position) and encoder joint velocity → dataset (saved) →
+STDP training → visual servoing to 20 random reachable targets given in the image
+(+ depth), with the DMSNN and with the analytic baseline (known camera model × robot
+Jacobian) in the same loop.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..config import validate
+from ..control.controllers import DmsnnController, LinearMapController, PinvController
+from ..control.visual_servo import VisualServoSettings, summarize, visual_servo_trial
+from ..errors import ModelFileError
+from ..modelio import atomic_write, save_model, write_json
+from ..robots import JointSubset, make_robot
+from ..sensing import MarkerLost, MarkerTracker, Observation
+from ..training.datasets import Samples
+from ..training.trainer import train_samples
+from . import figures
+
+DATASET_VERSION = 1
+
+
+def make_scene(cfg: Mapping[str, Any]):
+    """The MuJoCo UR3 + camera for a config (imported here: the rest of dmsnn runs without MuJoCo)."""
+    from ..sim.mujoco_ur3 import MujocoUR3
+
+    return MujocoUR3(cfg["camera"], cfg["robot"]["home_deg"], np.random.default_rng(cfg["training"]["seed"] + 7))
+
+
+def _full(robot: JointSubset, q_active: np.ndarray) -> np.ndarray:
+    return np.rad2deg(robot.full(q_active))
+
+
+def record_babbling(cfg: Mapping[str, Any], scene: Any, robot: JointSubset, n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """Motor babbling through the RobotArm/Camera interfaces; ``n`` samples at ``training.babbling.sample_rate_hz``."""
+    bab = cfg["training"]["babbling"]
+    dt = 1.0 / bab["sample_rate_hz"]
+    dims = 3 if cfg["visual_servo"]["task"] == "spatial" else 2
+    tracker = MarkerTracker.from_config(cfg["vision"])
+    lam = cfg["vision"]["filter_lambda"]
+    lo, hi = robot.joint_ranges_rad[:, 0], robot.joint_ranges_rad[:, 1]
+    q = robot.sample_joints(rng, 1)[0]
+    scene.reset(_full(robot, q))
+    target, kappa = robot.sample_joints(rng, 1)[0], rng.uniform(*bab["kappa_range_rad_s"])
+    rows: dict[str, list] = {k: [] for k in ("theta", "xdot", "thetadot", "raw", "filtered", "time", "enc_xdot")}
+    s_f = None
+    lost = 0
+    rot = scene.camera_rotation_cv
+    while len(rows["theta"]) < n:
+        q_now = scene.read_joints()[robot.active]
+        err = target - q_now
+        dist = float(np.linalg.norm(err))
+        if dist < 1e-2:
+            target, kappa = robot.sample_joints(rng, 1)[0], rng.uniform(*bab["kappa_range_rad_s"])
+            continue
+        omega = kappa * err / dist if kappa * dt < dist else err / dt
+        qd = np.zeros(6)
+        qd[robot.active] = omega
+        scene.send_velocity(qd)
+        scene.wait(dt)
+        q_next = np.clip(scene.read_joints()[robot.active], lo - 0.05, hi + 0.05)
+        try:
+            obs = tracker.detect(scene.capture())
+        except MarkerLost:
+            lost += 1
+            s_f = None
+            continue
+        prev = s_f
+        s_f = obs.position_m.copy() if s_f is None else s_f - lam * (s_f - obs.position_m)
+        if prev is not None:
+            enc = (q_next - q_now) / dt
+            rows["theta"].append(q_now)
+            rows["xdot"].append(((s_f - prev) / dt)[:dims])
+            rows["thetadot"].append(enc)
+            rows["raw"].append(obs.position_m[:dims])
+            rows["filtered"].append(s_f[:dims])
+            rows["time"].append(scene.time_s)
+            rows["enc_xdot"].append((rot.T @ robot.jacobian(q_now) @ enc)[:dims])
+    scene.stop()
+    out = {k: np.asarray(v) for k, v in rows.items()}
+    out["lost_frames"] = np.array(lost)
+    return out
+
+
+def save_dataset(path: Path, data: Mapping[str, np.ndarray], cfg: Mapping[str, Any]) -> Path:
+    meta = np.frombuffer(repr((DATASET_VERSION, cfg["robot"], cfg["camera"], cfg["vision"])).encode(), dtype=np.uint8)
+    return atomic_write(path, lambda fh: np.savez_compressed(fh, meta=meta, **data))
+
+
+def load_dataset(path: Path, cfg: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """A recorded babbling dataset; ModelFileError if it was recorded with another robot/camera/vision setup."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError) as exc:
+        raise ModelFileError(f"babbling dataset {path} is corrupt: {exc}") from exc
+    expected = repr((DATASET_VERSION, cfg["robot"], cfg["camera"], cfg["vision"]))
+    if bytes(data.pop("meta", b"")).decode(errors="replace") != expected:
+        raise ModelFileError(f"babbling dataset {path} was recorded with another robot, camera or vision setup")
+    return data
+
+
+def quick_config(cfg: Mapping[str, Any]) -> dict[str, Any]:
+    out = {**cfg, "training": {**cfg["training"], "iterations": 1500, "checkpoint_every": 750},
+           "visual_servo": {**cfg["visual_servo"], "targets": 3, "max_time_s": 12.0}}
+    return validate(out)
+
+
+def make_targets(cfg: Mapping[str, Any], scene: Any, robot: JointSubset) -> list[tuple[np.ndarray, Observation]]:
+    """Seeded (start joints, target observation): each target is what the camera sees with the arm at a random pose."""
+    rng = np.random.default_rng(cfg["visual_servo"]["seed"])
+    tracker = MarkerTracker.from_config(cfg["vision"])
+    pairs = []
+    while len(pairs) < cfg["visual_servo"]["targets"]:
+        start, goal = robot.sample_joints(rng, 2)
+        scene.reset(_full(robot, goal))
+        try:
+            pairs.append((start, tracker.detect(scene.capture())))
+        except MarkerLost:
+            continue
+    return pairs
+
+
+def controllers_for(cfg: Mapping[str, Any], scene: Any, robot: JointSubset, model: Any) -> dict[str, Any]:
+    """The DMSNN, the analytic baseline (known camera model x robot Jacobian) and the linear reference map."""
+    rot = scene.camera_rotation_cv
+    dims = VisualServoSettings.from_config(cfg).dims
+    return {
+        "dmsnn": DmsnnController(model),
+        "analytic": PinvController(robot, jacobian=lambda q: (rot.T @ robot.jacobian(q))[:dims]),
+        "linear": LinearMapController(model.linear_map),
+    }
+
+
+def servo_all(cfg: Mapping[str, Any], scene: Any, robot: JointSubset, controllers: Mapping[str, Any], progress: bool = True) -> dict[str, list]:
+    """Every controller to the same seeded targets from the same starts; the first DMSNN run keeps GIF frames."""
+    settings = VisualServoSettings.from_config(cfg)
+    tracker = MarkerTracker.from_config(cfg["vision"])
+    pairs = make_targets(cfg, scene, robot)
+    trials: dict[str, list] = {}
+    for name, ctrl in controllers.items():
+        trials[name] = []
+        for k, (start, target) in enumerate(pairs):
+            scene.reset(_full(robot, start))
+            stride = cfg["visual_servo"]["gif_stride"] if (name == "dmsnn" and k == 0) else 0
+            trial = visual_servo_trial(scene, scene, tracker, ctrl, robot.active, target, settings, gif_stride=stride)
+            trials[name].append(trial)
+            if progress:
+                print(f"  {name} target {k}: {'reached' if trial.success else 'LOST' if trial.lost else 'not reached'}"
+                      f" in {trial.times_s[-1] if len(trial.times_s) else 0:.2f} s, final error {trial.final_error_px:.1f} px")
+    return trials
+
+
+def servo_model(model: Any, targets: int, seed: int, progress: bool = False) -> dict[str, Any]:
+    """``dmsnn servo`` for a UR3 model: the visual-servo protocol in MuJoCo with the model's own config."""
+    cfg = validate({**model.config, "visual_servo": {**model.config["visual_servo"], "targets": targets, "seed": seed}})
+    robot = make_robot(cfg["robot"])
+    scene = make_scene(cfg)
+    try:
+        trials = servo_all(cfg, scene, robot, {"dmsnn": DmsnnController(model)}, progress)
+    finally:
+        scene.close()
+    return summarize(trials["dmsnn"], cfg["visual_servo"]["task"] == "spatial")
+
+
+def reproduce(cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, dataset: str | Path | None = None,
+              progress: bool = True) -> dict[str, Any]:
+    """The whole §IV experiment for one UR3 preset; writes results.json, report.md, figures, GIF, dataset, model."""
+    t0 = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = quick_config(cfg) if quick else validate(cfg)
+    robot = make_robot(cfg["robot"])
+    spatial = cfg["visual_servo"]["task"] == "spatial"
+    scene = make_scene(cfg)
+    n_iter = cfg["training"]["iterations"]
+    if dataset is not None:
+        data = load_dataset(Path(dataset), cfg)
+    else:
+        if progress:
+            print(f"babbling: {n_iter} samples at {cfg['training']['babbling']['sample_rate_hz']:g} Hz (rendered) ...")
+        data = record_babbling(cfg, scene, robot, n_iter, np.random.default_rng(cfg["training"]["seed"]))
+        save_dataset(out / "babbling.npz", data, cfg)
+    t_babble = time.perf_counter() - t0
+    samples = Samples(data["theta"], data["xdot"], data["thetadot"])
+    run = train_samples(cfg, robot.joint_ranges_rad, samples, progress=progress)
+    model = run.model
+    save_model(model, out / "model.npz")
+    trials = servo_all(cfg, scene, robot, controllers_for(cfg, scene, robot, model), progress)
+    scene.close()
+    tag = "4dof" if spatial else "3dof"
+    _figures(cfg, out, tag, data, run, trials, spatial)
+    results = {
+        "experiment": cfg["experiment"]["name"] if "experiment" in cfg else tag, "quick": quick, "config": cfg,
+        **{name: summarize(v, spatial) for name, v in trials.items()},
+        "babbling": {"samples": int(len(samples)), "lost_frames": int(data["lost_frames"]),
+                     "camera_vs_encoder_velocity_rms_m_s": float(np.sqrt(np.mean((data["xdot"] - data["enc_xdot"]) ** 2)))},
+        "timing": {"babbling_s": t_babble, "train_ms_per_iteration": run.ms_per_iteration, "wall_s": time.perf_counter() - t0},
+    }
+    write_json(out / "results.json", results)
+    (out / "report.md").write_text(report_markdown(results, spatial))
+    return results
+
+
+def _figures(cfg: Mapping[str, Any], out: Path, tag: str, data: Mapping[str, np.ndarray], run: Any,
+             trials: Mapping[str, list], spatial: bool) -> None:
+    figures.plot_babbling(data["filtered"], out / f"train_{tag}.png")
+    figures.plot_velocity_comparison(data["time"], data["xdot"], data["enc_xdot"], out / f"filter_{tag}.png")
+    spec = run.model.spec
+    ins = [(b.name, spec.slices[b.name].start, spec.slices[b.name].stop) for b in spec.inputs]
+    outs = [(b.name, spec.slices[b.name].start - spec.n_inputs, spec.slices[b.name].stop - spec.n_inputs) for b in spec.outputs]
+    snaps = dict(run.checkpoints)
+    n = cfg["training"]["iterations"]
+    early = min(snaps, key=lambda it: abs(it - (n // 2 if not spatial else 4 * n // 9)))
+    figures.plot_weights([(early, snaps[early].exc), (n, snaps[n].exc)], ins, outs, out / "weights_update.png",
+                         vmax=cfg["network"]["synapses"]["c_e"])
+    figures.plot_error_traces({k: [(t.times_s, np.linalg.norm(t.pixel_error, axis=1)) for t in v] for k, v in trials.items()},
+                              cfg["visual_servo"]["success_px"], out / f"{tag}_servoing.png")
+    frames = trials["dmsnn"][0].frames
+    if frames:
+        figures.write_gif(frames, out / f"{tag}_servo.gif", fps=int(round(1.0 / (cfg["control"]["period_ms"] / 1e3 * cfg["visual_servo"]["gif_stride"]))))
+
+
+def report_markdown(results: Mapping[str, Any], spatial: bool) -> str:
+    cfg = results["config"]
+    crit = f"within {cfg['visual_servo']['success_px']:g} px in each image coordinate" + (
+        f" and {cfg['visual_servo']['success_depth_mm']:g} mm in depth" if spatial else "")
+    lines = [f"# {results['experiment']} (paper §IV), MuJoCo + rendered RGB-D camera", "",
+             f"{cfg['visual_servo']['targets']} random reachable targets (seed {cfg['visual_servo']['seed']}), success = {crit} "
+             f"within {cfg['visual_servo']['max_time_s']:g} s; {cfg['network']['neurons_per_bundle']} neurons per bundle, "
+             f"{cfg['training']['iterations']} iterations.", "",
+             "| controller | success | median time to reach (s) | median final error (px) | lost |", "|---|---|---|---|---|"]
+    for name in ("dmsnn", "analytic", "linear"):
+        s = results[name]
+        lines.append(f"| {name} | {s['success_rate']:.0%} | {s['median_time_to_reach_s']:.2f} | "
+                     f"{np.median(s['final_error_px']):.2f} | {s['n_lost']} |")
+    b = results["babbling"]
+    lines += ["", f"Babbling: {b['samples']} samples, {b['lost_frames']} frames without the marker; rms difference "
+              f"camera vs encoder-derived velocity {1e3 * b['camera_vs_encoder_velocity_rms_m_s']:.1f} mm/s.",
+              f"Wall time {results['timing']['wall_s']:.0f} s (babbling {results['timing']['babbling_s']:.0f} s).", ""]
+    return "\n".join(lines)

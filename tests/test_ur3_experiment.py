@@ -1,0 +1,83 @@
+"""UR3 visual-servoing pipeline end to end on a tiny budget: babbling dataset, training, servo contract."""
+
+import json
+
+import numpy as np
+import pytest
+
+from dmsnn.config import load_config
+from dmsnn.control import LinearMapController, PinvController
+from dmsnn.control.visual_servo import VisualServoSettings, visual_servo_trial
+from dmsnn.errors import ModelFileError
+from dmsnn.experiments import ur3
+from dmsnn.robots import make_robot
+from dmsnn.sensing import MarkerTracker
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_config("ur3-planar", ["training.iterations=200", "visual_servo.targets=2", "visual_servo.max_time_s=6"])
+
+
+@pytest.fixture(scope="module")
+def scene(cfg):
+    s = ur3.make_scene(cfg)
+    yield s
+    s.close()
+
+
+def test_babbling_dataset_round_trip(cfg, scene, tmp_path):
+    robot = make_robot(cfg["robot"])
+    data = ur3.record_babbling(cfg, scene, robot, 150, np.random.default_rng(0))
+    assert data["theta"].shape == (150, 3) and data["xdot"].shape == (150, 2) and data["thetadot"].shape == (150, 3)
+    # past the filter's start-up, the camera's filtered velocity follows the encoders' (true camera model x Jacobian)
+    assert np.corrcoef(data["xdot"][10:].ravel(), data["enc_xdot"][10:].ravel())[0, 1] > 0.9
+    path = ur3.save_dataset(tmp_path / "b.npz", data, cfg)
+    back = ur3.load_dataset(path, cfg)
+    np.testing.assert_array_equal(back["xdot"], data["xdot"])
+    other = load_config("ur3-planar", ["camera.focal_px=500"])
+    with pytest.raises(ModelFileError, match="another robot, camera or vision setup"):
+        ur3.load_dataset(path, other)
+
+
+def test_analytic_baseline_reaches_a_target(cfg, scene):
+    robot = make_robot(cfg["robot"])
+    settings = VisualServoSettings.from_config(cfg)
+    rot = scene.camera_rotation_cv
+    ctrl = PinvController(robot, jacobian=lambda q: (rot.T @ robot.jacobian(q))[:2])
+    start, target = ur3.make_targets(cfg, scene, robot)[0]
+    scene.reset(np.rad2deg(robot.full(start)))
+    trial = visual_servo_trial(scene, scene, MarkerTracker.from_config(cfg["vision"]), ctrl, robot.active, target, settings)
+    assert trial.success and not trial.lost
+    assert trial.final_error_px < 3.0
+    assert np.all(np.diff(np.linalg.norm(trial.pixel_error, axis=1))[5:] < 1.0)  # converges without overshooting
+
+
+def test_lost_marker_stops_the_trial(cfg, scene):
+    class Blind:
+        intrinsics = scene.intrinsics
+
+        def capture(self):
+            f = scene.capture()
+            return type(f)(np.zeros_like(f.rgb), f.depth, f.intrinsics, f.time_s)
+
+    robot = make_robot(cfg["robot"])
+    start, target = ur3.make_targets(cfg, scene, robot)[0]
+    trial = visual_servo_trial(scene, Blind(), MarkerTracker.from_config(cfg["vision"]), LinearMapController(np.zeros((3, 2))),
+                               robot.active, target, VisualServoSettings.from_config(cfg))
+    assert trial.lost and not trial.success
+    assert np.all(scene.data.ctrl == 0)  # the arm was stopped
+
+
+@pytest.mark.slow
+def test_reproduce_quick_contract(cfg, tmp_path):
+    res = ur3.reproduce(cfg, tmp_path, progress=False)
+    data = json.loads((tmp_path / "results.json").read_text())
+    for name in ("dmsnn", "analytic", "linear"):
+        for key in ("success_rate", "n_targets", "median_time_to_reach_s", "final_error_px"):
+            assert key in data[name]
+    assert data["analytic"]["success_rate"] == 1.0
+    for f in ("train_3dof.png", "filter_3dof.png", "weights_update.png", "3dof_servoing.png", "3dof_servo.gif",
+              "babbling.npz", "model.npz", "report.md"):
+        assert (tmp_path / f).stat().st_size > 0, f
+    assert res["babbling"]["samples"] == 200
