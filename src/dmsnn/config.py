@@ -36,6 +36,12 @@ def _num(lo: float, hi: float, integer: bool = False, lo_open: bool = False) -> 
     return check
 
 
+def _bool(field: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ConfigError(f"{field} must be true or false, got {value!r}")
+    return value
+
+
 def _choice(*options: str) -> Validator:
     def check(field: str, value: Any) -> Any:
         if value not in options:
@@ -152,6 +158,7 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "data": _choice("paper", "babbling"),
         "speed_m_s": _num(0.0, 100.0, lo_open=True),
         "checkpoint_every": _num(1, 10_000_000, integer=True),
+        "mirror_velocities": _bool,
     },
     "training.babbling": {
         "kappa_range_rad_s": _pair(1e-6, 100.0),
@@ -313,14 +320,18 @@ def validate(cfg: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def with_defaults(cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """``cfg`` completed with the current defaults for keys it lacks (configs saved by older versions)."""
+    out = _defaults()
+    if "robot" in cfg:  # a robot is described whole: its keys depend on its kind
+        out["robot"] = {}
+    _merge(out, cfg)
+    return out
+
+
 def load_config(source: str | Path | Mapping[str, Any] | None = None, overrides: Iterable[str] = ()) -> dict[str, Any]:
     """Defaults ← file or preset name (or dict) ← overrides, validated."""
-    cfg = _defaults()
-    if source is not None:
-        over = source if isinstance(source, Mapping) else _read(source)
-        if "robot" in over:  # a robot is described whole: its keys depend on its kind
-            cfg["robot"] = {}
-        _merge(cfg, over)
+    cfg = with_defaults({} if source is None else source if isinstance(source, Mapping) else _read(source))
     apply_overrides(cfg, overrides)
     return validate(cfg)
 

@@ -17,7 +17,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from .config import validate
+from .config import validate, with_defaults
 from .engine import Weights
 from .errors import ConfigError, ModelFileError
 from .training.trainer import TrainedModel
@@ -101,7 +101,7 @@ def load_model(path: str | Path) -> TrainedModel:
             f"model file {path} has format version {header.get('format_version')}, this dmsnn reads version {FORMAT_VERSION}"
         )
     try:
-        config = validate(header["config"])
+        config = validate(with_defaults(header["config"]))
         model = TrainedModel(
             config, header["ranges"], Weights(w_exc, w_inh), float(header["reference_speed_m_s"]),
             int(header["iterations"]), lin, header.get("meta", {}),

@@ -115,6 +115,18 @@ class TrainingRun:
     spike_counts: np.ndarray  # (iterations, n_neurons) spikes per neuron per iteration
 
 
+def mirrored(samples: Samples, rng: np.random.Generator) -> Samples:
+    """Flip the sign of xdot and theta_dot on a random half of the samples.
+
+    The differential map is odd in the velocity at every posture (theta_dot = J# xdot), so
+    a flipped sample is as true as the original; flipping removes the posture-dependent mean
+    E[theta_dot | theta] that bounded babbling has near the joint limits (there every move
+    points inward) and that the separate theta bundles would otherwise learn as a drift.
+    """
+    sign = np.where(rng.random(len(samples)) < 0.5, -1.0, 1.0)[:, None]
+    return Samples(samples.theta, samples.xdot * sign, samples.thetadot * sign)
+
+
 def fit_linear_map(samples: Samples) -> np.ndarray:
     """Best theta-independent linear map theta_dot ≈ A xdot (least squares), shape (n_joints, task_dim)."""
     sol, *_ = np.linalg.lstsq(samples.xdot, samples.thetadot, rcond=None)
@@ -204,6 +216,8 @@ def train_samples(
         idx = np.arange(n_iter) % len(samples)
         samples = Samples(samples.theta[idx], samples.xdot[idx], samples.thetadot[idx])
     samples = Samples(samples.theta[:n_iter], samples.xdot[:n_iter], samples.thetadot[:n_iter])
+    if tr["mirror_velocities"]:
+        samples = mirrored(samples, np.random.default_rng(tr["seed"] + 1))
     ranges = bundle_ranges(cfg, joint_ranges_rad, samples)
     n_joints, task_dim = samples.theta.shape[1], samples.xdot.shape[1]
     spec = build_spec(cfg, ranges, n_joints, task_dim)
