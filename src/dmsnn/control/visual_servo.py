@@ -57,6 +57,7 @@ class VisualTrial:
     success: bool
     lost: bool
     time_to_reach_s: float
+    target_px: tuple[float, float]
     frames: list[np.ndarray] = field(default_factory=list, repr=False)
 
     @property
@@ -121,7 +122,8 @@ def visual_servo_trial(
         arm.wait(settings.period_s)
     arm.stop()
     t_reach = times[-1] if success else float("nan")
-    return VisualTrial(np.array(times), np.array(pix).reshape(-1, 2), np.array(dep), success, lost, t_reach, frames)
+    return VisualTrial(np.array(times), np.array(pix).reshape(-1, 2), np.array(dep), success, lost, t_reach,
+                       (target.u, target.v), frames)
 
 
 def summarize(trials: list[VisualTrial], spatial: bool) -> dict[str, Any]:

@@ -17,12 +17,14 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from PIL import Image
 
 from ..model.stdp import StdpRule
 
@@ -506,10 +508,15 @@ def plot_error_traces(traces: Mapping[str, Sequence[tuple[np.ndarray, np.ndarray
     return save_figure(fig, out)
 
 
+def mark_target(rgb: np.ndarray, target_px: tuple[float, float], colour: tuple[int, int, int] = (230, 30, 30)) -> np.ndarray:
+    """A copy of an RGB frame with a cross at the target pixel (for the servo GIF)."""
+    out = np.ascontiguousarray(rgb).copy()
+    cv2.drawMarker(out, (int(round(target_px[0])), int(round(target_px[1]))), colour, cv2.MARKER_CROSS, 18, 2)
+    return out
+
+
 def write_gif(frames: Sequence[np.ndarray], out: Path, fps: int = 15, scale: float = 0.5) -> Path:
     """An animated GIF of RGB frames (uint8, H x W x 3), downscaled by ``scale``, written atomically."""
-    from PIL import Image
-
     images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
     if scale != 1.0:
         images = [im.resize((max(1, int(im.width * scale)), max(1, int(im.height * scale)))) for im in images]

@@ -227,7 +227,8 @@ def _figures(cfg: Mapping[str, Any], out: Path, tag: str, data: Mapping[str, np.
                          vmax=cfg["network"]["synapses"]["c_e"])
     figures.plot_error_traces({k: [(t.times_s, np.linalg.norm(t.pixel_error, axis=1)) for t in v] for k, v in trials.items()},
                               cfg["visual_servo"]["success_px"], out / f"{tag}_servoing.png")
-    frames = trials["dmsnn"][0].frames
+    first = trials["dmsnn"][0]
+    frames = [figures.mark_target(f, first.target_px) for f in first.frames]
     if frames:
         figures.write_gif(frames, out / f"{tag}_servo.gif", fps=int(round(1.0 / (cfg["control"]["period_ms"] / 1e3 * cfg["visual_servo"]["gif_stride"]))))
 
