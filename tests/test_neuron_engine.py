@@ -349,7 +349,7 @@ def test_weight_bounds_invariant(update):
     sim = Simulator(spec)
     rng = np.random.default_rng(3)
     max_col = 0.0
-    for it in range(120):
+    for _ in range(120):
         ext = training_current(spec, random_values(rng)) * rng.uniform(0.5, 1.5)
         sim.run(ext, 80, learn=True)
         exc, inh = sim.weights.exc, sim.weights.inh

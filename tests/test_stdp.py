@@ -73,8 +73,8 @@ def test_window_integrals():
     Closed-form check values (scipy quad of the formula above): +0.0778 and -0.0504 ms (S = 0.005).
     """
     for rule, sign, expected_sign in ((StdpRule(), -1.0, +1), (StdpRule(decay_sign="printed"), +1.0, -1)):
-        ref, _ = quad(lambda t: sym(t, 0.005, 20.0, 18.0, sign), -30, 30, points=[0.0])
-        got, _ = quad(lambda t: float(rule(t)), -30, 30, points=[0.0, -20.0, 20.0], limit=200)
+        ref, _ = quad(lambda t, sign=sign: sym(t, 0.005, 20.0, 18.0, sign), -30, 30, points=[0.0])
+        got, _ = quad(lambda t, rule=rule: float(rule(t)), -30, 30, points=[0.0, -20.0, 20.0], limit=200)
         assert got == pytest.approx(ref, rel=1e-8)
         assert np.sign(got) == expected_sign
         # the sampled table (1 ms) agrees in sign (trapezoid sum)

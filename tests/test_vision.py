@@ -171,7 +171,7 @@ def test_depth_at_centroid_is_sphere_front(sim):
     k = s.intrinsics
     tracker = MarkerTracker.from_config(cfg["vision"])
     errs = []
-    for frame, p_cam, uv in babble(s, cfg, np.random.default_rng(22), n_frames=25):
+    for frame, p_cam, _uv in babble(s, cfg, np.random.default_rng(22), n_frames=25):
         obs = tracker.detect(frame)
         iu, iv = int(round(obs.u)), int(round(obs.v))
         z_truth = _front_depth(k, iu, iv, p_cam, RADIUS)

@@ -7,7 +7,6 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 
 from .config import load_config, preset_names
 from .errors import DmsnnError
