@@ -52,3 +52,13 @@ def test_learned_weights_follow_the_inverse_jacobian(run):
     xs = spec.bundle("xdot1").codes[0].centers
     slope_learned = np.polyfit(xs, pref, 1)[0]
     assert np.sign(slope_learned) == np.sign(model.linear_map[0, 0]) != 0
+
+
+def test_training_raster_replays_the_first_iterations():
+    """The firing figure's raster is a replay; it must be the training run's own spikes."""
+    from dmsnn.experiments.planar2dof import training_raster
+
+    cfg = load_config("planar2dof", ["training.iterations=50", "training.checkpoint_every=50"])
+    steps, neurons, spec = training_raster(cfg, 6)
+    counts = np.bincount(neurons[steps < 6 * spec.timing.steps_per_iteration], minlength=spec.n_neurons)
+    np.testing.assert_array_equal(counts, train(cfg).spike_counts[:6].sum(axis=0))

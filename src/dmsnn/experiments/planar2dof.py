@@ -57,7 +57,7 @@ def _run(task: tuple[dict[str, Any], float, int]) -> dict[str, Any]:
     return {
         "output_b": b, "seed": seed, "iterations": cfg["training"]["iterations"], "checkpoints": checkpoints,
         "train_ms_per_iteration": run.ms_per_iteration, "model": run.model,
-        "snapshots": [(it, w.exc) for it, w in run.checkpoints],
+        "snapshots": [(it, w.exc) for it, w in run.checkpoints], "config": cfg,
     }
 
 
@@ -124,7 +124,7 @@ def reproduce(cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, 
         "experiment": "planar2dof",
         "quick": quick,
         "config": cfg,
-        "runs": [{k: v for k, v in r.items() if k not in ("model", "snapshots")} for r in runs],
+        "runs": [{k: v for k, v in r.items() if k not in ("model", "snapshots", "config")} for r in runs],
         "baselines": {k: {m: v[m] for m in (*METRICS, "final_error_mm", "n_trials")} for k, v in baselines.items()},
         "timing": {
             "train_ms_per_iteration": float(np.mean([r["train_ms_per_iteration"] for r in runs])),
@@ -137,7 +137,6 @@ def reproduce(cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, 
 
 
 def _figures(cfg: Mapping[str, Any], out: Path, runs: list[dict[str, Any]], main: dict[str, Any], model: TrainedModel) -> None:
-    default_b = cfg["network"]["output_neuron"]["b"]
     styles = {0.15: "-", 0.1: ":", 0.2: "--"}
     series = [
         {"label": f"b = {r['output_b']}", "iterations": [c["iteration"] for c in r["checkpoints"]],
@@ -149,11 +148,11 @@ def _figures(cfg: Mapping[str, Any], out: Path, runs: list[dict[str, Any]], main
     cps = main["checkpoints"]
     picks = [cps[0], next((c for c in cps if c["iteration"] == cfg["training"]["iterations"]), cps[-1])]
     figures.plot_err_std([{"label": f"iteration {c['iteration']}", "targets": c["per_target"]} for c in picks], out / "err_std.png")
-    steps, neurons, spec = training_raster(main_cfg := _with(cfg, network__output_neuron={**cfg["network"]["output_neuron"], "b": default_b}), 6)
+    steps, neurons, spec = training_raster(main["config"], 6)  # the main run's own first iterations
     rows = [(b.name, spec.slices[b.name].start, spec.slices[b.name].stop) for b in spec.inputs + spec.outputs]
     figures.plot_firing(steps, neurons, rows, spec.timing.dt_ms, out / "firing.png", iteration_ms=spec.timing.iteration_ms)
     snaps = dict(main["snapshots"])
-    first, final = min(snaps), main_cfg["training"]["iterations"]
+    first, final = min(snaps), cfg["training"]["iterations"]
     final = final if final in snaps else max(snaps)
     figures.plot_weights([(first, snaps[first]), (final, snaps[final])], _bundle_rows(spec, "input"),
                          _bundle_rows(spec, "output"), out / "weights_update.png", vmax=cfg["network"]["synapses"]["c_e"])
