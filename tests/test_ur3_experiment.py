@@ -81,3 +81,21 @@ def test_reproduce_quick_contract(cfg, tmp_path):
               "babbling.npz", "model.npz", "report.md"):
         assert (tmp_path / f).stat().st_size > 0, f
     assert res["babbling"]["samples"] == 200
+
+
+def test_cli_servo_runs_a_ur3_model(cfg, scene, tmp_path):
+    """`dmsnn servo MODEL` on a UR3 model runs the visual-servo protocol and writes the JSON contract."""
+    from dmsnn.cli import main
+    from dmsnn.modelio import save_model
+    from dmsnn.training.datasets import Samples
+    from dmsnn.training.trainer import train_samples
+
+    robot = make_robot(cfg["robot"])
+    data = ur3.record_babbling(cfg, scene, robot, 100, np.random.default_rng(1))
+    model = train_samples(cfg, robot.joint_ranges_rad, Samples(data["theta"], data["xdot"], data["thetadot"])).model
+    path = save_model(model, tmp_path / "ur3.npz")
+    out = tmp_path / "servo.json"
+    assert main(["servo", str(path), "--targets", "1", "--seed", "5", "--json", str(out)]) == 0
+    res = json.loads(out.read_text())
+    assert res["n_targets"] == 1 and len(res["final_error_px"]) == 1
+    assert 0.0 <= res["success_rate"] <= 1.0
