@@ -11,8 +11,6 @@ Bundles are ``(name, start, stop)`` neuron index ranges with ``stop`` exclusive 
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -27,6 +25,7 @@ from matplotlib.lines import Line2D
 from PIL import Image
 
 from ..model.stdp import StdpRule
+from ..modelio import atomic_write
 
 __all__ = [
     "plot_err_trials",
@@ -57,22 +56,10 @@ def new_figure(width_in: float, height_in: float) -> Figure:
 
 def save_figure(fig: Figure, out: Path | str) -> Path:
     """Save ``fig`` as PNG (dpi 120) to ``out`` atomically and release it; returns the path."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp.png", dir=out.parent)
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format="png", dpi=DPI)
-        os.replace(tmp_name, out)
-    except BaseException:
-        try:
-            os.unlink(tmp_name)
-        except FileNotFoundError:
-            pass
-        raise
+        return atomic_write(out, lambda fh: fig.savefig(fh, format="png", dpi=DPI))
     finally:
         fig.clear()
-    return out
 
 
 def _bundle_centres(bundles: Bundles) -> tuple[list[float], list[str]]:
@@ -520,14 +507,6 @@ def write_gif(frames: Sequence[np.ndarray], out: Path, fps: int = 15, scale: flo
     images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
     if scale != 1.0:
         images = [im.resize((max(1, int(im.width * scale)), max(1, int(im.height * scale)))) for im in images]
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".gif")
-    os.close(fd)
-    try:
-        images[0].save(tmp, save_all=True, append_images=images[1:], duration=int(1000 / max(fps, 1)), loop=0)
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return out
+    duration_ms = int(1000 / max(fps, 1))
+    return atomic_write(out, lambda fh: images[0].save(fh, format="GIF", save_all=True, append_images=images[1:],
+                                                       duration=duration_ms, loop=0))

@@ -23,7 +23,7 @@ from ..control.visual_servo import VisualServoSettings, summarize, visual_servo_
 from ..errors import ModelFileError
 from ..modelio import atomic_write, save_model, write_json
 from ..robots import JointSubset, make_robot
-from ..sensing import MarkerLost, MarkerTracker, Observation
+from ..sensing import FirstOrderFilter, MarkerLost, MarkerTracker, Observation
 from ..training.datasets import Samples
 from ..training.trainer import train_samples
 from . import figures
@@ -48,13 +48,12 @@ def record_babbling(cfg: Mapping[str, Any], scene: Any, robot: JointSubset, n: i
     dt = 1.0 / bab["sample_rate_hz"]
     dims = 3 if cfg["visual_servo"]["task"] == "spatial" else 2
     tracker = MarkerTracker.from_config(cfg["vision"])
-    lam = cfg["vision"]["filter_lambda"]
+    filt = FirstOrderFilter(cfg["vision"]["filter_lambda"])
     lo, hi = robot.joint_ranges_rad[:, 0], robot.joint_ranges_rad[:, 1]
     q = robot.sample_joints(rng, 1)[0]
     scene.reset(_full(robot, q))
     target, kappa = robot.sample_joints(rng, 1)[0], rng.uniform(*bab["kappa_range_rad_s"])
     rows: dict[str, list] = {k: [] for k in ("theta", "xdot", "thetadot", "raw", "filtered", "time", "enc_xdot")}
-    s_f = None
     lost = 0
     rot = scene.camera_rotation_cv
     while len(rows["theta"]) < n:
@@ -74,10 +73,10 @@ def record_babbling(cfg: Mapping[str, Any], scene: Any, robot: JointSubset, n: i
             obs = tracker.detect(scene.capture())
         except MarkerLost:
             lost += 1
-            s_f = None
+            filt.reset()
             continue
-        prev = s_f
-        s_f = obs.position_m.copy() if s_f is None else s_f - lam * (s_f - obs.position_m)
+        prev = filt.state
+        s_f = filt(obs.position_m)
         if prev is not None:
             enc = (q_next - q_now) / dt
             rows["theta"].append(q_now)
