@@ -107,3 +107,30 @@ def check_joint_ranges(joint_ranges_deg: Sequence[Sequence[float]], n: int) -> t
     ranges.setflags(write=False)
     rad.setflags(write=False)
     return ranges, rad
+
+
+class JointRanges:
+    """Shared joint-range behaviour of the arms: each sets ``n_joints`` and ``_ranges_rad`` (n_joints, 2)."""
+
+    n_joints: int
+    _ranges_rad: np.ndarray
+
+    @property
+    def joint_ranges_rad(self) -> np.ndarray:
+        """``[lo, hi]`` per joint in radians, shape ``(n_joints, 2)``, read-only."""
+        return self._ranges_rad
+
+    def sample_joints(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """``n`` joint vectors (rad) uniform in the ranges, shape ``(n, n_joints)``."""
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+            raise ValueError(f"n must be an integer >= 0; got {n!r}")
+        lo, hi = self._ranges_rad[:, 0], self._ranges_rad[:, 1]
+        return rng.uniform(lo, hi, size=(int(n), self.n_joints))
+
+    def in_joint_range(self, q: np.ndarray) -> bool:
+        """Whether every angle of ``q`` (rad) is in its closed range (NaN is not)."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.n_joints,):
+            raise ValueError(f"q must have shape ({self.n_joints},); got {q.shape}")
+        lo, hi = self._ranges_rad[:, 0], self._ranges_rad[:, 1]
+        return bool(np.all((q >= lo) & (q <= hi)))

@@ -6,11 +6,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .base import check_joint_ranges
+from .base import JointRanges, check_joint_ranges
 
 __all__ = ["PlanarArm"]
 
-class PlanarArm:
+class PlanarArm(JointRanges):
     """Planar arm whose link ``k`` points at absolute angle ``q[0] + ... + q[k]``.
 
     Implements :class:`dmsnn.robots.base.Kinematics` with ``task_dim = 2``
@@ -71,11 +71,6 @@ class PlanarArm:
         return self._ranges_deg
 
     @property
-    def joint_ranges_rad(self) -> np.ndarray:
-        """Joint limits in radians, read-only, shape ``(n_joints, 2)``."""
-        return self._ranges_rad
-
-    @property
     def workspace_reach_m(self) -> float:
         """Maximum reach from the base in metres (sum of link lengths)."""
         return float(self._lengths.sum())
@@ -125,21 +120,6 @@ class PlanarArm:
         tail_x = np.cumsum((self._lengths * np.cos(phi))[::-1])[::-1]
         tail_y = np.cumsum((self._lengths * np.sin(phi))[::-1])[::-1]
         return np.stack([-tail_y, tail_x])
-
-    def sample_joints(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        """``n`` joint vectors (rad) uniform in the ranges, shape ``(n, n_joints)``."""
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
-            raise ValueError(f"n must be an integer >= 0; got {n!r}")
-        lo, hi = self._ranges_rad[:, 0], self._ranges_rad[:, 1]
-        return rng.uniform(lo, hi, size=(int(n), self.n_joints))
-
-    def in_joint_range(self, q: np.ndarray) -> bool:
-        """Whether every angle of ``q`` (rad) is in its closed range (NaN is not)."""
-        q = np.asarray(q, dtype=float)
-        if q.shape != (self.n_joints,):
-            raise ValueError(f"q must have shape ({self.n_joints},); got {q.shape}")
-        lo, hi = self._ranges_rad[:, 0], self._ranges_rad[:, 1]
-        return bool(np.all((q >= lo) & (q <= hi)))
 
     def __repr__(self) -> str:
         return (

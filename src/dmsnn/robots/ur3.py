@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .base import check_joint_ranges
+from .base import JointRanges, check_joint_ranges
 
 __all__ = ["UR3", "UR3_DH", "JointSubset"]
 
@@ -23,7 +23,7 @@ UR3_DH = {
 }
 
 
-class UR3:
+class UR3(JointRanges):
     """The 6-joint UR3: ``fk(q)`` is the tool point (flange + ``tool_offset_m`` in the flange frame) in the base frame, m."""
 
     n_joints = 6
@@ -36,10 +36,6 @@ class UR3:
         if tool.shape != (3,) or not np.all(np.isfinite(tool)):
             raise ValueError(f"tool_offset_m must be 3 finite numbers (m); got {tool_offset_m!r}")
         self.tool_offset_m = tool
-
-    @property
-    def joint_ranges_rad(self) -> np.ndarray:
-        return self._ranges_rad
 
     def _check_q(self, q: np.ndarray) -> np.ndarray:
         q = np.asarray(q, dtype=float)
@@ -70,18 +66,11 @@ class UR3:
         p = f[6][:3, :3] @ self.tool_offset_m + f[6][:3, 3]
         return np.stack([np.cross(f[i][:3, 2], p - f[i][:3, 3]) for i in range(6)], axis=1)
 
-    def sample_joints(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        return rng.uniform(self._ranges_rad[:, 0], self._ranges_rad[:, 1], size=(n, 6))
-
-    def in_joint_range(self, q: np.ndarray) -> bool:
-        q = np.asarray(q, dtype=float)
-        return bool(np.all((q >= self._ranges_rad[:, 0]) & (q <= self._ranges_rad[:, 1])))
-
     def __repr__(self) -> str:
         return f"UR3(tool_offset_m={self.tool_offset_m.tolist()})"
 
 
-class JointSubset:
+class JointSubset(JointRanges):
     """A robot seen through some of its joints: the others stay at ``home`` (what the paper's 3/4-DOF UR3 cases do)."""
 
     def __init__(self, robot: UR3, active: Sequence[int], home_rad: Sequence[float], joint_ranges_deg: Sequence[Sequence[float]]) -> None:
@@ -97,10 +86,6 @@ class JointSubset:
         self.n_joints = int(idx.size)
         self.task_dim = robot.task_dim
 
-    @property
-    def joint_ranges_rad(self) -> np.ndarray:
-        return self._ranges_rad
-
     def full(self, q: np.ndarray) -> np.ndarray:
         """All joint angles for the active ones ``q`` (others at home)."""
         q = np.asarray(q, dtype=float)
@@ -115,13 +100,6 @@ class JointSubset:
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         return self.robot.jacobian(self.full(q))[:, self.active]
-
-    def sample_joints(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        return rng.uniform(self._ranges_rad[:, 0], self._ranges_rad[:, 1], size=(n, self.n_joints))
-
-    def in_joint_range(self, q: np.ndarray) -> bool:
-        q = np.asarray(q, dtype=float)
-        return bool(np.all((q >= self._ranges_rad[:, 0]) & (q <= self._ranges_rad[:, 1])))
 
     def __repr__(self) -> str:
         return f"JointSubset({self.robot!r}, active={(self.active + 1).tolist()})"
