@@ -38,9 +38,10 @@ def run_tune(cfg: Mapping[str, Any], out_dir: str | Path, settings: TuneSettings
     out.mkdir(parents=True, exist_ok=True)
     res = tune(cfg, settings, progress)
     atomic_write(out / "tuned.toml", lambda fh: fh.write(dumps_toml(res.config).encode()))
+    tuned = res.model if res.model is not None else train(res.config).model  # no finite xi: train the start config
     compare = {
-        name: {k: servo_report(train(c).model).summary()[k] for k in COMPARED}
-        for name, c in (("tuned", res.config), ("preset", cfg))
+        name: {k: servo_report(m).summary()[k] for k in COMPARED}
+        for name, m in (("tuned", tuned), ("preset", train(cfg).model))
     }
     plot_tuning_trace(res.log, out / "tuning_trace.png")
     neuron_figures(res.config, out)

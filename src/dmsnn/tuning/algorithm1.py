@@ -50,6 +50,7 @@ class TuneResult:
     log: list[dict[str, Any]] = field(default_factory=list)
     best_step: int = 0
     wall_s: float = 0.0
+    model: Any = None  # the trained model of the best step
 
 
 def step_config(cfg: Mapping[str, Any], b: float, settings: TuneSettings) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -96,7 +97,7 @@ def tune(cfg: Mapping[str, Any], settings: TuneSettings = TuneSettings(), progre
             print(f"  step {k}: b={b:+.2f} I*={entry['I_star']:.2f} C_E={entry['c_e']:.2f} S={entry['s']:.4f} "
                   f"-> xi={s['xi']:.3f}, success {s['success_rate']:.0%}, e_mean {s['e_mean_mm']:.1f} mm")
         if np.isfinite(s["xi"]) and s["xi"] < best_xi:
-            best_xi, result.best_step, result.config = s["xi"], k, step_cfg
+            best_xi, result.best_step, result.config, result.model = s["xi"], k, step_cfg, model
         if s["xi"] < settings.e_th:
             break
     result.wall_s = time.perf_counter() - t0
