@@ -23,6 +23,7 @@ def test_round_trip(model, tmp_path):
     np.testing.assert_array_equal(back.weights.exc, model.weights.exc)
     np.testing.assert_array_equal(back.weights.inh, model.weights.inh)
     np.testing.assert_array_equal(back.linear_map, model.linear_map)
+    np.testing.assert_array_equal(back.xdot_transform, model.xdot_transform)
     assert back.config == model.config
     assert back.ranges == model.ranges
     assert back.iterations == model.iterations == 60
@@ -46,13 +47,21 @@ def test_missing_and_foreign_files(tmp_path):
         load_model(tmp_path / "other.npz")
 
 
-def _rewrite_header(src, dst, change):
+def _rewrite_arrays(src, dst, change):
     with np.load(src) as z:
         arrays = {k: z[k] for k in z.files}
+    change(arrays)
+    np.savez(dst, **arrays)
+
+
+def _edit_header(arrays, change):
     header = json.loads(bytes(arrays["header"]).decode())
     change(header)
     arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
-    np.savez(dst, **arrays)
+
+
+def _rewrite_header(src, dst, change):
+    _rewrite_arrays(src, dst, lambda arrays: _edit_header(arrays, change))
 
 
 def test_incompatible_version_and_invalid_config(model, tmp_path):
@@ -66,6 +75,34 @@ def test_incompatible_version_and_invalid_config(model, tmp_path):
     _rewrite_header(path, tmp_path / "s.npz", lambda h: h["config"]["network"].update(neurons_per_bundle=20))
     with pytest.raises(ModelFileError, match="do not fit"):
         load_model(tmp_path / "s.npz")
+
+
+def test_version_1_file_reads_with_identity_transform(model, tmp_path):
+    """Files written before xdot_transform existed coded xdot itself."""
+    path = save_model(model, tmp_path / "m.npz")
+
+    def old_header(header):
+        header["format_version"] = 1
+        del header["config"]["network"]["xdot_whitening"]
+
+    def as_v1(arrays):
+        del arrays["xdot_transform"]
+        _edit_header(arrays, old_header)
+
+    _rewrite_arrays(path, tmp_path / "v1.npz", as_v1)
+    back = load_model(tmp_path / "v1.npz")
+    np.testing.assert_array_equal(back.xdot_transform, np.eye(2))
+    assert back.config["network"]["xdot_whitening"] is False
+
+
+def test_bad_transform_is_rejected(model, tmp_path):
+    path = save_model(model, tmp_path / "m.npz")
+    _rewrite_arrays(path, tmp_path / "t.npz", lambda a: a.update(xdot_transform=np.eye(3)))
+    with pytest.raises(ModelFileError, match=r"xdot_transform must be a finite \(2, 2\) matrix"):
+        load_model(tmp_path / "t.npz")
+    _rewrite_arrays(path, tmp_path / "n.npz", lambda a: a.update(xdot_transform=np.full((2, 2), np.nan)))
+    with pytest.raises(ModelFileError, match="xdot_transform"):
+        load_model(tmp_path / "n.npz")
 
 
 def test_failed_write_keeps_old_file(model, tmp_path, monkeypatch):

@@ -113,6 +113,7 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "neurons_per_bundle": _num(2, 4096, integer=True),
         "tuning_width_steps": _num(0.0, 100.0, lo_open=True),
         "xdot_range": _range_or_data,
+        "xdot_whitening": _bool,
         "thetadot_range": _range_or_data,
         "input_neuron": _neuron,
         "output_neuron": _neuron,

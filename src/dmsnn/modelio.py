@@ -1,7 +1,7 @@
 """Saving and loading trained models and results: one file per model, written atomically.
 
 A model file is a NumPy ``.npz`` archive holding the weights, the least-squares linear
-map and a JSON header (format version, full config, bundle ranges, provenance). Any
+map, the transform of the task velocities the xdot bundles code, and a JSON header (format version, full config, bundle ranges, provenance). Any
 file that cannot be read back completely raises :class:`~dmsnn.errors.ModelFileError`.
 """
 
@@ -23,7 +23,8 @@ from .errors import ConfigError, ModelFileError
 from .training.trainer import TrainedModel
 
 FORMAT = "dmsnn-model"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+READABLE_VERSIONS = (1, 2)  # version 1 had no xdot_transform: its bundles coded xdot itself (identity)
 
 
 def atomic_write(path: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
@@ -79,6 +80,7 @@ def save_model(model: TrainedModel, path: str | Path) -> Path:
         "w_exc": model.weights.exc,
         "w_inh": model.weights.inh,
         "linear_map": model.linear_map,
+        "xdot_transform": model.xdot_transform,
     }
     return atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays))
 
@@ -92,23 +94,28 @@ def load_model(path: str | Path) -> TrainedModel:
         with np.load(path, allow_pickle=False) as z:
             header = json.loads(bytes(z["header"]).decode())
             w_exc, w_inh, lin = z["w_exc"], z["w_inh"], z["linear_map"]
+            transform = z["xdot_transform"] if "xdot_transform" in z.files else np.eye(lin.shape[1])
     except (zipfile.BadZipFile, KeyError, ValueError, OSError, EOFError, UnicodeDecodeError) as exc:
         raise ModelFileError(f"model file {path} is corrupt or not a dmsnn model ({type(exc).__name__}: {exc})") from exc
     if header.get("format") != FORMAT:
         raise ModelFileError(f"model file {path} is not a dmsnn model (format {header.get('format')!r})")
-    if header.get("format_version") != FORMAT_VERSION:
+    if header.get("format_version") not in READABLE_VERSIONS:
         raise ModelFileError(
-            f"model file {path} has format version {header.get('format_version')}, this dmsnn reads version {FORMAT_VERSION}"
+            f"model file {path} has format version {header.get('format_version')}, "
+            f"this dmsnn reads versions {', '.join(map(str, READABLE_VERSIONS))}"
         )
     try:
         config = validate(with_defaults(header["config"]))
         model = TrainedModel(
             config, header["ranges"], Weights(w_exc, w_inh), float(header["reference_speed_m_s"]),
-            int(header["iterations"]), lin, header.get("meta", {}),
+            int(header["iterations"]), lin, transform, header.get("meta", {}),
         )
         spec = model.spec
     except (ConfigError, KeyError, TypeError, ValueError) as exc:
         raise ModelFileError(f"model file {path} holds an invalid model: {exc}") from exc
     if w_exc.shape != (spec.n_inputs, spec.n_outputs) or w_inh.shape != w_exc.shape:
         raise ModelFileError(f"model file {path}: weights of shape {w_exc.shape} do not fit the network ({spec.n_inputs}, {spec.n_outputs})")
+    task_dim = lin.shape[1]
+    if transform.shape != (task_dim, task_dim) or not np.all(np.isfinite(transform)):
+        raise ModelFileError(f"model file {path}: xdot_transform must be a finite ({task_dim}, {task_dim}) matrix, got shape {transform.shape}")
     return model

@@ -89,7 +89,8 @@ class LinearMapController:
 class DmsnnController:
     """The trained spiking network in the loop.
 
-    Each control period the input bundles receive q and the desired velocity rescaled to
+    Each control period the input bundles receive q and the desired velocity, in the
+    coordinates the model's xdot bundles code (``model.xdot_transform``), rescaled to
     the training speed (the map is linear in xdot, so the decoded theta_dot is scaled
     back by ||v_d|| / reference speed); output neurons get their tonic bias; the network
     runs ``control.period_ms`` and theta_dot is decoded (central-neuron voting) from the
@@ -131,7 +132,7 @@ class DmsnnController:
 
     def command(self, q: np.ndarray, v_desired: np.ndarray) -> np.ndarray:
         q = check_reading("q", q, self.n_joints)
-        v = check_reading("v_desired", v_desired, self.task_dim)
+        v = self.model.xdot_transform @ check_reading("v_desired", v_desired, self.task_dim)
         speed = float(np.linalg.norm(v))
         ref = self.model.reference_speed_m_s
         x_in = v * (ref / speed) if speed > 0 else v

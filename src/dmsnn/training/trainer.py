@@ -91,6 +91,7 @@ class TrainedModel:
     reference_speed_m_s: float
     iterations: int
     linear_map: np.ndarray  # least-squares theta_dot ≈ A xdot on the same data, shape (n_joints, task_dim)
+    xdot_transform: np.ndarray  # the xdot bundles code z = T xdot, shape (task_dim, task_dim); identity unless whitened
     meta: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -125,6 +126,28 @@ def mirrored(samples: Samples, rng: np.random.Generator) -> Samples:
     """
     sign = np.where(rng.random(len(samples)) < 0.5, -1.0, 1.0)[:, None]
     return Samples(samples.theta, samples.xdot * sign, samples.thetadot * sign)
+
+
+def whitening_transform(xdot: np.ndarray) -> np.ndarray:
+    """Symmetric (ZCA) whitening T of the task velocities, scaled to keep their RMS speed.
+
+    Each xdot bundle can only learn its marginal relation E[theta_dot | xdot_k]; the network
+    adds these over bundles, which equals the joint relation only when the xdot components
+    are uncorrelated. Joint-space babbling makes them correlated (on the UR3 the image-x and
+    depth velocities, corr ≈ 0.4). T = s M^(-1/2), M = E[xdot xdot^T] (the second moment: the
+    map has no offset), makes T M T^T = s^2 I; the symmetric root is the decorrelating
+    transform closest to the identity, so bundle k still codes mostly axis k; s^2 = trace(M)/n
+    keeps the coded values in m/s at the data's RMS scale. Computed from the babbling data
+    only: no kinematic model enters.
+    """
+    moment = xdot.T @ xdot / len(xdot)
+    ev, vec = np.linalg.eigh(moment)
+    if not ev[0] > 1e-12 * ev[-1]:
+        raise ValueError(
+            f"network.xdot_whitening needs task velocities along every axis; the data's second moment has "
+            f"eigenvalues {ev.tolist()} (m/s)^2 (an axis the babbling never moves)"
+        )
+    return np.sqrt(ev.mean()) * (vec / np.sqrt(ev)) @ vec.T
 
 
 def fit_linear_map(samples: Samples) -> np.ndarray:
@@ -218,19 +241,21 @@ def train_samples(
     samples = Samples(samples.theta[:n_iter], samples.xdot[:n_iter], samples.thetadot[:n_iter])
     if tr["mirror_velocities"]:
         samples = mirrored(samples, np.random.default_rng(tr["seed"] + 1))
-    ranges = bundle_ranges(cfg, joint_ranges_rad, samples)
     n_joints, task_dim = samples.theta.shape[1], samples.xdot.shape[1]
+    transform = whitening_transform(samples.xdot) if cfg["network"]["xdot_whitening"] else np.eye(task_dim)
+    linear = fit_linear_map(samples)
+    samples = Samples(samples.theta, samples.xdot @ transform.T, samples.thetadot)  # as the xdot bundles code it
+    ranges = bundle_ranges(cfg, joint_ranges_rad, samples)
     spec = build_spec(cfg, ranges, n_joints, task_dim)
     speed = float(np.median(np.linalg.norm(samples.xdot, axis=1)))
-    linear = fit_linear_map(samples)
     every = tr["checkpoint_every"]
     stops = sorted({*range(every, n_iter + 1, every), n_iter})
 
     def snapshot(done: int, weights: Weights) -> None:
         if on_checkpoint is not None:
-            on_checkpoint(done, TrainedModel(dict(cfg), ranges, weights, speed, done, linear))
+            on_checkpoint(done, TrainedModel(dict(cfg), ranges, weights, speed, done, linear, transform))
 
     res = learn(spec, sample_values(samples), stops, snapshot, progress)
     meta = {"seed": tr["seed"], "n_neurons": spec.n_neurons, "data": tr["data"]}
-    model = TrainedModel(dict(cfg), ranges, res.sim.weights.copy(), speed, n_iter, linear, meta)
+    model = TrainedModel(dict(cfg), ranges, res.sim.weights.copy(), speed, n_iter, linear, transform, meta)
     return TrainingRun(model, res.checkpoints, 1e3 * res.engine_s / n_iter, time.perf_counter() - t0, res.spike_counts)
