@@ -8,7 +8,7 @@ import pytest
 
 from dmsnn.config import load_config
 from dmsnn.errors import ModelFileError
-from dmsnn.modelio import FORMAT_VERSION, load_model, save_model, write_json
+from dmsnn.modelio import FORMAT_VERSION, atomic_write, load_model, save_model, write_json, write_text
 from dmsnn.training import train
 
 
@@ -123,3 +123,17 @@ def test_failed_write_keeps_old_file(model, tmp_path, monkeypatch):
 def test_write_json_nan_as_null(tmp_path):
     p = write_json(tmp_path / "r.json", {"a": float("nan"), "b": np.float64(1.5), "c": np.arange(2)})
     assert json.loads(p.read_text()) == {"a": None, "b": 1.5, "c": [0, 1]}
+
+
+def test_text_write_replaces_whole_or_not_at_all(tmp_path):
+    path = write_text(tmp_path / "report.md", "old report\n")
+    assert write_text(path, "new report\n").read_text() == "new report\n"
+
+    def half_then_fail(fh):
+        fh.write(b"half")
+        raise OSError("disk full")
+
+    with pytest.raises(OSError):
+        atomic_write(path, half_then_fail)
+    assert path.read_text() == "new report\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["report.md"]

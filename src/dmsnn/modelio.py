@@ -44,10 +44,14 @@ def atomic_write(path: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
     return path
 
 
+def write_text(path: str | Path, text: str) -> Path:
+    """Atomically write ``text`` (UTF-8)."""
+    return atomic_write(path, lambda fh: fh.write(text.encode()))
+
+
 def write_json(path: str | Path, data: Any) -> Path:
     """Atomically write ``data`` as indented JSON (NaN written as null)."""
-    text = json.dumps(_jsonable(data), indent=2, allow_nan=False)
-    return atomic_write(path, lambda fh: fh.write(text.encode()))
+    return write_text(path, json.dumps(_jsonable(data), indent=2, allow_nan=False))
 
 
 def _jsonable(obj: Any) -> Any:

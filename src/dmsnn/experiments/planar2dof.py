@@ -15,7 +15,7 @@ from ..config import validate
 from ..control import ServoSettings, servo_trial, trial_pairs
 from ..engine import Simulator
 from ..robots import make_robot
-from ..modelio import save_model, write_json
+from ..modelio import save_model, write_json, write_text
 from ..training.trainer import TrainedModel, bundle_ranges, build_spec, make_samples, sample_values, train
 from . import figures
 from .evaluate import make_controller, servo_report
@@ -132,7 +132,7 @@ def reproduce(cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, 
         },
     }
     write_json(out / "results.json", results)
-    (out / "report.md").write_text(report_markdown(results))
+    write_text(out / "report.md", report_markdown(results))
     return results
 
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..engine import Simulator, Weights
 from ..model import Bundle, IzhikevichParams, NetworkSpec, PopulationCode
-from ..modelio import write_json
+from ..modelio import write_json, write_text
 from ..training.trainer import learn, spec_from_config
 from . import figures
 
@@ -118,7 +118,7 @@ def reproduce(cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, 
         "wall_s": time.perf_counter() - t0,
     }
     write_json(out / "results.json", results)
-    (out / "report.md").write_text(report_markdown(results))
+    write_text(out / "report.md", report_markdown(results))
     return results
 
 

@@ -8,7 +8,7 @@ from typing import Any
 
 from ..config import dumps_toml
 from ..model.neuron import IzhikevichParams
-from ..modelio import atomic_write, write_json
+from ..modelio import write_json, write_text
 from ..training.trainer import train
 from ..tuning.algorithm1 import TuneSettings, tune
 from ..tuning.plots import plot_fi_curves, plot_four_pre, plot_phase_portrait, plot_tuning_trace
@@ -37,7 +37,7 @@ def run_tune(cfg: Mapping[str, Any], out_dir: str | Path, settings: TuneSettings
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     res = tune(cfg, settings, progress)
-    atomic_write(out / "tuned.toml", lambda fh: fh.write(dumps_toml(res.config).encode()))
+    write_text(out / "tuned.toml", dumps_toml(res.config))
     tuned = res.model if res.model is not None else train(res.config).model  # no finite xi: train the start config
     compare = {
         name: {k: servo_report(m).summary()[k] for k in COMPARED}
@@ -48,7 +48,7 @@ def run_tune(cfg: Mapping[str, Any], out_dir: str | Path, settings: TuneSettings
     result = {"log": res.log, "best_step": res.best_step, "wall_s": res.wall_s, "settings": vars(settings),
               "comparison": compare, "tuned_config": res.config}
     write_json(out / "tune_log.json", result)
-    (out / "report.md").write_text(report_markdown(result))
+    write_text(out / "report.md", report_markdown(result))
     return result
 
 

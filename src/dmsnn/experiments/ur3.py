@@ -21,7 +21,7 @@ from ..config import validate
 from ..control.controllers import DmsnnController, LinearMapController, PinvController
 from ..control.visual_servo import VisualServoSettings, summarize, visual_servo_trial
 from ..errors import ModelFileError
-from ..modelio import atomic_write, save_model, write_json
+from ..modelio import atomic_write, save_model, write_json, write_text
 from ..robots import JointSubset, make_robot
 from ..sensing import FirstOrderFilter, MarkerLost, MarkerTracker, Observation
 from ..training.datasets import Samples
@@ -208,7 +208,7 @@ def reproduce(cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, 
         "timing": {"babbling_s": t_babble, "train_ms_per_iteration": run.ms_per_iteration, "wall_s": time.perf_counter() - t0},
     }
     write_json(out / "results.json", results)
-    (out / "report.md").write_text(report_markdown(results, spatial))
+    write_text(out / "report.md", report_markdown(results, spatial))
     return results
 
 
