@@ -217,7 +217,12 @@ def _figures(cfg: Mapping[str, Any], out: Path, tag: str, data: Mapping[str, np.
     figures.plot_babbling(data["filtered"], out / f"train_{tag}.png")
     figures.plot_velocity_comparison(data["time"], data["xdot"], data["enc_xdot"], out / f"filter_{tag}.png")
     spec = run.model.spec
-    ins = [(b.name, spec.slices[b.name].start, spec.slices[b.name].stop) for b in spec.inputs]
+    whitened = cfg["network"]["xdot_whitening"]
+
+    def label(name: str) -> str:
+        return f"{name} (whitened)" if whitened and name.startswith("xdot") else name
+
+    ins = [(label(b.name), spec.slices[b.name].start, spec.slices[b.name].stop) for b in spec.inputs]
     outs = [(b.name, spec.slices[b.name].start - spec.n_inputs, spec.slices[b.name].stop - spec.n_inputs) for b in spec.outputs]
     snaps = dict(run.checkpoints)
     n = cfg["training"]["iterations"]
