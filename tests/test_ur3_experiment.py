@@ -83,19 +83,28 @@ def test_reproduce_quick_contract(cfg, tmp_path):
     assert res["babbling"]["samples"] == 200
 
 
-def test_cli_servo_runs_a_ur3_model(cfg, scene, tmp_path):
-    """`dmsnn servo MODEL` on a UR3 model runs the visual-servo protocol and writes the JSON contract."""
+def test_cli_trains_a_ur3_model_on_the_camera_then_servos_it(tmp_path):
+    """`dmsnn train <ur3 preset>` learns from rendered babbling (camera-frame velocities, the task
+    space `dmsnn servo` commands), saves that babbling for reuse, and `dmsnn servo` writes the JSON contract."""
     from dmsnn.cli import main
-    from dmsnn.modelio import save_model
-    from dmsnn.training.datasets import Samples
-    from dmsnn.training.trainer import train_samples
+    from dmsnn.modelio import load_model
 
-    robot = make_robot(cfg["robot"])
-    data = ur3.record_babbling(cfg, scene, robot, 100, np.random.default_rng(1))
-    model = train_samples(cfg, robot.joint_ranges_rad, Samples(data["theta"], data["xdot"], data["thetadot"])).model
-    path = save_model(model, tmp_path / "ur3.npz")
+    path, again = tmp_path / "ur3.npz", tmp_path / "again.npz"
+    args = ["train", "ur3-planar", "--set", "training.iterations=100", "--quiet"]
+    assert main([*args, "--out", str(path)]) == 0
+    model = load_model(path)
+    assert sorted(k for k in model.ranges if k.startswith("xdot")) == ["xdot1", "xdot2"]  # image velocities
+    assert main([*args, "--out", str(again), "--dataset", str(tmp_path / "ur3.babbling.npz")]) == 0
+    np.testing.assert_array_equal(load_model(again).weights.exc, model.weights.exc)
     out = tmp_path / "servo.json"
     assert main(["servo", str(path), "--targets", "1", "--seed", "5", "--json", str(out)]) == 0
     res = json.loads(out.read_text())
     assert res["n_targets"] == 1 and len(res["final_error_px"]) == 1
     assert 0.0 <= res["success_rate"] <= 1.0
+
+
+def test_cli_train_rejects_a_dataset_for_a_kinematic_robot(tmp_path, capsys):
+    from dmsnn.cli import main
+
+    assert main(["train", "planar2dof", "--dataset", str(tmp_path / "b.npz"), "--out", str(tmp_path / "m.npz")]) == 2
+    assert "UR3 configs only" in capsys.readouterr().err

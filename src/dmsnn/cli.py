@@ -31,7 +31,18 @@ def cmd_train(args: argparse.Namespace) -> int:
     from .training import train
 
     cfg = load_config(args.config, args.overrides)
-    run = train(cfg, progress=not args.quiet)
+    if cfg["robot"]["kind"] == "ur3":  # the visual-servo task space: camera-frame velocities seen during babbling
+        from .experiments.ur3 import train_from_camera
+
+        out = Path(args.out)
+        record_to = out.with_name(f"{out.stem}.babbling.npz")
+        run = train_from_camera(cfg, args.dataset, record_to, progress=not args.quiet)
+        if args.dataset is None:
+            print(f"babbling dataset written to {record_to}")
+    elif args.dataset is not None:
+        raise DmsnnError("--dataset (a recorded camera babbling run) applies to UR3 configs only")
+    else:
+        run = train(cfg, progress=not args.quiet)
     save_model(run.model, args.out)
     print(f"trained {run.model.iterations} iterations in {run.wall_s:.1f} s "
           f"({run.ms_per_iteration:.3f} ms per iteration); model written to {args.out}")
@@ -157,6 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("train", help="train a DMSNN from a config and save the model")
     _add_config_args(p, default=None)
     p.add_argument("--out", required=True, help="model file to write (.npz)")
+    p.add_argument("--dataset", help="UR3 configs: train on a recorded babbling.npz instead of babbling (rendered) again")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_train)
 

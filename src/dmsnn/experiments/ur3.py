@@ -25,7 +25,7 @@ from ..modelio import atomic_write, save_model, write_json, write_text
 from ..robots import JointSubset, make_robot
 from ..sensing import FirstOrderFilter, MarkerLost, MarkerTracker, Observation
 from ..training.datasets import Samples
-from ..training.trainer import train_samples
+from ..training.trainer import TrainingRun, train_samples
 from . import figures
 
 DATASET_VERSION = 1
@@ -110,6 +110,31 @@ def load_dataset(path: Path, cfg: Mapping[str, Any]) -> dict[str, np.ndarray]:
     return data
 
 
+def babbling_data(cfg: Mapping[str, Any], scene: Any, robot: JointSubset, dataset: str | Path | None,
+                  record_to: Path, progress: bool = False) -> dict[str, np.ndarray]:
+    """The recorded ``dataset`` if given, else ``training.iterations`` samples of rendered babbling saved to ``record_to``."""
+    if dataset is not None:
+        return load_dataset(Path(dataset), cfg)
+    n_iter = cfg["training"]["iterations"]
+    if progress:
+        print(f"babbling: {n_iter} samples at {cfg['training']['babbling']['sample_rate_hz']:g} Hz (rendered) ...")
+    data = record_babbling(cfg, scene, robot, n_iter, np.random.default_rng(cfg["training"]["seed"]))
+    save_dataset(record_to, data, cfg)
+    return data
+
+
+def train_from_camera(cfg: Mapping[str, Any], dataset: str | Path | None, record_to: Path, progress: bool = False) -> TrainingRun:
+    """A UR3 model as ``dmsnn reproduce`` trains it: on camera-frame velocities from (recorded or new) rendered babbling."""
+    cfg = validate(cfg)
+    robot = make_robot(cfg["robot"])
+    scene = make_scene(cfg)
+    try:
+        data = babbling_data(cfg, scene, robot, dataset, record_to, progress)
+    finally:
+        scene.close()
+    return train_samples(cfg, robot.joint_ranges_rad, Samples(data["theta"], data["xdot"], data["thetadot"]), progress=progress)
+
+
 def quick_config(cfg: Mapping[str, Any]) -> dict[str, Any]:
     out = {**cfg, "training": {**cfg["training"], "iterations": 1500, "checkpoint_every": 750},
            "visual_servo": {**cfg["visual_servo"], "targets": 3, "max_time_s": 12.0}}
@@ -183,14 +208,7 @@ def reproduce(cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, 
     robot = make_robot(cfg["robot"])
     spatial = cfg["visual_servo"]["task"] == "spatial"
     scene = make_scene(cfg)
-    n_iter = cfg["training"]["iterations"]
-    if dataset is not None:
-        data = load_dataset(Path(dataset), cfg)
-    else:
-        if progress:
-            print(f"babbling: {n_iter} samples at {cfg['training']['babbling']['sample_rate_hz']:g} Hz (rendered) ...")
-        data = record_babbling(cfg, scene, robot, n_iter, np.random.default_rng(cfg["training"]["seed"]))
-        save_dataset(out / "babbling.npz", data, cfg)
+    data = babbling_data(cfg, scene, robot, dataset, out / "babbling.npz", progress)
     t_babble = time.perf_counter() - t0
     samples = Samples(data["theta"], data["xdot"], data["thetadot"])
     run = train_samples(cfg, robot.joint_ranges_rad, samples, progress=progress)
