@@ -99,8 +99,11 @@ def test_cli_trains_a_ur3_model_on_the_camera_then_servos_it(tmp_path):
     out = tmp_path / "servo.json"
     assert main(["servo", str(path), "--targets", "1", "--seed", "5", "--json", str(out)]) == 0
     res = json.loads(out.read_text())
-    assert res["n_targets"] == 1 and len(res["final_error_px"]) == 1
+    assert res["controller"] == "dmsnn" and res["n_targets"] == 1 and len(res["final_error_px"]) == 1
     assert 0.0 <= res["success_rate"] <= 1.0
+    assert main(["servo", str(path), "--targets", "1", "--seed", "5", "--controller", "pinv", "--json", str(out)]) == 0
+    res = json.loads(out.read_text())
+    assert res["controller"] == "analytic" and res["success_rate"] == 1.0  # the known-model baseline reaches it
 
 
 def test_cli_train_rejects_a_dataset_for_a_kinematic_robot(tmp_path, capsys):

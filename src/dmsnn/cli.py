@@ -57,8 +57,8 @@ def cmd_servo(args: argparse.Namespace) -> int:
     if model.config["robot"]["kind"] == "ur3":
         from .experiments.ur3 import servo_model
 
-        summary = servo_model(model, args.targets, args.seed)
-        print(f"dmsnn visual servoing: success {summary['success_rate']:.0%} of {summary['n_targets']} targets, "
+        summary = servo_model(model, args.targets, args.seed, args.controller)
+        print(f"{summary['controller']} visual servoing: success {summary['success_rate']:.0%} of {summary['n_targets']} targets, "
               f"median time to reach {summary['median_time_to_reach_s']:.2f} s")
     else:
         servo = {"targets": args.targets, "repeats": args.repeats, "seed": args.seed}

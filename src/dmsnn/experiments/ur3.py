@@ -186,16 +186,23 @@ def servo_all(cfg: Mapping[str, Any], scene: Any, robot: JointSubset, controller
     return trials
 
 
-def servo_model(model: Any, targets: int, seed: int, progress: bool = False) -> dict[str, Any]:
-    """``dmsnn servo`` for a UR3 model: the visual-servo protocol in MuJoCo with the model's own config."""
+def servo_model(model: Any, targets: int, seed: int, controller: str = "dmsnn", progress: bool = False) -> dict[str, Any]:
+    """``dmsnn servo`` for a UR3 model: the visual-servo protocol in MuJoCo with the model's own config.
+
+    ``controller``: "dmsnn", "analytic" (alias "pinv": camera model x UR3 Jacobian) or "linear".
+    """
+    name = "analytic" if controller == "pinv" else controller
     cfg = validate({**model.config, "visual_servo": {**model.config["visual_servo"], "targets": targets, "seed": seed}})
     robot = make_robot(cfg["robot"])
     scene = make_scene(cfg)
     try:
-        trials = servo_all(cfg, scene, robot, {"dmsnn": DmsnnController(model)}, progress)
+        controllers = controllers_for(cfg, scene, robot, model)
+        if name not in controllers:
+            raise ValueError(f"controller must be one of {sorted(controllers)} or 'pinv', got {controller!r}")
+        trials = servo_all(cfg, scene, robot, {name: controllers[name]}, progress)
     finally:
         scene.close()
-    return summarize(trials["dmsnn"], cfg["visual_servo"]["task"] == "spatial")
+    return {"controller": name, **summarize(trials[name], cfg["visual_servo"]["task"] == "spatial")}
 
 
 def reproduce(cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, dataset: str | Path | None = None,
