@@ -80,3 +80,34 @@ def test_tune_writes_config_log_and_figures(tmp_path, capsys):
     assert len(log["log"]) == 2 and set(log["comparison"]) == {"tuned", "preset"}
     assert main(["train", str(out / "tuned.toml"), "--set", "training.iterations=50", "--out", str(tmp_path / "m.npz"),
                  "--quiet"]) == 0
+
+
+def test_reproduce_all_runs_every_experiment_with_its_preset(tmp_path, monkeypatch, capsys):
+    """The orchestration (each real experiment has its own --quick test): every experiment and the
+    tuning run get their own preset and folder; the index and the gathered report are written."""
+    from dmsnn.experiments import paper, tuning
+    from dmsnn.modelio import write_text
+
+    seen = []
+
+    def fake(name):
+        def run(cfg, out_dir, quick=False, **kwargs):
+            seen.append((name, cfg["experiment"]["name"] if "experiment" in cfg else None, quick))
+            write_text(out_dir / "report.md", f"# {name}\n")
+            return {}
+
+        return run
+
+    monkeypatch.setattr(paper, "EXPERIMENTS", {name: fake(name) for name in paper.EXPERIMENTS})
+    monkeypatch.setattr(tuning, "run_tune", lambda cfg, out_dir, settings, progress: fake("tune")(cfg, out_dir, quick=True))
+    out = tmp_path / "all"
+    assert main(["reproduce", "all", "--quick", "--out", str(out)]) == 0
+    assert [s[0] for s in seen] == ["planar2dof", "summation", "ur3-planar", "ur3-spatial", "tune"]
+    assert all(quick for *_, quick in seen)
+    assert [s[1] for s in seen[2:4]] == ["ur3-planar", "ur3-spatial"]  # their own presets
+    index = json.loads((out / "results.json").read_text())
+    assert list(index["experiments"]) == ["planar2dof", "summation", "ur3-planar", "ur3-spatial", "tune"]
+    assert (out / "report.md").read_text().count("# ") == 5
+    assert main(["reproduce", "all", "--set", "training.iterations=5", "--out", str(out)]) == 2
+    assert "own preset" in capsys.readouterr().err
+    assert main(["reproduce", "summation", "--dataset", "b.npz", "--out", str(out)]) == 2

@@ -70,17 +70,16 @@ def cmd_servo(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from .experiments import planar2dof, summation, ur3
+    from .experiments.paper import reproduce_all, run_experiment
 
-    experiments = {"planar2dof": planar2dof.reproduce, "summation": summation.reproduce,
-                   "ur3-planar": ur3.reproduce, "ur3-spatial": ur3.reproduce}
-    if args.experiment not in experiments:
-        raise DmsnnError(f"unknown experiment {args.experiment!r}; available: {sorted(experiments)}")
-    cfg = load_config(args.config or args.experiment, args.overrides)
-    kwargs: dict = {"workers": args.workers} if args.experiment == "planar2dof" else {}
-    if args.experiment.startswith("ur3"):
-        kwargs["dataset"] = args.dataset
-    experiments[args.experiment](cfg, args.out, quick=args.quick, **kwargs)
+    if args.experiment == "all":
+        if args.config or args.overrides or args.dataset:
+            raise DmsnnError("reproduce all runs every experiment with its own preset; --config, --set and --dataset "
+                             "apply to one experiment")
+        reproduce_all(args.out, quick=args.quick, workers=args.workers)
+    else:
+        cfg = load_config(args.config or args.experiment, args.overrides)
+        run_experiment(args.experiment, cfg, args.out, args.quick, args.workers, args.dataset)
     print((Path(args.out) / "report.md").read_text())
     print(f"results written to {args.out}/results.json")
     return 0
@@ -182,7 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_servo)
 
     p = sub.add_parser("reproduce", help="reproduce a paper experiment (figures, results.json, report.md)")
-    p.add_argument("experiment", help="planar2dof, summation, ur3-planar or ur3-spatial")
+    p.add_argument("experiment", help="planar2dof, summation, ur3-planar, ur3-spatial, or all (each with its preset, and tune)")
     p.add_argument("--config", help="config file or preset (default: the experiment's preset)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")
     p.add_argument("--out", required=True, help="output directory")

@@ -1,0 +1,64 @@
+"""Every experiment of the paper by name, and ``dmsnn reproduce all``: all of them, each with its own preset."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from ..config import load_config
+from ..errors import DmsnnError
+from ..modelio import write_json, write_text
+from ..tuning.algorithm1 import TuneSettings
+from . import planar2dof, summation, tuning, ur3
+
+EXPERIMENTS: dict[str, Callable[..., dict[str, Any]]] = {
+    "planar2dof": planar2dof.reproduce,  # §III-B, Figs. err_trials, err_std, firing, weights_update, stdp, servo_2d
+    "summation": summation.reproduce,  # §III-A
+    "ur3-planar": ur3.reproduce,  # §IV-B
+    "ur3-spatial": ur3.reproduce,  # §IV-C
+}
+TUNE_PRESET = "planar2dof"  # §II-F, Algorithm 1 and Figs. phase_portrait, four_pre
+QUICK_TUNE = (["training.iterations=1500", "servo.targets=3", "servo.repeats=1"], TuneSettings(max_steps=2))
+
+
+def run_experiment(name: str, cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, workers: int = 2,
+                   dataset: str | Path | None = None, progress: bool = True) -> dict[str, Any]:
+    """One experiment of :data:`EXPERIMENTS` on a validated config; writes results.json, report.md and figures."""
+    if name not in EXPERIMENTS:
+        raise DmsnnError(f"unknown experiment {name!r}; available: {sorted(EXPERIMENTS)} or 'all'")
+    kwargs: dict[str, Any] = {"progress": progress}
+    if name == "planar2dof":
+        kwargs["workers"] = workers
+    if name.startswith("ur3"):
+        kwargs["dataset"] = dataset
+    elif dataset is not None:
+        raise DmsnnError(f"--dataset (a recorded UR3 babbling run) does not apply to {name}")
+    return EXPERIMENTS[name](cfg, out_dir, quick=quick, **kwargs)
+
+
+def reproduce_all(out_dir: str | Path, quick: bool = False, workers: int = 2, progress: bool = True) -> dict[str, Any]:
+    """Each experiment with its preset into ``out_dir/NAME``, Algorithm 1 into ``out_dir/tune``, and an index.
+
+    ``out_dir/report.md`` gathers the experiments' reports; ``out_dir/results.json`` lists each
+    one's folder and wall time (their own results.json hold the numbers).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    index: dict[str, Any] = {"quick": quick, "experiments": {}}
+    sections = []
+    for name in [*EXPERIMENTS, "tune"]:
+        if progress:
+            print(f"== {name} ==")
+        t0 = time.perf_counter()
+        if name == "tune":
+            overrides, settings = QUICK_TUNE if quick else ([], TuneSettings())
+            tuning.run_tune(load_config(TUNE_PRESET, overrides), out / name, settings, progress)
+        else:
+            run_experiment(name, load_config(name), out / name, quick, workers, progress=progress)
+        index["experiments"][name] = {"dir": name, "wall_s": time.perf_counter() - t0}
+        sections.append((out / name / "report.md").read_text())
+        write_json(out / "results.json", index)  # after each experiment: a stopped run keeps what it finished
+    write_text(out / "report.md", "\n\n".join(sections))
+    return index
