@@ -111,3 +111,12 @@ def test_reproduce_all_runs_every_experiment_with_its_preset(tmp_path, monkeypat
     assert main(["reproduce", "all", "--set", "training.iterations=5", "--out", str(out)]) == 2
     assert "own preset" in capsys.readouterr().err
     assert main(["reproduce", "summation", "--dataset", "b.npz", "--out", str(out)]) == 2
+
+
+def test_version(capsys):
+    import dmsnn
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"dmsnn {dmsnn.__version__}"

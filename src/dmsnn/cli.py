@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 
+from . import __version__
 from .config import load_config, preset_names
 from .errors import DmsnnError
 
@@ -162,6 +163,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dmsnn", description="Differential Mapping Spiking Neural Network for robot control")
+    parser.add_argument("--version", action="version", version=f"dmsnn {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("train", help="train a DMSNN from a config and save the model")
