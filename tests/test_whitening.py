@@ -91,3 +91,38 @@ def test_controller_feeds_the_network_the_transformed_command():
     transformed.reset(q)
     for _ in range(3):
         np.testing.assert_array_equal(transformed.command(q, v), plain.command(q, t @ v))
+
+
+def open_loop_gains(model, postures: int = 10, speed: float = 0.03) -> np.ndarray:
+    """Median gain of J theta_dot along each commanded task axis (1 = exact), true Jacobian, fixed postures."""
+    robot, ctrl = model.robot, DmsnnController(model)
+    gains = [[] for _ in range(robot.task_dim)]
+    for q in robot.sample_joints(np.random.default_rng(5), postures):
+        jac = robot.jacobian(q)
+        for k in range(robot.task_dim):
+            for sign in (1.0, -1.0):
+                v = np.zeros(robot.task_dim)
+                v[k] = sign * speed
+                ctrl.reset(q)
+                for _ in range(10):
+                    qdot = ctrl.command(q, v)
+                gains[k].append((jac @ qdot) @ v / speed**2)
+    return np.median(gains, axis=1)
+
+
+@pytest.mark.slow
+def test_whitening_restores_the_weak_axis_of_ur3_spatial_babbling():
+    """End to end, the failure whitening fixes: joint-space babbling of the 4-DOF UR3 (kinematic,
+    base frame, no rendering) moves x (the camera's depth axis) little and in step with y, so
+    without whitening the network barely drives x; with it, x gets a gain like the other axes."""
+    from dmsnn.training import train
+
+    gains = {}
+    for whiten in (False, True):
+        overrides = ['training.data="babbling"', f"network.xdot_whitening={str(whiten).lower()}", "training.checkpoint_every=9000"]
+        model = train(load_config("ur3-spatial", overrides)).model
+        if whiten:
+            assert not np.allclose(model.xdot_transform, np.eye(3))
+        gains[whiten] = open_loop_gains(model)
+    assert gains[False][0] < 0.1 < 0.2 < gains[True][0], gains
+    assert gains[True].min() > 2 * gains[False].min(), gains
