@@ -20,7 +20,11 @@ import numpy as np
 
 from dmsnn.config import apply_overrides, validate
 from dmsnn.control.controllers import DmsnnController
-from dmsnn.control.visual_servo import VisualServoSettings, summarize, visual_servo_trial
+from dmsnn.control.visual_servo import (
+    VisualServoSettings,
+    summarize,
+    visual_servo_trial,
+)
 from dmsnn.experiments import ur3
 from dmsnn.modelio import load_model
 from dmsnn.robots import make_robot
