@@ -39,6 +39,16 @@ def test_truncated_file(model, tmp_path):
         load_model(tmp_path / "cut.npz")
 
 
+def test_damaged_bytes_inside_the_file(model, tmp_path):
+    data = bytearray(save_model(model, tmp_path / "m.npz").read_bytes())
+    for start in (len(data) // 4, len(data) // 2):  # inside the compressed arrays
+        bad = data.copy()
+        bad[start : start + 64] = bytes(64)
+        (tmp_path / "bad.npz").write_bytes(bytes(bad))
+        with pytest.raises(ModelFileError, match="corrupt"):
+            load_model(tmp_path / "bad.npz")
+
+
 def test_missing_and_foreign_files(tmp_path):
     with pytest.raises(ModelFileError, match="does not exist"):
         load_model(tmp_path / "nope.npz")

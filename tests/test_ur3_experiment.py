@@ -38,6 +38,20 @@ def test_babbling_dataset_round_trip(cfg, scene, tmp_path):
     other = load_config("ur3-planar", ["camera.focal_px=500"])
     with pytest.raises(ModelFileError, match="another robot, camera or vision setup"):
         ur3.load_dataset(path, other)
+    with pytest.raises(ModelFileError, match="does not exist"):
+        ur3.load_dataset(tmp_path / "missing.npz", cfg)
+    (tmp_path / "cut.npz").write_bytes(path.read_bytes()[:200])
+    with pytest.raises(ModelFileError, match="corrupt"):
+        ur3.load_dataset(tmp_path / "cut.npz", cfg)
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    bad_xdot = arrays["xdot"].copy()
+    bad_xdot[3, 1] = np.nan
+    for name, change, message in (("nan", {"xdot": bad_xdot}, "xdot must be a finite array.*NaN"),
+                                  ("short", {"thetadot": arrays["thetadot"][:-1]}, r"thetadot must be .* shape \(150, 3\)")):
+        np.savez(tmp_path / f"{name}.npz", **{**arrays, **change})
+        with pytest.raises(ModelFileError, match=message):
+            ur3.load_dataset(tmp_path / f"{name}.npz", cfg)
 
 
 def test_analytic_baseline_reaches_a_target(cfg, scene):

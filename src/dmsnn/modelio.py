@@ -11,6 +11,7 @@ import json
 import os
 import tempfile
 import zipfile
+import zlib
 from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
@@ -99,7 +100,7 @@ def load_model(path: str | Path) -> TrainedModel:
             header = json.loads(bytes(z["header"]).decode())
             w_exc, w_inh, lin = z["w_exc"], z["w_inh"], z["linear_map"]
             transform = z["xdot_transform"] if "xdot_transform" in z.files else np.eye(lin.shape[1])
-    except (zipfile.BadZipFile, KeyError, ValueError, OSError, EOFError, UnicodeDecodeError) as exc:
+    except (zipfile.BadZipFile, zlib.error, KeyError, ValueError, OSError, EOFError, UnicodeDecodeError) as exc:
         raise ModelFileError(f"model file {path} is corrupt or not a dmsnn model ({type(exc).__name__}: {exc})") from exc
     if header.get("format") != FORMAT:
         raise ModelFileError(f"model file {path} is not a dmsnn model (format {header.get('format')!r})")

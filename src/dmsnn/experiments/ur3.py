@@ -11,6 +11,8 @@ Jacobian) in the same loop.
 from __future__ import annotations
 
 import time
+import zipfile
+import zlib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -98,15 +100,29 @@ def save_dataset(path: Path, data: Mapping[str, np.ndarray], cfg: Mapping[str, A
 
 
 def load_dataset(path: Path, cfg: Mapping[str, Any]) -> dict[str, np.ndarray]:
-    """A recorded babbling dataset; ModelFileError if it was recorded with another robot/camera/vision setup."""
+    """A recorded babbling dataset; ModelFileError if it is missing, corrupt, or recorded with another robot/camera/vision setup."""
+    if not Path(path).is_file():
+        raise ModelFileError(f"babbling dataset {path} does not exist")
     try:
         with np.load(path, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError) as exc:
-        raise ModelFileError(f"babbling dataset {path} is corrupt: {exc}") from exc
+    except (zipfile.BadZipFile, zlib.error, KeyError, OSError, ValueError, EOFError) as exc:
+        raise ModelFileError(f"babbling dataset {path} is corrupt ({type(exc).__name__}: {exc})") from exc
     expected = repr((DATASET_VERSION, cfg["robot"], cfg["camera"], cfg["vision"]))
     if bytes(data.pop("meta", b"")).decode(errors="replace") != expected:
         raise ModelFileError(f"babbling dataset {path} was recorded with another robot, camera or vision setup")
+    n_joints = len(cfg["robot"]["active_joints"])
+    dims = VisualServoSettings.from_config(cfg).dims
+    columns = {"theta": n_joints, "thetadot": n_joints, "xdot": dims, "raw": dims, "filtered": dims, "enc_xdot": dims, "time": None}
+    n = len(data["theta"]) if "theta" in data else 0
+    for key, width in columns.items():
+        shape = (n,) if width is None else (n, width)
+        arr = data.get(key)
+        if arr is None or arr.shape != shape or not np.all(np.isfinite(arr)):
+            got = "missing" if arr is None else f"shape {arr.shape}" + ("" if np.all(np.isfinite(arr)) else " with NaN/inf")
+            raise ModelFileError(f"babbling dataset {path}: {key} must be a finite array of shape {shape}, got {got}")
+    if n == 0 or "lost_frames" not in data:
+        raise ModelFileError(f"babbling dataset {path} holds no samples or no lost_frames count")
     return data
 
 
