@@ -35,6 +35,7 @@ def test_bench_json(tmp_path, capsys):
     data = json.loads(out.read_text())
     for size in ("2dof", "4dof"):
         assert data[size]["ms_per_iteration"] > 0
+        assert data[size]["control_ms_per_period"] > 0 and data[size]["control_period_ms"] == 20.0
     assert data["2dof"]["n_neurons"] == 216 and data["4dof"]["n_neurons"] == 7 * 136 + 4 * 136
 
 

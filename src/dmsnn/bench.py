@@ -1,4 +1,4 @@
-"""Engine benchmark: ms per 80 ms training iteration (exact STDP, one core, after JIT)."""
+"""Engine benchmark: ms per 80 ms training iteration (exact STDP, one core, after JIT) and per control period."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ import numpy as np
 from .config import load_config
 from .engine import Simulator
 from .model.layouts import theta_name, thetadot_name, xdot_name
-from .training.trainer import build_spec
+from .control.controllers import DmsnnController
+from .training.trainer import TrainedModel, build_spec
 
 SIZES = {"2dof": (2, 2, 36), "4dof": (4, 3, 136)}  # joints, task dims, neurons per bundle
 TARGET_MS = {"2dof": 0.1, "4dof": 0.5}
@@ -32,11 +33,28 @@ def bench_network(n_joints: int, task_dim: int, neurons: int, iterations: int = 
     counts = sim.train(ext, steps)
     elapsed = time.perf_counter() - t0
     ms = 1e3 * elapsed / iterations
+    control_ms = control_period_ms(cfg, {n: [-1.0, 1.0] for n in names}, sim, n_joints, task_dim, rng)
+    period = cfg["control"]["period_ms"]
     return {
         "n_neurons": spec.n_neurons, "n_synapse_pairs": spec.n_inputs * spec.n_outputs, "iterations": iterations,
         "ms_per_iteration": ms, "spikes_per_iteration": float(counts.sum() / iterations),
         "realtime_factor": spec.timing.iteration_ms / ms,
+        "control_period_ms": period, "control_ms_per_period": control_ms, "control_realtime_factor": period / control_ms,
     }
+
+
+def control_period_ms(cfg: dict[str, Any], ranges: dict[str, list[float]], sim: Simulator, n_joints: int, task_dim: int,
+                      rng: np.random.Generator, periods: int = 200) -> float:
+    """Wall ms of one ``DmsnnController.command`` (encode, run one control period, decode) with trained weights."""
+    model = TrainedModel(cfg, ranges, sim.weights.copy(), 0.5, 0, np.zeros((n_joints, task_dim)), np.eye(task_dim))
+    ctrl = DmsnnController(model)
+    q = rng.uniform(-1, 1, n_joints)
+    ctrl.reset(q)
+    commands = rng.uniform(-1, 1, (periods, task_dim))
+    t0 = time.perf_counter()
+    for v in commands:
+        ctrl.command(q, v)
+    return 1e3 * (time.perf_counter() - t0) / periods
 
 
 def run_bench(iterations: int = 2000) -> dict[str, Any]:

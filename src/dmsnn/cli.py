@@ -94,7 +94,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     for name, r in res.items():
         print(f"{name}: {r['n_neurons']} neurons, {r['ms_per_iteration']:.4f} ms per 80 ms iteration "
               f"(target {r['target_ms']} ms, ratio {r['ratio_to_target']:.2f}; {r['speedup_vs_paper']:.0f}x the paper's 10 ms; "
-              f"{r['realtime_factor']:.0f}x real time)")
+              f"{r['realtime_factor']:.0f}x real time); control: {r['control_ms_per_period']:.3f} ms per "
+              f"{r['control_period_ms']:g} ms period ({r['control_realtime_factor']:.0f}x real time)")
     if args.json:
         write_json(args.json, {k: dict(v) for k, v in res.items()})
     return 0
