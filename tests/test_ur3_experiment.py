@@ -28,7 +28,9 @@ def scene(cfg):
 
 def test_babbling_dataset_round_trip(cfg, scene, tmp_path):
     robot = make_robot(cfg["robot"])
-    data = ur3.record_babbling(cfg, scene, robot, 150, np.random.default_rng(0))
+    rng = np.random.default_rng(0)
+    scene.reset(np.rad2deg(robot.full(robot.sample_joints(rng, 1)[0])))
+    data = ur3.record_babbling(cfg, scene, scene, robot, 150, rng, scene.camera_rotation_cv)
     assert data["theta"].shape == (150, 3) and data["xdot"].shape == (150, 2) and data["thetadot"].shape == (150, 3)
     # past the filter's start-up, the camera's filtered velocity follows the encoders' (true camera model x Jacobian)
     assert np.corrcoef(data["xdot"][10:].ravel(), data["enc_xdot"][10:].ravel())[0, 1] > 0.9
@@ -125,3 +127,72 @@ def test_cli_train_rejects_a_dataset_for_a_kinematic_robot(tmp_path, capsys):
 
     assert main(["train", "planar2dof", "--dataset", str(tmp_path / "b.npz"), "--out", str(tmp_path / "m.npz")]) == 2
     assert "UR3 configs only" in capsys.readouterr().err
+
+
+class KinematicArm:
+    """A RobotArm with no simulator: joints integrate the commanded velocities exactly."""
+
+    n_joints = 6
+
+    def __init__(self, q: np.ndarray) -> None:
+        self.q, self.qdot, self.t = np.array(q, dtype=float), np.zeros(6), 0.0
+
+    def read_joints(self) -> np.ndarray:
+        return self.q.copy()
+
+    def send_velocity(self, qdot: np.ndarray) -> None:
+        self.qdot = np.array(qdot, dtype=float)
+
+    def wait(self, duration_s: float) -> None:
+        self.q += self.qdot * duration_s
+        self.t += duration_s
+
+    def stop(self) -> None:
+        self.qdot[:] = 0.0
+
+
+class DrawnCamera:
+    """A Camera with no simulator: draws the green marker disc (and its front depth) with OpenCV."""
+
+    def __init__(self, arm: KinematicArm, robot, rotation: np.ndarray, position: np.ndarray) -> None:
+        from dmsnn.sensing.camera import CameraIntrinsics
+
+        self.arm, self.robot, self.rot, self.pos = arm, robot, rotation, position
+        self.intrinsics = CameraIntrinsics(640, 480, 615.0, 615.0, 319.5, 239.5)
+
+    def marker_camera(self) -> np.ndarray:
+        return self.rot.T @ (self.robot.fk(self.arm.q[self.robot.active]) - self.pos)
+
+    def capture(self):
+        import cv2
+
+        from dmsnn.sensing import Frame
+
+        p = self.marker_camera()
+        u, v = self.intrinsics.project(p)
+        radius = int(round(self.intrinsics.fx * 0.02 / p[2]))
+        rgb = np.zeros((480, 640, 3), np.uint8)
+        cv2.circle(rgb, (int(round(u)), int(round(v))), radius, (0, 255, 0), -1)
+        depth = np.where(rgb[..., 1] > 0, p[2] - 0.02, 0.0).astype(np.float32)
+        return Frame(rgb, depth, self.intrinsics, self.arm.t)
+
+
+def test_babbling_records_through_the_interfaces_alone():
+    """No MuJoCo: a kinematic arm and an OpenCV-drawn camera give a dataset whose camera-frame
+    velocity follows the true one (rotation x Jacobian x encoder velocity), ready for training."""
+    from dmsnn.training.datasets import Samples
+    from dmsnn.training.trainer import train_samples
+
+    cfg = load_config("ur3-planar", ["training.iterations=60"])
+    robot = make_robot(cfg["robot"])
+    rng = np.random.default_rng(4)
+    arm = KinematicArm(robot.full(robot.sample_joints(rng, 1)[0]))
+    rotation = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # camera z along base +y, y down
+    camera = DrawnCamera(arm, robot, rotation, np.array([0.34, -1.35, 0.29]))
+    data = ur3.record_babbling(cfg, arm, camera, robot, 80, rng)
+    assert "enc_xdot" not in data and data["lost_frames"] == 0
+    truth = np.array([(rotation.T @ robot.jacobian(q) @ qd)[:2] for q, qd in zip(data["theta"], data["thetadot"])])
+    assert np.corrcoef(data["xdot"][10:].ravel(), truth[10:].ravel())[0, 1] > 0.9
+    np.testing.assert_allclose(np.diff(data["time"]), 1.0 / 25.0)
+    model = train_samples(cfg, robot.joint_ranges_rad, Samples(data["theta"], data["xdot"], data["thetadot"])).model
+    assert model.linear_map.shape == (3, 2)

@@ -25,7 +25,7 @@ from ..control.visual_servo import VisualServoSettings, summarize, visual_servo_
 from ..errors import ModelFileError
 from ..modelio import atomic_write, save_model, write_json, write_text
 from ..robots import JointSubset, make_robot
-from ..sensing import FirstOrderFilter, MarkerLost, MarkerTracker, Observation
+from ..sensing import Camera, FirstOrderFilter, MarkerLost, MarkerTracker, Observation, RobotArm
 from ..training.datasets import Samples
 from ..training.trainer import TrainingRun, train_samples
 from . import figures
@@ -44,35 +44,43 @@ def _full(robot: JointSubset, q_active: np.ndarray) -> np.ndarray:
     return np.rad2deg(robot.full(q_active))
 
 
-def record_babbling(cfg: Mapping[str, Any], scene: Any, robot: JointSubset, n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
-    """Motor babbling through the RobotArm/Camera interfaces; ``n`` samples at ``training.babbling.sample_rate_hz``."""
+def record_babbling(cfg: Mapping[str, Any], arm: RobotArm, camera: Camera, robot: JointSubset, n: int,
+                    rng: np.random.Generator, camera_rotation: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Motor babbling from the arm's current pose: ``n`` samples at ``training.babbling.sample_rate_hz``.
+
+    Only the :class:`RobotArm` and :class:`Camera` interfaces are used, so a real arm and camera
+    record the same dataset. Linear joint-space moves toward random targets inside the joint
+    ranges at kappa_theta drawn per target; each sample: encoder angles, encoder joint velocity,
+    and the camera-frame marker velocity from the filtered positions. ``camera_rotation`` (the
+    known base→camera rotation, OpenCV axes) adds ``enc_xdot``, the encoder-derived camera
+    velocity, for the comparison figure only; without it that key is absent.
+    """
     bab = cfg["training"]["babbling"]
     dt = 1.0 / bab["sample_rate_hz"]
-    dims = 3 if cfg["visual_servo"]["task"] == "spatial" else 2
+    dims = VisualServoSettings.from_config(cfg).dims
     tracker = MarkerTracker.from_config(cfg["vision"])
     filt = FirstOrderFilter(cfg["vision"]["filter_lambda"])
     lo, hi = robot.joint_ranges_rad[:, 0], robot.joint_ranges_rad[:, 1]
-    q = robot.sample_joints(rng, 1)[0]
-    scene.reset(_full(robot, q))
     target, kappa = robot.sample_joints(rng, 1)[0], rng.uniform(*bab["kappa_range_rad_s"])
-    rows: dict[str, list] = {k: [] for k in ("theta", "xdot", "thetadot", "raw", "filtered", "time", "enc_xdot")}
+    keys = ["theta", "xdot", "thetadot", "raw", "filtered", "time"] + (["enc_xdot"] if camera_rotation is not None else [])
+    rows: dict[str, list] = {k: [] for k in keys}
     lost = 0
-    rot = scene.camera_rotation_cv
     while len(rows["theta"]) < n:
-        q_now = scene.read_joints()[robot.active]
+        q_now = arm.read_joints()[robot.active]
         err = target - q_now
         dist = float(np.linalg.norm(err))
         if dist < 1e-2:
             target, kappa = robot.sample_joints(rng, 1)[0], rng.uniform(*bab["kappa_range_rad_s"])
             continue
         omega = kappa * err / dist if kappa * dt < dist else err / dt
-        qd = np.zeros(6)
+        qd = np.zeros(arm.n_joints)
         qd[robot.active] = omega
-        scene.send_velocity(qd)
-        scene.wait(dt)
-        q_next = np.clip(scene.read_joints()[robot.active], lo - 0.05, hi + 0.05)
+        arm.send_velocity(qd)
+        arm.wait(dt)
+        q_next = np.clip(arm.read_joints()[robot.active], lo - 0.05, hi + 0.05)
+        frame = camera.capture()
         try:
-            obs = tracker.detect(scene.capture())
+            obs = tracker.detect(frame)
         except MarkerLost:
             lost += 1
             filt.reset()
@@ -86,9 +94,10 @@ def record_babbling(cfg: Mapping[str, Any], scene: Any, robot: JointSubset, n: i
             rows["thetadot"].append(enc)
             rows["raw"].append(obs.position_m[:dims])
             rows["filtered"].append(s_f[:dims])
-            rows["time"].append(scene.time_s)
-            rows["enc_xdot"].append((rot.T @ robot.jacobian(q_now) @ enc)[:dims])
-    scene.stop()
+            rows["time"].append(frame.time_s)
+            if camera_rotation is not None:
+                rows["enc_xdot"].append((camera_rotation.T @ robot.jacobian(q_now) @ enc)[:dims])
+    arm.stop()
     out = {k: np.asarray(v) for k, v in rows.items()}
     out["lost_frames"] = np.array(lost)
     return out
@@ -118,6 +127,8 @@ def load_dataset(path: Path, cfg: Mapping[str, Any]) -> dict[str, np.ndarray]:
     for key, width in columns.items():
         shape = (n,) if width is None else (n, width)
         arr = data.get(key)
+        if arr is None and key == "enc_xdot":  # optional: recorded only with a known camera model
+            continue
         if arr is None or arr.shape != shape or not np.all(np.isfinite(arr)):
             got = "missing" if arr is None else f"shape {arr.shape}" + ("" if np.all(np.isfinite(arr)) else " with NaN/inf")
             raise ModelFileError(f"babbling dataset {path}: {key} must be a finite array of shape {shape}, got {got}")
@@ -134,7 +145,9 @@ def babbling_data(cfg: Mapping[str, Any], scene: Any, robot: JointSubset, datase
     n_iter = cfg["training"]["iterations"]
     if progress:
         print(f"babbling: {n_iter} samples at {cfg['training']['babbling']['sample_rate_hz']:g} Hz (rendered) ...")
-    data = record_babbling(cfg, scene, robot, n_iter, np.random.default_rng(cfg["training"]["seed"]))
+    rng = np.random.default_rng(cfg["training"]["seed"])
+    scene.reset(_full(robot, robot.sample_joints(rng, 1)[0]))  # a random start: the simulator can place the arm
+    data = record_babbling(cfg, scene, scene, robot, n_iter, rng, scene.camera_rotation_cv)
     save_dataset(record_to, data, cfg)
     return data
 
@@ -143,11 +156,14 @@ def train_from_camera(cfg: Mapping[str, Any], dataset: str | Path | None, record
     """A UR3 model as ``dmsnn reproduce`` trains it: on camera-frame velocities from (recorded or new) rendered babbling."""
     cfg = validate(cfg)
     robot = make_robot(cfg["robot"])
-    scene = make_scene(cfg)
-    try:
-        data = babbling_data(cfg, scene, robot, dataset, record_to, progress)
-    finally:
-        scene.close()
+    if dataset is not None:  # no simulator needed (a dataset may come from a real arm and camera)
+        data = load_dataset(Path(dataset), cfg)
+    else:
+        scene = make_scene(cfg)
+        try:
+            data = babbling_data(cfg, scene, robot, None, record_to, progress)
+        finally:
+            scene.close()
     return train_samples(cfg, robot.joint_ranges_rad, Samples(data["theta"], data["xdot"], data["thetadot"]), progress=progress)
 
 
