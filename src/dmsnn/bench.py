@@ -22,7 +22,8 @@ def bench_network(n_joints: int, task_dim: int, neurons: int, iterations: int = 
     """Time ``Simulator.train`` on random stimuli for a network of the given size; returns figures."""
     cfg = load_config(None, [f"network.neurons_per_bundle={neurons}"])
     names = [theta_name(k) for k in range(n_joints)] + [xdot_name(k) for k in range(task_dim)] + [thetadot_name(k) for k in range(n_joints)]
-    spec = build_spec(cfg, {n: [-1.0, 1.0] for n in names}, n_joints, task_dim)
+    ranges = {n: [-1.0, 1.0] for n in names}
+    spec = build_spec(cfg, ranges, n_joints, task_dim)
     rng = np.random.default_rng(seed)
     values = {n: rng.uniform(-1, 1, iterations) for n in names}
     ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
@@ -33,7 +34,7 @@ def bench_network(n_joints: int, task_dim: int, neurons: int, iterations: int = 
     counts = sim.train(ext, steps)
     elapsed = time.perf_counter() - t0
     ms = 1e3 * elapsed / iterations
-    control_ms = control_period_ms(cfg, {n: [-1.0, 1.0] for n in names}, sim, n_joints, task_dim, rng)
+    control_ms = control_period_ms(cfg, ranges, sim, n_joints, task_dim, rng)
     period = cfg["control"]["period_ms"]
     return {
         "n_neurons": spec.n_neurons, "n_synapse_pairs": spec.n_inputs * spec.n_outputs, "iterations": iterations,

@@ -1,8 +1,9 @@
 """Saving and loading trained models and results: one file per model, written atomically.
 
 A model file is a NumPy ``.npz`` archive holding the weights, the least-squares linear
-map, the transform of the task velocities the xdot bundles code, and a JSON header (format version, full config, bundle ranges, provenance). Any
-file that cannot be read back completely raises :class:`~dmsnn.errors.ModelFileError`.
+map, the transform of the task velocities the xdot bundles code, and a JSON header (format
+version, full config, bundle ranges, provenance). Any file that cannot be read back
+completely raises :class:`~dmsnn.errors.ModelFileError`.
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ from .training.trainer import TrainedModel
 FORMAT = "dmsnn-model"
 FORMAT_VERSION = 2
 READABLE_VERSIONS = (1, 2)  # version 1 had no xdot_transform: its bundles coded xdot itself (identity)
+# what reading a damaged or foreign .npz can raise (UnicodeDecodeError is a ValueError)
+NPZ_READ_ERRORS = (zipfile.BadZipFile, zlib.error, KeyError, ValueError, OSError, EOFError)
 
 
 def atomic_write(path: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
@@ -100,7 +103,7 @@ def load_model(path: str | Path) -> TrainedModel:
             header = json.loads(bytes(z["header"]).decode())
             w_exc, w_inh, lin = z["w_exc"], z["w_inh"], z["linear_map"]
             transform = z["xdot_transform"] if "xdot_transform" in z.files else np.eye(lin.shape[1])
-    except (zipfile.BadZipFile, zlib.error, KeyError, ValueError, OSError, EOFError, UnicodeDecodeError) as exc:
+    except NPZ_READ_ERRORS as exc:
         raise ModelFileError(f"model file {path} is corrupt or not a dmsnn model ({type(exc).__name__}: {exc})") from exc
     if header.get("format") != FORMAT:
         raise ModelFileError(f"model file {path} is not a dmsnn model (format {header.get('format')!r})")

@@ -11,8 +11,6 @@ Jacobian) in the same loop.
 from __future__ import annotations
 
 import time
-import zipfile
-import zlib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -23,7 +21,7 @@ from ..config import validate
 from ..control.controllers import DmsnnController, LinearMapController, PinvController
 from ..control.visual_servo import VisualServoSettings, summarize, visual_servo_trial
 from ..errors import ModelFileError
-from ..modelio import atomic_write, save_model, write_json, write_text
+from ..modelio import NPZ_READ_ERRORS, atomic_write, save_model, write_json, write_text
 from ..robots import JointSubset, make_robot
 from ..sensing import Camera, FirstOrderFilter, MarkerLost, MarkerTracker, Observation, RobotArm
 from ..training.datasets import Samples
@@ -115,7 +113,7 @@ def load_dataset(path: Path, cfg: Mapping[str, Any]) -> dict[str, np.ndarray]:
     try:
         with np.load(path, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}
-    except (zipfile.BadZipFile, zlib.error, KeyError, OSError, ValueError, EOFError) as exc:
+    except NPZ_READ_ERRORS as exc:
         raise ModelFileError(f"babbling dataset {path} is corrupt ({type(exc).__name__}: {exc})") from exc
     expected = repr((DATASET_VERSION, cfg["robot"], cfg["camera"], cfg["vision"]))
     if bytes(data.pop("meta", b"")).decode(errors="replace") != expected:
@@ -137,11 +135,9 @@ def load_dataset(path: Path, cfg: Mapping[str, Any]) -> dict[str, np.ndarray]:
     return data
 
 
-def babbling_data(cfg: Mapping[str, Any], scene: Any, robot: JointSubset, dataset: str | Path | None,
-                  record_to: Path, progress: bool = False) -> dict[str, np.ndarray]:
-    """The recorded ``dataset`` if given, else ``training.iterations`` samples of rendered babbling saved to ``record_to``."""
-    if dataset is not None:
-        return load_dataset(Path(dataset), cfg)
+def record_dataset(cfg: Mapping[str, Any], scene: Any, robot: JointSubset, record_to: Path,
+                   progress: bool = False) -> dict[str, np.ndarray]:
+    """``training.iterations`` samples of rendered babbling from a random start, saved to ``record_to``."""
     n_iter = cfg["training"]["iterations"]
     if progress:
         print(f"babbling: {n_iter} samples at {cfg['training']['babbling']['sample_rate_hz']:g} Hz (rendered) ...")
@@ -161,7 +157,7 @@ def train_from_camera(cfg: Mapping[str, Any], dataset: str | Path | None, record
     else:
         scene = make_scene(cfg)
         try:
-            data = babbling_data(cfg, scene, robot, None, record_to, progress)
+            data = record_dataset(cfg, scene, robot, record_to, progress)
         finally:
             scene.close()
     return train_samples(cfg, robot.joint_ranges_rad, Samples(data["theta"], data["xdot"], data["thetadot"]), progress=progress)
@@ -247,7 +243,10 @@ def reproduce(cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, 
     robot = make_robot(cfg["robot"])
     spatial = cfg["visual_servo"]["task"] == "spatial"
     scene = make_scene(cfg)
-    data = babbling_data(cfg, scene, robot, dataset, out / "babbling.npz", progress)
+    if dataset is not None:
+        data = load_dataset(Path(dataset), cfg)
+    else:
+        data = record_dataset(cfg, scene, robot, out / "babbling.npz", progress)
     t_babble = time.perf_counter() - t0
     samples = Samples(data["theta"], data["xdot"], data["thetadot"])
     run = train_samples(cfg, robot.joint_ranges_rad, samples, progress=progress)
