@@ -308,24 +308,17 @@ def _servo_one_joint(s, home, joint, duration_s=0.5, speed=0.3):
 
 
 @pytest.mark.parametrize("joint", range(6))
-def test_velocity_servo_moves_one_joint(sim, joint):
+def test_velocity_servo_moves_one_joint_gravity_compensated_and_bounded(sim, joint):
+    # Motion within 3 % (0.3 rad/s for 0.5 s = 0.15 rad; servo lag and the damping/kv steady-state
+    # loss take ~1-3 %), coupling into the other joints bounded (1e-3 rad) and the same with gravity
+    # off (so gravity plays no part in it), stop zeroes the commands, and no drift once the
+    # transient is over.
     s, home = sim
     dq = _servo_one_joint(s, home, joint)
-    # 0.3 rad/s for 0.5 s = 0.15 rad (servo lag and the damping/kv steady-state loss take ~1-3 %)
     assert dq[joint] == pytest.approx(0.15, rel=0.03)
     assert np.max(np.abs(np.delete(dq, joint))) < 1e-3, dq
     s.stop()
     assert np.all(s.data.ctrl == 0)
-
-
-@pytest.mark.parametrize("joint", range(6))
-def test_velocity_servo_gravity_compensated_and_bounded(sim, joint):
-    # Motion within 3 %, coupling into the other joints bounded (2e-3 rad) and the same with gravity off
-    # (so gravity plays no part in it), and no drift once the transient is over.
-    s, home = sim
-    dq = _servo_one_joint(s, home, joint)
-    assert dq[joint] == pytest.approx(0.15, rel=0.03)
-    assert np.max(np.abs(np.delete(dq, joint))) < 2e-3, dq
     late = _servo_one_joint(s, home, joint, duration_s=0.9) - _servo_one_joint(s, home, joint, duration_s=0.4)
     assert late[joint] == pytest.approx(0.15, rel=0.01)  # steady state: 0.3 rad/s * kv / (kv + damping)
     assert np.max(np.abs(np.delete(late, joint))) < 2e-4, late
