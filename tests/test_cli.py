@@ -17,6 +17,7 @@ def test_train_then_servo_json(tmp_path, capsys):
     data = json.loads(out.read_text())
     assert SERVO_KEYS <= set(data)
     assert data["n_trials"] == 2 and len(data["final_error_mm"]) == 2
+    assert data["n_neurons"] == 216 and data["layout"] == "separate"
     assert main(["servo", str(model), "--targets", "2", "--repeats", "1", "--controller", "pinv", "--json", str(out)]) == 0
     assert json.loads(out.read_text())["success_rate"] == 1.0
 
@@ -37,6 +38,7 @@ def test_bench_json(tmp_path, capsys):
         assert data[size]["ms_per_iteration"] > 0
         assert data[size]["control_ms_per_period"] > 0 and data[size]["control_period_ms"] == 20.0
     assert data["2dof"]["n_neurons"] == 216 and data["4dof"]["n_neurons"] == 7 * 136 + 4 * 136
+    assert data["2dof-conjunctive"]["layout"] == "conjunctive" and data["2dof-conjunctive"]["n_neurons"] == 8 * 8 * 16 + 2 * 36
 
 
 @pytest.mark.slow

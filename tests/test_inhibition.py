@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from dmsnn.model import InhibitionSpec, IzhikevichParams, NetworkSpec, lateral_inhibition
-from dmsnn.model.layouts import differential_map_bundles
+from dmsnn.model.layouts import SeparateLayout, Task
 
 CASES = [(1, 0.1, 3.0), (8, 0.1, 3.0), (20, 0.25, 1.0), (17, 0.05, 0.0), (50, 1.0, 7.5)]
 
@@ -54,7 +54,9 @@ def test_bad_arguments_raise(args):
 def test_network_lateral_matrix_is_block_diagonal():
     inp = IzhikevichParams(0.1, 0.2, -65.0, 2.0)
     out = IzhikevichParams(0.02, 0.15, -55.0, 6.0)
-    bundles = differential_map_bundles([(0, 1)], [(0, 1)], [(-1, 1), (-2, 2)], 6, 1.5, inp, out)
+    task = Task(("theta1",), ("thetadot1", "thetadot2"), velocity_dim=1)
+    ranges = {"theta1": (0, 1), "xdot1": (0, 1), "thetadot1": (-1, 1), "thetadot2": (-2, 2)}
+    bundles = SeparateLayout(task, 6, 1.5, neurons_per_bundle=6).bundles(ranges, inp, out)
     spec = NetworkSpec(bundles, inhibition=InhibitionSpec(sigma_n=0.2, gain=2.0))
     lat = spec.lateral_matrix()
     assert lat.shape == (12, 12)

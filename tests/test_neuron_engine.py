@@ -18,7 +18,7 @@ import pytest
 from dmsnn.engine import Raster, Simulator, Weights
 from dmsnn.engine.kernels import run_steps
 from dmsnn.model import InhibitionSpec, IzhikevichParams, NetworkSpec, StdpRule, SynapseSpec
-from dmsnn.model.layouts import differential_map_bundles
+from dmsnn.model.layouts import SeparateLayout, Task
 from dmsnn.model.neuron import SPIKE_THRESHOLD_MV
 
 FAST = IzhikevichParams(0.1, 0.2, -65.0, 2.0)  # sensory (input) neuron
@@ -228,7 +228,8 @@ N_PER = 8
 
 
 def tiny_spec(**kw) -> NetworkSpec:
-    bundles = differential_map_bundles([(0.0, 1.0)], [(-1.0, 1.0)], [(-2.0, 2.0)], N_PER, 1.5, FAST, OUT)
+    ranges = {"theta1": (0.0, 1.0), "xdot1": (-1.0, 1.0), "thetadot1": (-2.0, 2.0)}
+    bundles = SeparateLayout(Task.differential_map(1, 1), N_PER, 1.5, neurons_per_bundle=N_PER).bundles(ranges, FAST, OUT)
     return NetworkSpec(bundles, **kw)
 
 

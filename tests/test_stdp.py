@@ -124,7 +124,8 @@ def test_table_sampling():
 # ---------------------------------------------------------------- stdp_update kernel on hand rasters
 
 
-def apply(rule, times, neurons, n_in, n_out, exc=None, inh=None, c_e=4.0, c_i=-4.0, inh_sign=1.0, budget=0.0, nearest=None):
+def apply(rule, times, neurons, n_in, n_out, exc=None, inh=None, c_e=4.0, c_i=-4.0, inh_sign=1.0, budget=0.0, nearest=None,
+          row_budget=0.0):
     exc = np.zeros((n_in, n_out)) if exc is None else np.array(exc, dtype=float)
     inh = np.zeros((n_in, n_out)) if inh is None else np.array(inh, dtype=float)
     nearest = (rule.pairing == "nearest") if nearest is None else nearest
@@ -133,7 +134,7 @@ def apply(rule, times, neurons, n_in, n_out, exc=None, inh=None, c_e=4.0, c_i=-4
     net = exc + inh
     colsum = (exc - inh).sum(axis=0)
     changed = stdp_update(
-        t, i, len(t), n_in, n_out, rule.table(1.0), nearest, exc, inh, net, colsum, c_e, c_i, inh_sign, budget
+        t, i, len(t), n_in, n_out, rule.table(1.0), nearest, exc, inh, net, colsum, c_e, c_i, inh_sign, budget, row_budget
     )
     np.testing.assert_allclose(net, exc + inh)  # derived state kept in step
     np.testing.assert_allclose(colsum, (exc - inh).sum(axis=0), atol=1e-12)
@@ -244,3 +245,16 @@ def test_budget_rescales_column():
     scale = 4.0 / np.abs(pre_scale).sum()
     np.testing.assert_allclose([exc[0, 0], exc[1, 0], inh[0, 0], inh[1, 0]], pre_scale * scale, rtol=1e-12)
     assert np.abs(exc).sum() + np.abs(inh).sum() == pytest.approx(4.0)
+
+
+def test_outgoing_budget_rescales_rows_of_spiking_inputs_only():
+    rule = StdpRule(s=0.05)
+    exc0 = np.array([[3.0, 2.0], [3.0, 2.0]])
+    inh0 = np.zeros((2, 2))
+    # input 0 spikes at 10, output 0 (neuron 2) at 15; input 1 is silent
+    exc, inh, _ = apply(rule, [10, 15], [0, 2], 2, 2, exc=exc0, inh=inh0, row_budget=4.0)  # inh stays 0 (clipped)
+    dw = sym(5.0, 0.05, 20.0, 18.0)
+    row = np.array([3.0 + dw, 2.0])
+    np.testing.assert_allclose(exc[0], row * 4.0 / row.sum(), rtol=1e-12)
+    assert np.abs(exc[0]).sum() + np.abs(inh[0]).sum() == pytest.approx(4.0)
+    np.testing.assert_array_equal(exc[1], [3.0, 2.0])  # a silent input is not touched, even above the cap

@@ -20,7 +20,7 @@ def test_layout_sizes(cfg):
     assert (one.n_inputs, one.n_outputs) == (2 * n, n)
     assert (two.n_inputs, two.n_outputs) == (n * n, n)
     # the joint bundle's activation is the product of the two 1-D Gaussians
-    act = two.bundle("n12").encode([0.3, 0.7])
+    act = two.bundle("n1_n2").encode([0.3, 0.7])
     a1 = one.bundle("n1").encode(0.3)
     a2 = one.bundle("n2").encode(0.7)
     np.testing.assert_allclose(act, np.outer(a1, a2).ravel())

@@ -6,7 +6,7 @@ import pytest
 from dmsnn.config import dumps_toml, load_config
 from dmsnn.model.neuron import IzhikevichParams
 from dmsnn.robots import make_robot
-from dmsnn.training.trainer import build_spec, bundle_ranges, make_samples, sample_values
+from dmsnn.training.trainer import make_samples, prepare
 from dmsnn.tuning.algorithm1 import TuneSettings, step_config, tune
 from dmsnn.tuning.analysis import fi_curve
 from dmsnn.tuning.rules import current_for_rate, excitatory_bound, input_spike_rate, learning_rate
@@ -17,8 +17,8 @@ def setup():
     cfg = load_config("planar2dof")
     robot = make_robot(cfg["robot"])
     samples = make_samples(cfg, robot, 3000, np.random.default_rng(0))
-    spec = build_spec(cfg, bundle_ranges(cfg, robot.joint_ranges_rad, samples), robot.n_joints, robot.task_dim)
-    return cfg, spec, sample_values(samples)
+    prepared = prepare(cfg, robot.joint_ranges_rad, samples)
+    return cfg, prepared.spec, prepared.values
 
 
 def test_current_for_rate_inverts_fi_curve():

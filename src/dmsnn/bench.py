@@ -9,23 +9,32 @@ import numpy as np
 
 from .config import load_config
 from .engine import Simulator
-from .model.layouts import theta_name, thetadot_name, xdot_name
 from .control.controllers import DmsnnController
-from .training.trainer import TrainedModel, build_spec
+from .model.from_config import build_spec, differential_map_layout
+from .training.trainer import TrainedModel
 
-SIZES = {"2dof": (2, 2, 36), "4dof": (4, 3, 136)}  # joints, task dims, neurons per bundle
-TARGET_MS = {"2dof": 0.1, "4dof": 0.5}
+SIZES: dict[str, tuple[int, int, tuple[str, ...]]] = {  # joints, task dims, config overrides
+    "2dof": (2, 2, ("network.neurons_per_bundle=36",)),
+    "4dof": (4, 3, ("network.neurons_per_bundle=136",)),
+    "2dof-conjunctive": (2, 2, ("network.layout=\"conjunctive\"",)),
+    "4dof-conjunctive": (4, 3, ("network.layout=\"conjunctive\"", "network.conjunctive.joints_per_neuron=1",
+                                "network.conjunctive.directions=64", "network.neurons_per_bundle=136")),
+}
+TARGET_MS = {"2dof": 0.1, "4dof": 0.5, "2dof-conjunctive": 1.0, "4dof-conjunctive": 5.0}
 PAPER_MS = 10.0  # paper Table compare: 80 ms of simulated time took 10 ms on NeMo
 
 
-def bench_network(n_joints: int, task_dim: int, neurons: int, iterations: int = 2000, seed: int = 0) -> dict[str, Any]:
-    """Time ``Simulator.train`` on random stimuli for a network of the given size; returns figures."""
-    cfg = load_config(None, [f"network.neurons_per_bundle={neurons}"])
-    names = [theta_name(k) for k in range(n_joints)] + [xdot_name(k) for k in range(task_dim)] + [thetadot_name(k) for k in range(n_joints)]
+def bench_network(n_joints: int, task_dim: int, overrides: tuple[str, ...] = (), iterations: int = 2000,
+                  seed: int = 0) -> dict[str, Any]:
+    """Time ``Simulator.train`` on random stimuli for a network of the given size and layout; returns figures."""
+    cfg = load_config(None, overrides)
+    layout = differential_map_layout(cfg, n_joints, task_dim)
+    names = layout.task.scalars + layout.task.velocity_names + layout.task.outputs
     ranges = {n: [-1.0, 1.0] for n in names}
     spec = build_spec(cfg, ranges, n_joints, task_dim)
     rng = np.random.default_rng(seed)
-    values = {n: rng.uniform(-1, 1, iterations) for n in names}
+    values = layout.values(rng.uniform(-1, 1, (iterations, n_joints)), rng.uniform(-1, 1, (iterations, task_dim)),
+                           rng.uniform(-1, 1, (iterations, n_joints)))
     ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
     steps = spec.timing.steps_per_iteration
     Simulator(spec).train(ext[:2], steps)  # compile
@@ -37,8 +46,8 @@ def bench_network(n_joints: int, task_dim: int, neurons: int, iterations: int = 
     control_ms = control_period_ms(cfg, ranges, sim, n_joints, task_dim, rng)
     period = cfg["control"]["period_ms"]
     return {
-        "n_neurons": spec.n_neurons, "n_synapse_pairs": spec.n_inputs * spec.n_outputs, "iterations": iterations,
-        "ms_per_iteration": ms, "spikes_per_iteration": float(counts.sum() / iterations),
+        "layout": layout.name, "n_neurons": spec.n_neurons, "n_synapse_pairs": spec.n_inputs * spec.n_outputs,
+        "iterations": iterations, "ms_per_iteration": ms, "spikes_per_iteration": float(counts.sum() / iterations),
         "realtime_factor": spec.timing.iteration_ms / ms,
         "control_period_ms": period, "control_ms_per_period": control_ms, "control_realtime_factor": period / control_ms,
     }
@@ -61,8 +70,8 @@ def control_period_ms(cfg: dict[str, Any], ranges: dict[str, list[float]], sim: 
 def run_bench(iterations: int = 2000) -> dict[str, Any]:
     """Both standard sizes, with their targets and the paper's figure for comparison."""
     out: dict[str, Any] = {}
-    for name, (m, n, nb) in SIZES.items():
-        r = bench_network(m, n, nb, iterations)
+    for name, (m, n, overrides) in SIZES.items():
+        r = bench_network(m, n, overrides, iterations)
         r["target_ms"] = TARGET_MS[name]
         r["ratio_to_target"] = r["ms_per_iteration"] / TARGET_MS[name]
         r["speedup_vs_paper"] = PAPER_MS / r["ms_per_iteration"]

@@ -65,6 +65,7 @@ def cmd_servo(args: argparse.Namespace) -> int:
         servo = {"targets": args.targets, "repeats": args.repeats, "seed": args.seed}
         summary = servo_report(model, args.controller, servo).summary()
         _print_table([summary])
+    summary = {**summary, "layout": model.layout.name, "n_neurons": model.spec.n_neurons}  # the trained model's
     if args.json:
         write_json(args.json, summary)
     return 0
@@ -92,7 +93,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     res = run_bench(args.iterations)
     for name, r in res.items():
-        print(f"{name}: {r['n_neurons']} neurons, {r['ms_per_iteration']:.4f} ms per 80 ms iteration "
+        print(f"{name} ({r['layout']} layout): {r['n_neurons']} neurons, {r['ms_per_iteration']:.4f} ms per 80 ms iteration "
               f"(target {r['target_ms']} ms, ratio {r['ratio_to_target']:.2f}; {r['speedup_vs_paper']:.0f}x the paper's 10 ms; "
               f"{r['realtime_factor']:.0f}x real time); control: {r['control_ms_per_period']:.3f} ms per "
               f"{r['control_period_ms']:g} ms period ({r['control_realtime_factor']:.0f}x real time)")

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ConfigError
+from .model.layouts import LAYOUTS, Task, make_layout
 
 Validator = Callable[[str, Any], Any]
 
@@ -110,6 +111,7 @@ def _floats(lo: float, hi: float) -> Validator:
 
 SCHEMA: dict[str, dict[str, Validator]] = {
     "network": {
+        "layout": _choice(*LAYOUTS),
         "neurons_per_bundle": _num(2, 4096, integer=True),
         "tuning_width_steps": _num(0.0, 100.0, lo_open=True),
         "xdot_range": _range_or_data,
@@ -117,6 +119,18 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "thetadot_range": _range_or_data,
         "input_neuron": _neuron,
         "output_neuron": _neuron,
+    },
+    "network.conjunctive": {
+        "joints_per_neuron": _num(0, 64, integer=True),
+        "grid": _num(2, 256, integer=True),
+        "width_steps": _num(0.0, 100.0, lo_open=True),
+        "directions": _num(2, 4096, integer=True),
+        "direction_width_steps": _num(0.0, 100.0, lo_open=True),
+        "input_current": _num(0.0, 1000.0),
+        "s": _num(0.0, 100.0),
+        "outgoing_budget": _num(0.0, 1e9, lo_open=True),
+        "weight_scale": _num(0.0, 100.0, lo_open=True),
+        "min_speed_fraction": _num(0.0, 1.0),
     },
     "network.timing": {
         "dt_ms": _num(0.01, 10.0),
@@ -135,6 +149,7 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "initial_i": _num(-1000.0, 0.0),
         "inhibitory_update": _choice("same", "opposite"),
         "incoming_budget": _optional(_num(0.0, 1e9, lo_open=True)),
+        "outgoing_budget": _optional(_num(0.0, 1e9, lo_open=True)),
     },
     "network.stdp": {
         "kind": _choice("symmetric", "antisymmetric"),
@@ -314,10 +329,12 @@ def validate(cfg: Mapping[str, Any]) -> dict[str, Any]:
     if "robot" not in out or not isinstance(out["robot"], dict):
         raise ConfigError("[robot] section is required (e.g. kind = \"planar\")")
     try:
-        make_robot(out["robot"])
+        robot = make_robot(out["robot"])
     except ValueError as exc:
         msg = str(exc)
         raise ConfigError(msg if msg.startswith("robot.") else f"robot.{msg}") from exc
+    # the layout's size, refused here before anything is allocated (robot.task_dim bounds the sensed task's)
+    make_layout(out["network"], Task.differential_map(robot.n_joints, robot.task_dim))
     return out
 
 

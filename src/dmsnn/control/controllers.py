@@ -12,9 +12,9 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..engine import Simulator
-from ..engine.encoder import InputEncoder
+from ..engine import Simulator, Weights
 from ..errors import SensorError
+from ..model.layouts import VotingDecoder
 from ..robots import Kinematics, regularized_pinv
 from ..training.trainer import TrainedModel
 
@@ -92,43 +92,56 @@ class DmsnnController:
     Each control period the input bundles receive q and the desired velocity, in the
     coordinates the model's xdot bundles code (``model.xdot_transform``), rescaled to
     the training speed (the map is linear in xdot, so the decoded theta_dot is scaled
-    back by ||v_d|| / reference speed); output neurons get their tonic bias; the network
-    runs ``control.period_ms`` and theta_dot is decoded (central-neuron voting) from the
-    output spikes of the last ``control.readout_ms``. A silent output bundle gives 0.
+    back by ||v_d|| / reference speed), coded as the model's layout says; output neurons
+    get their tonic bias; the network runs ``control.period_ms`` and theta_dot is decoded
+    (central-neuron voting) from the output spikes of the last ``control.readout_ms``. A
+    silent output bundle gives 0. Before the first command of a trial the network settles
+    ``control.warmup_ms`` on the reset posture (see :attr:`Layout.settles_on_command`).
     """
 
     name = "dmsnn"
 
     def __init__(self, model: TrainedModel) -> None:
         self.model = model
+        self.layout = model.layout
         self.spec = model.spec
         ctrl = model.config["control"]
         dt = self.spec.timing.dt_ms
         self.period_steps = max(1, int(round(ctrl["period_ms"] / dt)))
         self.warmup_steps = int(round(ctrl["warmup_ms"] / dt))
         self.readout_periods = max(1, int(round(ctrl["readout_ms"] / ctrl["period_ms"])))
-        self.sim = Simulator(self.spec, model.weights)
-        self.encoder = InputEncoder(self.spec)
+        scale = self.layout.control_weight_scale()
+        weights = model.weights if scale == 1.0 else Weights(scale * model.weights.exc, scale * model.weights.inh)
+        self.sim = Simulator(self.spec, weights)
+        self.encoder = self.layout.encoder(self.spec)
+        self.decoder = VotingDecoder(self.spec)
         self.bias = self.spec.bias_currents()
-        self.n_joints = sum(1 for b in self.spec.outputs)
-        self.task_dim = len(self.spec.inputs) - self.n_joints
+        self.n_joints, self.task_dim = model.n_joints, model.task_dim
         self._out = slice(self.spec.n_inputs, self.spec.n_neurons)
-        self._centers = np.concatenate([b.codes[0].centers for b in self.spec.outputs])
-        self._starts = np.cumsum([0] + [b.size for b in self.spec.outputs[:-1]])
         self._window: deque[np.ndarray] = deque(maxlen=self.readout_periods)
+        self._warmup_q: np.ndarray | None = None
         self.silent_steps = 0
 
     def _external(self, q: np.ndarray, x_in: np.ndarray) -> np.ndarray:
-        return np.concatenate([self.encoder(np.concatenate([q, x_in])), self.bias])
+        return np.concatenate([self.encoder(q, x_in), self.bias])
 
     def reset(self, q: np.ndarray) -> None:
-        """Fresh network state; with warm-up, let it settle on (q, zero velocity) first."""
+        """Fresh network state; the warm-up (if any) runs at the first command, on this posture."""
         self.sim.reset()
         self._window.clear()
         self.silent_steps = 0
-        if self.warmup_steps:
-            q = check_reading("q", q, self.n_joints)
-            self.sim.run(self._external(q, np.zeros(self.task_dim)), self.warmup_steps)
+        self._warmup_q = check_reading("q", q, self.n_joints) if self.warmup_steps else None
+
+    def _settle(self, q: np.ndarray, x_in: np.ndarray) -> None:
+        """The warm-up: on (q, 0), or on (q, first command) with its spikes in the readout window (layout's choice)."""
+        self._warmup_q = None
+        if not self.layout.settles_on_command:
+            self.sim.run(self._external(q, np.zeros_like(x_in)), self.warmup_steps)
+            return
+        ext = self._external(q, x_in)
+        for start in range(0, self.warmup_steps, self.period_steps):
+            raster = self.sim.run(ext, min(self.period_steps, self.warmup_steps - start))
+            self._window.append(raster.counts(self.spec.n_neurons)[self._out])
 
     def command(self, q: np.ndarray, v_desired: np.ndarray) -> np.ndarray:
         q = check_reading("q", q, self.n_joints)
@@ -136,13 +149,10 @@ class DmsnnController:
         speed = float(np.linalg.norm(v))
         ref = self.model.reference_speed_m_s
         x_in = v * (ref / speed) if speed > 0 else v
+        if self._warmup_q is not None:
+            self._settle(self._warmup_q, x_in)
         raster = self.sim.run(self._external(q, x_in), self.period_steps)
         self._window.append(raster.counts(self.spec.n_neurons)[self._out])
-        counts = np.sum(self._window, axis=0)
-        # central-neuron voting per output bundle (Bundle.decode, vectorised over bundles)
-        total = np.add.reduceat(counts, self._starts)
-        vote = np.add.reduceat(counts * self._centers, self._starts)
-        silent = total == 0
+        out, silent = self.decoder(np.sum(self._window, axis=0))
         self.silent_steps += int(silent.sum())
-        out = np.where(silent, 0.0, vote / np.where(silent, 1, total))
         return out * (speed / ref)

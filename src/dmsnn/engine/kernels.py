@@ -103,6 +103,7 @@ def stdp_update(
     c_i: float,
     inh_sign: float,
     budget: float,
+    row_budget: float,
 ) -> int:
     """Apply STDP for all pre/post pairs of one raster; return the number of synapse pairs changed.
 
@@ -112,7 +113,10 @@ def stdp_update(
     (table < 0); otherwise with every pre spike in the window. Changes are summed over
     the raster, then added to ``w_exc`` (clipped to [0, c_e]) and ``inh_sign`` times to
     ``w_inh`` (clipped to [c_i, 0]). With ``budget`` > 0, each touched output neuron's
-    incoming weights are rescaled so that sum |w_exc| + |w_inh| <= budget. ``w_net``
+    incoming weights are rescaled so that sum |w_exc| + |w_inh| <= budget; with
+    ``row_budget`` > 0, each presynaptic neuron that spiked has its outgoing weights
+    rescaled so that their sum of magnitudes <= row_budget (applied after the column
+    budget). ``w_net``
     (= w_exc + w_inh) and ``colsum`` (= column sums of |w_exc| + |w_inh|) are kept in
     step with every change, so the budget test costs O(changes), not O(n_in).
     """
@@ -187,6 +191,20 @@ def stdp_update(
                     w_net[i, jo] = w_exc[i, jo] + w_inh[i, jo]
                 total = budget
             colsum[jo] = total
+    if row_budget > 0.0:
+        for pi in range(npre):
+            i = pre[pi]
+            total = 0.0
+            for jo in range(n_out):
+                total += w_exc[i, jo] - w_inh[i, jo]
+            if total > row_budget:
+                scale = row_budget / total
+                for jo in range(n_out):
+                    old = w_exc[i, jo] - w_inh[i, jo]
+                    w_exc[i, jo] *= scale
+                    w_inh[i, jo] *= scale
+                    w_net[i, jo] = w_exc[i, jo] + w_inh[i, jo]
+                    colsum[jo] -= old * (1.0 - scale)
     return changed
 
 
@@ -214,6 +232,7 @@ def train_batch(
     c_i: float,
     inh_sign: float,
     budget: float,
+    row_budget: float,
     spike_counts: np.ndarray,
 ) -> None:
     """Run one training iteration per row of ``ext_batch`` (run_steps, then stdp_update).
@@ -231,5 +250,6 @@ def train_batch(
         for s in range(ns):
             spike_counts[k, spk_i[s]] += 1
         stdp_update(
-            spk_t, spk_i, ns, n_in, n - n_in, table, nearest, w_exc, w_inh, w_net, colsum, c_e, c_i, inh_sign, budget
+            spk_t, spk_i, ns, n_in, n - n_in, table, nearest, w_exc, w_inh, w_net, colsum, c_e, c_i, inh_sign, budget,
+            row_budget,
         )

@@ -112,7 +112,7 @@ class Simulator:
         syn = self.spec.synapses
         return (
             self.spec.stdp.pairing == "nearest", self._exc, self._inh, self._net, self._colsum, syn.c_e, syn.c_i,
-            1.0 if syn.inhibitory_update == "same" else -1.0, syn.incoming_budget or 0.0,
+            1.0 if syn.inhibitory_update == "same" else -1.0, syn.incoming_budget or 0.0, syn.outgoing_budget or 0.0,
         )
 
     def train(self, external_batch: np.ndarray, n_steps: int) -> np.ndarray:
@@ -128,11 +128,11 @@ class Simulator:
             raise ValueError("external current contains NaN or inf")
         counts = np.zeros(ext.shape, dtype=np.int64)
         timing = self.spec.timing
-        nearest, w_exc, w_inh, w_net, colsum, c_e, c_i, inh_sign, budget = self._stdp_args()
+        nearest, w_exc, w_inh, w_net, colsum, c_e, c_i, inh_sign, budget, row_budget = self._stdp_args()
         train_batch(
             self.v, self.u, self.syn, self._params, ext, n_steps, timing.dt_ms, timing.substeps, self.spec.n_inputs,
             w_exc, w_inh, w_net, colsum, self._lateral, self._lo, self._hi, self._table, nearest, c_e, c_i, inh_sign,
-            budget, counts,
+            budget, row_budget, counts,
         )
         self.step_count += n_steps * ext.shape[0]
         return counts

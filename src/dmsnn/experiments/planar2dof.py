@@ -16,7 +16,7 @@ from ..control import ServoSettings, servo_trial, trial_pairs
 from ..engine import Simulator
 from ..robots import make_robot
 from ..modelio import save_model, write_json, write_text
-from ..training.trainer import TrainedModel, bundle_ranges, build_spec, make_samples, sample_values, train
+from ..training.trainer import TrainedModel, make_samples, prepare, train
 from . import figures
 from .evaluate import make_controller, servo_report
 
@@ -80,8 +80,9 @@ def training_raster(cfg: Mapping[str, Any], n_iterations: int) -> tuple[np.ndarr
     """Replay the first training iterations with spike recording (identical to training: the engine is deterministic)."""
     robot = make_robot(cfg["robot"])
     samples = make_samples(cfg, robot, cfg["training"]["iterations"], np.random.default_rng(cfg["training"]["seed"]))
-    spec = build_spec(cfg, bundle_ranges(cfg, robot.joint_ranges_rad, samples), robot.n_joints, robot.task_dim)
-    values = {k: v[:n_iterations] for k, v in sample_values(samples).items()}
+    prepared = prepare(cfg, robot.joint_ranges_rad, samples)
+    spec = prepared.spec
+    values = {k: v[:n_iterations] for k, v in prepared.values.items()}
     ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
     sim = Simulator(spec, record=True)
     for row in ext:

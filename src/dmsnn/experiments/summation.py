@@ -19,41 +19,46 @@ from typing import Any
 import numpy as np
 
 from ..engine import Simulator, Weights
-from ..model import Bundle, IzhikevichParams, NetworkSpec, PopulationCode
+from ..model import NetworkSpec
+from ..model.from_config import layout_spec
+from ..model.layouts import ConjunctiveLayout, Layout, SeparateLayout, Task
 from ..modelio import write_json, write_text
-from ..training.trainer import learn, spec_from_config
+from ..training.trainer import learn
 from . import figures
 
 LAYOUTS = ("1d", "2d")
+TASK = Task(scalars=("n1", "n2"), outputs=("n_sum",))
+
+
+def summation_layout(cfg: Mapping[str, Any], layout: str) -> Layout:
+    """Layout (a) ``"1d"``: separate bundles; (b) ``"2d"``: one conjunctive N x N bundle; both N per axis."""
+    sm, net = cfg["summation"], cfg["network"]
+    n, width = sm["neurons_per_bundle"], net["tuning_width_steps"]
+    if layout == "1d":
+        return SeparateLayout(TASK, n, width, neurons_per_bundle=n, width_steps=width)
+    if layout == "2d":  # the network's own plasticity settings, as for (a): the comparison is of layouts only
+        return ConjunctiveLayout(TASK, n, width, grid=n, width_steps=width, s=None, outgoing_budget=None,
+                                 input_current=None, weight_scale=1.0)
+    raise ValueError(f"layout must be one of {list(LAYOUTS)}, got {layout!r}")
 
 
 def summation_spec(cfg: Mapping[str, Any], layout: str) -> NetworkSpec:
     """The network of one layout (``"1d"`` separate or ``"2d"`` joint encoding)."""
-    sm, net = cfg["summation"], cfg["network"]
-    lo, hi = sm["value_range"]
-    n = sm["neurons_per_bundle"]
-    code = PopulationCode(lo, hi, n, net["tuning_width_steps"])
-    inp, out = IzhikevichParams(**net["input_neuron"]), IzhikevichParams(**net["output_neuron"])
-    total = Bundle("n_sum", "output", (PopulationCode(2 * lo, 2 * hi, n, net["tuning_width_steps"]),), out)
-    if layout == "1d":
-        return spec_from_config(cfg, (Bundle("n1", "input", (code,), inp), Bundle("n2", "input", (code,), inp), total))
-    if layout == "2d":
-        return spec_from_config(cfg, (Bundle("n12", "input", (code, code), inp), total))
-    raise ValueError(f"layout must be one of {list(LAYOUTS)}, got {layout!r}")
+    lo, hi = cfg["summation"]["value_range"]
+    ranges = {"n1": (lo, hi), "n2": (lo, hi), "n_sum": (2 * lo, 2 * hi)}
+    return layout_spec(cfg, summation_layout(cfg, layout), ranges)
 
 
-def _values(layout: str, pairs: np.ndarray) -> dict[str, np.ndarray]:
-    inputs = {"n1": pairs[:, 0], "n2": pairs[:, 1]} if layout == "1d" else {"n12": pairs}
-    return {**inputs, "n_sum": pairs.sum(axis=1)}
+def _values(cfg: Mapping[str, Any], layout: str, pairs: np.ndarray) -> dict[str, np.ndarray]:
+    return summation_layout(cfg, layout).values(pairs, None, pairs.sum(axis=1, keepdims=True))
 
 
-def decode_sums(spec: NetworkSpec, weights: Weights, pairs: np.ndarray, settle_ms: float, readout_ms: float, layout: str) -> np.ndarray:
+def decode_sums(cfg: Mapping[str, Any], spec: NetworkSpec, weights: Weights, pairs: np.ndarray, layout: str) -> np.ndarray:
     """Decoded n_sum for each test pair: fresh state, inputs + output bias, count after ``settle_ms``."""
     sim = Simulator(spec, weights)
-    dt = spec.timing.dt_ms
-    settle, readout = int(round(settle_ms / dt)), int(round(readout_ms / dt))
-    vals = _values(layout, pairs)
-    ext_in = spec.input_currents({k: v for k, v in vals.items() if k != "n_sum"})
+    dt, sm = spec.timing.dt_ms, cfg["summation"]
+    settle, readout = int(round(sm["settle_ms"] / dt)), int(round(sm["readout_ms"] / dt))
+    ext_in = spec.input_currents(summation_layout(cfg, layout).input_values(pairs, None))
     bias = spec.bias_currents()
     out_slice = spec.slices["n_sum"]
     decoded = np.empty(len(pairs))
@@ -73,8 +78,8 @@ def run_layout(cfg: Mapping[str, Any], layout: str, seed: int) -> dict[str, Any]
     test_pairs = rng.uniform(lo, hi, (sm["test_samples"], 2))
     spec = summation_spec(cfg, layout)
     t0 = time.perf_counter()
-    res = learn(spec, _values(layout, train_pairs), [sm["iterations"]])
-    decoded = decode_sums(spec, res.sim.weights, test_pairs, sm["settle_ms"], sm["readout_ms"], layout)
+    res = learn(spec, _values(cfg, layout, train_pairs), [sm["iterations"]])
+    decoded = decode_sums(cfg, spec, res.sim.weights, test_pairs, layout)
     true = test_pairs.sum(axis=1)
     silent = np.isnan(decoded)
     err = np.abs(decoded - true)

@@ -1,12 +1,12 @@
 """Network description: neurons, codes, STDP rules, inhibition, bundles (no simulation here)."""
 
-from .coding import PopulationCode
+from .coding import DirectionCode, PopulationCode
 from .inhibition import lateral_inhibition
 from .network import Bundle, DriveSpec, InhibitionSpec, NetworkSpec, SynapseSpec, TimingSpec
 from .neuron import IzhikevichParams
 from .stdp import StdpRule
 
 __all__ = [
-    "Bundle", "DriveSpec", "InhibitionSpec", "IzhikevichParams", "NetworkSpec", "PopulationCode",
+    "Bundle", "DirectionCode", "DriveSpec", "InhibitionSpec", "IzhikevichParams", "NetworkSpec", "PopulationCode",
     "StdpRule", "SynapseSpec", "TimingSpec", "lateral_inhibition",
 ]

@@ -1,4 +1,5 @@
-"""Gaussian population coding (eq. alpha_i) and central-neuron voting decoding (eq. psi_est)."""
+"""Population codes: Gaussian tuning over a value (eq. alpha_i) with central-neuron voting
+decoding (eq. psi_est), and a direction code over unit vectors (conjunctive layout)."""
 
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ class PopulationCode:
     hi: float
     size: int
     width_steps: float = 1.5
+    n_values = 1  # columns of a sample this code reads
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.lo) and np.isfinite(self.hi) and self.hi > self.lo):
@@ -54,3 +56,67 @@ class PopulationCode:
         if total <= 0:
             return float("nan")
         return float(act @ self.centers / total)
+
+
+@dataclass(frozen=True)
+class DirectionCode:
+    """A code over the direction of a vector in R^dim: ``size`` preferred unit vectors.
+
+    Activation alpha = exp((u . c - 1) / sigma^2) for the unit vector u of the value, which is
+    exp(-delta^2 / (2 sigma^2)) to second order in the angle delta between u and centre c: a
+    Gaussian in angle, as the scalar code is in value. Centres: evenly spaced on the circle
+    (dim 2), a Fibonacci lattice on the sphere (dim 3), +-1 (dim 1). ``sigma`` (rad) is
+    ``width_steps`` times the mean angular spacing of the centres. The speed is not coded: a
+    zero vector activates every neuron at exp(-1/sigma^2).
+    """
+
+    dim: int
+    size: int
+    width_steps: float = 0.75
+
+    def __post_init__(self) -> None:
+        if self.dim not in (1, 2, 3):
+            raise ValueError(f"a direction code needs dimension 1, 2 or 3, got {self.dim}")
+        if self.size < (2 if self.dim == 1 else 3) or (self.dim == 1 and self.size != 2):
+            raise ValueError(f"direction code size must be 2 for dim 1 and >= 3 otherwise, got {self.size}")
+        if not self.width_steps > 0:
+            raise ValueError(f"width_steps must be > 0, got {self.width_steps}")
+
+    @property
+    def n_values(self) -> int:
+        return self.dim
+
+    @property
+    def centers(self) -> np.ndarray:
+        """Preferred unit vectors, shape (size, dim)."""
+        if self.dim == 1:
+            return np.array([[-1.0], [1.0]])
+        k = np.arange(self.size)
+        if self.dim == 2:
+            phi = 2 * np.pi * k / self.size
+            return np.stack([np.cos(phi), np.sin(phi)], axis=1)
+        z = 1.0 - (2 * k + 1) / self.size
+        r = np.sqrt(1.0 - z**2)
+        phi = np.pi * (3.0 - np.sqrt(5.0)) * k
+        return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+
+    @property
+    def spacing_rad(self) -> float:
+        """Mean angle between neighbouring centres."""
+        if self.dim == 1:
+            return np.pi
+        if self.dim == 2:
+            return 2 * np.pi / self.size
+        return float(np.sqrt(4 * np.pi / self.size))
+
+    @property
+    def sigma(self) -> float:
+        """Angular tuning width (rad)."""
+        return self.width_steps * self.spacing_rad
+
+    def encode(self, value: np.ndarray) -> np.ndarray:
+        """Activations for vectors ``value`` of shape (dim,) or (k, dim); returns (size,) or (k, size)."""
+        x = np.asarray(value, dtype=float)
+        norm = np.linalg.norm(x, axis=-1, keepdims=True)
+        unit = np.divide(x, norm, out=np.zeros_like(x), where=norm > 0)
+        return np.exp((unit @ self.centers.T - 1.0) / self.sigma**2)

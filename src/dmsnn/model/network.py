@@ -14,7 +14,7 @@ from typing import Literal
 
 import numpy as np
 
-from .coding import PopulationCode
+from .coding import DirectionCode, PopulationCode
 from .inhibition import lateral_inhibition
 from .neuron import IzhikevichParams
 from .stdp import StdpRule
@@ -22,45 +22,57 @@ from .stdp import StdpRule
 Role = Literal["input", "output"]
 
 
+Code = PopulationCode | DirectionCode
+
+
 @dataclass(frozen=True)
 class Bundle:
-    """A population of neurons coding one variable (or a product code over several).
+    """A population of neurons coding one variable, or a product code over several.
 
     With several ``codes`` the bundle holds ``prod(code.size)`` neurons whose activation
-    is the product of the per-variable Gaussians (the joint layout of paper §III-A).
+    is the product of the per-code activations (the joint layout of paper §III-A, and the
+    conjunctive layout). A sample of the bundle has ``sum(code.n_values)`` columns, read by
+    the codes in order (a scalar code reads one, a direction code its dimension).
     """
 
     name: str
     role: Role
-    codes: tuple[PopulationCode, ...]
+    codes: tuple[Code, ...]
     neuron: IzhikevichParams
 
     @cached_property
     def size(self) -> int:
         return int(np.prod([c.size for c in self.codes]))
 
+    @cached_property
+    def n_values(self) -> int:
+        return sum(c.n_values for c in self.codes)
+
     def encode(self, values: np.ndarray | float) -> np.ndarray:
-        """Activation in [0, 1] of every neuron for one value per code, shape (size,)."""
+        """Activation in [0, 1] of every neuron for one sample of ``n_values`` values, shape (size,)."""
         vals = np.atleast_1d(np.asarray(values, dtype=float))
-        if vals.shape != (len(self.codes),):
-            raise ValueError(f"bundle {self.name!r} expects {len(self.codes)} value(s), got {vals.shape}")
+        if vals.shape != (self.n_values,):
+            raise ValueError(f"bundle {self.name!r} expects {self.n_values} value(s), got {vals.shape}")
         return self.encode_batch(vals[None, :])[0]
 
     def encode_batch(self, values: np.ndarray) -> np.ndarray:
-        """Activations for k samples: ``values`` (k,) for a 1-D bundle or (k, n_codes); returns (k, size)."""
+        """Activations for k samples: ``values`` (k,) for a one-value bundle or (k, n_values); returns (k, size)."""
         vals = np.atleast_1d(np.asarray(values, dtype=float))
         vals = vals.reshape(vals.shape[0], -1)
-        if vals.shape[1] != len(self.codes):
-            raise ValueError(f"bundle {self.name!r} expects {len(self.codes)} value(s) per sample, got {vals.shape[1]}")
-        act = self.codes[0].encode(vals[:, 0])
-        for col, code in enumerate(self.codes[1:], start=1):
-            act = (act[:, :, None] * code.encode(vals[:, col])[:, None, :]).reshape(len(vals), -1)
+        if vals.shape[1] != self.n_values:
+            raise ValueError(f"bundle {self.name!r} expects {self.n_values} value(s) per sample, got {vals.shape[1]}")
+        act = np.ones((len(vals), 1))
+        col = 0
+        for code in self.codes:
+            part = vals[:, col] if code.n_values == 1 else vals[:, col : col + code.n_values]
+            act = (act[:, :, None] * code.encode(part)[:, None, :]).reshape(len(vals), -1)
+            col += code.n_values
         return act
 
     def decode(self, counts: np.ndarray) -> float:
-        """Central-neuron voting over spike counts (1-D bundles only); NaN when silent."""
-        if len(self.codes) != 1:
-            raise ValueError(f"bundle {self.name!r} is a product code; decoding is defined for 1-D bundles")
+        """Central-neuron voting over spike counts (1-D scalar bundles only); NaN when silent."""
+        if len(self.codes) != 1 or not isinstance(self.codes[0], PopulationCode):
+            raise ValueError(f"bundle {self.name!r} is a product or direction code; decoding is defined for 1-D bundles")
         return self.codes[0].decode(counts)
 
 
@@ -76,6 +88,9 @@ class SynapseSpec:
     ``incoming_budget`` (None = off) rescales each output neuron's incoming weights after
     every update so that sum |w| does not exceed it; this is **not** in the paper and is
     needed for learning to stay stable past ~3000 iterations (docs/model.md).
+    ``outgoing_budget`` (None = off) does the same per input neuron over its outgoing
+    weights, after each update in which it spiked: the bound that keeps a large
+    conjunctive input layer stable (docs/layouts.md).
     """
 
     c_e: float = 4.0
@@ -84,6 +99,7 @@ class SynapseSpec:
     initial_i: float = 0.0
     inhibitory_update: Literal["same", "opposite"] = "same"
     incoming_budget: float | None = 128.0
+    outgoing_budget: float | None = None
 
 
 @dataclass(frozen=True)

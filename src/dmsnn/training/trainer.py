@@ -11,8 +11,9 @@ import numpy as np
 from tqdm import tqdm
 
 from ..engine import Simulator, Weights
-from ..model import Bundle, DriveSpec, InhibitionSpec, IzhikevichParams, NetworkSpec, StdpRule, SynapseSpec, TimingSpec
-from ..model.layouts import data_ranges, differential_map_bundles, theta_name, thetadot_name, xdot_name
+from ..model import NetworkSpec
+from ..model.from_config import build_spec, differential_map_layout
+from ..model.layouts import Layout, data_ranges, theta_name, thetadot_name, xdot_name
 from ..robots import Kinematics, make_robot
 from .datasets import Samples, babbling_samples, paper_samples
 
@@ -27,7 +28,7 @@ def make_samples(cfg: Mapping[str, Any], robot: Kinematics, n: int, rng: np.rand
 
 
 def bundle_ranges(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples: Samples) -> dict[str, list[float]]:
-    """Value range of every bundle: joint ranges for theta, config or data min/max for the velocities."""
+    """Value range of every bundle variable: joint ranges for theta, config or data min/max for the velocities."""
     net = cfg["network"]
     n_joints, task_dim = samples.theta.shape[1], samples.xdot.shape[1]
     ranges: dict[str, list[float]] = {}
@@ -42,43 +43,9 @@ def bundle_ranges(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples:
     return ranges
 
 
-def build_spec(cfg: Mapping[str, Any], ranges: Mapping[str, list[float]], n_joints: int, task_dim: int) -> NetworkSpec:
-    """The network description for a validated config and the bundle ranges."""
-    net = cfg["network"]
-    bundles = differential_map_bundles(
-        [tuple(ranges[theta_name(k)]) for k in range(n_joints)],
-        [tuple(ranges[xdot_name(k)]) for k in range(task_dim)],
-        [tuple(ranges[thetadot_name(k)]) for k in range(n_joints)],
-        net["neurons_per_bundle"],
-        net["tuning_width_steps"],
-        IzhikevichParams(**net["input_neuron"]),
-        IzhikevichParams(**net["output_neuron"]),
-    )
-    return spec_from_config(cfg, bundles)
-
-
-def spec_from_config(cfg: Mapping[str, Any], bundles: tuple[Bundle, ...]) -> NetworkSpec:
-    """A network of the given bundles with the synapse, STDP, inhibition, drive and timing settings of ``cfg``."""
-    net = cfg["network"]
-    return NetworkSpec(
-        bundles,
-        synapses=SynapseSpec(**net["synapses"]),
-        stdp=StdpRule(**net["stdp"]),
-        inhibition=InhibitionSpec(**net["inhibition"]),
-        drive=DriveSpec(**net["drive"]),
-        timing=TimingSpec(**net["timing"]),
-    )
-
-
-def sample_values(samples: Samples) -> dict[str, np.ndarray]:
-    """Bundle name → column of training values."""
-    out: dict[str, np.ndarray] = {}
-    for k in range(samples.theta.shape[1]):
-        out[theta_name(k)] = samples.theta[:, k]
-        out[thetadot_name(k)] = samples.thetadot[:, k]
-    for k in range(samples.xdot.shape[1]):
-        out[xdot_name(k)] = samples.xdot[:, k]
-    return out
+def sample_values(layout: Layout, samples: Samples) -> dict[str, np.ndarray]:
+    """Bundle name → per-iteration values (inputs and taught outputs) of ``samples`` under ``layout``."""
+    return layout.values(samples.theta, samples.xdot, samples.thetadot)
 
 
 @dataclass
@@ -99,10 +66,21 @@ class TrainedModel:
         return make_robot(self.config["robot"])
 
     @property
+    def n_joints(self) -> int:
+        return int(self.linear_map.shape[0])
+
+    @property
+    def task_dim(self) -> int:
+        return int(self.linear_map.shape[1])
+
+    @property
+    def layout(self) -> Layout:
+        """The input layout of ``config["network"]["layout"]`` for this model's dimensions."""
+        return differential_map_layout(self.config, self.n_joints, self.task_dim)
+
+    @property
     def spec(self) -> NetworkSpec:
-        n_joints = sum(1 for k in self.ranges if k.startswith("theta") and not k.startswith("thetadot"))
-        task_dim = sum(1 for k in self.ranges if k.startswith("xdot"))
-        return build_spec(self.config, self.ranges, n_joints, task_dim)
+        return build_spec(self.config, self.ranges, self.n_joints, self.task_dim)
 
 
 @dataclass
@@ -114,6 +92,22 @@ class TrainingRun:
     ms_per_iteration: float
     wall_s: float
     spike_counts: np.ndarray  # (iterations, n_neurons) spikes per neuron per iteration
+
+
+def cycled(samples: Samples, n: int) -> Samples:
+    """Exactly ``n`` samples: the first ``n``, repeating the stream from the start if it is shorter."""
+    idx = np.arange(n) % len(samples)
+    return Samples(samples.theta[idx], samples.xdot[idx], samples.thetadot[idx])
+
+
+def conditioned(layout: Layout, samples: Samples, n: int) -> Samples:
+    """``samples`` scaled as ``layout`` presents them (:meth:`Layout.speed_gain`), cycled back to ``n`` if any were dropped."""
+    gain = layout.speed_gain(samples.xdot)
+    if gain is None:
+        return samples
+    keep = gain > 0
+    g = gain[keep, None]
+    return cycled(Samples(samples.theta[keep], samples.xdot[keep] * g, samples.thetadot[keep] * g), n)
 
 
 def mirrored(samples: Samples, rng: np.random.Generator) -> Samples:
@@ -223,6 +217,48 @@ def train(
     return train_samples(cfg, robot.joint_ranges_rad, samples, progress, on_checkpoint)
 
 
+@dataclass
+class Prepared:
+    """What training presents to the network: the layout, its spec, the samples as coded, and the data's transforms."""
+
+    layout: Layout
+    spec: NetworkSpec
+    samples: Samples  # as the bundles code them: whitened xdot, conditioned by the layout
+    ranges: dict[str, list[float]]
+    xdot_transform: np.ndarray
+    linear_map: np.ndarray
+    reference_speed_m_s: float
+
+    @property
+    def values(self) -> dict[str, np.ndarray]:
+        """Bundle name → per-iteration values (inputs and taught outputs)."""
+        return sample_values(self.layout, self.samples)
+
+
+def prepare(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples: Samples) -> Prepared:
+    """Samples → the stream of ``training.iterations`` stimuli and the network that learns from it.
+
+    Cycles the samples to the iteration count, mirrors them (``training.mirror_velocities``),
+    fits the linear reference map, whitens xdot (``network.xdot_whitening``), lets the layout
+    condition them, and builds the spec over the resulting value ranges.
+    """
+    tr = cfg["training"]
+    n_iter = tr["iterations"]
+    samples = cycled(samples, n_iter)
+    if tr["mirror_velocities"]:
+        samples = mirrored(samples, np.random.default_rng(tr["seed"] + 1))
+    n_joints, task_dim = samples.theta.shape[1], samples.xdot.shape[1]
+    layout = differential_map_layout(cfg, n_joints, task_dim)
+    transform = whitening_transform(samples.xdot) if cfg["network"]["xdot_whitening"] else np.eye(task_dim)
+    linear = fit_linear_map(samples)
+    samples = Samples(samples.theta, samples.xdot @ transform.T, samples.thetadot)  # as the xdot bundles code it
+    samples = conditioned(layout, samples, n_iter)
+    ranges = bundle_ranges(cfg, joint_ranges_rad, samples)
+    spec = build_spec(cfg, ranges, n_joints, task_dim)
+    speed = float(np.median(np.linalg.norm(samples.xdot, axis=1)))
+    return Prepared(layout, spec, samples, ranges, transform, linear, speed)
+
+
 def train_samples(
     cfg: Mapping[str, Any],
     joint_ranges_rad: np.ndarray,
@@ -235,27 +271,18 @@ def train_samples(
     t0 = time.perf_counter()
     tr = cfg["training"]
     n_iter = tr["iterations"]
-    if len(samples) < n_iter:
-        idx = np.arange(n_iter) % len(samples)
-        samples = Samples(samples.theta[idx], samples.xdot[idx], samples.thetadot[idx])
-    samples = Samples(samples.theta[:n_iter], samples.xdot[:n_iter], samples.thetadot[:n_iter])
-    if tr["mirror_velocities"]:
-        samples = mirrored(samples, np.random.default_rng(tr["seed"] + 1))
-    n_joints, task_dim = samples.theta.shape[1], samples.xdot.shape[1]
-    transform = whitening_transform(samples.xdot) if cfg["network"]["xdot_whitening"] else np.eye(task_dim)
-    linear = fit_linear_map(samples)
-    samples = Samples(samples.theta, samples.xdot @ transform.T, samples.thetadot)  # as the xdot bundles code it
-    ranges = bundle_ranges(cfg, joint_ranges_rad, samples)
-    spec = build_spec(cfg, ranges, n_joints, task_dim)
-    speed = float(np.median(np.linalg.norm(samples.xdot, axis=1)))
+    p = prepare(cfg, joint_ranges_rad, samples)
     every = tr["checkpoint_every"]
     stops = sorted({*range(every, n_iter + 1, every), n_iter})
 
+    def model(weights: Weights, done: int, meta: dict[str, Any] | None = None) -> TrainedModel:
+        return TrainedModel(dict(cfg), p.ranges, weights, p.reference_speed_m_s, done, p.linear_map, p.xdot_transform, meta or {})
+
     def snapshot(done: int, weights: Weights) -> None:
         if on_checkpoint is not None:
-            on_checkpoint(done, TrainedModel(dict(cfg), ranges, weights, speed, done, linear, transform))
+            on_checkpoint(done, model(weights, done))
 
-    res = learn(spec, sample_values(samples), stops, snapshot, progress)
-    meta = {"seed": tr["seed"], "n_neurons": spec.n_neurons, "data": tr["data"]}
-    model = TrainedModel(dict(cfg), ranges, res.sim.weights.copy(), speed, n_iter, linear, transform, meta)
-    return TrainingRun(model, res.checkpoints, 1e3 * res.engine_s / n_iter, time.perf_counter() - t0, res.spike_counts)
+    res = learn(p.spec, p.values, stops, snapshot, progress)
+    meta = {"seed": tr["seed"], "n_neurons": p.spec.n_neurons, "data": tr["data"], "layout": p.layout.name}
+    final = model(res.sim.weights.copy(), n_iter, meta)
+    return TrainingRun(final, res.checkpoints, 1e3 * res.engine_s / n_iter, time.perf_counter() - t0, res.spike_counts)

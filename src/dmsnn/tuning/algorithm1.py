@@ -23,7 +23,7 @@ from ..config import validate
 from ..experiments.evaluate import servo_report
 from ..model.neuron import IzhikevichParams
 from ..robots import make_robot
-from ..training.trainer import build_spec, bundle_ranges, make_samples, sample_values, train
+from ..training.trainer import make_samples, prepare, train
 from .analysis import describe
 from .rules import excitatory_bound, learning_rate
 
@@ -61,12 +61,13 @@ def step_config(cfg: Mapping[str, Any], b: float, settings: TuneSettings) -> tup
     robot = make_robot(new["robot"])
     itr = new["training"]["iterations"]
     samples = make_samples(new, robot, itr, np.random.default_rng(new["training"]["seed"]))
-    spec = build_spec(new, bundle_ranges(new, robot.joint_ranges_rad, samples), robot.n_joints, robot.task_dim)
+    prepared = prepare(new, robot.joint_ranges_rad, samples)
+    spec = prepared.spec
     out = IzhikevichParams(**new["network"]["output_neuron"])
     analysis = describe(out, new["network"]["drive"]["output_bias"] * out.bifurcation_current)
     ce = excitatory_bound(spec, settings.target_rate_hz, settings.rho)
     c_e = float(np.clip(ce["c_e"], 0.5, 50.0))
-    lr = learning_rate(spec, sample_values(samples), itr, c_e)
+    lr = learning_rate(spec, prepared.values, itr, c_e)
     new["network"]["synapses"].update(c_e=c_e, c_i=-c_e)
     new["network"]["stdp"]["s"] = lr.s
     return validate(new), {"analysis": analysis, "c_e_rule": ce, "s": lr.s, "g_per_iteration": lr.g_per_iteration}

@@ -1,0 +1,42 @@
+"""Network descriptions from a validated config: the layout, then the spec with every section's settings."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from .layouts import Layout, Task, make_layout
+from .layouts.base import Ranges
+from .network import Bundle, DriveSpec, InhibitionSpec, NetworkSpec, SynapseSpec, TimingSpec
+from .neuron import IzhikevichParams
+from .stdp import StdpRule
+
+
+def spec_from_config(cfg: Mapping[str, Any], bundles: tuple[Bundle, ...]) -> NetworkSpec:
+    """A network of the given bundles with the synapse, STDP, inhibition, drive and timing settings of ``cfg``."""
+    net = cfg["network"]
+    return NetworkSpec(
+        bundles,
+        synapses=SynapseSpec(**net["synapses"]),
+        stdp=StdpRule(**net["stdp"]),
+        inhibition=InhibitionSpec(**net["inhibition"]),
+        drive=DriveSpec(**net["drive"]),
+        timing=TimingSpec(**net["timing"]),
+    )
+
+
+def layout_spec(cfg: Mapping[str, Any], layout: Layout, ranges: Ranges) -> NetworkSpec:
+    """The network of ``layout`` over ``ranges``, with the settings the layout owns applied."""
+    net = cfg["network"]
+    bundles = layout.bundles(ranges, IzhikevichParams(**net["input_neuron"]), IzhikevichParams(**net["output_neuron"]))
+    return layout.adjust(spec_from_config(cfg, bundles))
+
+
+def differential_map_layout(cfg: Mapping[str, Any], n_joints: int, task_dim: int) -> Layout:
+    """The configured layout for the inverse differential map of an arm with ``n_joints`` and ``task_dim``."""
+    return make_layout(cfg["network"], Task.differential_map(n_joints, task_dim))
+
+
+def build_spec(cfg: Mapping[str, Any], ranges: Ranges, n_joints: int, task_dim: int) -> NetworkSpec:
+    """The differential-map network for a validated config and the bundle ranges."""
+    return layout_spec(cfg, differential_map_layout(cfg, n_joints, task_dim), ranges)

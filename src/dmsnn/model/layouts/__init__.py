@@ -1,0 +1,53 @@
+"""Input layouts: how a task's input variables become input bundles (one module per layout).
+
+``network.layout`` in the config names one of :data:`LAYOUTS`; :func:`make_layout` builds it
+from the ``[network]`` settings and the task's dimensions, refusing a size that would not fit
+in memory before anything is allocated. A new layout is one module with a :class:`Layout`
+subclass, registered here, and its settings table in ``presets/defaults.toml``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from ...errors import ConfigError
+from .base import Layout, Task, VotingDecoder, data_ranges, theta_name, thetadot_name, xdot_name
+from .conjunctive import ConjunctiveLayout
+from .separate import InputEncoder, SeparateLayout
+
+LAYOUTS: dict[str, type[Layout]] = {cls.name: cls for cls in (SeparateLayout, ConjunctiveLayout)}
+MAX_WEIGHT_BYTES = 4 * 2**30  # the three weight matrices (exc, inh, net) of the engine, float64
+
+
+def _settings(net: Mapping[str, Any], name: str) -> tuple[dict[str, Any], str]:
+    if name == "separate":
+        return {"neurons_per_bundle": net["neurons_per_bundle"], "width_steps": net["tuning_width_steps"]}, "network.neurons_per_bundle"
+    return dict(net[name]), f"network.{name}"
+
+
+def make_layout(net: Mapping[str, Any], task: Task) -> Layout:
+    """The layout ``net["layout"]`` for ``task``; ConfigError on an unknown name or a size that does not fit."""
+    name = net.get("layout", "separate")
+    if name not in LAYOUTS:
+        raise ConfigError(f"network.layout must be one of {sorted(LAYOUTS)}, got {name!r}")
+    cls = LAYOUTS[name]
+    settings, key = _settings(net, name)
+    try:
+        n_in = cls.n_input_neurons(settings, task)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from exc
+    n_out = len(task.outputs) * net["neurons_per_bundle"]
+    need = 3 * 8 * n_in * n_out
+    if need > MAX_WEIGHT_BYTES:
+        raise ConfigError(
+            f"{key}: the {name} layout would have {n_in} input neurons x {n_out} outputs, "
+            f"{need / 2**30:.1f} GiB of weights (limit {MAX_WEIGHT_BYTES / 2**30:.0f} GiB); use a smaller grid"
+        )
+    return cls(task, net["neurons_per_bundle"], net["tuning_width_steps"], **settings)
+
+
+__all__ = [
+    "LAYOUTS", "ConjunctiveLayout", "InputEncoder", "Layout", "SeparateLayout", "Task", "VotingDecoder", "data_ranges",
+    "make_layout", "theta_name", "thetadot_name", "xdot_name",
+]

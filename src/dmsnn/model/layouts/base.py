@@ -1,0 +1,160 @@
+"""What every input layout shares: the task's variables, the output bundles and their decoding.
+
+A *layout* says how a task's input variables become input bundles. The task of the paper is
+the inverse differential map: scalar inputs theta_1..m, one velocity input xdot in R^n (the
+map is linear in it) and scalar outputs theta_dot_1..m. The summation experiment is another
+task (scalars n1, n2; output n_sum; no velocity). Outputs are always 1-D Gaussian bundles,
+one per output variable, decoded by central-neuron voting. Layouts are descriptions: they
+build :class:`~dmsnn.model.network.Bundle` objects and compute their coded values, and know
+nothing of simulation.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..coding import PopulationCode
+from ..network import Bundle, NetworkSpec
+from ..neuron import IzhikevichParams
+
+Ranges = Mapping[str, list[float] | tuple[float, float]]
+Encoder = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def theta_name(k: int) -> str:
+    return f"theta{k + 1}"
+
+
+def xdot_name(k: int) -> str:
+    return f"xdot{k + 1}"
+
+
+def thetadot_name(k: int) -> str:
+    return f"thetadot{k + 1}"
+
+
+def data_ranges(values: np.ndarray, margin: float = 0.0) -> list[tuple[float, float]]:
+    """Per-column [min, max] of training data (the paper's choice), widened by ``margin`` of the span.
+
+    A column with a single value gets the unit range centred on it (a code needs lo < hi).
+    """
+    lo, hi = values.min(axis=0), values.max(axis=0)
+    flat = ~(hi > lo)
+    lo, hi = np.where(flat, lo - 0.5, lo), np.where(flat, hi + 0.5, hi)
+    span = hi - lo
+    return [(float(a - margin * s), float(b + margin * s)) for a, b, s in zip(lo, hi, span)]
+
+
+@dataclass(frozen=True)
+class Task:
+    """The variables of a mapping task: scalar inputs, an optional velocity input of ``velocity_dim``, scalar outputs.
+
+    Velocity components are named ``xdot1..n`` (their ranges, where a layout codes them).
+    """
+
+    scalars: tuple[str, ...]
+    outputs: tuple[str, ...]
+    velocity_dim: int = 0
+
+    @classmethod
+    def differential_map(cls, n_joints: int, task_dim: int) -> "Task":
+        """The paper's task: theta_1..m and xdot (R^n) in, theta_dot_1..m out."""
+        if n_joints < 1 or task_dim < 1:
+            raise ValueError(f"a differential map needs >= 1 joint and >= 1 task dimension, got {n_joints}, {task_dim}")
+        return cls(tuple(theta_name(k) for k in range(n_joints)), tuple(thetadot_name(k) for k in range(n_joints)), task_dim)
+
+    @property
+    def velocity_names(self) -> tuple[str, ...]:
+        return tuple(xdot_name(k) for k in range(self.velocity_dim))
+
+
+@dataclass(frozen=True)
+class Layout(ABC):
+    """An input layout for ``task``; outputs: ``output_size`` neurons per output, width in grid steps."""
+
+    name: ClassVar[str]
+    direction_only: ClassVar[bool] = False  # codes the direction of the velocity, not its size
+    task: Task
+    output_size: int
+    output_width_steps: float
+
+    # -- inputs: what each layout defines --------------------------------------------
+    @abstractmethod
+    def input_bundles(self, ranges: Ranges, neuron: IzhikevichParams) -> tuple[Bundle, ...]:
+        """The input bundles, given the value range of every scalar (and velocity component)."""
+
+    @abstractmethod
+    def input_values(self, scalars: np.ndarray, velocity: np.ndarray | None) -> dict[str, np.ndarray]:
+        """Bundle name → coded values for k samples: ``scalars`` (k, n_scalars), ``velocity`` (k, n) or None."""
+
+    @classmethod
+    @abstractmethod
+    def n_input_neurons(cls, settings: Mapping[str, Any], task: Task) -> int:
+        """Input neurons the layout will build from ``settings`` (checked before anything is allocated)."""
+
+    def speed_gain(self, velocity: np.ndarray) -> np.ndarray | None:
+        """Per-sample factor (k,) applied to training velocities and outputs alike (0 drops a sample); None = as recorded."""
+        return None
+
+    # Before a trial the network settles on the start posture and zero velocity (False), or on the
+    # first command itself (True: a direction code has no zero-velocity input); in that case the
+    # settling spikes are a readout of that command and enter the decoding window.
+    settles_on_command: ClassVar[bool] = False
+
+    def adjust(self, spec: NetworkSpec) -> NetworkSpec:
+        """The spec with any synapse or plasticity settings the layout owns (none by default)."""
+        return spec
+
+    def control_weight_scale(self) -> float:
+        """Control-time multiplier of the learned weights (1: use them as learned)."""
+        return 1.0
+
+    def encoder(self, spec: NetworkSpec) -> Encoder:
+        """Fast control-time map (scalars (n_scalars,), velocity (n,)) → input currents (n_inputs,)."""
+
+        def encode(scalars: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+            vals = self.input_values(scalars[None, :], velocity[None, :] if self.task.velocity_dim else None)
+            return spec.input_currents(vals)[0]
+
+        return encode
+
+    # -- outputs: shared --------------------------------------------------------------
+    def output_bundles(self, ranges: Ranges, neuron: IzhikevichParams) -> tuple[Bundle, ...]:
+        """One 1-D Gaussian bundle per output variable over its range."""
+        return tuple(
+            Bundle(name, "output", (PopulationCode(float(ranges[name][0]), float(ranges[name][1]), self.output_size,
+                                                   self.output_width_steps),), neuron)
+            for name in self.task.outputs
+        )
+
+    def bundles(self, ranges: Ranges, input_neuron: IzhikevichParams, output_neuron: IzhikevichParams) -> tuple[Bundle, ...]:
+        """Input bundles, then output bundles."""
+        return self.input_bundles(ranges, input_neuron) + self.output_bundles(ranges, output_neuron)
+
+    def output_values(self, outputs: np.ndarray) -> dict[str, np.ndarray]:
+        """Output bundle name → taught values, from ``outputs`` (k, n_outputs)."""
+        return {name: outputs[:, k] for k, name in enumerate(self.task.outputs)}
+
+    def values(self, scalars: np.ndarray, velocity: np.ndarray | None, outputs: np.ndarray) -> dict[str, np.ndarray]:
+        """Every bundle's values for k training samples (inputs and taught outputs)."""
+        return {**self.input_values(scalars, velocity), **self.output_values(outputs)}
+
+
+class VotingDecoder:
+    """Central-neuron voting per output bundle, vectorised: spike counts (n_outputs,) → values; silent → 0."""
+
+    def __init__(self, spec: NetworkSpec) -> None:
+        self.centers = np.concatenate([b.codes[0].centers for b in spec.outputs])
+        self.starts = np.cumsum([0] + [b.size for b in spec.outputs[:-1]])
+
+    def __call__(self, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(decoded value per output bundle, which bundles were silent)."""
+        total = np.add.reduceat(counts, self.starts)
+        vote = np.add.reduceat(counts * self.centers, self.starts)
+        silent = total == 0
+        return np.where(silent, 0.0, vote / np.where(silent, 1, total)), silent

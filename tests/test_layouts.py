@@ -1,0 +1,193 @@
+"""Input layouts: the separate (paper) layout unchanged, the conjunctive layout's codes, sizes, limits and learning."""
+
+import hashlib
+import json
+
+import numpy as np
+import pytest
+
+from dmsnn.config import load_config
+from dmsnn.control.controllers import DmsnnController
+from dmsnn.errors import ConfigError
+from dmsnn.experiments.evaluate import servo_report
+from dmsnn.model import Bundle, DirectionCode, IzhikevichParams, PopulationCode
+from dmsnn.model.layouts import ConjunctiveLayout, SeparateLayout, Task, make_layout
+from dmsnn.modelio import load_model, save_model
+from dmsnn.training import train
+from dmsnn.training.trainer import conditioned, prepare
+from dmsnn.training.datasets import Samples
+
+FAST = IzhikevichParams(0.1, 0.2, -65.0, 2.0)
+
+
+# ---------------------------------------------------------------- direction code
+
+@pytest.mark.parametrize("dim,size", [(1, 2), (2, 16), (3, 64)])
+def test_direction_code_centres_are_unit_and_peak_at_one(dim, size):
+    code = DirectionCode(dim, size)
+    c = code.centers
+    assert c.shape == (size, dim)
+    np.testing.assert_allclose(np.linalg.norm(c, axis=1), 1.0)
+    act = code.encode(2.5 * c)  # the speed is not coded
+    np.testing.assert_allclose(np.diag(act), 1.0)
+    assert np.all(act <= 1.0 + 1e-12)
+
+
+def test_direction_code_is_gaussian_in_angle():
+    code = DirectionCode(2, 16, 0.75)
+    for delta in (0.05, 0.2, 0.4):
+        a = code.encode(np.array([np.cos(delta), np.sin(delta)]))[0]  # centre 0 is at angle 0
+        assert a == pytest.approx(np.exp((np.cos(delta) - 1) / code.sigma**2), rel=1e-12)
+        assert a == pytest.approx(np.exp(-(delta**2) / (2 * code.sigma**2)), rel=0.02)
+
+
+def test_fibonacci_sphere_covers_evenly():
+    code = DirectionCode(3, 200)
+    dots = code.centers @ code.centers.T
+    np.fill_diagonal(dots, -1.0)
+    nearest = np.arccos(np.clip(dots.max(axis=1), -1, 1))
+    assert nearest.max() < 1.6 * nearest.min()  # no clumps, no holes
+    np.testing.assert_allclose(code.centers.mean(axis=0), 0.0, atol=0.01)
+
+
+@pytest.mark.parametrize("dim,size", [(4, 16), (2, 2), (1, 3)])
+def test_direction_code_rejects_bad_shapes(dim, size):
+    with pytest.raises(ValueError, match="direction code"):
+        DirectionCode(dim, size)
+
+
+def test_product_bundle_with_direction_reads_its_columns():
+    b = Bundle("t_dir", "input", (PopulationCode(0.0, 1.0, 5), DirectionCode(2, 8)), FAST)
+    assert b.size == 40 and b.n_values == 3
+    act = b.encode([0.25, 0.0, 3.0])  # theta 0.25, direction +y
+    expected = np.outer(PopulationCode(0.0, 1.0, 5).encode(0.25), DirectionCode(2, 8).encode(np.array([0.0, 1.0]))).ravel()
+    np.testing.assert_allclose(act, expected)
+    assert np.argmax(act) == 1 * 8 + 2  # grid index 1 (0.25), direction index 2 (90 deg)
+
+
+# ---------------------------------------------------------------- conjunctive layout sizes and groups
+
+def conj(n_joints, task_dim, **kw):
+    return ConjunctiveLayout(Task.differential_map(n_joints, task_dim), 36, 1.5, **kw)
+
+
+def test_full_grid_and_subset_groups():
+    full = conj(2, 2)
+    assert full.groups() == [(0, 1)]
+    ranges = {"theta1": (0, 1), "theta2": (0, 1), "thetadot1": (-1, 1), "thetadot2": (-1, 1)}
+    bundles = full.input_bundles(ranges, FAST)
+    assert [b.name for b in bundles] == ["theta1_theta2_dir"] and bundles[0].size == 8 * 8 * 16
+    pairs = conj(4, 3, joints_per_neuron=1, directions=32)
+    assert len(pairs.groups()) == 4
+    settings = {"joints_per_neuron": 1, "grid": 8, "directions": 32}
+    assert ConjunctiveLayout.n_input_neurons(settings, pairs.task) == 4 * 8 * 32
+    vals = pairs.input_values(np.zeros((5, 4)), np.ones((5, 3)))
+    assert set(vals) == {f"theta{k}_dir" for k in range(1, 5)} and vals["theta3_dir"].shape == (5, 4)
+
+
+def test_layout_sizes_built_match_the_estimate():
+    for overrides in ([], ["network.layout=conjunctive"], ["network.layout=conjunctive", "network.conjunctive.joints_per_neuron=1"]):
+        cfg = load_config("planar3link", overrides)
+        layout = make_layout(cfg["network"], Task.differential_map(3, 2))
+        settings = {"neurons_per_bundle": 36} if layout.name == "separate" else cfg["network"]["conjunctive"]
+        ranges = {n: (0.0, 1.0) for n in layout.task.scalars + layout.task.velocity_names + layout.task.outputs}
+        assert sum(b.size for b in layout.input_bundles(ranges, FAST)) == type(layout).n_input_neurons(settings, layout.task)
+
+
+def test_unknown_layout_and_oversized_layout_are_refused_before_allocation():
+    with pytest.raises(ConfigError, match=r"network.layout must be one of \['separate', 'conjunctive'\], got 'grid'"):
+        load_config("planar2dof", ["network.layout=grid"])
+    with pytest.raises(ConfigError, match=r"network.conjunctive: .* 268435456 input neurons .* GiB"):
+        load_config("planar2dof", ["network.layout=conjunctive", "network.conjunctive.grid=256", "network.conjunctive.directions=4096"])
+    with pytest.raises(ConfigError, match="joints_per_neuron must be in \\[0, 2\\]"):
+        load_config("planar2dof", ["network.layout=conjunctive", "network.conjunctive.joints_per_neuron=3"])
+
+
+def test_speed_normalisation_keeps_the_map_and_drops_slow_samples():
+    layout = conj(2, 2)
+    rng = np.random.default_rng(0)
+    speed = rng.uniform(0.5, 1.5, 200)
+    speed[:10] = 0.01  # near standstill: mostly noise
+    u = rng.normal(size=(200, 2))
+    xdot = u / np.linalg.norm(u, axis=1, keepdims=True) * speed[:, None]
+    A = np.array([[1.0, 2.0], [-0.5, 3.0]])
+    s = Samples(rng.uniform(0, 1, (200, 2)), xdot, xdot @ A.T)
+    out = conditioned(layout, s, 200)
+    assert len(out) == 200
+    np.testing.assert_allclose(np.linalg.norm(out.xdot, axis=1), np.median(speed), rtol=1e-12)
+    np.testing.assert_allclose(out.thetadot, out.xdot @ A.T, rtol=1e-10)  # still samples of the same linear map
+    assert not np.any(np.isin(out.theta[:, 0], s.theta[:10, 0]))  # the slow ones are gone
+
+
+def test_separate_layout_needs_no_conditioning():
+    s = Samples(np.zeros((3, 2)), np.ones((3, 2)), np.ones((3, 2)))
+    assert conditioned(SeparateLayout(Task.differential_map(2, 2), 36, 1.5), s, 3) is s
+
+
+# ---------------------------------------------------------------- end to end
+
+def test_separate_layout_results_are_pinned():
+    """planar2dof (seed 0, 3000 iterations) as measured before layouts became objects (dmsnn 0.2.0)."""
+    model = train(load_config("planar2dof")).model
+    assert hashlib.sha1(model.weights.exc.tobytes()).hexdigest() == "0aa58269b91e52ac1d25fdb374b5f0d5071c7876"
+    s = servo_report(model).summary()
+    assert s["success_rate"] == 1.0
+    assert s["e_mean_mm"] == pytest.approx(50.25557302652934, rel=1e-9)
+    assert s["direction_error_deg"] == pytest.approx(27.501090442417702, rel=1e-9)
+
+
+@pytest.fixture(scope="module")
+def conjunctive_model():
+    return train(load_config("planar2dof", ["network.layout=conjunctive"])).model
+
+
+def test_conjunctive_layout_learns_a_theta_dependent_map(conjunctive_model):
+    """On held-out targets (servo seed 300) the conjunctive network beats the best theta-independent linear map."""
+    servo = {"targets": 6, "repeats": 1, "seed": 300}
+    net = servo_report(conjunctive_model, "dmsnn", servo).summary()
+    lin = servo_report(conjunctive_model, "linear", servo).summary()
+    assert conjunctive_model.spec.n_neurons == 8 * 8 * 16 + 72
+    assert net["success_rate"] == 1.0
+    assert net["direction_error_deg"] < 10.0 and net["direction_error_deg"] < 0.5 * lin["direction_error_deg"]
+    assert net["e_mean_mm"] < 0.5 * lin["e_mean_mm"]
+
+
+def test_conjunctive_weights_respect_bounds_and_outgoing_cap(conjunctive_model):
+    spec, w = conjunctive_model.spec, conjunctive_model.weights
+    assert spec.synapses.incoming_budget is None and spec.synapses.outgoing_budget == 24.0 and spec.stdp.s == 0.02
+    assert w.exc.min() >= 0 and w.exc.max() <= spec.synapses.c_e and w.inh.max() <= 0 and w.inh.min() >= spec.synapses.c_i
+    rows = np.abs(w.exc).sum(axis=1) + np.abs(w.inh).sum(axis=1)
+    assert rows.max() <= 24.0 + 1e-9 and np.mean(rows > 23.9) > 0.1  # the cap binds for a good share of the inputs
+
+
+def test_conjunctive_model_round_trips_and_old_files_load_as_separate(conjunctive_model, tmp_path):
+    path = save_model(conjunctive_model, tmp_path / "c.npz")
+    back = load_model(path)
+    assert back.layout.name == "conjunctive" and back.spec.n_neurons == conjunctive_model.spec.n_neurons
+    q, v = np.deg2rad([40.0, 80.0]), np.array([0.05, -0.02])
+    a, b = DmsnnController(conjunctive_model), DmsnnController(back)
+    a.reset(q), b.reset(q)
+    np.testing.assert_array_equal(a.command(q, v), b.command(q, v))
+    # a file written before layouts existed has no network.layout: it is the paper's layout
+    sep = train(load_config("planar2dof", ["training.iterations=50"])).model
+    path = save_model(sep, tmp_path / "s.npz")
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(bytes(arrays["header"]).decode())
+    for key in ("layout", "conjunctive"):
+        del header["config"]["network"][key]
+    del header["config"]["network"]["synapses"]["outgoing_budget"]
+    arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    np.savez(tmp_path / "old.npz", **arrays)
+    old = load_model(tmp_path / "old.npz")
+    assert old.layout.name == "separate" and old.spec.n_neurons == 216
+
+
+def test_conjunctive_controller_settles_on_its_first_command(conjunctive_model):
+    ctrl = DmsnnController(conjunctive_model)
+    q = np.deg2rad([30.0, 70.0])
+    ctrl.reset(q)
+    ctrl.command(q, np.array([0.1, 0.0]))
+    assert len(ctrl._window) == ctrl.readout_periods  # the 100 ms settle filled the window
+    assert prepare(conjunctive_model.config, conjunctive_model.robot.joint_ranges_rad,
+                   Samples(np.zeros((4, 2)), np.eye(2)[[0, 1, 0, 1]], np.ones((4, 2)))).layout.name == "conjunctive"
