@@ -27,7 +27,7 @@ def main(out_dir: str, postures: int = 30, speed: float = 0.05) -> None:
     scene = MujocoUR3(cfg["camera"], cfg["robot"]["home_deg"])
     rot = scene.camera_rotation_cv
     scene.close()
-    dims = sum(1 for k in model.ranges if k.startswith("xdot"))
+    dims = model.task_dim
     rng = np.random.default_rng(5)
     qs = robot.sample_joints(rng, postures)
     for name, ctrl in (("dmsnn", DmsnnController(model)), ("linear", LinearMapController(model.linear_map))):

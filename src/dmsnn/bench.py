@@ -13,21 +13,21 @@ from .control.controllers import DmsnnController
 from .model.from_config import build_spec, differential_map_layout
 from .training.trainer import TrainedModel
 
-SIZES: dict[str, tuple[int, int, tuple[str, ...]]] = {  # joints, task dims, config overrides
-    "2dof": (2, 2, ("network.neurons_per_bundle=36",)),
-    "4dof": (4, 3, ("network.neurons_per_bundle=136",)),
-    "2dof-conjunctive": (2, 2, ("network.layout=\"conjunctive\"",)),
-    "4dof-conjunctive": (4, 3, ("network.layout=\"conjunctive\"", "network.conjunctive.joints_per_neuron=1",
-                                "network.conjunctive.directions=64", "network.neurons_per_bundle=136")),
+# joints, task dims, preset (None: the defaults), overrides; the separate sizes keep the defaults' synapse settings
+SIZES: dict[str, tuple[int, int, str | None, tuple[str, ...]]] = {
+    "2dof": (2, 2, None, ()),
+    "4dof": (4, 3, None, ("network.neurons_per_bundle=136",)),
+    "2dof-conjunctive": (2, 2, "planar2dof", ("network.layout=conjunctive",)),
+    "4dof-conjunctive": (4, 3, "ur3-spatial", ("network.layout=conjunctive",)),
 }
 TARGET_MS = {"2dof": 0.1, "4dof": 0.5, "2dof-conjunctive": 1.0, "4dof-conjunctive": 5.0}
 PAPER_MS = 10.0  # paper Table compare: 80 ms of simulated time took 10 ms on NeMo
 
 
-def bench_network(n_joints: int, task_dim: int, overrides: tuple[str, ...] = (), iterations: int = 2000,
-                  seed: int = 0) -> dict[str, Any]:
-    """Time ``Simulator.train`` on random stimuli for a network of the given size and layout; returns figures."""
-    cfg = load_config(None, overrides)
+def bench_network(n_joints: int, task_dim: int, preset: str | None = None, overrides: tuple[str, ...] = (),
+                  iterations: int = 2000, seed: int = 0) -> dict[str, Any]:
+    """Time ``Simulator.train`` on random stimuli for a preset's network (its layout and size); returns figures."""
+    cfg = load_config(preset, overrides)
     layout = differential_map_layout(cfg, n_joints, task_dim)
     names = layout.task.scalars + layout.task.velocity_names + layout.task.outputs
     ranges = {n: [-1.0, 1.0] for n in names}
@@ -70,8 +70,8 @@ def control_period_ms(cfg: dict[str, Any], ranges: dict[str, list[float]], sim: 
 def run_bench(iterations: int = 2000) -> dict[str, Any]:
     """Both standard sizes, with their targets and the paper's figure for comparison."""
     out: dict[str, Any] = {}
-    for name, (m, n, overrides) in SIZES.items():
-        r = bench_network(m, n, overrides, iterations)
+    for name, (m, n, preset, overrides) in SIZES.items():
+        r = bench_network(m, n, preset, overrides, iterations)
         r["target_ms"] = TARGET_MS[name]
         r["ratio_to_target"] = r["ms_per_iteration"] / TARGET_MS[name]
         r["speedup_vs_paper"] = PAPER_MS / r["ms_per_iteration"]

@@ -100,6 +100,12 @@ def _seeds(field: str, value: Any) -> Any:
     return [_num(0, 2**32 - 1, integer=True)(f"{field}[{k}]", v) for k, v in enumerate(value)]
 
 
+def _layouts(field: str, value: Any) -> Any:
+    if not isinstance(value, list):
+        raise ConfigError(f"{field} must be a list of layout names from {list(LAYOUTS)}, got {value!r}")
+    return [_choice(*LAYOUTS)(f"{field}[{k}]", v) for k, v in enumerate(value)]
+
+
 def _floats(lo: float, hi: float) -> Validator:
     def check(field: str, value: Any) -> Any:
         if not isinstance(value, list) or not value:
@@ -236,6 +242,7 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "output_b": _floats(-1.0, 1.0),
         "seeds": _seeds,
         "extra_iterations": _num(0, 10_000_000, integer=True),
+        "extra_layouts": _layouts,
     },
 }
 """Every settable key, by dotted section, with its validator (``robot`` is checked by the robot factory)."""

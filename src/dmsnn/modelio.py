@@ -25,8 +25,10 @@ from .errors import ConfigError, ModelFileError
 from .training.trainer import TrainedModel
 
 FORMAT = "dmsnn-model"
-FORMAT_VERSION = 2
-READABLE_VERSIONS = (1, 2)  # version 1 had no xdot_transform: its bundles coded xdot itself (identity)
+FORMAT_VERSION = 3
+# version 1 had no xdot_transform (its bundles coded xdot itself: identity); versions 1 and 2 had
+# no network.layout (the paper's separate layout, which the config defaults fill in)
+READABLE_VERSIONS = (1, 2, 3)
 # what reading a damaged or foreign .npz can raise (UnicodeDecodeError is a ValueError)
 NPZ_READ_ERRORS = (zipfile.BadZipFile, zlib.error, KeyError, ValueError, OSError, EOFError)
 

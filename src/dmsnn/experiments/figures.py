@@ -342,12 +342,15 @@ def plot_servo_2d(
     v_achieved: np.ndarray,
     out: Path,
     arm_points: np.ndarray | None = None,
+    label: str = "end-effector path",
+    others: Sequence[tuple[str, np.ndarray]] = (),
 ) -> Path:
     """Planar servoing: end-effector path (input m, drawn in mm) from x_i to target x_d.
 
     ``path`` (k, 2) m, ``target`` (2,) m, ``v_desired``/``v_achieved`` (k-1, 2) velocities
     (any unit; only directions are drawn, as fixed-length arrows every ~15th step).
     ``arm_points`` (j, 2) m: joint positions base..end-effector, drawn as links at the start.
+    ``others``: (label, path (k, 2) m) of further runs to the same target, drawn without arrows.
     """
     p = np.asarray(path, dtype=float).reshape(-1, 2) * 1e3
     xd = np.asarray(target, dtype=float).reshape(2) * 1e3
@@ -363,13 +366,16 @@ def plot_servo_2d(
                 markerfacecolor="white", label="arm at start", zorder=1)
     xi = p[0]
     ax.plot([xi[0], xd[0]], [xi[1], xd[1]], "--", color="gray", linewidth=1.0, label=r"straight line $x_i \to x_d$")
-    ax.plot(p[:, 0], p[:, 1], "-", color="black", linewidth=1.5, label="end-effector path", zorder=3)
+    ax.plot(p[:, 0], p[:, 1], "-", color="black", linewidth=1.5, label=label, zorder=3)
+    extra = [np.asarray(q, dtype=float).reshape(-1, 2) * 1e3 for _, q in others]
+    for (name, _), q, colour in zip(others, extra, ("tab:purple", "tab:brown", "tab:olive")):
+        ax.plot(q[:, 0], q[:, 1], "-", color=colour, linewidth=1.5, label=name, zorder=3)
     ax.plot(*xi, "o", color="tab:green", markersize=8, label=r"start $x_i$", zorder=4)
     ax.plot(*xd, "*", color="tab:red", markersize=13, label=r"target $x_d$", zorder=4)
     ax.annotate(r"$x_i$", xi, textcoords="offset points", xytext=(6, -12))
     ax.annotate(r"$x_d$", xd, textcoords="offset points", xytext=(6, 6))
 
-    pts = np.vstack([p, xd[None, :]] + ([arm] if arm_points is not None else []))
+    pts = np.vstack([p, xd[None, :]] + extra + ([arm] if arm_points is not None else []))
     span = float(np.ptp(pts, axis=0).max()) if len(pts) > 1 else 1.0
     arrow_len = 0.06 * (span if span > 0 else 1.0)  # mm
     k = min(len(vd), len(va), max(len(p) - 1, 0))

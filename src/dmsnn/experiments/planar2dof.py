@@ -44,7 +44,7 @@ def quick_config(cfg: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _run(task: tuple[dict[str, Any], float, int]) -> dict[str, Any]:
-    """Train one (b, seed) network and evaluate every checkpoint (runs in a worker process)."""
+    """Train one (layout, b, seed) network and evaluate every checkpoint (runs in a worker process)."""
     cfg, b, seed = task
     checkpoints: list[dict[str, Any]] = []
 
@@ -55,6 +55,7 @@ def _run(task: tuple[dict[str, Any], float, int]) -> dict[str, Any]:
 
     run = train(cfg, on_checkpoint=evaluate)
     return {
+        "layout": cfg["network"]["layout"], "n_neurons": run.model.spec.n_neurons,
         "output_b": b, "seed": seed, "iterations": cfg["training"]["iterations"], "checkpoints": checkpoints,
         "train_ms_per_iteration": run.ms_per_iteration, "model": run.model,
         "snapshots": [(it, w.exc) for it, w in run.checkpoints], "config": cfg,
@@ -72,6 +73,12 @@ def _tasks(cfg: Mapping[str, Any]) -> list[tuple[dict[str, Any], float, int]]:
             tasks.append((
                 _with(cfg, network__output_neuron=neuron, training__seed=seed,
                       training__iterations=cfg["training"]["iterations"] + extra), b, seed,
+            ))
+    for layout in (name for name in rep["extra_layouts"] if name != cfg["network"]["layout"]):  # evaluated at 2 checkpoints
+        for seed in rep["seeds"]:
+            tasks.append((
+                _with(cfg, network__layout=layout, training__seed=seed, training__checkpoint_every=cfg["training"]["iterations"],
+                      training__iterations=cfg["training"]["iterations"] + rep["extra_iterations"]), default_b, seed,
             ))
     return tasks
 
@@ -113,10 +120,10 @@ def reproduce(cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, 
             runs.append(r)
             if progress:
                 last = r["checkpoints"][-1]
-                print(f"  b={r['output_b']} seed={r['seed']}: {r['iterations']} it, success {last['success_rate']:.0%},"
+                print(f"  {r['layout']} b={r['output_b']} seed={r['seed']}: {r['iterations']} it, success {last['success_rate']:.0%},"
                       f" e_mean {last['e_mean_mm']:.1f} mm")
     default_b = cfg["network"]["output_neuron"]["b"]
-    main = next(r for r in runs if r["output_b"] == default_b)
+    main = next(r for r in runs if r["output_b"] == default_b and r["layout"] == cfg["network"]["layout"])
     model = main["model"]
     baselines = {k: servo_report(model, k).summary() for k in ("pinv", "linear")}
     save_model(model, out / "model.npz")
@@ -143,7 +150,7 @@ def _figures(cfg: Mapping[str, Any], out: Path, runs: list[dict[str, Any]], main
         {"label": f"b = {r['output_b']}", "iterations": [c["iteration"] for c in r["checkpoints"]],
          "success_rate": [c["success_rate"] for c in r["checkpoints"]],
          "e_mean_mm": [c["e_mean_mm"] for c in r["checkpoints"]], "linestyle": styles.get(r["output_b"], "-.")}
-        for r in runs if r["seed"] == main["seed"]
+        for r in runs if r["seed"] == main["seed"] and r["layout"] == main["layout"]
     ]
     figures.plot_err_trials(series, out / "err_trials.png")
     cps = main["checkpoints"]
@@ -160,9 +167,13 @@ def _figures(cfg: Mapping[str, Any], out: Path, runs: list[dict[str, Any]], main
     figures.plot_stdp_windows(cfg["network"]["stdp"], out / "stdp.png")
     robot = model.robot
     q0, xd = trial_pairs(robot, 1, cfg["servo"]["seed"])[0]
-    trial = servo_trial(robot, make_controller(model), q0, xd, ServoSettings.from_config(cfg))
+    settings = ServoSettings.from_config(cfg)
+    trial = servo_trial(robot, make_controller(model), q0, xd, settings)
+    others = [(f"{r['layout']} layout ({r['n_neurons']} neurons)", servo_trial(robot, make_controller(r["model"]), q0, xd, settings).path)
+              for r in runs if r["layout"] != main["layout"] and r["seed"] == main["seed"]]
     arm = robot.joint_positions(q0) if hasattr(robot, "joint_positions") else None
-    figures.plot_servo_2d(trial.path, trial.target_x, trial.v_desired, trial.v_achieved, out / "servo_2d.png", arm_points=arm)
+    figures.plot_servo_2d(trial.path, trial.target_x, trial.v_desired, trial.v_achieved, out / "servo_2d.png", arm_points=arm,
+                          label=f"{main['layout']} layout ({main['n_neurons']} neurons)", others=others)
 
 
 def _fmt(x: Any, spec: str = ".1f") -> str:
@@ -177,18 +188,18 @@ def report_markdown(results: Mapping[str, Any]) -> str:
         f"Arm: links {cfg['robot']['link_lengths_m']} m, joint ranges {cfg['robot']['joint_ranges_deg']} deg; "
         f"{cfg['servo']['targets']} targets x {cfg['servo']['repeats']} repeats (servo seed {cfg['servo']['seed']}); "
         f"success = final error < {cfg['servo']['success_mm']} mm. e_mean/sigma: Algorithm 2 over successful trials.", "",
-        "| controller | b | seed | iterations | success | e_mean (mm) | sigma (mm) | direction error (deg) | xi |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| controller | layout | neurons | b | seed | iterations | success | e_mean (mm) | sigma (mm) | direction error (deg) | xi |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     train_it = cfg["training"]["iterations"]
     for r in results["runs"]:
         for c in r["checkpoints"]:
             if c["iteration"] in (train_it, r["iterations"]):
-                lines.append(f"| DMSNN | {r['output_b']} | {r['seed']} | {c['iteration']} | {c['success_rate']:.0%} | "
+                lines.append(f"| DMSNN | {r['layout']} | {r['n_neurons']} | {r['output_b']} | {r['seed']} | {c['iteration']} | {c['success_rate']:.0%} | "
                              f"{_fmt(c['e_mean_mm'])} | {_fmt(c['sigma_servoing_mm'])} | {_fmt(c['direction_error_deg'])} | {_fmt(c['xi'], '.3f')} |")
     for name, label in (("pinv", "pinv(J) (analytic)"), ("linear", "linear map (least squares)")):
         b = results["baselines"][name]
-        lines.append(f"| {label} | – | – | – | {b['success_rate']:.0%} | {_fmt(b['e_mean_mm'])} | {_fmt(b['sigma_servoing_mm'])} | "
+        lines.append(f"| {label} | – | – | – | – | – | {b['success_rate']:.0%} | {_fmt(b['e_mean_mm'])} | {_fmt(b['sigma_servoing_mm'])} | "
                      f"{_fmt(b['direction_error_deg'])} | {_fmt(b['xi'], '.3f')} |")
     t = results["timing"]
     lines += ["", f"Training: {t['train_ms_per_iteration']:.3f} ms per 80 ms iteration (engine time); wall time {t['wall_s']:.0f} s.", "",

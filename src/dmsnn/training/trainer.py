@@ -13,7 +13,7 @@ from tqdm import tqdm
 from ..engine import Simulator, Weights
 from ..model import NetworkSpec
 from ..model.from_config import build_spec, differential_map_layout
-from ..model.layouts import Layout, data_ranges, theta_name, thetadot_name, xdot_name
+from ..model.layouts import Layout, Task, data_ranges
 from ..robots import Kinematics, make_robot
 from .datasets import Samples, babbling_samples, paper_samples
 
@@ -31,16 +31,11 @@ def bundle_ranges(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples:
     """Value range of every bundle variable: joint ranges for theta, config or data min/max for the velocities."""
     net = cfg["network"]
     n_joints, task_dim = samples.theta.shape[1], samples.xdot.shape[1]
-    ranges: dict[str, list[float]] = {}
-    for k, r in enumerate(joint_ranges_rad):
-        ranges[theta_name(k)] = [float(r[0]), float(r[1])]
+    task = Task.differential_map(n_joints, task_dim)
     xr = data_ranges(samples.xdot) if net["xdot_range"] == "data" else [net["xdot_range"]] * task_dim
-    for k, r in enumerate(xr):
-        ranges[xdot_name(k)] = list(r)
     tr = data_ranges(samples.thetadot) if net["thetadot_range"] == "data" else [net["thetadot_range"]] * n_joints
-    for k, r in enumerate(tr):
-        ranges[thetadot_name(k)] = list(r)
-    return ranges
+    named = zip(task.scalars + task.velocity_names + task.outputs, [*joint_ranges_rad, *xr, *tr])
+    return {name: [float(r[0]), float(r[1])] for name, r in named}
 
 
 def sample_values(layout: Layout, samples: Samples) -> dict[str, np.ndarray]:

@@ -34,6 +34,13 @@ from ..neuron import IzhikevichParams
 from .base import Layout, Ranges, Task
 
 
+def _order(joints_per_neuron: int, n_scalars: int) -> int:
+    """How many scalars each bundle conjoins: ``joints_per_neuron``, or all of them for 0."""
+    if not 0 <= joints_per_neuron <= n_scalars:
+        raise ValueError(f"network.conjunctive.joints_per_neuron must be in [0, {n_scalars}] (0 = all), got {joints_per_neuron}")
+    return joints_per_neuron or n_scalars
+
+
 @dataclass(frozen=True)
 class ConjunctiveLayout(Layout):
     """Product-code bundles over every group of ``joints_per_neuron`` scalars (0 = all) × the velocity direction."""
@@ -50,22 +57,15 @@ class ConjunctiveLayout(Layout):
     outgoing_budget: float | None = 24.0
     input_current: float | None = 12.0
     weight_scale: float = 3.0
-    min_speed_fraction: float = 0.25
+    min_speed_fraction: float = 0.5
 
-    @staticmethod
-    def _order(settings: Mapping[str, Any], task: Task) -> int:
-        k = int(settings["joints_per_neuron"])
-        n = len(task.scalars)
-        if k > n:
-            raise ValueError(f"network.conjunctive.joints_per_neuron must be in [0, {n}] (0 = all), got {k}")
-        return k or n
+    def __post_init__(self) -> None:
+        _order(self.joints_per_neuron, len(self.task.scalars))
 
     def groups(self) -> list[tuple[int, ...]]:
         """Indices of the scalars each bundle conjoins."""
-        return list(combinations(range(len(self.task.scalars)), self._order(self._settings(), self.task)))
-
-    def _settings(self) -> dict[str, Any]:
-        return {"joints_per_neuron": self.joints_per_neuron, "grid": self.grid, "directions": self.directions}
+        n = len(self.task.scalars)
+        return list(combinations(range(n), _order(self.joints_per_neuron, n)))
 
     def _bundle_name(self, group: tuple[int, ...]) -> str:
         return "_".join([self.task.scalars[i] for i in group] + (["dir"] if self.task.velocity_dim else []))
@@ -90,7 +90,7 @@ class ConjunctiveLayout(Layout):
 
     @classmethod
     def n_input_neurons(cls, settings: Mapping[str, Any], task: Task) -> int:
-        k = cls._order(settings, task)
+        k = _order(int(settings["joints_per_neuron"]), len(task.scalars))
         per_bundle = int(settings["grid"]) ** k * (int(settings["directions"]) if task.velocity_dim else 1)
         return comb(len(task.scalars), k) * per_bundle
 
