@@ -25,6 +25,12 @@ def test_train_then_servo_json(tmp_path, capsys):
 def test_bad_inputs_exit_2_with_message(tmp_path, capsys):
     assert main(["train", "planar2dof", "--set", "network.neurons_per_bundle=0", "--out", str(tmp_path / "m.npz")]) == 2
     assert "network.neurons_per_bundle must be an integer in [2, 4096]" in capsys.readouterr().err
+    assert main(["train", "planar2dof", "--set", "network.layout=grid", "--out", str(tmp_path / "m.npz")]) == 2
+    assert "network.layout must be one of ['separate', 'conjunctive'], got 'grid'" in capsys.readouterr().err
+    big = ["--set", "network.layout=conjunctive", "--set", "network.conjunctive.grid=256", "--set", "network.conjunctive.directions=1024"]
+    assert main(["train", "planar2dof", *big, "--out", str(tmp_path / "m.npz")]) == 2
+    assert "network.conjunctive: the conjunctive layout would have 67108864 input neurons" in capsys.readouterr().err
+    assert not (tmp_path / "m.npz").exists()
     (tmp_path / "junk.npz").write_bytes(b"not a model")
     assert main(["servo", str(tmp_path / "junk.npz")]) == 2
     assert "corrupt" in capsys.readouterr().err
@@ -58,6 +64,10 @@ def test_reproduce_quick_writes_everything(tmp_path, capsys):
             assert {"iteration", "success_rate", "e_mean_mm", "direction_error_deg", "xi"} <= set(cp)
     assert res["baselines"]["pinv"]["success_rate"] == 1.0
     assert "| DMSNN |" in (out / "report.md").read_text()
+    conj = [r for r in res["runs"] if r["layout"] == "conjunctive"]
+    assert len(conj) == 1 and conj[0]["n_neurons"] == 1096  # reproduce.extra_layouts
+    assert [c["iteration"] for c in conj[0]["checkpoints"]] == [600, 900]
+    assert "| DMSNN | conjunctive | 1096 |" in (out / "report.md").read_text()
 
 
 def test_tune_single_neuron_json(capsys):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import matplotlib
 import matplotlib.image as mpimg
 import numpy as np
 import pytest
@@ -135,6 +136,14 @@ def test_servo_2d(tmp_path: Path) -> None:
     out2 = tmp_path / "sub" / "servo_short.png"
     p = F.plot_servo_2d(path[:5], target, v_des[:4], v_ach[:4], out2)
     check_png(p, out2)
+    out3 = tmp_path / "two" / "servo_two_layouts.png"
+    straight = start + s * (target - start)
+    check_png(F.plot_servo_2d(path, target, v_des, v_ach, out3, label="separate", others=[("conjunctive", straight)]), out3)
+    alone = tmp_path / "one" / "servo_one_layout.png"
+    F.plot_servo_2d(path, target, v_des, v_ach, alone, label="separate")
+    purple = np.array(matplotlib.colors.to_rgb("tab:purple"))
+    near = [np.abs(mpimg.imread(f)[..., :3] - purple).max(axis=-1) < 0.05 for f in (out3, alone)]
+    assert near[0].sum() > 50 and near[1].sum() == 0  # the second run is drawn in its own colour
 
 
 def test_overwrite_is_atomic(tmp_path: Path) -> None:
