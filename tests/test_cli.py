@@ -44,7 +44,7 @@ def test_bench_json(tmp_path, capsys):
         assert data[size]["ms_per_iteration"] > 0
         assert data[size]["control_ms_per_period"] > 0 and data[size]["control_period_ms"] == 20.0
     assert data["2dof"]["n_neurons"] == 216 and data["4dof"]["n_neurons"] == 7 * 136 + 4 * 136
-    assert data["2dof-conjunctive"]["layout"] == "conjunctive" and data["2dof-conjunctive"]["n_neurons"] == 8 * 8 * 16 + 2 * 36
+    assert data["2dof-conjunctive"]["layout"] == "conjunctive" and data["2dof-conjunctive"]["n_neurons"] == 10 * 10 * 19 + 2 * 36
 
 
 @pytest.mark.slow
@@ -65,9 +65,9 @@ def test_reproduce_quick_writes_everything(tmp_path, capsys):
     assert res["baselines"]["pinv"]["success_rate"] == 1.0
     assert "| DMSNN |" in (out / "report.md").read_text()
     conj = [r for r in res["runs"] if r["layout"] == "conjunctive"]
-    assert len(conj) == 1 and conj[0]["n_neurons"] == 1096  # reproduce.extra_layouts
+    assert len(conj) == 1 and conj[0]["n_neurons"] == 1972  # reproduce.extra_layouts
     assert [c["iteration"] for c in conj[0]["checkpoints"]] == [600, 900]
-    assert "| DMSNN | conjunctive | 1096 |" in (out / "report.md").read_text()
+    assert "| DMSNN | conjunctive | 1972 |" in (out / "report.md").read_text()
 
 
 def test_tune_single_neuron_json(capsys):

@@ -146,7 +146,7 @@ def test_conjunctive_layout_learns_a_theta_dependent_map(conjunctive_model):
     servo = {"targets": 6, "repeats": 1, "seed": 300}
     net = servo_report(conjunctive_model, "dmsnn", servo).summary()
     lin = servo_report(conjunctive_model, "linear", servo).summary()
-    assert conjunctive_model.spec.n_neurons == 8 * 8 * 16 + 72
+    assert conjunctive_model.spec.n_neurons == 10 * 10 * 19 + 72  # the planar2dof preset's grid
     assert net["success_rate"] == 1.0
     assert net["direction_error_deg"] < 10.0 and net["direction_error_deg"] < 0.5 * lin["direction_error_deg"]
     assert net["e_mean_mm"] < 0.5 * lin["e_mean_mm"]
