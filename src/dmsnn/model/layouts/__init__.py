@@ -20,19 +20,13 @@ LAYOUTS: dict[str, type[Layout]] = {cls.name: cls for cls in (SeparateLayout, Co
 MAX_WEIGHT_BYTES = 4 * 2**30  # the three weight matrices (exc, inh, net) of the engine, float64
 
 
-def _settings(net: Mapping[str, Any], name: str) -> tuple[dict[str, Any], str]:
-    if name == "separate":
-        return {"neurons_per_bundle": net["neurons_per_bundle"], "width_steps": net["tuning_width_steps"]}, "network.neurons_per_bundle"
-    return dict(net[name]), f"network.{name}"
-
-
 def make_layout(net: Mapping[str, Any], task: Task) -> Layout:
     """The layout ``net["layout"]`` for ``task``; ConfigError on an unknown name or a size that does not fit."""
     name = net.get("layout", "separate")
     if name not in LAYOUTS:
         raise ConfigError(f"network.layout must be one of {sorted(LAYOUTS)}, got {name!r}")
     cls = LAYOUTS[name]
-    settings, key = _settings(net, name)
+    settings, key = cls.settings(net), cls.settings_key
     try:
         n_in = cls.n_input_neurons(settings, task)
     except ValueError as exc:

@@ -92,6 +92,13 @@ class Layout(ABC):
     def input_values(self, scalars: np.ndarray, velocity: np.ndarray | None) -> dict[str, np.ndarray]:
         """Bundle name → coded values for k samples: ``scalars`` (k, n_scalars), ``velocity`` (k, n) or None."""
 
+    settings_key: ClassVar[str]  # the config table (or key) that holds the settings, for messages
+
+    @classmethod
+    def settings(cls, net: Mapping[str, Any]) -> dict[str, Any]:
+        """The layout's own constructor arguments from the ``[network]`` config table."""
+        return dict(net[cls.name])
+
     @classmethod
     @abstractmethod
     def n_input_neurons(cls, settings: Mapping[str, Any], task: Task) -> int:

@@ -46,6 +46,7 @@ class ConjunctiveLayout(Layout):
     """Product-code bundles over every group of ``joints_per_neuron`` scalars (0 = all) × the velocity direction."""
 
     name: ClassVar[str] = "conjunctive"
+    settings_key: ClassVar[str] = "network.conjunctive"
     direction_only: ClassVar[bool] = True
     settles_on_command: ClassVar[bool] = True
     joints_per_neuron: int = 0

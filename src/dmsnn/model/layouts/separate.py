@@ -25,8 +25,14 @@ class SeparateLayout(Layout):
     """Separate 1-D bundles of ``neurons_per_bundle`` neurons, width ``width_steps`` grid steps."""
 
     name: ClassVar[str] = "separate"
+    settings_key: ClassVar[str] = "network.neurons_per_bundle"
     neurons_per_bundle: int = 36
     width_steps: float = 1.5
+
+    @classmethod
+    def settings(cls, net: Mapping[str, Any]) -> dict[str, Any]:
+        """The paper's layout uses the general bundle size and width."""
+        return {"neurons_per_bundle": net["neurons_per_bundle"], "width_steps": net["tuning_width_steps"]}
 
     def _names(self) -> tuple[str, ...]:
         return self.task.scalars + self.task.velocity_names
