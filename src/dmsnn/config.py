@@ -115,6 +115,11 @@ def _floats(lo: float, hi: float) -> Validator:
     return check
 
 
+# ranges shared by a general key and the conjunctive layout's key that replaces it
+_INPUT_CURRENT = _num(0.0, 1000.0)
+_STDP_S = _num(0.0, 100.0)
+_BUDGET = _num(0.0, 1e9, lo_open=True)
+
 SCHEMA: dict[str, dict[str, Validator]] = {
     "network": {
         "layout": _choice(*LAYOUTS),
@@ -132,9 +137,9 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "width_steps": _num(0.0, 100.0, lo_open=True),
         "directions": _num(2, 4096, integer=True),
         "direction_width_steps": _num(0.0, 100.0, lo_open=True),
-        "input_current": _num(0.0, 1000.0),
-        "s": _num(0.0, 100.0),
-        "outgoing_budget": _num(0.0, 1e9, lo_open=True),
+        "input_current": _INPUT_CURRENT,
+        "s": _STDP_S,
+        "outgoing_budget": _BUDGET,
         "weight_scale": _num(0.0, 100.0, lo_open=True),
         "min_speed_fraction": _num(0.0, 1.0),
     },
@@ -144,7 +149,7 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "iteration_ms": _num(1.0, 10000.0),
     },
     "network.drive": {
-        "input_current": _num(0.0, 1000.0),
+        "input_current": _INPUT_CURRENT,
         "teacher_current": _num(0.0, 1000.0),
         "output_bias": _num(0.0, 10.0),
     },
@@ -154,12 +159,12 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "initial_e": _num(0.0, 1000.0),
         "initial_i": _num(-1000.0, 0.0),
         "inhibitory_update": _choice("same", "opposite"),
-        "incoming_budget": _optional(_num(0.0, 1e9, lo_open=True)),
-        "outgoing_budget": _optional(_num(0.0, 1e9, lo_open=True)),
+        "incoming_budget": _optional(_BUDGET),
+        "outgoing_budget": _optional(_BUDGET),
     },
     "network.stdp": {
         "kind": _choice("symmetric", "antisymmetric"),
-        "s": _num(0.0, 100.0),
+        "s": _STDP_S,
         "tau1_ms": _num(0.0, 1000.0, lo_open=True),
         "tau2_ms": _num(0.0, 1000.0, lo_open=True),
         "s_a": _num(0.0, 100.0),
