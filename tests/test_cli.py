@@ -133,3 +133,17 @@ def test_version(capsys):
         main(["--version"])
     assert exc.value.code == 0
     assert capsys.readouterr().out.strip() == f"dmsnn {dmsnn.__version__}"
+
+
+def test_demo_trains_both_layouts(tmp_path, capsys):
+    out = tmp_path / "demo"
+    args = ["--set", "training.iterations=300", "--set", "servo.targets=2", "--set", "servo.repeats=1"]
+    assert main(["demo", "--out", str(out), *args]) == 0
+    table = capsys.readouterr().out
+    for row in ("dmsnn separate", "dmsnn conjunctive", "pinv", "linear"):
+        assert row in table
+    res = json.loads((out / "results.json").read_text())
+    assert set(res) == {"dmsnn separate", "dmsnn conjunctive", "pinv", "linear"}
+    assert res["pinv"]["success_rate"] == 1.0 and res["dmsnn conjunctive"]["n_trials"] == 2
+    for name in ("model.npz", "model-conjunctive.npz", "weights.png", "servo_2d.png"):
+        assert (out / name).stat().st_size > 0, name

@@ -21,9 +21,9 @@ def _add_config_args(p: argparse.ArgumentParser, default: str | None = "planar2d
 
 
 def _print_table(rows: list[dict]) -> None:
-    print(f"{'controller':<10} {'success':>8} {'e_mean mm':>10} {'sigma mm':>9} {'dir err deg':>12} {'xi':>7}")
+    print(f"{'controller':<18} {'success':>8} {'e_mean mm':>10} {'sigma mm':>9} {'dir err deg':>12} {'xi':>7}")
     for s in rows:
-        print(f"{s['controller']:<10} {s['success_rate']:>8.0%} {s['e_mean_mm']:>10.2f} {s['sigma_servoing_mm']:>9.2f}"
+        print(f"{s['controller']:<18} {s['success_rate']:>8.0%} {s['e_mean_mm']:>10.2f} {s['sigma_servoing_mm']:>9.2f}"
               f" {s['direction_error_deg']:>12.1f} {s['xi']:>7.3f}")
 
 
@@ -103,6 +103,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
+    from .config import validate
     from .control import ServoSettings, servo_trial, trial_pairs
     from .experiments import figures
     from .experiments.evaluate import make_controller, servo_report
@@ -111,29 +112,35 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     cfg = load_config("planar2dof", args.overrides)
     out = Path(args.out)
-    n_joints = len(cfg["robot"]["link_lengths_m"])
-    n_neurons = cfg["network"]["neurons_per_bundle"] * (2 * n_joints + 2)  # theta, thetadot per joint; xdot1, xdot2
-    print(f"training the 2-DOF map: {cfg['training']['iterations']} iterations, {n_neurons} neurons ...")
-    run = train(cfg, progress=True)
-    print(f"  {run.wall_s:.1f} s ({run.ms_per_iteration:.3f} ms per 80 ms iteration)")
-    model = run.model
-    save_model(model, out / "model.npz")
+    main_layout = cfg["network"]["layout"]
+    runs = {}
+    for layout in [main_layout] + [name for name in ("conjunctive",) if name != main_layout]:
+        print(f"training the 2-DOF map, {layout} layout: {cfg['training']['iterations']} iterations ...")
+        run = train(validate({**cfg, "network": {**cfg["network"], "layout": layout}}), progress=True)
+        print(f"  {run.model.spec.n_neurons} neurons, {run.wall_s:.1f} s ({run.ms_per_iteration:.3f} ms per 80 ms iteration)")
+        runs[layout] = run
+        save_model(run.model, out / ("model.npz" if layout == main_layout else f"model-{layout}.npz"))
+    model = runs[main_layout].model
     print(f"servoing to {cfg['servo']['targets']} targets x {cfg['servo']['repeats']} repeats ...")
-    rows = [servo_report(model, k).summary() for k in ("dmsnn", "pinv", "linear")]
+    rows = [{**servo_report(r.model).summary(), "controller": f"dmsnn {layout}"} for layout, r in runs.items()]
+    rows += [servo_report(model, k).summary() for k in ("pinv", "linear")]
     _print_table(rows)
     write_json(out / "results.json", {r["controller"]: r for r in rows})
     spec = model.spec
     ins = [(b.name, spec.slices[b.name].start, spec.slices[b.name].stop) for b in spec.inputs]
     outs = [(b.name, spec.slices[b.name].start - spec.n_inputs, spec.slices[b.name].stop - spec.n_inputs) for b in spec.outputs]
-    first = run.checkpoints[0]
+    first = runs[main_layout].checkpoints[0]
     figures.plot_weights([(first[0], first[1].exc), (model.iterations, model.weights.exc)], ins, outs, out / "weights.png",
                          vmax=spec.synapses.c_e)
     robot = model.robot
     q0, xd = trial_pairs(robot, 1, cfg["servo"]["seed"])[0]
-    trial = servo_trial(robot, make_controller(model), q0, xd, ServoSettings.from_config(cfg))
+    settings = ServoSettings.from_config(cfg)
+    paths = {layout: servo_trial(robot, make_controller(r.model), q0, xd, settings) for layout, r in runs.items()}
+    trial = paths.pop(main_layout)
     figures.plot_servo_2d(trial.path, trial.target_x, trial.v_desired, trial.v_achieved, out / "servo_2d.png",
-                          arm_points=robot.joint_positions(q0))
-    print(f"model, results.json, weights.png and servo_2d.png written to {out}/")
+                          arm_points=robot.joint_positions(q0), label=f"{main_layout} layout",
+                          others=[(f"{layout} layout", t.path) for layout, t in paths.items()])
+    print(f"models, results.json, weights.png and servo_2d.png written to {out}/")
     return 0
 
 

@@ -371,7 +371,7 @@ def plot_servo_2d(
     for (name, _), q, colour in zip(others, extra, ("tab:purple", "tab:brown", "tab:olive")):
         ax.plot(q[:, 0], q[:, 1], "-", color=colour, linewidth=1.5, label=name, zorder=3)
     ax.plot(*xi, "o", color="tab:green", markersize=8, label=r"start $x_i$", zorder=4)
-    ax.plot(*xd, "*", color="tab:red", markersize=13, label=r"target $x_d$", zorder=4)
+    ax.plot(*xd, "*", color="tab:red", markersize=13, label=r"target $x_d$", zorder=6)  # above the arrows
     ax.annotate(r"$x_i$", xi, textcoords="offset points", xytext=(6, -12))
     ax.annotate(r"$x_d$", xd, textcoords="offset points", xytext=(6, 6))
 
@@ -403,7 +403,7 @@ def plot_servo_2d(
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small", framealpha=0.85)
     err = float(np.linalg.norm(p[-1] - xd))
-    ax.set_title(f"planar servoing, final error {err:.2f} mm")
+    ax.set_title(f"planar servoing, {label}: final error {err:.2f} mm")
     fig.tight_layout()
     return save_figure(fig, out)
 
