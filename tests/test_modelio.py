@@ -147,3 +147,30 @@ def test_text_write_replaces_whole_or_not_at_all(tmp_path):
         atomic_write(path, half_then_fail)
     assert path.read_text() == "new report\n"
     assert [p.name for p in tmp_path.iterdir()] == ["report.md"]
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda a: a["w_exc"].__setitem__((0, 0), np.nan), "weights contain NaN or inf"),
+        (lambda a: a["w_inh"].__setitem__((1, 1), np.inf), "weights contain NaN or inf"),
+        (lambda a: a["w_exc"].__setitem__((0, 0), 9.0), r"excitatory in \[.*9.*\] \(allowed \[0, 4\]\)"),
+        (lambda a: a["w_inh"].__setitem__((0, 0), 0.5), r"inhibitory .* \(allowed \[-4, 0\]\)"),
+        (lambda a: _edit_header(a, lambda h: h.update(reference_speed_m_s=0.0)), "reference_speed_m_s must be a finite number > 0"),
+        (lambda a: a["linear_map"].__setitem__((0, 0), np.nan), "linear_map contains NaN or inf"),
+    ],
+)
+def test_bad_values_are_refused_at_load(model, tmp_path, change, message):
+    path = save_model(model, tmp_path / "m.npz")
+    _rewrite_arrays(path, tmp_path / "bad.npz", change)
+    with pytest.raises(ModelFileError, match=message):
+        load_model(tmp_path / "bad.npz")
+
+
+def test_directory_and_random_file_messages(tmp_path):
+    with pytest.raises(ModelFileError, match="is a directory, not a model file"):
+        load_model(tmp_path)
+    (tmp_path / "random.npz").write_bytes(np.random.default_rng(0).bytes(500))
+    with pytest.raises(ModelFileError, match=r"not a NumPy \.npz archive") as info:
+        load_model(tmp_path / "random.npz")
+    assert "pickle" not in str(info.value)

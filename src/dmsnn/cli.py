@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 
 from . import __version__
@@ -20,6 +21,13 @@ def _add_config_args(p: argparse.ArgumentParser, default: str | None = "planar2d
                    help="override any config value, e.g. --set training.iterations=500 (repeatable)")
 
 
+def _flag(name: str, value: object, section: str, key: str) -> Any:
+    """A command-line value checked by the validator of config key ``section.key`` (section "cli": CLI_FLAGS[key])."""
+    from .config import CLI_FLAGS, SCHEMA
+
+    return (CLI_FLAGS if section == "cli" else SCHEMA[section])[key](name, value)
+
+
 def _print_table(rows: list[dict]) -> None:
     print(f"{'controller':<18} {'success':>8} {'e_mean mm':>10} {'sigma mm':>9} {'dir err deg':>12} {'xi':>7}")
     for s in rows:
@@ -28,10 +36,11 @@ def _print_table(rows: list[dict]) -> None:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from .modelio import save_model
+    from .modelio import check_output_file, save_model
     from .training import train
 
     cfg = load_config(args.config, args.overrides)
+    check_output_file(args.out, "--out")
     if cfg["robot"]["kind"] == "ur3":  # the visual-servo task space: camera-frame velocities seen during babbling
         from .experiments.ur3 import train_from_camera
 
@@ -52,17 +61,24 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 def cmd_servo(args: argparse.Namespace) -> int:
     from .experiments.evaluate import servo_report
-    from .modelio import load_model, write_json
+    from .modelio import check_output_file, load_model, write_json
 
     model = load_model(args.model)
-    if model.config["robot"]["kind"] == "ur3":
+    if args.json:
+        check_output_file(args.json, "--json")
+    ur3 = model.config["robot"]["kind"] == "ur3"
+    section = "visual_servo" if ur3 else "servo"  # defaults: the model's own protocol
+    targets, seed = (model.config[section][k] if v is None else _flag(f"--{k}", v, section, k)
+                     for k, v in (("targets", args.targets), ("seed", args.seed)))
+    if ur3:
         from .experiments.ur3 import servo_model
 
-        summary = servo_model(model, args.targets, args.seed, args.controller)
+        summary = servo_model(model, targets, seed, args.controller)
         print(f"{summary['controller']} visual servoing: success {summary['success_rate']:.0%} of {summary['n_targets']} targets, "
               f"median time to reach {summary['median_time_to_reach_s']:.2f} s")
     else:
-        servo = {"targets": args.targets, "repeats": args.repeats, "seed": args.seed}
+        repeats = model.config["servo"]["repeats"] if args.repeats is None else _flag("--repeats", args.repeats, "servo", "repeats")
+        servo = {"targets": targets, "repeats": repeats, "seed": seed}
         summary = servo_report(model, args.controller, servo).summary()
         _print_table([summary])
     summary = {**summary, "layout": model.layout.name, "n_neurons": model.spec.n_neurons}  # the trained model's
@@ -73,7 +89,10 @@ def cmd_servo(args: argparse.Namespace) -> int:
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from .experiments.paper import reproduce_all, run_experiment
+    from .modelio import check_output_dir
 
+    check_output_dir(args.out, "--out")
+    _flag("--workers", args.workers, "cli", "workers")
     if args.experiment == "all":
         if args.config or args.overrides or args.dataset:
             raise DmsnnError("reproduce all runs every experiment with its own preset; --config, --set and --dataset "
@@ -89,9 +108,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from .bench import run_bench
-    from .modelio import write_json
+    from .modelio import check_output_file, write_json
 
-    res = run_bench(args.iterations)
+    if args.json:
+        check_output_file(args.json, "--json")
+    res = run_bench(_flag("--iterations", args.iterations, "cli", "bench_iterations"))
     for name, r in res.items():
         print(f"{name} ({r['layout']} layout): {r['n_neurons']} neurons, {r['ms_per_iteration']:.4f} ms per 80 ms iteration "
               f"(target {r['target_ms']} ms, ratio {r['ratio_to_target']:.2f}; {r['speedup_vs_paper']:.0f}x the paper's 10 ms; "
@@ -107,11 +128,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from .control import ServoSettings, servo_trial, trial_pairs
     from .experiments import figures
     from .experiments.evaluate import make_controller, servo_report
-    from .modelio import save_model, write_json
+    from .modelio import check_output_dir, save_model, write_json
     from .training import train
 
     cfg = load_config("planar2dof", args.overrides)
-    out = Path(args.out)
+    out = check_output_dir(args.out, "--out")
     main_layout = cfg["network"]["layout"]
     runs = {}
     for layout in [main_layout] + [name for name in ("conjunctive",) if name != main_layout]:
@@ -153,17 +174,22 @@ def cmd_tune(args: argparse.Namespace) -> int:
             a, b, c, d = (float(x) for x in args.neuron.split(","))
         except ValueError as exc:
             raise DmsnnError(f"--neuron must be four numbers a,b,c,d, got {args.neuron!r}") from exc
-        p = IzhikevichParams(a, b, c, d)
-        info = describe(p, p.bifurcation_current if args.current is None else args.current)
+        p = IzhikevichParams(**_flag("--neuron", {"a": a, "b": b, "c": c, "d": d}, "network", "input_neuron"))
+        current = p.bifurcation_current if args.current is None else _flag("--current", args.current, "cli", "current")
+        info = describe(p, current)
         print(json.dumps(info, indent=2) if args.json else info["note"])
         return 0
     if args.out is None:
         raise DmsnnError("dmsnn tune CONFIG needs --out DIR (or use --neuron a,b,c,d for one neuron)")
     from .experiments.tuning import run_tune
+    from .modelio import check_output_dir
     from .tuning.algorithm1 import TuneSettings
 
     cfg = load_config(args.config, args.overrides)
-    result = run_tune(cfg, args.out, TuneSettings(max_steps=args.max_steps, e_th=args.e_th))
+    check_output_dir(args.out, "--out")
+    settings = TuneSettings(max_steps=_flag("--max-steps", args.max_steps, "cli", "tune_max_steps"),
+                            e_th=_flag("--e-th", args.e_th, "cli", "tune_e_th"))
+    result = run_tune(cfg, args.out, settings)
     print((Path(args.out) / "report.md").read_text())
     if args.json:
         print(json.dumps({"best": result["log"][result["best_step"]], "comparison": result["comparison"]}, indent=2))
@@ -173,6 +199,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dmsnn", description="Differential Mapping Spiking Neural Network for robot control")
     parser.add_argument("--version", action="version", version=f"dmsnn {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an unexpected error")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("train", help="train a DMSNN from a config and save the model")
@@ -184,9 +211,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("servo", help="run the servo protocol with a trained model")
     p.add_argument("model", help="model file written by 'dmsnn train'")
-    p.add_argument("--targets", type=int, default=15)
-    p.add_argument("--repeats", type=int, default=5)
-    p.add_argument("--seed", type=int, default=100)
+    p.add_argument("--targets", type=int, help="number of targets (default: the model's servo protocol)")
+    p.add_argument("--repeats", type=int, help="runs per target, planar models (default: the model's servo protocol)")
+    p.add_argument("--seed", type=int, help="seed of the targets (default: the model's servo protocol)")
     p.add_argument("--controller", default="dmsnn", choices=["dmsnn", "pinv", "linear"])
     p.add_argument("--json", help="write the metrics as JSON here")
     p.set_defaults(func=cmd_servo)
@@ -224,12 +251,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; exit 2 on bad input, 130 on Ctrl-C, 1 on an unexpected error (``--debug``: traceback)."""
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
     except DmsnnError as exc:
         print(f"dmsnn: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("dmsnn: interrupted; files already written are complete (writes are atomic)", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        if args.debug:
+            raise
+        print(f"dmsnn: unexpected error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -252,6 +252,15 @@ SCHEMA: dict[str, dict[str, Validator]] = {
 }
 """Every settable key, by dotted section, with its validator (``robot`` is checked by the robot factory)."""
 
+CLI_FLAGS: dict[str, Validator] = {
+    "workers": _num(1, 64, integer=True),
+    "bench_iterations": _num(1, 20_000, integer=True),  # bounds the (iterations x neurons) current array
+    "tune_max_steps": _num(1, 100, integer=True),
+    "tune_e_th": _num(0.0, 10.0, lo_open=True),
+    "current": _num(-1000.0, 1000.0),
+}
+"""Validators of the command-line numbers that are not config keys (their defaults live in argparse)."""
+
 
 def _defaults() -> dict[str, Any]:
     text = resources.files("dmsnn.presets").joinpath("defaults.toml").read_text()
@@ -269,8 +278,15 @@ def _read(source: str | Path) -> dict[str, Any]:
     path = Path(source)
     if not path.exists() and str(source) in preset_names():
         text = resources.files("dmsnn.presets").joinpath(f"{source}.toml").read_text()
+    elif path.is_dir():
+        raise ConfigError(f"config {source!s} is a directory, not a TOML file")
     elif path.exists():
-        text = path.read_text()
+        try:
+            text = path.read_bytes().decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ConfigError(f"config {source!s} is not UTF-8 text (byte {exc.start}): a TOML file is UTF-8") from exc
+        except OSError as exc:
+            raise ConfigError(f"config {source!s} cannot be read: {exc.strerror}") from exc
     else:
         raise ConfigError(f"config {source!s}: no such file and not a preset (presets: {preset_names()})")
     try:
@@ -338,6 +354,8 @@ def validate(cfg: Mapping[str, Any]) -> dict[str, Any]:
             if key not in node:
                 raise ConfigError(f"{section}.{key} is required")
             node[key] = check(f"{section}.{key}", node[key])
+    _check_experiment(out.get("experiment"))
+    _check_timing(out)
     if "robot" not in out or not isinstance(out["robot"], dict):
         raise ConfigError("[robot] section is required (e.g. kind = \"planar\")")
     try:
@@ -348,6 +366,32 @@ def validate(cfg: Mapping[str, Any]) -> dict[str, Any]:
     # the layout's size, refused here before anything is allocated (robot.task_dim bounds the sensed task's)
     make_layout(out["network"], Task.differential_map(robot.n_joints, robot.task_dim))
     return out
+
+
+def _check_experiment(section: Any) -> None:
+    """``[experiment]`` is optional; when present it holds only ``name``, a non-empty string."""
+    if section is None:
+        return
+    if not isinstance(section, dict):
+        raise ConfigError("[experiment] must be a table with the key name")
+    unknown = sorted(set(section) - {"name"})
+    if unknown:
+        raise ConfigError(f"unknown key experiment.{unknown[0]}; allowed: ['name']")
+    if not isinstance(section.get("name"), str) or not section["name"]:
+        raise ConfigError(f"experiment.name must be a non-empty string, got {section.get('name')!r}")
+
+
+def _check_timing(cfg: Mapping[str, Any]) -> None:
+    """Every simulated span must hold at least one step, and the readout at least one control period."""
+    dt = cfg["network"]["timing"]["dt_ms"]
+    spans = {"network.timing.iteration_ms": cfg["network"]["timing"]["iteration_ms"],
+             "control.period_ms": cfg["control"]["period_ms"]}
+    for field, value in spans.items():
+        if value < dt:
+            raise ConfigError(f"{field} ({value:g}) must be at least network.timing.dt_ms ({dt:g}): it needs one simulation step")
+    if cfg["control"]["readout_ms"] < cfg["control"]["period_ms"]:
+        raise ConfigError(f"control.readout_ms ({cfg['control']['readout_ms']:g}) must be at least control.period_ms "
+                          f"({cfg['control']['period_ms']:g}): the readout counts whole control periods")
 
 
 def with_defaults(cfg: Mapping[str, Any]) -> dict[str, Any]:

@@ -19,3 +19,7 @@ class SensorError(DmsnnError, ValueError):
 
 class WorkspaceError(DmsnnError, ValueError):
     """A requested target lies outside the reachable workspace."""
+
+
+class OutputPathError(DmsnnError, OSError):
+    """An output path is a directory where a file is expected (or the reverse), or cannot be written."""

@@ -21,7 +21,7 @@ import numpy as np
 
 from .config import validate, with_defaults
 from .engine import Weights
-from .errors import ConfigError, ModelFileError
+from .errors import ConfigError, ModelFileError, OutputPathError
 from .training.trainer import TrainedModel
 
 FORMAT = "dmsnn-model"
@@ -31,6 +31,35 @@ FORMAT_VERSION = 3
 READABLE_VERSIONS = (1, 2, 3)
 # what reading a damaged or foreign .npz can raise (UnicodeDecodeError is a ValueError)
 NPZ_READ_ERRORS = (zipfile.BadZipFile, zlib.error, KeyError, ValueError, OSError, EOFError)
+
+
+def _writable_ancestor(path: Path, what: str) -> None:
+    """The nearest existing ancestor of ``path`` must be a directory this process can write into."""
+    for parent in path.absolute().parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise OutputPathError(f"{what} {path} lies under {parent}, which is a file")
+            if not os.access(parent, os.W_OK | os.X_OK):
+                raise OutputPathError(f"{what} {path} cannot be written: no write permission in {parent}")
+            return
+
+
+def check_output_file(path: str | Path, what: str = "output file") -> Path:
+    """Refuse, before any work, a file output that is a directory or cannot be created; returns the path."""
+    path = Path(path)
+    if path.is_dir():
+        raise OutputPathError(f"{what} {path} is a directory; give a file name")
+    _writable_ancestor(path, what)
+    return path
+
+
+def check_output_dir(path: str | Path, what: str = "output directory") -> Path:
+    """Refuse, before any work, a directory output that is a file or cannot be created; returns the path."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OutputPathError(f"{what} {path} is a file, not a directory")
+    _writable_ancestor(path, what)
+    return path
 
 
 def atomic_write(path: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
@@ -98,6 +127,8 @@ def save_model(model: TrainedModel, path: str | Path) -> Path:
 def load_model(path: str | Path) -> TrainedModel:
     """Read a model file; ModelFileError if it is missing, corrupt, or of another format version."""
     path = Path(path)
+    if path.is_dir():
+        raise ModelFileError(f"model file {path} is a directory, not a model file")
     if not path.is_file():
         raise ModelFileError(f"model file {path} does not exist")
     try:
@@ -106,8 +137,8 @@ def load_model(path: str | Path) -> TrainedModel:
             w_exc, w_inh, lin = z["w_exc"], z["w_inh"], z["linear_map"]
             transform = z["xdot_transform"] if "xdot_transform" in z.files else np.eye(lin.shape[1])
     except NPZ_READ_ERRORS as exc:
-        raise ModelFileError(f"model file {path} is corrupt or not a dmsnn model ({type(exc).__name__}: {exc})") from exc
-    if header.get("format") != FORMAT:
+        raise ModelFileError(f"model file {path} is corrupt or not a dmsnn model ({_read_error(exc)})") from exc
+    if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise ModelFileError(f"model file {path} is not a dmsnn model (format {header.get('format')!r})")
     if header.get("format_version") not in READABLE_VERSIONS:
         raise ModelFileError(
@@ -128,4 +159,29 @@ def load_model(path: str | Path) -> TrainedModel:
     task_dim = lin.shape[1]
     if transform.shape != (task_dim, task_dim) or not np.all(np.isfinite(transform)):
         raise ModelFileError(f"model file {path}: xdot_transform must be a finite ({task_dim}, {task_dim}) matrix, got shape {transform.shape}")
+    _check_values(path, model, spec.synapses.c_e, spec.synapses.c_i)
     return model
+
+
+def _read_error(exc: BaseException) -> str:
+    """What went wrong reading an archive, without numpy's advice to load untrusted pickles."""
+    if isinstance(exc, ValueError) and "pickle" in str(exc):
+        return "not a NumPy .npz archive"
+    return f"{type(exc).__name__}: {exc}"
+
+
+def _check_values(path: Path, model: TrainedModel, c_e: float, c_i: float) -> None:
+    """Weights finite and within their bounds [0, C_E] / [C_I, 0]; a positive reference speed; a finite linear map."""
+    w = model.weights
+    if not (np.all(np.isfinite(w.exc)) and np.all(np.isfinite(w.inh))):
+        raise ModelFileError(f"model file {path}: weights contain NaN or inf")
+    tol = 1e-9 * max(1.0, c_e, -c_i)
+    if w.exc.min() < -tol or w.exc.max() > c_e + tol or w.inh.max() > tol or w.inh.min() < c_i - tol:
+        raise ModelFileError(
+            f"model file {path}: weights outside their bounds: excitatory in [{w.exc.min():g}, {w.exc.max():g}] "
+            f"(allowed [0, {c_e:g}]), inhibitory in [{w.inh.min():g}, {w.inh.max():g}] (allowed [{c_i:g}, 0])"
+        )
+    if not (np.isfinite(model.reference_speed_m_s) and model.reference_speed_m_s > 0):
+        raise ModelFileError(f"model file {path}: reference_speed_m_s must be a finite number > 0, got {model.reference_speed_m_s}")
+    if not np.all(np.isfinite(model.linear_map)):
+        raise ModelFileError(f"model file {path}: linear_map contains NaN or inf")

@@ -57,7 +57,7 @@ class PinvController:
         self.jacobian = jacobian if jacobian is not None else robot.jacobian
 
     def reset(self, q: np.ndarray) -> None:
-        return None
+        check_reading("q", q, self.robot.n_joints)
 
     def command(self, q: np.ndarray, v_desired: np.ndarray) -> np.ndarray:
         q = check_reading("q", q, self.robot.n_joints)
@@ -79,7 +79,7 @@ class LinearMapController:
         self.matrix = np.asarray(matrix, dtype=float)
 
     def reset(self, q: np.ndarray) -> None:
-        return None
+        check_reading("q", q, self.matrix.shape[0])
 
     def command(self, q: np.ndarray, v_desired: np.ndarray) -> np.ndarray:
         check_reading("q", q, self.matrix.shape[0])
@@ -130,7 +130,8 @@ class DmsnnController:
         self.sim.reset()
         self._window.clear()
         self.silent_steps = 0
-        self._warmup_q = check_reading("q", q, self.n_joints) if self.warmup_steps else None
+        q = check_reading("q", q, self.n_joints)
+        self._warmup_q = q if self.warmup_steps else None
 
     def _settle(self, q: np.ndarray, x_in: np.ndarray) -> None:
         """The warm-up: on (q, 0), or on (q, first command) with its spikes in the readout window (layout's choice)."""

@@ -14,10 +14,13 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import SensorError, WorkspaceError
+from ..errors import ConfigError, SensorError, WorkspaceError
 from ..robots import Kinematics
 from .controllers import Controller
 from .metrics import algorithm2_max_deviation, direction_error_deg, e_mean_sigma, straight_reference
+
+
+MAX_TRIAL_BYTES = 4 * 2**30
 
 
 @dataclass
@@ -149,7 +152,17 @@ class ServoReport:
 def run_protocol(
     robot: Kinematics, controller: Controller, settings: ServoSettings, n_targets: int, repeats: int, seed: int,
 ) -> ServoReport:
-    """The paper's protocol: ``repeats`` servo runs to each of ``n_targets`` seeded random targets."""
+    """The paper's protocol: ``repeats`` servo runs to each of ``n_targets`` seeded random targets.
+
+    Refused (ConfigError) before it starts when the trials could hold more than
+    :data:`MAX_TRIAL_BYTES` (each keeps its path and velocities, up to ``max_steps`` rows).
+    """
+    need = n_targets * repeats * (settings.max_steps + 1) * 3 * robot.task_dim * 8
+    if need > MAX_TRIAL_BYTES:
+        raise ConfigError(
+            f"servo.targets x servo.repeats (--targets x --repeats) = {n_targets} x {repeats} trials of up to "
+            f"{settings.max_steps} steps could need {need / 2**30:.1f} GiB (limit {MAX_TRIAL_BYTES / 2**30:.0f} GiB)"
+        )
     trials = [
         servo_trial(robot, controller, q0, xd, settings, target_index=k)
         for _ in range(repeats)

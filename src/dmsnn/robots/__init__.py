@@ -15,6 +15,19 @@ from dmsnn.robots.ur3 import UR3, JointSubset
 __all__ = ["JointSubset", "Kinematics", "PlanarArm", "UR3", "make_robot", "regularized_pinv"]
 
 
+def _numbers(params: Mapping[str, Any], *keys: str) -> None:
+    """Each key must hold a (nested) list of real numbers: TOML booleans and strings are refused, not cast."""
+
+    def ok(v: Any) -> bool:
+        if isinstance(v, (list, tuple)):
+            return len(v) > 0 and all(ok(x) for x in v)
+        return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+    for key in keys:
+        if not ok(params[key]):
+            raise ValueError(f"robot.{key} must be a list of numbers, got {params[key]!r}")
+
+
 def _build_planar(params: Mapping[str, Any]) -> Kinematics:
     """Build a :class:`PlanarArm` from the ``[robot]`` keys other than ``kind``."""
     required = ("link_lengths_m", "joint_ranges_deg")
@@ -27,6 +40,7 @@ def _build_planar(params: Mapping[str, Any]) -> Kinematics:
             f"robot.{unknown[0]} is not a planar robot setting; "
             f"allowed: {list(required)}"
         )
+    _numbers(params, *required)
     return PlanarArm(params["link_lengths_m"], params["joint_ranges_deg"])
 
 
@@ -39,6 +53,7 @@ def _build_ur3(params: Mapping[str, Any]) -> Kinematics:
     unknown = sorted(set(params) - set(required))
     if unknown:
         raise ValueError(f"robot.{unknown[0]} is not a ur3 robot setting; allowed: {list(required)}")
+    _numbers(params, *required)
     try:
         active = [int(j) - 1 for j in params["active_joints"]]
         home = [float(x) for x in params["home_deg"]]
@@ -68,6 +83,8 @@ def make_robot(section: Mapping[str, Any]) -> Kinematics:
         The constructed robot.
     """
     kind = section.get("kind")
+    if kind is None:
+        raise ValueError(f"robot.kind is required: one of {sorted(_BUILDERS)} (a [robot] table describes the whole robot)")
     if not isinstance(kind, str) or kind not in _BUILDERS:
         raise ValueError(f"robot.kind must be one of {sorted(_BUILDERS)}; got {kind!r}")
     params = {key: value for key, value in section.items() if key != "kind"}
