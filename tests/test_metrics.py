@@ -149,11 +149,16 @@ def test_e_mean_sigma_small_n() -> None:
 def test_xi_hand_case() -> None:
     v_d = np.array([(1.0, 0.0), (0.0, 1.0), (0.6, 0.8)])
     v_e = np.array([(1.0, 0.0), (0.0, 0.0), (0.0, 0.0)])
-    # Row errors 0, 1, 1 -> mean 2/3.
+    # Unit desired speeds: row errors 0, 1, 1 -> mean 2/3.
     assert xi(v_d, v_e) == pytest.approx(2.0 / 3.0)
     v_e2 = np.array([(4.0, 4.0), (0.0, 1.0), (0.6, 0.8)])
     # Row errors |(-3,-4)| = 5, 0, 0 -> 5/3.
     assert xi(v_d, v_e2) == pytest.approx(5.0 / 3.0)
+    # Normalised by the desired speed: the same relative errors at 0.1 m/s give the same xi;
+    # a standing row (v_d = 0) is skipped.
+    assert xi(0.1 * v_d, 0.1 * v_e2) == pytest.approx(5.0 / 3.0)
+    assert xi(np.vstack([0.1 * v_d, [0.0, 0.0]]), np.vstack([0.1 * v_e2, [1.0, 1.0]])) == pytest.approx(5.0 / 3.0)
+    assert math.isnan(xi(np.zeros((2, 2)), np.ones((2, 2))))
     with pytest.raises(ValueError, match="same shape"):
         xi(v_d, v_e[:2])
     with pytest.raises(ValueError, match="N > 0"):

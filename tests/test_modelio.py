@@ -1,6 +1,7 @@
 """Model save/load round trip, atomic writes and clear errors on corrupt or incompatible files."""
 
 import json
+import os
 import zipfile
 
 import numpy as np
@@ -174,3 +175,17 @@ def test_directory_and_random_file_messages(tmp_path):
     with pytest.raises(ModelFileError, match=r"not a NumPy \.npz archive") as info:
         load_model(tmp_path / "random.npz")
     assert "pickle" not in str(info.value)
+
+
+def test_written_files_respect_the_umask(tmp_path):
+    old = os.umask(0o027)
+    try:
+        mode = write_text(tmp_path / "a.txt", "x").stat().st_mode & 0o777
+    finally:
+        os.umask(old)
+    assert mode == 0o640
+    os.umask(0o002)
+    try:
+        assert write_json(tmp_path / "b.json", {"a": 1}).stat().st_mode & 0o777 == 0o664
+    finally:
+        os.umask(old)

@@ -69,3 +69,13 @@ def test_non_finite_command_and_readings(arm):
 def test_unreachable_target(arm):
     with pytest.raises(WorkspaceError, match="reach is 0.6000 m"):
         servo_trial(arm, PinvController(arm), np.zeros(2), np.array([0.7, 0.1]), ServoSettings())
+
+
+def test_settings_defaults_are_the_config_defaults():
+    """One definition per default: the dataclass defaults may not drift from presets/defaults.toml."""
+    from dmsnn.config import load_config
+    from dmsnn.control.visual_servo import VisualServoSettings
+
+    cfg = load_config(None)
+    assert ServoSettings() == ServoSettings.from_config(cfg)
+    assert VisualServoSettings() == VisualServoSettings.from_config(cfg)

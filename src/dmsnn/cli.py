@@ -73,13 +73,13 @@ def cmd_servo(args: argparse.Namespace) -> int:
     if ur3:
         from .experiments.ur3 import servo_model
 
-        summary = servo_model(model, targets, seed, args.controller)
+        summary = servo_model(model, targets, seed, args.controller, progress=True)
         print(f"{summary['controller']} visual servoing: success {summary['success_rate']:.0%} of {summary['n_targets']} targets, "
               f"median time to reach {summary['median_time_to_reach_s']:.2f} s")
     else:
         repeats = model.config["servo"]["repeats"] if args.repeats is None else _flag("--repeats", args.repeats, "servo", "repeats")
         servo = {"targets": targets, "repeats": repeats, "seed": seed}
-        summary = servo_report(model, args.controller, servo).summary()
+        summary = servo_report(model, args.controller, servo, progress=True).summary()
         _print_table([summary])
     summary = {**summary, "layout": model.layout.name, "n_neurons": model.spec.n_neurons}  # the trained model's
     if args.json:
@@ -143,8 +143,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
         save_model(run.model, out / ("model.npz" if layout == main_layout else f"model-{layout}.npz"))
     model = runs[main_layout].model
     print(f"servoing to {cfg['servo']['targets']} targets x {cfg['servo']['repeats']} repeats ...")
-    rows = [{**servo_report(r.model).summary(), "controller": f"dmsnn {layout}"} for layout, r in runs.items()]
-    rows += [servo_report(model, k).summary() for k in ("pinv", "linear")]
+    rows = [{**servo_report(r.model, progress=True).summary(), "controller": f"dmsnn {layout}"} for layout, r in runs.items()]
+    rows += [servo_report(model, k, progress=True).summary() for k in ("pinv", "linear")]
     _print_table(rows)
     write_json(out / "results.json", {r["controller"]: r for r in rows})
     spec = model.spec

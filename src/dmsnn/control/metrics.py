@@ -186,24 +186,31 @@ def _velocity_pair(
     return desired, other_arr
 
 
-def xi(v_desired: np.ndarray, v_estimated: np.ndarray) -> float:
-    """Map accuracy ``xi``: mean norm of ``v_desired - v_estimated`` (paper §II-F).
+def xi(v_desired: np.ndarray, v_achieved: np.ndarray) -> float:
+    """Map accuracy ``xi`` (paper §II-F), normalised: mean of ``|v_d/|v_d| - v_a/|v_d||`` over moving rows.
+
+    Dividing both velocities by the desired speed makes ``xi`` dimensionless and comparable
+    across the servo's speed schedule (0 is a perfect map, 1 a silent one). Rows with
+    ``v_d = 0`` are skipped; NaN when no row moves.
 
     Parameters
     ----------
-    v_desired, v_estimated : np.ndarray
-        Desired and achieved spatial velocities at ``N >= 1`` workspace
-        points, shape ``(N, n)``; ``xi`` has their units.
+    v_desired, v_achieved : np.ndarray
+        Desired and achieved task velocities at ``N >= 1`` steps, shape ``(N, n)`` (any unit).
 
     Returns
     -------
     float
         ``xi``.
     """
-    desired, estimated = _velocity_pair(v_desired, v_estimated, "v_estimated")
+    desired, achieved = _velocity_pair(v_desired, v_achieved, "v_achieved")
     if desired.shape[0] == 0:
         raise ValueError("xi needs N > 0 velocity pairs")
-    return float(np.linalg.norm(desired - estimated, axis=1).mean())
+    speed = np.linalg.norm(desired, axis=1, keepdims=True)
+    moving = speed[:, 0] > 0
+    if not moving.any():
+        return float("nan")
+    return float(np.linalg.norm((desired[moving] - achieved[moving]) / speed[moving], axis=1).mean())
 
 
 def direction_error_deg(v_desired: np.ndarray, v_achieved: np.ndarray) -> np.ndarray:

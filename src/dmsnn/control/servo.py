@@ -13,11 +13,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from ..errors import ConfigError, SensorError, WorkspaceError
 from ..robots import Kinematics
 from .controllers import Controller
-from .metrics import algorithm2_max_deviation, direction_error_deg, e_mean_sigma, straight_reference
+from .gain_schedule import approach_velocity
+from .metrics import algorithm2_max_deviation, direction_error_deg, e_mean_sigma, straight_reference, xi
 
 
 MAX_TRIAL_BYTES = 4 * 2**30
@@ -45,6 +47,8 @@ class Trial:
 
 @dataclass(frozen=True)
 class ServoSettings:
+    """The planar servo protocol; the defaults equal ``from_config`` of the default config (tested)."""
+
     period_s: float = 0.02
     max_steps: int = 1500
     success_m: float = 1e-3
@@ -87,7 +91,7 @@ def servo_trial(
         if dist < settings.success_m:
             steps -= 1
             break
-        v_d = min(settings.max_speed_m_s, settings.gain_per_s * dist) * e / dist
+        v_d = approach_velocity(e, settings.max_speed_m_s, settings.gain_per_s)
         qdot = controller.command(q, v_d)
         if not np.all(np.isfinite(qdot)):
             raise SensorError(f"controller {controller.name} returned a non-finite joint velocity {qdot.tolist()}")
@@ -124,9 +128,6 @@ class ServoReport:
         e_mean, sigma = e_mean_sigma([t.max_deviation_m for t in ok])
         vd = np.concatenate([t.v_desired for t in self.trials])
         va = np.concatenate([t.v_achieved for t in self.trials])
-        speed = np.linalg.norm(vd, axis=1, keepdims=True)
-        moving = speed[:, 0] > 0
-        xi = float(np.mean(np.linalg.norm(vd[moving] / speed[moving] - va[moving] / speed[moving], axis=1))) if moving.any() else float("nan")
         ang = direction_error_deg(vd, va)
         per_target: dict[int, list[float]] = {}
         for t in ok:
@@ -138,7 +139,7 @@ class ServoReport:
             "success_rate": len(ok) / len(self.trials) if self.trials else float("nan"),
             "e_mean_mm": 1e3 * e_mean,
             "sigma_servoing_mm": 1e3 * sigma,
-            "xi": xi,
+            "xi": xi(vd, va) if len(vd) else float("nan"),
             "direction_error_deg": float(np.nanmean(ang)) if len(ang) and not np.all(np.isnan(ang)) else float("nan"),
             "median_steps": float(np.median([t.steps for t in self.trials])) if self.trials else float("nan"),
             "final_error_mm": [1e3 * t.final_error_m for t in self.trials],
@@ -151,6 +152,7 @@ class ServoReport:
 
 def run_protocol(
     robot: Kinematics, controller: Controller, settings: ServoSettings, n_targets: int, repeats: int, seed: int,
+    progress: bool = False,
 ) -> ServoReport:
     """The paper's protocol: ``repeats`` servo runs to each of ``n_targets`` seeded random targets.
 
@@ -163,9 +165,10 @@ def run_protocol(
             f"servo.targets x servo.repeats (--targets x --repeats) = {n_targets} x {repeats} trials of up to "
             f"{settings.max_steps} steps could need {need / 2**30:.1f} GiB (limit {MAX_TRIAL_BYTES / 2**30:.0f} GiB)"
         )
+    pairs = list(enumerate(trial_pairs(robot, n_targets, seed)))
+    runs = [pair for _ in range(repeats) for pair in pairs]
     trials = [
         servo_trial(robot, controller, q0, xd, settings, target_index=k)
-        for _ in range(repeats)
-        for k, (q0, xd) in enumerate(trial_pairs(robot, n_targets, seed))
+        for k, (q0, xd) in tqdm(runs, desc=f"servo {controller.name}", unit="trial", disable=not progress, leave=False)
     ]
     return ServoReport(controller.name, trials)

@@ -21,15 +21,18 @@ import numpy as np
 
 from ..sensing import Camera, FirstOrderFilter, MarkerLost, MarkerTracker, Observation, RobotArm
 from .controllers import Controller
+from .gain_schedule import approach_velocity
 
 
 @dataclass(frozen=True)
 class VisualServoSettings:
+    """The visual-servo protocol; the defaults equal ``from_config`` of the default config (tested)."""
+
     period_s: float = 0.02
     max_time_s: float = 20.0
     success_px: float = 3.0
     success_depth_m: float = 0.005
-    max_speed_m_s: float = 0.05
+    max_speed_m_s: float = 0.1
     gain_per_s: float = 2.0
     spatial: bool = False
     filter_lambda: float = 0.5
@@ -112,9 +115,7 @@ def visual_servo_trial(
         s_f = filt(obs.position_m)
         z_goal = target.depth_m if settings.spatial else s_f[2]
         goal = frame.intrinsics.back_project(target.u, target.v, z_goal)
-        e = (goal - s_f)[:dims]
-        dist = float(np.linalg.norm(e))
-        v_d = min(settings.max_speed_m_s, settings.gain_per_s * dist) * e / dist if dist > 0 else np.zeros(dims)
+        v_d = approach_velocity((goal - s_f)[:dims], settings.max_speed_m_s, settings.gain_per_s)
         q = arm.read_joints()
         qdot = np.zeros_like(q)
         qdot[active] = controller.command(q[active], v_d)
