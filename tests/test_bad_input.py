@@ -12,7 +12,7 @@ from dmsnn.cli import main
 from dmsnn.config import SCHEMA, load_config
 from dmsnn.control.controllers import LinearMapController, PinvController
 from dmsnn.errors import ConfigError, SensorError
-from dmsnn.robots import make_robot
+from dmsnn.robots import PlanarArm, make_robot
 from dmsnn.training import trainer
 
 
@@ -188,3 +188,29 @@ def test_every_controller_validates_q_at_reset(q):
     for ctrl in (PinvController(robot), LinearMapController(np.eye(2))):
         with pytest.raises(SensorError, match="q "):
             ctrl.reset(q)
+
+
+# ---------------------------------------------------------------- a custom robot from Python
+
+class LongArm(PlanarArm):
+    """A robot class the config cannot name."""
+
+
+def test_train_takes_a_robot_object_and_a_saved_model_refuses_to_guess_it(tmp_path, capsys):
+    from dmsnn.experiments.evaluate import servo_report
+    from dmsnn.modelio import load_model, save_model
+    from dmsnn.training import train
+
+    robot = LongArm([0.4, 0.3], [[0.0, 90.0], [30.0, 120.0]])
+    model = train(load_config("planar2dof", ["training.iterations=200"]), robot=robot).model
+    assert model.robot is robot and model.meta["custom_robot"] == "LongArm"
+    assert servo_report(model, "pinv", {"targets": 2, "repeats": 1}).summary()["success_rate"] == 1.0
+    path = save_model(model, tmp_path / "m.npz")
+    loaded = load_model(path)
+    with pytest.raises(ConfigError, match=r"custom robot \(LongArm\) .* model.attach_robot\(robot\)"):
+        loaded.robot  # noqa: B018
+    assert main(["servo", str(path)]) == 2
+    assert "custom robot (LongArm)" in capsys.readouterr().err
+    assert loaded.attach_robot(robot).robot is robot
+    with pytest.raises(ConfigError, match="3 joints"):
+        loaded.attach_robot(PlanarArm([0.2, 0.2, 0.2], [[0, 60], [20, 80], [20, 80]]))

@@ -64,6 +64,7 @@ def cmd_servo(args: argparse.Namespace) -> int:
     from .modelio import check_output_file, load_model, write_json
 
     model = load_model(args.model)
+    model.robot  # noqa: B018 -- a model trained on a custom robot is refused here, before any work
     if args.json:
         check_output_file(args.json, "--json")
     ur3 = model.config["robot"]["kind"] == "ur3"

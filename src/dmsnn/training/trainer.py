@@ -11,6 +11,7 @@ import numpy as np
 from tqdm import tqdm
 
 from ..engine import Simulator, Weights
+from ..errors import ConfigError
 from ..model import NetworkSpec
 from ..model.from_config import build_spec, differential_map_layout
 from ..model.layouts import Layout, Task, data_ranges
@@ -55,10 +56,27 @@ class TrainedModel:
     linear_map: np.ndarray  # least-squares theta_dot ≈ A xdot on the same data, shape (n_joints, task_dim)
     xdot_transform: np.ndarray  # the xdot bundles code z = T xdot, shape (task_dim, task_dim); identity unless whitened
     meta: dict[str, Any] = field(default_factory=dict)
+    robot_object: Kinematics | None = field(default=None, repr=False)  # a robot given to train(); not saved
 
     @property
     def robot(self) -> Kinematics:
+        """The robot the model was trained on: the one given to :func:`train`, else the config's ``[robot]``."""
+        if self.robot_object is not None:
+            return self.robot_object
+        if "custom_robot" in self.meta:
+            raise ConfigError(
+                f"this model was trained on a custom robot ({self.meta['custom_robot']}) that its config does not describe; "
+                "attach it first: model.attach_robot(robot) (the command line cannot servo it)"
+            )
         return make_robot(self.config["robot"])
+
+    def attach_robot(self, robot: Kinematics) -> "TrainedModel":
+        """Use ``robot`` for servoing (e.g. after loading a model trained on a custom robot); returns self."""
+        if (robot.n_joints, robot.task_dim) != (self.n_joints, self.task_dim):
+            raise ConfigError(f"robot has {robot.n_joints} joints and task dimension {robot.task_dim}; "
+                              f"the model was trained for {self.n_joints} and {self.task_dim}")
+        self.robot_object = robot
+        return self
 
     @property
     def n_joints(self) -> int:
@@ -201,15 +219,20 @@ def train(
     cfg: Mapping[str, Any],
     progress: bool = False,
     on_checkpoint: Callable[[int, TrainedModel], None] | None = None,
+    robot: Kinematics | None = None,
 ) -> TrainingRun:
     """Train a DMSNN as the config says, on samples drawn by ``training.data`` from the config's robot.
 
-    The sample stream is drawn from ``numpy.random.default_rng(training.seed)``; the engine
-    itself is deterministic, so a seed fixes the result bit for bit.
+    ``robot``: any :class:`~dmsnn.robots.Kinematics` object instead of the config's ``[robot]``;
+    the model then records it as a custom robot and servos it only once it is attached
+    (:meth:`TrainedModel.attach_robot`; it is attached to the returned models). The sample
+    stream is drawn from ``numpy.random.default_rng(training.seed)``; the engine itself is
+    deterministic, so a seed fixes the result bit for bit.
     """
-    robot = make_robot(cfg["robot"])
+    custom = robot is not None
+    robot = robot if custom else make_robot(cfg["robot"])
     samples = make_samples(cfg, robot, cfg["training"]["iterations"], np.random.default_rng(cfg["training"]["seed"]))
-    return train_samples(cfg, robot.joint_ranges_rad, samples, progress, on_checkpoint)
+    return train_samples(cfg, robot.joint_ranges_rad, samples, progress, on_checkpoint, robot if custom else None)
 
 
 @dataclass
@@ -260,9 +283,11 @@ def train_samples(
     samples: Samples,
     progress: bool = False,
     on_checkpoint: Callable[[int, TrainedModel], None] | None = None,
+    custom_robot: Kinematics | None = None,
 ) -> TrainingRun:
     """Train on given samples (e.g. recorded babbling), one per iteration, cycling if there are fewer
-    samples than ``training.iterations``; weights are snapshotted every ``training.checkpoint_every``."""
+    samples than ``training.iterations``; weights are snapshotted every ``training.checkpoint_every``.
+    ``custom_robot``: the robot the samples came from, when the config's ``[robot]`` does not describe it."""
     t0 = time.perf_counter()
     tr = cfg["training"]
     n_iter = tr["iterations"]
@@ -270,8 +295,11 @@ def train_samples(
     every = tr["checkpoint_every"]
     stops = sorted({*range(every, n_iter + 1, every), n_iter})
 
+    custom = {} if custom_robot is None else {"custom_robot": type(custom_robot).__name__}
+
     def model(weights: Weights, done: int, meta: dict[str, Any] | None = None) -> TrainedModel:
-        return TrainedModel(dict(cfg), p.ranges, weights, p.reference_speed_m_s, done, p.linear_map, p.xdot_transform, meta or {})
+        return TrainedModel(dict(cfg), p.ranges, weights, p.reference_speed_m_s, done, p.linear_map, p.xdot_transform,
+                            {**(meta or {}), **custom}, custom_robot)
 
     def snapshot(done: int, weights: Weights) -> None:
         if on_checkpoint is not None:
