@@ -162,3 +162,10 @@ def test_no_pyplot_state() -> None:
         import matplotlib.pyplot as plt
 
         assert plt.get_fignums() == []
+
+
+def test_bundle_names_are_typeset():
+    assert F.pretty_bundle_name("thetadot1") == r"$\dot\theta_{1}$"
+    assert F.pretty_bundle_name("xdot2 (whitened)") == r"$\dot x_{2}$ (whitened)"
+    assert F.pretty_bundle_name("theta1_theta2_dir") == r"$\theta_{1}$×$\theta_{2}$×dir"
+    assert F.pretty_bundle_name("n_sum") == "n_sum"  # not a differential-map name: unchanged

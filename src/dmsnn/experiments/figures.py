@@ -11,6 +11,7 @@ Bundles are ``(name, start, stop)`` neuron index ranges with ``stop`` exclusive 
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -62,9 +63,24 @@ def save_figure(fig: Figure, out: Path | str) -> Path:
         fig.clear()
 
 
+def pretty_bundle_name(name: str) -> str:
+    """``thetadot1`` → θ̇1, ``xdot2`` → ẋ2, ``theta1_theta2_dir`` → θ1×θ2×dir (mathtext); other text unchanged."""
+    symbols = {"thetadot": r"\dot\theta", "theta": r"\theta", "xdot": r"\dot x"}
+    base, _, suffix = name.partition(" ")
+
+    def part(token: str) -> str:
+        m = re.fullmatch(r"(thetadot|theta|xdot)(\d+)", token)
+        return f"${symbols[m.group(1)]}_{{{m.group(2)}}}$" if m else token
+
+    tokens = base.split("_")
+    if all(part(t) == t for t in tokens):
+        return name
+    return f"{'×'.join(part(t) for t in tokens)} {suffix}".rstrip()
+
+
 def _bundle_centres(bundles: Bundles) -> tuple[list[float], list[str]]:
     centres = [0.5 * (start + stop) - 0.5 for _, start, stop in bundles]
-    return centres, [name for name, _, _ in bundles]
+    return centres, [pretty_bundle_name(name) for name, _, _ in bundles]
 
 
 def _local_bundles(bundles: Bundles, n: int) -> list[tuple[str, int, int]]:
@@ -241,8 +257,9 @@ def plot_weights(
 
     Each panel is one heatmap (x = input/sensory neurons grouped by ``input_bundles``,
     y = output/motor neurons grouped by ``output_bundles``) with white separators, so every
-    block is one (input bundle, output bundle) pair. Colormap "jet": dark blue = ``vmin``,
-    dark red = ``vmax`` (default: max over all snapshots). Bundle ranges may be local to W or
+    block is one (input bundle, output bundle) pair. Colormap "viridis" (perceptually uniform),
+    one scale for all panels from ``vmin`` to ``vmax`` (default: max over all snapshots), stated
+    on the colour bar; each panel's title gives its own maximum. Bundle ranges may be local to W or
     global (outputs after inputs); global output ranges are shifted to start at 0.
     """
     if not snapshots:
@@ -268,7 +285,7 @@ def plot_weights(
     axes = fig.subplots(1, n, squeeze=False)[0]
     im = None
     for ax, (iteration, _), w in zip(axes, snapshots, mats):
-        im = ax.imshow(w.T, cmap="jet", norm=norm, origin="lower", aspect="auto",
+        im = ax.imshow(w.T, cmap="viridis", norm=norm, origin="lower", aspect="auto",
                        interpolation="nearest", extent=(-0.5, n_in - 0.5, -0.5, n_out - 0.5))
         for _, a, _b in ins[1:]:
             ax.axvline(a - 0.5, color="white", linewidth=1.2)
@@ -280,13 +297,13 @@ def plot_weights(
         ax.set_xticklabels(xn, rotation=45 if len(xn) > 4 else 0, ha="right" if len(xn) > 4 else "center")
         ax.set_yticks(yc)
         ax.set_yticklabels(yn)
-        ax.set_title(f"iteration {int(iteration)}")
+        ax.set_title(f"iteration {int(iteration)} (max {np.nanmax(w) if np.isfinite(w).any() else float('nan'):.2f})")
         ax.set_xlabel("sensory (input) bundle")
     axes[0].set_ylabel("motor (output) bundle")
     fig.tight_layout(rect=(0.0, 0.0, 0.92, 1.0))
     cax = fig.add_axes((0.93, 0.15, 0.015, 0.7))
     cb = fig.colorbar(im, cax=cax)
-    cb.set_label("excitatory weight")
+    cb.set_label(f"excitatory weight, {vmin:g} to {vmax:g} (model current units)")
     return save_figure(fig, out)
 
 
