@@ -19,16 +19,24 @@ from dmsnn.training import train
 
 
 def row(preset: str, name: str, neurons: object, seed: object, iteration: object, s: dict) -> str:
-    return (f"| {preset} | {name} | {neurons} | {seed} | {iteration} | {s['success_rate']:.0%} | {s['e_mean_mm']:.1f} | "
-            f"{s['direction_error_deg']:.1f} | {s['xi']:.2f} |")
+    return (
+        f"| {preset} | {name} | {neurons} | {seed} | {iteration} | {s['success_rate']:.0%} | {s['e_mean_mm']:.1f} | "
+        f"{s['direction_error_deg']:.1f} | {s['xi']:.2f} |"
+    )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("presets", nargs="+")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    ap.add_argument("--iterations", type=int, nargs=2, default=[3000, 6000], metavar=("FIRST", "LAST"),
-                    help="evaluate at these iteration counts (LAST must be a multiple of FIRST)")
+    ap.add_argument(
+        "--iterations",
+        type=int,
+        nargs=2,
+        default=[3000, 6000],
+        metavar=("FIRST", "LAST"),
+        help="evaluate at these iteration counts (LAST must be a multiple of FIRST)",
+    )
     ap.add_argument("--set", dest="overrides", action="append", default=[])
     ap.add_argument("--baselines", action="store_true", help="also the pinv(J) and linear-map rows")
     args = ap.parse_args()
@@ -37,12 +45,21 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|")
     for preset in args.presets:
         for seed in args.seeds:
-            cfg = load_config(preset, [f"training.seed={seed}", f"training.iterations={last}",
-                                       f"training.checkpoint_every={first}", *args.overrides])
+            cfg = load_config(
+                preset,
+                [
+                    f"training.seed={seed}",
+                    f"training.iterations={last}",
+                    f"training.checkpoint_every={first}",
+                    *args.overrides,
+                ],
+            )
 
             def report(iteration: int, model, preset=preset, seed=seed) -> None:
                 name = f"DMSNN {model.layout.name}"
-                print(row(preset, name, model.spec.n_neurons, seed, iteration, servo_report(model).summary()), flush=True)
+                print(
+                    row(preset, name, model.spec.n_neurons, seed, iteration, servo_report(model).summary()), flush=True
+                )
 
             model = train(cfg, on_checkpoint=report).model
             if args.baselines and seed == args.seeds[0]:

@@ -82,10 +82,17 @@ def main() -> None:
         trials = []
         for start, target in ur3.make_targets(cfg, scene, robot):
             scene.reset(np.rad2deg(robot.full(start)))
-            trials.append(visual_servo_trial(scene, OracleCamera(scene), OracleTracker(scene), controller, robot.active, target, settings))
+            trials.append(
+                visual_servo_trial(
+                    scene, OracleCamera(scene), OracleTracker(scene), controller, robot.active, target, settings
+                )
+            )
         s = summarize(trials, settings.spatial)
         rates.append(s["success_rate"])
-        print(f"servo seed {seed}: success {s['success_rate']:.0%} of {args.targets}, median time to reach {s['median_time_to_reach_s']:.2f} s")
+        print(
+            f"servo seed {seed}: success {s['success_rate']:.0%} of {args.targets}, median time to reach "
+            f"{s['median_time_to_reach_s']:.2f} s"
+        )
     scene.close()
     print(f"mean success {np.mean(rates):.1%}")
 

@@ -44,8 +44,10 @@ def main(out_dir: str, postures: int = 30, speed: float = 0.05) -> None:
                     a = jac @ qdot
                     gains.append(a @ v / speed**2)
                     angles.append(np.degrees(np.arccos(np.clip(a @ v / (np.linalg.norm(a) * speed + 1e-12), -1, 1))))
-            print(f"{name} axis x{k + 1}: gain median {np.median(gains):.2f} (min {np.min(gains):.2f}); "
-                  f"angle median {np.median(angles):.0f} deg (max {np.max(angles):.0f})")
+            print(
+                f"{name} axis x{k + 1}: gain median {np.median(gains):.2f} (min {np.min(gains):.2f}); "
+                f"angle median {np.median(angles):.0f} deg (max {np.max(angles):.0f})"
+            )
 
 
 if __name__ == "__main__":

@@ -15,8 +15,8 @@ from dmsnn.errors import ConfigError, SensorError
 from dmsnn.robots import PlanarArm, make_robot
 from dmsnn.training import trainer
 
-
 # ---------------------------------------------------------------- config files and values
+
 
 def test_config_that_is_a_directory_or_not_utf8(tmp_path):
     with pytest.raises(ConfigError, match="is a directory, not a TOML file"):
@@ -50,7 +50,10 @@ def test_experiment_section_is_validated():
 @pytest.mark.parametrize(
     "overrides, message",
     [
-        (["network.timing.dt_ms=10", "network.timing.iteration_ms=1"], r"network.timing.iteration_ms \(1\) must be at least network.timing.dt_ms \(10\)"),
+        (
+            ["network.timing.dt_ms=10", "network.timing.iteration_ms=1"],
+            r"network.timing.iteration_ms \(1\) must be at least network.timing.dt_ms \(10\)",
+        ),
         (["network.timing.dt_ms=10", "control.period_ms=5"], r"control.period_ms \(5\) must be at least"),
         (["control.readout_ms=10"], r"control.readout_ms \(10\) must be at least control.period_ms \(20\)"),
     ],
@@ -68,8 +71,11 @@ def _scalar_keys():
 @given(
     key=st.sampled_from(_scalar_keys()),
     value=st.one_of(
-        st.integers(-10**12, 10**12), st.floats(allow_nan=True, allow_infinity=True), st.booleans(),
-        st.text(max_size=8), st.lists(st.one_of(st.integers(-5, 5), st.floats(-10, 10), st.booleans()), max_size=3),
+        st.integers(-(10**12), 10**12),
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.booleans(),
+        st.text(max_size=8),
+        st.lists(st.one_of(st.integers(-5, 5), st.floats(-10, 10), st.booleans()), max_size=3),
     ),
 )
 def test_config_loader_fuzz_accepts_or_refuses_cleanly(key, value):
@@ -95,6 +101,7 @@ def test_config_loader_fuzz_accepts_or_refuses_cleanly(key, value):
 
 # ---------------------------------------------------------------- command line
 
+
 @pytest.fixture(scope="module")
 def model_file(tmp_path_factory):
     path = tmp_path_factory.mktemp("m") / "m.npz"
@@ -119,8 +126,24 @@ def test_servo_flags_go_through_the_schema(model_file, capsys, argv, message):
 
 def test_servo_defaults_come_from_the_model_config(model_file, tmp_path, capsys):
     out = tmp_path / "s.json"
-    assert main(["train", "planar2dof", "--set", "training.iterations=30", "--set", "servo.targets=2", "--set", "servo.repeats=1",
-                 "--out", str(tmp_path / "m2.npz"), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "planar2dof",
+                "--set",
+                "training.iterations=30",
+                "--set",
+                "servo.targets=2",
+                "--set",
+                "servo.repeats=1",
+                "--out",
+                str(tmp_path / "m2.npz"),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     assert main(["servo", str(tmp_path / "m2.npz"), "--json", str(out)]) == 0
     assert json.loads(out.read_text())["n_trials"] == 2
 
@@ -131,7 +154,10 @@ def test_servo_defaults_come_from_the_model_config(model_file, tmp_path, capsys)
         (["tune", "--neuron", "0.02,0.2,-65,100"], "--neuron.d must be a number in [-50.0, 50.0], got 100.0"),
         (["tune", "--neuron", "0.02,0.2,-65,8", "--current", "1e9"], "--current must be a number in [-1000.0, 1000.0]"),
         (["bench", "--iterations", "0"], "--iterations must be an integer in [1, 20000], got 0"),
-        (["reproduce", "summation", "--out", "OUT", "--workers", "0"], "--workers must be an integer in [1, 64], got 0"),
+        (
+            ["reproduce", "summation", "--out", "OUT", "--workers", "0"],
+            "--workers must be an integer in [1, 64], got 0",
+        ),
     ],
 )
 def test_other_numeric_flags_are_checked(tmp_path, capsys, argv, message):
@@ -182,6 +208,7 @@ def test_unexpected_error_is_one_line_with_a_debug_hint(tmp_path, monkeypatch, c
 
 # ---------------------------------------------------------------- controllers
 
+
 @pytest.mark.parametrize("q", [np.array([np.nan, 0.5]), np.array([0.1, 0.2, 0.3])])
 def test_every_controller_validates_q_at_reset(q):
     robot = make_robot(load_config("planar2dof")["robot"])
@@ -191,6 +218,7 @@ def test_every_controller_validates_q_at_reset(q):
 
 
 # ---------------------------------------------------------------- a custom robot from Python
+
 
 class LongArm(PlanarArm):
     """A robot class the config cannot name."""

@@ -6,7 +6,15 @@ import pytest
 
 from dmsnn.cli import main
 
-SERVO_KEYS = {"success_rate", "n_trials", "e_mean_mm", "sigma_servoing_mm", "direction_error_deg", "xi", "final_error_mm"}
+SERVO_KEYS = {
+    "success_rate",
+    "n_trials",
+    "e_mean_mm",
+    "sigma_servoing_mm",
+    "direction_error_deg",
+    "xi",
+    "final_error_mm",
+}
 
 
 def test_train_then_servo_json(tmp_path, capsys):
@@ -18,7 +26,9 @@ def test_train_then_servo_json(tmp_path, capsys):
     assert SERVO_KEYS <= set(data)
     assert data["n_trials"] == 2 and len(data["final_error_mm"]) == 2
     assert data["n_neurons"] == 216 and data["layout"] == "separate"
-    assert main(["servo", str(model), "--targets", "2", "--repeats", "1", "--controller", "pinv", "--json", str(out)]) == 0
+    assert (
+        main(["servo", str(model), "--targets", "2", "--repeats", "1", "--controller", "pinv", "--json", str(out)]) == 0
+    )
     assert json.loads(out.read_text())["success_rate"] == 1.0
 
 
@@ -27,7 +37,14 @@ def test_bad_inputs_exit_2_with_message(tmp_path, capsys):
     assert "network.neurons_per_bundle must be an integer in [2, 4096]" in capsys.readouterr().err
     assert main(["train", "planar2dof", "--set", "network.layout=grid", "--out", str(tmp_path / "m.npz")]) == 2
     assert "network.layout must be one of ['separate', 'conjunctive'], got 'grid'" in capsys.readouterr().err
-    big = ["--set", "network.layout=conjunctive", "--set", "network.conjunctive.grid=256", "--set", "network.conjunctive.directions=1024"]
+    big = [
+        "--set",
+        "network.layout=conjunctive",
+        "--set",
+        "network.conjunctive.grid=256",
+        "--set",
+        "network.conjunctive.directions=1024",
+    ]
     assert main(["train", "planar2dof", *big, "--out", str(tmp_path / "m.npz")]) == 2
     assert "network.conjunctive: the conjunctive layout would have 67108864 input neurons" in capsys.readouterr().err
     assert not (tmp_path / "m.npz").exists()
@@ -44,15 +61,27 @@ def test_bench_json(tmp_path, capsys):
         assert data[size]["ms_per_iteration"] > 0
         assert data[size]["control_ms_per_period"] > 0 and data[size]["control_period_ms"] == 20.0
     assert data["2dof"]["n_neurons"] == 216 and data["4dof"]["n_neurons"] == 7 * 136 + 4 * 136
-    assert data["2dof-conjunctive"]["layout"] == "conjunctive" and data["2dof-conjunctive"]["n_neurons"] == 10 * 10 * 19 + 2 * 36
+    assert (
+        data["2dof-conjunctive"]["layout"] == "conjunctive"
+        and data["2dof-conjunctive"]["n_neurons"] == 10 * 10 * 19 + 2 * 36
+    )
 
 
 @pytest.mark.slow
 def test_reproduce_quick_writes_everything(tmp_path, capsys):
     out = tmp_path / "r"
     assert main(["reproduce", "planar2dof", "--quick", "--out", str(out), "--workers", "1"]) == 0
-    for name in ("results.json", "report.md", "model.npz", "err_trials.png", "err_std.png", "firing.png",
-                 "weights_update.png", "stdp.png", "servo_2d.png"):
+    for name in (
+        "results.json",
+        "report.md",
+        "model.npz",
+        "err_trials.png",
+        "err_std.png",
+        "firing.png",
+        "weights_update.png",
+        "stdp.png",
+        "servo_2d.png",
+    ):
         assert (out / name).stat().st_size > 0, name
     res = json.loads((out / "results.json").read_text())
     assert {"runs", "baselines", "timing"} <= set(res)
@@ -84,15 +113,52 @@ def test_tune_single_neuron_json(capsys):
 @pytest.mark.slow
 def test_tune_writes_config_log_and_figures(tmp_path, capsys):
     out = tmp_path / "t"
-    assert main(["tune", "planar2dof", "--set", "training.iterations=1500", "--set", "servo.targets=3",
-                 "--set", "servo.repeats=1", "--max-steps", "2", "--out", str(out)]) == 0
-    for name in ("tuned.toml", "tune_log.json", "report.md", "tuning_trace.png", "phase_portrait.png", "four_pre.png",
-                 "fi_curves.png", "stdp.png"):
+    assert (
+        main(
+            [
+                "tune",
+                "planar2dof",
+                "--set",
+                "training.iterations=1500",
+                "--set",
+                "servo.targets=3",
+                "--set",
+                "servo.repeats=1",
+                "--max-steps",
+                "2",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    for name in (
+        "tuned.toml",
+        "tune_log.json",
+        "report.md",
+        "tuning_trace.png",
+        "phase_portrait.png",
+        "four_pre.png",
+        "fi_curves.png",
+        "stdp.png",
+    ):
         assert (out / name).stat().st_size > 0, name
     log = json.loads((out / "tune_log.json").read_text())
     assert len(log["log"]) == 2 and set(log["comparison"]) == {"tuned", "preset"}
-    assert main(["train", str(out / "tuned.toml"), "--set", "training.iterations=50", "--out", str(tmp_path / "m.npz"),
-                 "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "train",
+                str(out / "tuned.toml"),
+                "--set",
+                "training.iterations=50",
+                "--out",
+                str(tmp_path / "m.npz"),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
 
 
 def test_reproduce_all_runs_every_experiment_with_its_preset(tmp_path, monkeypatch, capsys):
@@ -112,7 +178,9 @@ def test_reproduce_all_runs_every_experiment_with_its_preset(tmp_path, monkeypat
         return run
 
     monkeypatch.setattr(paper, "EXPERIMENTS", {name: fake(name) for name in paper.EXPERIMENTS})
-    monkeypatch.setattr(tuning, "run_tune", lambda cfg, out_dir, settings, progress: fake("tune")(cfg, out_dir, quick=True))
+    monkeypatch.setattr(
+        tuning, "run_tune", lambda cfg, out_dir, settings, progress: fake("tune")(cfg, out_dir, quick=True)
+    )
     out = tmp_path / "all"
     assert main(["reproduce", "all", "--quick", "--out", str(out)]) == 0
     assert [s[0] for s in seen] == ["planar2dof", "summation", "ur3-planar", "ur3-spatial", "tune"]

@@ -181,7 +181,16 @@ def test_decoded_value_is_monotone():
 
 
 @pytest.mark.parametrize(
-    "args", [(1.0, 1.0, 5), (2.0, 1.0, 5), (0.0, float("inf"), 5), (float("nan"), 1.0, 5), (0.0, 1.0, 1), (0.0, 1.0, 5, 0.0), (0.0, 1.0, 5, -1.0)]
+    "args",
+    [
+        (1.0, 1.0, 5),
+        (2.0, 1.0, 5),
+        (0.0, float("inf"), 5),
+        (float("nan"), 1.0, 5),
+        (0.0, 1.0, 1),
+        (0.0, 1.0, 5, 0.0),
+        (0.0, 1.0, 5, -1.0),
+    ],
 )
 def test_bad_code_arguments_raise(args):
     with pytest.raises(ValueError):

@@ -25,8 +25,15 @@ def test_paper_values_in_preset():
 
 
 def test_overrides_parse_toml_literals():
-    cfg = load_config("planar2dof", ["training.iterations=500", "robot.link_lengths_m=[0.4, 0.2]",
-                                     "network.stdp.pairing=all", "network.synapses.incoming_budget=false"])
+    cfg = load_config(
+        "planar2dof",
+        [
+            "training.iterations=500",
+            "robot.link_lengths_m=[0.4, 0.2]",
+            "network.stdp.pairing=all",
+            "network.synapses.incoming_budget=false",
+        ],
+    )
     assert cfg["training"]["iterations"] == 500
     assert cfg["robot"]["link_lengths_m"] == [0.4, 0.2]
     assert cfg["network"]["stdp"]["pairing"] == "all"
@@ -42,7 +49,10 @@ def test_overrides_parse_toml_literals():
         ("training.iterations=0", r"training\.iterations must be an integer in \[1,"),
         ("network.stdp.kind=hebbian", r"network\.stdp\.kind must be one of \['symmetric', 'antisymmetric'\]"),
         ("network.synapses.c_e=-1", r"network\.synapses\.c_e must be a number in \(0\.0, 1000\.0\]"),
-        ("network.output_neuron={a=0.02, b=0.15, c=-55}", r"network\.output_neuron must be a table with exactly the keys a, b, c, d"),
+        (
+            "network.output_neuron={a=0.02, b=0.15, c=-55}",
+            r"network\.output_neuron must be a table with exactly the keys a, b, c, d",
+        ),
         ("network.xdot_range=[1, -1]", r"network\.xdot_range must have low < high"),
         ("network.tuning_width_steps=nan", r"network\.tuning_width_steps must be a number"),
         ("servo.success_mm=0", r"servo\.success_mm must be a number in \(0\.0,"),

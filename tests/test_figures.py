@@ -32,12 +32,26 @@ def check_png(p: Path, expected: Path) -> None:
 def err_series() -> list[dict]:
     it = [0, 100, 200, 300, 400, 500]
     return [
-        {"label": "b = 0.15", "iterations": it, "success_rate": [0.0, 0.3, 0.85, 0.9, 1.0, 1.0],
-         "e_mean_mm": [math.nan, 9.0, 5.0, 3.5, math.nan, 2.0], "linestyle": "-"},
-        {"label": "b = 0.1", "iterations": it, "success_rate": [0.0, 0.1, 0.5, 0.82, 0.9, 0.95],
-         "e_mean_mm": [math.nan] * 2 + [7.0, 4.0, 3.0, 2.8], "linestyle": ":"},
-        {"label": "b = 0.2", "iterations": it, "success_rate": [0.0, 0.2, 0.4, 0.6, 0.7, 0.75],
-         "e_mean_mm": [math.nan] * 6},  # never above 80 %: no red curve, default linestyle
+        {
+            "label": "b = 0.15",
+            "iterations": it,
+            "success_rate": [0.0, 0.3, 0.85, 0.9, 1.0, 1.0],
+            "e_mean_mm": [math.nan, 9.0, 5.0, 3.5, math.nan, 2.0],
+            "linestyle": "-",
+        },
+        {
+            "label": "b = 0.1",
+            "iterations": it,
+            "success_rate": [0.0, 0.1, 0.5, 0.82, 0.9, 0.95],
+            "e_mean_mm": [math.nan] * 2 + [7.0, 4.0, 3.0, 2.8],
+            "linestyle": ":",
+        },
+        {
+            "label": "b = 0.2",
+            "iterations": it,
+            "success_rate": [0.0, 0.2, 0.4, 0.6, 0.7, 0.75],
+            "e_mean_mm": [math.nan] * 6,
+        },  # never above 80 %: no red curve, default linestyle
     ]
 
 
@@ -63,8 +77,10 @@ def test_err_std(tmp_path: Path) -> None:
     rng = np.random.default_rng(0)
     per = []
     for label in ("iteration 300", "iteration 600"):
-        t = {str(i): {"e_mean_mm": float(rng.uniform(1, 6)), "sigma_mm": float(rng.uniform(0, 2)), "n": 10}
-             for i in range(12)}
+        t = {
+            str(i): {"e_mean_mm": float(rng.uniform(1, 6)), "sigma_mm": float(rng.uniform(0, 2)), "n": 10}
+            for i in range(12)
+        }
         per.append({"label": label, "targets": t})
     per[0]["targets"]["3"] = {"e_mean_mm": math.nan, "sigma_mm": math.nan, "n": 0}
     per[1]["targets"].pop("7")
@@ -138,7 +154,9 @@ def test_servo_2d(tmp_path: Path) -> None:
     check_png(p, out2)
     out3 = tmp_path / "two" / "servo_two_layouts.png"
     straight = start + s * (target - start)
-    check_png(F.plot_servo_2d(path, target, v_des, v_ach, out3, label="separate", others=[("conjunctive", straight)]), out3)
+    check_png(
+        F.plot_servo_2d(path, target, v_des, v_ach, out3, label="separate", others=[("conjunctive", straight)]), out3
+    )
     alone = tmp_path / "one" / "servo_one_layout.png"
     F.plot_servo_2d(path, target, v_des, v_ach, alone, label="separate")
     purple = np.array(matplotlib.colors.to_rgb("tab:purple"))

@@ -14,13 +14,14 @@ from dmsnn.model import Bundle, DirectionCode, IzhikevichParams, PopulationCode
 from dmsnn.model.layouts import ConjunctiveLayout, SeparateLayout, Task, make_layout
 from dmsnn.modelio import load_model, save_model
 from dmsnn.training import train
-from dmsnn.training.trainer import conditioned, prepare
 from dmsnn.training.datasets import Samples
+from dmsnn.training.trainer import conditioned, prepare
 
 FAST = IzhikevichParams(0.1, 0.2, -65.0, 2.0)
 
 
 # ---------------------------------------------------------------- direction code
+
 
 @pytest.mark.parametrize("dim,size", [(1, 2), (2, 16), (3, 64)])
 def test_direction_code_centres_are_unit_and_peak_at_one(dim, size):
@@ -60,12 +61,15 @@ def test_product_bundle_with_direction_reads_its_columns():
     b = Bundle("t_dir", "input", (PopulationCode(0.0, 1.0, 5), DirectionCode(2, 8)), FAST)
     assert b.size == 40 and b.n_values == 3
     act = b.encode([0.25, 0.0, 3.0])  # theta 0.25, direction +y
-    expected = np.outer(PopulationCode(0.0, 1.0, 5).encode(0.25), DirectionCode(2, 8).encode(np.array([0.0, 1.0]))).ravel()
+    expected = np.outer(
+        PopulationCode(0.0, 1.0, 5).encode(0.25), DirectionCode(2, 8).encode(np.array([0.0, 1.0]))
+    ).ravel()
     np.testing.assert_allclose(act, expected)
     assert np.argmax(act) == 1 * 8 + 2  # grid index 1 (0.25), direction index 2 (90 deg)
 
 
 # ---------------------------------------------------------------- conjunctive layout sizes and groups
+
 
 def conj(n_joints, task_dim, **kw):
     return ConjunctiveLayout(Task.differential_map(n_joints, task_dim), 36, 1.5, **kw)
@@ -86,19 +90,28 @@ def test_full_grid_and_subset_groups():
 
 
 def test_layout_sizes_built_match_the_estimate():
-    for overrides in ([], ["network.layout=conjunctive"], ["network.layout=conjunctive", "network.conjunctive.joints_per_neuron=1"]):
+    for overrides in (
+        [],
+        ["network.layout=conjunctive"],
+        ["network.layout=conjunctive", "network.conjunctive.joints_per_neuron=1"],
+    ):
         cfg = load_config("planar3link", overrides)
         layout = make_layout(cfg["network"], Task.differential_map(3, 2))
         settings = {"neurons_per_bundle": 36} if layout.name == "separate" else cfg["network"]["conjunctive"]
         ranges = {n: (0.0, 1.0) for n in layout.task.scalars + layout.task.velocity_names + layout.task.outputs}
-        assert sum(b.size for b in layout.input_bundles(ranges, FAST)) == type(layout).n_input_neurons(settings, layout.task)
+        assert sum(b.size for b in layout.input_bundles(ranges, FAST)) == type(layout).n_input_neurons(
+            settings, layout.task
+        )
 
 
 def test_unknown_layout_and_oversized_layout_are_refused_before_allocation():
     with pytest.raises(ConfigError, match=r"network.layout must be one of \['separate', 'conjunctive'\], got 'grid'"):
         load_config("planar2dof", ["network.layout=grid"])
     with pytest.raises(ConfigError, match=r"network.conjunctive: .* 268435456 input neurons .* GiB"):
-        load_config("planar2dof", ["network.layout=conjunctive", "network.conjunctive.grid=256", "network.conjunctive.directions=4096"])
+        load_config(
+            "planar2dof",
+            ["network.layout=conjunctive", "network.conjunctive.grid=256", "network.conjunctive.directions=4096"],
+        )
     with pytest.raises(ConfigError, match="joints_per_neuron must be in \\[0, 2\\]"):
         load_config("planar2dof", ["network.layout=conjunctive", "network.conjunctive.joints_per_neuron=3"])
 
@@ -125,6 +138,7 @@ def test_separate_layout_needs_no_conditioning():
 
 
 # ---------------------------------------------------------------- end to end
+
 
 def test_separate_layout_results_are_pinned():
     """planar2dof (seed 0, 3000 iterations) as measured before layouts became objects (dmsnn 0.2.0)."""
@@ -155,7 +169,9 @@ def test_conjunctive_layout_learns_a_theta_dependent_map(conjunctive_model):
 def test_conjunctive_weights_respect_bounds_and_outgoing_cap(conjunctive_model):
     spec, w = conjunctive_model.spec, conjunctive_model.weights
     assert spec.synapses.incoming_budget is None and spec.synapses.outgoing_budget == 24.0 and spec.stdp.s == 0.02
-    assert w.exc.min() >= 0 and w.exc.max() <= spec.synapses.c_e and w.inh.max() <= 0 and w.inh.min() >= spec.synapses.c_i
+    assert (
+        w.exc.min() >= 0 and w.exc.max() <= spec.synapses.c_e and w.inh.max() <= 0 and w.inh.min() >= spec.synapses.c_i
+    )
     rows = np.abs(w.exc).sum(axis=1) + np.abs(w.inh).sum(axis=1)
     assert rows.max() <= 24.0 + 1e-9 and np.mean(rows > 23.9) > 0.1  # the cap binds for a good share of the inputs
 
@@ -189,5 +205,11 @@ def test_conjunctive_controller_settles_on_its_first_command(conjunctive_model):
     ctrl.reset(q)
     ctrl.command(q, np.array([0.1, 0.0]))
     assert len(ctrl._window) == ctrl.readout_periods  # the 100 ms settle filled the window
-    assert prepare(conjunctive_model.config, conjunctive_model.robot.joint_ranges_rad,
-                   Samples(np.zeros((4, 2)), np.eye(2)[[0, 1, 0, 1]], np.ones((4, 2)))).layout.name == "conjunctive"
+    assert (
+        prepare(
+            conjunctive_model.config,
+            conjunctive_model.robot.joint_ranges_rad,
+            Samples(np.zeros((4, 2)), np.eye(2)[[0, 1, 0, 1]], np.ones((4, 2))),
+        ).layout.name
+        == "conjunctive"
+    )

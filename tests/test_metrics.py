@@ -47,18 +47,14 @@ def test_algorithm2_hand_case_coarse_reference() -> None:
     # Reference only at x = 0 and 3: (1,1) -> sqrt(2); (2,.5) -> sqrt(1.25);
     # maximum sqrt(2).
     reference = np.array([(0.0, 0.0), (3.0, 0.0)])
-    assert algorithm2_max_deviation(HAND_PATH, reference) == pytest.approx(
-        math.sqrt(2.0), abs=1e-15
-    )
+    assert algorithm2_max_deviation(HAND_PATH, reference) == pytest.approx(math.sqrt(2.0), abs=1e-15)
 
 
 def test_algorithm2_equals_loops_and_chunks() -> None:
     rng = np.random.default_rng(5)
     path = rng.normal(size=(37, 3))
     reference = rng.normal(size=(23, 3))
-    assert algorithm2_max_deviation(path, reference) == pytest.approx(
-        algorithm2_loops(path, reference), rel=1e-14
-    )
+    assert algorithm2_max_deviation(path, reference) == pytest.approx(algorithm2_loops(path, reference), rel=1e-14)
     # Large enough to need several chunks.
     big_path = rng.normal(size=(3000, 2))
     big_ref = rng.normal(size=(2500, 2))
@@ -96,16 +92,10 @@ def test_straight_reference() -> None:
 def test_segment_max_deviation_hand_cases() -> None:
     start, goal = np.array([0.0, 0.0]), np.array([3.0, 0.0])
     # Beyond the ends the distance is to the end point: (-3,4) -> 5, (4,1) -> sqrt(2).
-    assert segment_max_deviation(np.array([(-3.0, 4.0)]), start, goal) == pytest.approx(
-        5.0
-    )
-    assert segment_max_deviation(np.array([(4.0, 1.0)]), start, goal) == pytest.approx(
-        math.sqrt(2)
-    )
+    assert segment_max_deviation(np.array([(-3.0, 4.0)]), start, goal) == pytest.approx(5.0)
+    assert segment_max_deviation(np.array([(4.0, 1.0)]), start, goal) == pytest.approx(math.sqrt(2))
     # Degenerate segment: distance to the point.
-    assert segment_max_deviation(np.array([(3.0, 4.0)]), start, start) == pytest.approx(
-        5.0
-    )
+    assert segment_max_deviation(np.array([(3.0, 4.0)]), start, start) == pytest.approx(5.0)
     assert segment_max_deviation(np.empty((0, 2)), start, goal) == 0.0
 
 
@@ -115,13 +105,9 @@ def test_algorithm2_dense_reference_approaches_segment() -> None:
     for _ in range(20):
         start, goal = rng.uniform(-0.5, 0.5, size=(2, 2))
         t = np.sort(rng.uniform(-0.1, 1.1, size=40))
-        path = (
-            start + t[:, None] * (goal - start) + rng.normal(scale=0.02, size=(40, 2))
-        )
+        path = start + t[:, None] * (goal - start) + rng.normal(scale=0.02, size=(40, 2))
         exact = segment_max_deviation(path, start, goal)
-        approx = algorithm2_max_deviation(
-            path, straight_reference(start, goal, spacing)
-        )
+        approx = algorithm2_max_deviation(path, straight_reference(start, goal, spacing))
         assert exact - 1e-12 <= approx <= exact + spacing / 2
 
 
@@ -195,12 +181,8 @@ def test_direction_error_hand_cases() -> None:
 def test_direction_error_matches_arccos_and_small_angles() -> None:
     rng = np.random.default_rng(8)
     a, b = rng.normal(size=(2, 100, 3))
-    cos = np.sum(a * b, axis=1) / (
-        np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1)
-    )
-    np.testing.assert_allclose(
-        direction_error_deg(a, b), np.degrees(np.arccos(cos)), atol=1e-9
-    )
+    cos = np.sum(a * b, axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+    np.testing.assert_allclose(direction_error_deg(a, b), np.degrees(np.arccos(cos)), atol=1e-9)
     # 1e-9 rad apart: arccos of the dot product would round to 0.
     tiny = direction_error_deg(np.array([(1.0, 0.0)]), np.array([(1.0, 1e-9)]))
     assert tiny[0] == pytest.approx(np.degrees(1e-9), rel=1e-6)

@@ -157,7 +157,10 @@ def test_text_write_replaces_whole_or_not_at_all(tmp_path):
         (lambda a: a["w_inh"].__setitem__((1, 1), np.inf), "weights contain NaN or inf"),
         (lambda a: a["w_exc"].__setitem__((0, 0), 9.0), r"excitatory in \[.*9.*\] \(allowed \[0, 4\]\)"),
         (lambda a: a["w_inh"].__setitem__((0, 0), 0.5), r"inhibitory .* \(allowed \[-4, 0\]\)"),
-        (lambda a: _edit_header(a, lambda h: h.update(reference_speed_m_s=0.0)), "reference_speed_m_s must be a finite number > 0"),
+        (
+            lambda a: _edit_header(a, lambda h: h.update(reference_speed_m_s=0.0)),
+            "reference_speed_m_s must be a finite number > 0",
+        ),
         (lambda a: a["linear_map"].__setitem__((0, 0), np.nan), "linear_map contains NaN or inf"),
     ],
 )

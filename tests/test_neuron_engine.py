@@ -93,8 +93,21 @@ def simulate(p: IzhikevichParams, currents, n_steps: int = 2000, v0=None, u0=Non
     spk_i = np.empty(n_steps * n, np.int64)
     empty = np.empty(0, np.int64)
     ns = run_steps(
-        v, u, syn, params, cur, n_steps, 1.0, 4, n, np.zeros((n, 0)), np.zeros((0, 0)),
-        empty, empty, spk_t, spk_i,
+        v,
+        u,
+        syn,
+        params,
+        cur,
+        n_steps,
+        1.0,
+        4,
+        n,
+        np.zeros((n, 0)),
+        np.zeros((0, 0)),
+        empty,
+        empty,
+        spk_t,
+        spk_i,
     )
     return spk_t[:ns].copy(), spk_i[:ns].copy(), v, u
 
@@ -229,7 +242,9 @@ N_PER = 8
 
 def tiny_spec(**kw) -> NetworkSpec:
     ranges = {"theta1": (0.0, 1.0), "xdot1": (-1.0, 1.0), "thetadot1": (-2.0, 2.0)}
-    bundles = SeparateLayout(Task.differential_map(1, 1), N_PER, 1.5, neurons_per_bundle=N_PER).bundles(ranges, FAST, OUT)
+    bundles = SeparateLayout(Task.differential_map(1, 1), N_PER, 1.5, neurons_per_bundle=N_PER).bundles(
+        ranges, FAST, OUT
+    )
     return NetworkSpec(bundles, **kw)
 
 

@@ -14,9 +14,7 @@ def arm(lengths: list[float]) -> PlanarArm:
     return PlanarArm(lengths, FULL_RANGE * len(lengths))
 
 
-def central_diff_jacobian(
-    robot: PlanarArm, q: np.ndarray, h: float = 1e-6
-) -> np.ndarray:
+def central_diff_jacobian(robot: PlanarArm, q: np.ndarray, h: float = 1e-6) -> np.ndarray:
     cols = []
     for k in range(robot.n_joints):
         step = np.zeros_like(q)
@@ -37,9 +35,7 @@ def central_diff_jacobian(
         ((45.0, 90.0), (0.0, 0.3 * np.sqrt(2.0))),
     ],
 )
-def test_fk_two_link_hand_cases(
-    q_deg: tuple[float, float], expected: tuple[float, float]
-) -> None:
+def test_fk_two_link_hand_cases(q_deg: tuple[float, float], expected: tuple[float, float]) -> None:
     robot = arm([0.3, 0.3])
     np.testing.assert_allclose(robot.fk(np.deg2rad(q_deg)), expected, atol=1e-12)
 
@@ -48,9 +44,7 @@ def test_fk_three_link_hand_case() -> None:
     # Links 0.5, 0.3, 0.2 at absolute angles 90, 0, -90 deg:
     # (0, .5) + (.3, 0) + (0, -.2) = (.3, .3).
     robot = arm([0.5, 0.3, 0.2])
-    np.testing.assert_allclose(
-        robot.fk(np.deg2rad([90.0, -90.0, -90.0])), (0.3, 0.3), atol=1e-12
-    )
+    np.testing.assert_allclose(robot.fk(np.deg2rad([90.0, -90.0, -90.0])), (0.3, 0.3), atol=1e-12)
 
 
 def test_jacobian_matches_paper_closed_form() -> None:
@@ -68,9 +62,7 @@ def test_jacobian_matches_paper_closed_form() -> None:
         np.testing.assert_allclose(robot.jacobian(q), paper, atol=1e-14)
 
 
-@pytest.mark.parametrize(
-    "lengths", [[0.3, 0.3], [0.4, 0.2, 0.1], [0.2, 0.15, 0.3, 0.1, 0.25]]
-)
+@pytest.mark.parametrize("lengths", [[0.3, 0.3], [0.4, 0.2, 0.1], [0.2, 0.15, 0.3, 0.1, 0.25]])
 def test_jacobian_matches_finite_differences(lengths: list[float]) -> None:
     robot = arm(lengths)
     rng = np.random.default_rng(1)
@@ -101,9 +93,7 @@ def test_regularized_pinv_matches_pinv_away_from_singularity() -> None:
             pinv = regularized_pinv(jac)
             np.testing.assert_allclose(pinv, np.linalg.pinv(jac), atol=1e-2, rtol=1e-2)
             np.testing.assert_allclose(jac @ pinv, np.eye(2), atol=1e-2)
-            np.testing.assert_allclose(
-                regularized_pinv(jac, eps=0.0), np.linalg.pinv(jac), atol=1e-10
-            )
+            np.testing.assert_allclose(regularized_pinv(jac, eps=0.0), np.linalg.pinv(jac), atol=1e-10)
 
 
 def test_regularized_pinv_square_case_tight() -> None:
@@ -185,9 +175,7 @@ def test_in_joint_range() -> None:
         ([0.3, 0.3], [[0, np.nan], [0, 90]], r"joint_ranges_deg.*finite"),
     ],
 )
-def test_constructor_validation_names_field(
-    lengths: list, ranges: list, field: str
-) -> None:
+def test_constructor_validation_names_field(lengths: list, ranges: list, field: str) -> None:
     with pytest.raises(ValueError, match=field):
         PlanarArm(lengths, ranges)
 
@@ -223,9 +211,7 @@ def test_make_robot_round_trip() -> None:
     assert isinstance(robot, Kinematics)
     np.testing.assert_allclose(robot.link_lengths_m, [0.3, 0.3])
     np.testing.assert_allclose(robot.joint_ranges_deg, [[0, 90], [30, 120]])
-    np.testing.assert_allclose(
-        robot.fk(np.deg2rad([0.0, 90.0])), (0.3, 0.3), atol=1e-12
-    )
+    np.testing.assert_allclose(robot.fk(np.deg2rad([0.0, 90.0])), (0.3, 0.3), atol=1e-12)
     assert section == {
         "kind": "planar",
         "link_lengths_m": [0.3, 0.3],

@@ -124,8 +124,21 @@ def test_table_sampling():
 # ---------------------------------------------------------------- stdp_update kernel on hand rasters
 
 
-def apply(rule, times, neurons, n_in, n_out, exc=None, inh=None, c_e=4.0, c_i=-4.0, inh_sign=1.0, budget=0.0, nearest=None,
-          row_budget=0.0):
+def apply(
+    rule,
+    times,
+    neurons,
+    n_in,
+    n_out,
+    exc=None,
+    inh=None,
+    c_e=4.0,
+    c_i=-4.0,
+    inh_sign=1.0,
+    budget=0.0,
+    nearest=None,
+    row_budget=0.0,
+):
     exc = np.zeros((n_in, n_out)) if exc is None else np.array(exc, dtype=float)
     inh = np.zeros((n_in, n_out)) if inh is None else np.array(inh, dtype=float)
     nearest = (rule.pairing == "nearest") if nearest is None else nearest
@@ -134,7 +147,22 @@ def apply(rule, times, neurons, n_in, n_out, exc=None, inh=None, c_e=4.0, c_i=-4
     net = exc + inh
     colsum = (exc - inh).sum(axis=0)
     changed = stdp_update(
-        t, i, len(t), n_in, n_out, rule.table(1.0), nearest, exc, inh, net, colsum, c_e, c_i, inh_sign, budget, row_budget
+        t,
+        i,
+        len(t),
+        n_in,
+        n_out,
+        rule.table(1.0),
+        nearest,
+        exc,
+        inh,
+        net,
+        colsum,
+        c_e,
+        c_i,
+        inh_sign,
+        budget,
+        row_budget,
     )
     np.testing.assert_allclose(net, exc + inh)  # derived state kept in step
     np.testing.assert_allclose(colsum, (exc - inh).sum(axis=0), atol=1e-12)

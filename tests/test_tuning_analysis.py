@@ -53,10 +53,15 @@ def g(p, v, u):
 
 
 def numerical_jacobian(p, v, u, current, h=1e-5):
-    return np.array([
-        [(f(v + h, u, current) - f(v - h, u, current)) / (2 * h), (f(v, u + h, current) - f(v, u - h, current)) / (2 * h)],
-        [(g(p, v + h, u) - g(p, v - h, u)) / (2 * h), (g(p, v, u + h) - g(p, v, u - h)) / (2 * h)],
-    ])
+    return np.array(
+        [
+            [
+                (f(v + h, u, current) - f(v - h, u, current)) / (2 * h),
+                (f(v, u + h, current) - f(v, u - h, current)) / (2 * h),
+            ],
+            [(g(p, v + h, u) - g(p, v - h, u)) / (2 * h), (g(p, v, u + h) - g(p, v, u - h)) / (2 * h)],
+        ]
+    )
 
 
 def closed_form_i_star(b):
@@ -153,18 +158,21 @@ def test_equilibria_property(a, b, below):
 # ---------------------------------------------------------------- classification
 
 
-@pytest.mark.parametrize("L,kind", [
-    ([[-1.0, 0.0], [0.0, -2.0]], "stable node"),
-    ([[-1.0, -5.0], [5.0, -1.0]], "stable focus"),
-    ([[1.0, 0.0], [0.0, 2.0]], "unstable node"),
-    ([[1.0, -5.0], [5.0, 1.0]], "unstable focus"),
-    ([[1.0, 0.0], [0.0, -1.0]], "saddle"),
-    ([[2.0, 3.0], [1.0, -4.0]], "saddle"),
-    ([[0.0, -1.0], [1.0, 0.0]], "center"),
-    ([[1.0, 1.0], [1.0, 1.0]], "saddle-node"),
-    ([[-3.0, 0.0], [0.0, 0.0]], "saddle-node"),
-    ([[-2.0, 1.0], [-1.0, 0.0]], "stable node"),  # repeated eigenvalue -1
-])
+@pytest.mark.parametrize(
+    "L,kind",
+    [
+        ([[-1.0, 0.0], [0.0, -2.0]], "stable node"),
+        ([[-1.0, -5.0], [5.0, -1.0]], "stable focus"),
+        ([[1.0, 0.0], [0.0, 2.0]], "unstable node"),
+        ([[1.0, -5.0], [5.0, 1.0]], "unstable focus"),
+        ([[1.0, 0.0], [0.0, -1.0]], "saddle"),
+        ([[2.0, 3.0], [1.0, -4.0]], "saddle"),
+        ([[0.0, -1.0], [1.0, 0.0]], "center"),
+        ([[1.0, 1.0], [1.0, 1.0]], "saddle-node"),
+        ([[-3.0, 0.0], [0.0, 0.0]], "saddle-node"),
+        ([[-2.0, 1.0], [-1.0, 0.0]], "stable node"),  # repeated eigenvalue -1
+    ],
+)
 def test_classify_by_construction(L, kind):
     assert classify(np.array(L)) == kind
 
@@ -176,7 +184,8 @@ def test_classify_agrees_with_eigenvalues(entries):
     kind = classify(L)
     ev = np.linalg.eigvals(L)
     det = np.prod(ev).real
-    if abs(det) < 1e-6 or abs(ev.real.sum()) < 1e-6:
+    disc = np.trace(L) ** 2 - 4 * np.linalg.det(L)  # the node/focus boundary: a repeated eigenvalue
+    if abs(det) < 1e-6 or abs(ev.real.sum()) < 1e-6 or abs(disc) < 1e-9 * max(1.0, np.trace(L) ** 2):
         return  # borderline cases are covered by construction above
     if det < 0:
         assert kind == "saddle"
@@ -333,8 +342,16 @@ def test_four_pre_without_input_stays_at_rest():
 @pytest.mark.parametrize("p,current", [(OUT, 5.0), (INTEGRATOR, 0.0), (FAST, 10.0)])
 def test_describe(p, current):
     d = describe(p, current)
-    keys = {"I_star", "hopf_current", "equilibria", "eigenvalues", "classification", "rheobase_simulated",
-            "firing_rate_hz", "note"}
+    keys = {
+        "I_star",
+        "hopf_current",
+        "equilibria",
+        "eigenvalues",
+        "classification",
+        "rheobase_simulated",
+        "firing_rate_hz",
+        "note",
+    }
     assert keys <= set(d)
     json.loads(json.dumps(d))  # JSON-serialisable
     assert d["I_star"] == pytest.approx(closed_form_i_star(p.b))
@@ -361,8 +378,11 @@ def test_plots_write_pngs(tmp_path):
     p1 = plot_phase_portrait(OUT, 10.0, tmp_path / "pp.png")
     p2 = plot_phase_portrait(INTEGRATOR, 0.0, tmp_path / "sub" / "pp0.png")
     p3 = plot_four_pre(INTEGRATOR, None, tmp_path / "four.png")
-    p4 = plot_fi_curves([("input", FAST), ("output", OUT), ("integrator", INTEGRATOR)], tmp_path / "fi.png",
-                        currents=np.linspace(0, 30, 61))
+    p4 = plot_fi_curves(
+        [("input", FAST), ("output", OUT), ("integrator", INTEGRATOR)],
+        tmp_path / "fi.png",
+        currents=np.linspace(0, 30, 61),
+    )
     for path in (p1, p2, p3, p4):
         assert path.exists() and _is_png(path)
     assert not list(tmp_path.glob(".*.tmp.png"))  # atomic writer left no temp files

@@ -16,7 +16,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 
 from dmsnn.config import load_config  # noqa: E402
-from dmsnn.robots import JointSubset, UR3, make_robot  # noqa: E402
+from dmsnn.robots import UR3, JointSubset, make_robot  # noqa: E402
 
 # Published UR3 standard DH table (Universal Robots).
 D1, A2, A3, D4, D5, D6 = 0.1519, -0.24365, -0.21325, 0.11235, 0.08535, 0.0819
@@ -167,7 +167,9 @@ def test_mjcf_sites_match_fk():
         np.testing.assert_allclose(data.site("flange").xpos, flange_fk.fk(q), atol=1e-9, rtol=0)
         np.testing.assert_allclose(data.site("marker_center").xpos, marker_fk.fk(q), atol=1e-9, rtol=0)
         # flange orientation too: MuJoCo's site frame is DH frame 6
-        np.testing.assert_allclose(data.site("flange").xmat.reshape(3, 3), flange_fk.frames(q)[6][:3, :3], atol=1e-9, rtol=0)
+        np.testing.assert_allclose(
+            data.site("flange").xmat.reshape(3, 3), flange_fk.frames(q)[6][:3, :3], atol=1e-9, rtol=0
+        )
 
 
 # ----------------------------------------------------------------------------------------

@@ -49,8 +49,10 @@ def test_babbling_dataset_round_trip(cfg, scene, tmp_path):
         arrays = {k: z[k] for k in z.files}
     bad_xdot = arrays["xdot"].copy()
     bad_xdot[3, 1] = np.nan
-    for name, change, message in (("nan", {"xdot": bad_xdot}, "xdot must be a finite array.*NaN"),
-                                  ("short", {"thetadot": arrays["thetadot"][:-1]}, r"thetadot must be .* shape \(150, 3\)")):
+    for name, change, message in (
+        ("nan", {"xdot": bad_xdot}, "xdot must be a finite array.*NaN"),
+        ("short", {"thetadot": arrays["thetadot"][:-1]}, r"thetadot must be .* shape \(150, 3\)"),
+    ):
         np.savez(tmp_path / f"{name}.npz", **{**arrays, **change})
         with pytest.raises(ModelFileError, match=message):
             ur3.load_dataset(tmp_path / f"{name}.npz", cfg)
@@ -63,7 +65,9 @@ def test_analytic_baseline_reaches_a_target(cfg, scene):
     ctrl = PinvController(robot, jacobian=lambda q: (rot.T @ robot.jacobian(q))[:2])
     start, target = ur3.make_targets(cfg, scene, robot)[0]
     scene.reset(np.rad2deg(robot.full(start)))
-    trial = visual_servo_trial(scene, scene, MarkerTracker.from_config(cfg["vision"]), ctrl, robot.active, target, settings)
+    trial = visual_servo_trial(
+        scene, scene, MarkerTracker.from_config(cfg["vision"]), ctrl, robot.active, target, settings
+    )
     assert trial.success and not trial.lost
     assert trial.final_error_px < 3.0
     assert np.all(np.diff(np.linalg.norm(trial.pixel_error, axis=1))[5:] < 1.0)  # converges without overshooting
@@ -79,8 +83,15 @@ def test_lost_marker_stops_the_trial(cfg, scene):
 
     robot = make_robot(cfg["robot"])
     start, target = ur3.make_targets(cfg, scene, robot)[0]
-    trial = visual_servo_trial(scene, Blind(), MarkerTracker.from_config(cfg["vision"]), LinearMapController(np.zeros((3, 2))),
-                               robot.active, target, VisualServoSettings.from_config(cfg))
+    trial = visual_servo_trial(
+        scene,
+        Blind(),
+        MarkerTracker.from_config(cfg["vision"]),
+        LinearMapController(np.zeros((3, 2))),
+        robot.active,
+        target,
+        VisualServoSettings.from_config(cfg),
+    )
     assert trial.lost and not trial.success
     assert np.all(scene.data.ctrl == 0)  # the arm was stopped
 
@@ -93,8 +104,16 @@ def test_reproduce_quick_contract(cfg, tmp_path):
         for key in ("success_rate", "n_targets", "median_time_to_reach_s", "final_error_px"):
             assert key in data[name]
     assert data["analytic"]["success_rate"] == 1.0
-    for f in ("train_3dof.png", "filter_3dof.png", "weights_update.png", "3dof_servoing.png", "3dof_servo.gif",
-              "babbling.npz", "model.npz", "report.md"):
+    for f in (
+        "train_3dof.png",
+        "filter_3dof.png",
+        "weights_update.png",
+        "3dof_servoing.png",
+        "3dof_servo.gif",
+        "babbling.npz",
+        "model.npz",
+        "report.md",
+    ):
         assert (tmp_path / f).stat().st_size > 0, f
     assert res["babbling"]["samples"] == 200
 

@@ -158,7 +158,8 @@ def test_world_to_camera_matches_mujoco_camera(sim):
 
 
 def _front_depth(k: CameraIntrinsics, u: float, v: float, center: np.ndarray, r: float) -> float:
-    """z of the first point where the ray through pixel (u, v) meets the sphere (centre, r): smallest t of |t d - c| = r."""
+    """z of the first point where the ray through pixel (u, v) meets the sphere (centre, r): smallest t of |t d
+    - c| = r."""
     d = np.array([(u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0])
     a, b, c = d @ d, -2 * d @ center, center @ center - r * r
     disc = b * b - 4 * a * c

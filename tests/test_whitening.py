@@ -57,8 +57,12 @@ def test_whitening_rejects_an_axis_that_never_moves():
 
 
 def planar_samples(n: int) -> tuple[dict, Samples]:
-    overrides = [f"training.iterations={n}", f"training.checkpoint_every={n}", "training.mirror_velocities=true",
-                 'network.xdot_range="data"']
+    overrides = [
+        f"training.iterations={n}",
+        f"training.checkpoint_every={n}",
+        "training.mirror_velocities=true",
+        'network.xdot_range="data"',
+    ]
     cfg = load_config("planar2dof", overrides)
     rng = np.random.default_rng(3)
     theta = rng.uniform([0.0, 0.6], [1.5, 2.0], (n, 2))
@@ -119,7 +123,11 @@ def test_whitening_restores_the_weak_axis_of_ur3_spatial_babbling():
 
     gains = {}
     for whiten in (False, True):
-        overrides = ['training.data="babbling"', f"network.xdot_whitening={str(whiten).lower()}", "training.checkpoint_every=9000"]
+        overrides = [
+            'training.data="babbling"',
+            f"network.xdot_whitening={str(whiten).lower()}",
+            "training.checkpoint_every=9000",
+        ]
         model = train(load_config("ur3-spatial", overrides)).model
         if whiten:
             assert not np.allclose(model.xdot_transform, np.eye(3))

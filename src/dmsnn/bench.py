@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 
 from .config import load_config
-from .engine import Simulator
 from .control.controllers import DmsnnController
+from .engine import Simulator
 from .model.from_config import build_spec, differential_map_layout
 from .training.trainer import TrainedModel
 
@@ -24,8 +24,14 @@ TARGET_MS = {"2dof": 0.1, "4dof": 0.5, "2dof-conjunctive": 1.0, "4dof-conjunctiv
 PAPER_MS = 10.0  # paper Table compare: 80 ms of simulated time took 10 ms on NeMo
 
 
-def bench_network(n_joints: int, task_dim: int, preset: str | None = None, overrides: tuple[str, ...] = (),
-                  iterations: int = 2000, seed: int = 0) -> dict[str, Any]:
+def bench_network(
+    n_joints: int,
+    task_dim: int,
+    preset: str | None = None,
+    overrides: tuple[str, ...] = (),
+    iterations: int = 2000,
+    seed: int = 0,
+) -> dict[str, Any]:
     """Time ``Simulator.train`` on random stimuli for a preset's network (its layout and size); returns figures."""
     cfg = load_config(preset, overrides)
     layout = differential_map_layout(cfg, n_joints, task_dim)
@@ -33,8 +39,11 @@ def bench_network(n_joints: int, task_dim: int, preset: str | None = None, overr
     ranges = {n: [-1.0, 1.0] for n in names}
     spec = build_spec(cfg, ranges, n_joints, task_dim)
     rng = np.random.default_rng(seed)
-    values = layout.values(rng.uniform(-1, 1, (iterations, n_joints)), rng.uniform(-1, 1, (iterations, task_dim)),
-                           rng.uniform(-1, 1, (iterations, n_joints)))
+    values = layout.values(
+        rng.uniform(-1, 1, (iterations, n_joints)),
+        rng.uniform(-1, 1, (iterations, task_dim)),
+        rng.uniform(-1, 1, (iterations, n_joints)),
+    )
     ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
     steps = spec.timing.steps_per_iteration
     Simulator(spec).train(ext[:2], steps)  # compile
@@ -46,15 +55,28 @@ def bench_network(n_joints: int, task_dim: int, preset: str | None = None, overr
     control_ms = control_period_ms(cfg, ranges, sim, n_joints, task_dim, rng)
     period = cfg["control"]["period_ms"]
     return {
-        "layout": layout.name, "n_neurons": spec.n_neurons, "n_synapse_pairs": spec.n_inputs * spec.n_outputs,
-        "iterations": iterations, "ms_per_iteration": ms, "spikes_per_iteration": float(counts.sum() / iterations),
+        "layout": layout.name,
+        "n_neurons": spec.n_neurons,
+        "n_synapse_pairs": spec.n_inputs * spec.n_outputs,
+        "iterations": iterations,
+        "ms_per_iteration": ms,
+        "spikes_per_iteration": float(counts.sum() / iterations),
         "realtime_factor": spec.timing.iteration_ms / ms,
-        "control_period_ms": period, "control_ms_per_period": control_ms, "control_realtime_factor": period / control_ms,
+        "control_period_ms": period,
+        "control_ms_per_period": control_ms,
+        "control_realtime_factor": period / control_ms,
     }
 
 
-def control_period_ms(cfg: dict[str, Any], ranges: dict[str, list[float]], sim: Simulator, n_joints: int, task_dim: int,
-                      rng: np.random.Generator, periods: int = 200) -> float:
+def control_period_ms(
+    cfg: dict[str, Any],
+    ranges: dict[str, list[float]],
+    sim: Simulator,
+    n_joints: int,
+    task_dim: int,
+    rng: np.random.Generator,
+    periods: int = 200,
+) -> float:
     """Wall ms of one ``DmsnnController.command`` (encode, run one control period, decode) with trained weights."""
     model = TrainedModel(cfg, ranges, sim.weights.copy(), 0.5, 0, np.zeros((n_joints, task_dim)), np.eye(task_dim))
     ctrl = DmsnnController(model)

@@ -8,17 +8,26 @@ import sys
 from pathlib import Path
 from typing import Any
 
-
 from . import __version__
 from .config import load_config, preset_names
 from .errors import DmsnnError
 
 
 def _add_config_args(p: argparse.ArgumentParser, default: str | None = "planar2dof") -> None:
-    p.add_argument("config", nargs="?" if default else None, default=default,
-                   help=f"TOML file or preset name ({', '.join(preset_names())})")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                   help="override any config value, e.g. --set training.iterations=500 (repeatable)")
+    p.add_argument(
+        "config",
+        nargs="?" if default else None,
+        default=default,
+        help=f"TOML file or preset name ({', '.join(preset_names())})",
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="SECTION.KEY=VALUE",
+        help="override any config value, e.g. --set training.iterations=500 (repeatable)",
+    )
 
 
 def _flag(name: str, value: object, section: str, key: str) -> Any:
@@ -31,8 +40,10 @@ def _flag(name: str, value: object, section: str, key: str) -> Any:
 def _print_table(rows: list[dict]) -> None:
     print(f"{'controller':<18} {'success':>8} {'e_mean mm':>10} {'sigma mm':>9} {'dir err deg':>12} {'xi':>7}")
     for s in rows:
-        print(f"{s['controller']:<18} {s['success_rate']:>8.0%} {s['e_mean_mm']:>10.2f} {s['sigma_servoing_mm']:>9.2f}"
-              f" {s['direction_error_deg']:>12.1f} {s['xi']:>7.3f}")
+        print(
+            f"{s['controller']:<18} {s['success_rate']:>8.0%} {s['e_mean_mm']:>10.2f} {s['sigma_servoing_mm']:>9.2f}"
+            f" {s['direction_error_deg']:>12.1f} {s['xi']:>7.3f}"
+        )
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -54,8 +65,10 @@ def cmd_train(args: argparse.Namespace) -> int:
     else:
         run = train(cfg, progress=not args.quiet)
     save_model(run.model, args.out)
-    print(f"trained {run.model.iterations} iterations in {run.wall_s:.1f} s "
-          f"({run.ms_per_iteration:.3f} ms per iteration); model written to {args.out}")
+    print(
+        f"trained {run.model.iterations} iterations in {run.wall_s:.1f} s "
+        f"({run.ms_per_iteration:.3f} ms per iteration); model written to {args.out}"
+    )
     return 0
 
 
@@ -69,16 +82,25 @@ def cmd_servo(args: argparse.Namespace) -> int:
         check_output_file(args.json, "--json")
     ur3 = model.config["robot"]["kind"] == "ur3"
     section = "visual_servo" if ur3 else "servo"  # defaults: the model's own protocol
-    targets, seed = (model.config[section][k] if v is None else _flag(f"--{k}", v, section, k)
-                     for k, v in (("targets", args.targets), ("seed", args.seed)))
+    targets, seed = (
+        model.config[section][k] if v is None else _flag(f"--{k}", v, section, k)
+        for k, v in (("targets", args.targets), ("seed", args.seed))
+    )
     if ur3:
         from .experiments.ur3 import servo_model
 
         summary = servo_model(model, targets, seed, args.controller, progress=True)
-        print(f"{summary['controller']} visual servoing: success {summary['success_rate']:.0%} of {summary['n_targets']} targets, "
-              f"median time to reach {summary['median_time_to_reach_s']:.2f} s")
+        print(
+            f"{summary['controller']} visual servoing: success {summary['success_rate']:.0%} of "
+            f"{summary['n_targets']} targets, "
+            f"median time to reach {summary['median_time_to_reach_s']:.2f} s"
+        )
     else:
-        repeats = model.config["servo"]["repeats"] if args.repeats is None else _flag("--repeats", args.repeats, "servo", "repeats")
+        repeats = (
+            model.config["servo"]["repeats"]
+            if args.repeats is None
+            else _flag("--repeats", args.repeats, "servo", "repeats")
+        )
         servo = {"targets": targets, "repeats": repeats, "seed": seed}
         summary = servo_report(model, args.controller, servo, progress=True).summary()
         _print_table([summary])
@@ -96,8 +118,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     _flag("--workers", args.workers, "cli", "workers")
     if args.experiment == "all":
         if args.config or args.overrides or args.dataset:
-            raise DmsnnError("reproduce all runs every experiment with its own preset; --config, --set and --dataset "
-                             "apply to one experiment")
+            raise DmsnnError(
+                "reproduce all runs every experiment with its own preset; --config, --set and --dataset "
+                "apply to one experiment"
+            )
         reproduce_all(args.out, quick=args.quick, workers=args.workers)
     else:
         cfg = load_config(args.config or args.experiment, args.overrides)
@@ -115,10 +139,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
         check_output_file(args.json, "--json")
     res = run_bench(_flag("--iterations", args.iterations, "cli", "bench_iterations"))
     for name, r in res.items():
-        print(f"{name} ({r['layout']} layout): {r['n_neurons']} neurons, {r['ms_per_iteration']:.4f} ms per 80 ms iteration "
-              f"(target {r['target_ms']} ms, ratio {r['ratio_to_target']:.2f}; {r['speedup_vs_paper']:.0f}x the paper's 10 ms; "
-              f"{r['realtime_factor']:.0f}x real time); control: {r['control_ms_per_period']:.3f} ms per "
-              f"{r['control_period_ms']:g} ms period ({r['control_realtime_factor']:.0f}x real time)")
+        print(
+            f"{name} ({r['layout']} layout): {r['n_neurons']} neurons, {r['ms_per_iteration']:.4f} ms per 80 "
+            f"ms iteration "
+            f"(target {r['target_ms']} ms, ratio {r['ratio_to_target']:.2f}; {r['speedup_vs_paper']:.0f}x "
+            f"the paper's 10 ms; "
+            f"{r['realtime_factor']:.0f}x real time); control: {r['control_ms_per_period']:.3f} ms per "
+            f"{r['control_period_ms']:g} ms period ({r['control_realtime_factor']:.0f}x real time)"
+        )
     if args.json:
         write_json(args.json, {k: dict(v) for k, v in res.items()})
     return 0
@@ -139,29 +167,50 @@ def cmd_demo(args: argparse.Namespace) -> int:
     for layout in [main_layout] + [name for name in ("conjunctive",) if name != main_layout]:
         print(f"training the 2-DOF map, {layout} layout: {cfg['training']['iterations']} iterations ...")
         run = train(validate({**cfg, "network": {**cfg["network"], "layout": layout}}), progress=True)
-        print(f"  {run.model.spec.n_neurons} neurons, {run.wall_s:.1f} s ({run.ms_per_iteration:.3f} ms per 80 ms iteration)")
+        print(
+            f"  {run.model.spec.n_neurons} neurons, {run.wall_s:.1f} s ({run.ms_per_iteration:.3f} ms per 80 "
+            f"ms iteration)"
+        )
         runs[layout] = run
         save_model(run.model, out / ("model.npz" if layout == main_layout else f"model-{layout}.npz"))
     model = runs[main_layout].model
     print(f"servoing to {cfg['servo']['targets']} targets x {cfg['servo']['repeats']} repeats ...")
-    rows = [{**servo_report(r.model, progress=True).summary(), "controller": f"dmsnn {layout}"} for layout, r in runs.items()]
+    rows = [
+        {**servo_report(r.model, progress=True).summary(), "controller": f"dmsnn {layout}"}
+        for layout, r in runs.items()
+    ]
     rows += [servo_report(model, k, progress=True).summary() for k in ("pinv", "linear")]
     _print_table(rows)
     write_json(out / "results.json", {r["controller"]: r for r in rows})
     spec = model.spec
     ins = [(b.name, spec.slices[b.name].start, spec.slices[b.name].stop) for b in spec.inputs]
-    outs = [(b.name, spec.slices[b.name].start - spec.n_inputs, spec.slices[b.name].stop - spec.n_inputs) for b in spec.outputs]
+    outs = [
+        (b.name, spec.slices[b.name].start - spec.n_inputs, spec.slices[b.name].stop - spec.n_inputs)
+        for b in spec.outputs
+    ]
     first = runs[main_layout].checkpoints[0]
-    figures.plot_weights([(first[0], first[1].exc), (model.iterations, model.weights.exc)], ins, outs, out / "weights.png",
-                         vmax=spec.synapses.c_e)
+    figures.plot_weights(
+        [(first[0], first[1].exc), (model.iterations, model.weights.exc)],
+        ins,
+        outs,
+        out / "weights.png",
+        vmax=spec.synapses.c_e,
+    )
     robot = model.robot
     q0, xd = trial_pairs(robot, 1, cfg["servo"]["seed"])[0]
     settings = ServoSettings.from_config(cfg)
     paths = {layout: servo_trial(robot, make_controller(r.model), q0, xd, settings) for layout, r in runs.items()}
     trial = paths.pop(main_layout)
-    figures.plot_servo_2d(trial.path, trial.target_x, trial.v_desired, trial.v_achieved, out / "servo_2d.png",
-                          arm_points=robot.joint_positions(q0), label=f"{main_layout} layout",
-                          others=[(f"{layout} layout", t.path) for layout, t in paths.items()])
+    figures.plot_servo_2d(
+        trial.path,
+        trial.target_x,
+        trial.v_desired,
+        trial.v_achieved,
+        out / "servo_2d.png",
+        arm_points=robot.joint_positions(q0),
+        label=f"{main_layout} layout",
+        others=[(f"{layout} layout", t.path) for layout, t in paths.items()],
+    )
     print(f"models, results.json, weights.png and servo_2d.png written to {out}/")
     return 0
 
@@ -188,8 +237,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
     cfg = load_config(args.config, args.overrides)
     check_output_dir(args.out, "--out")
-    settings = TuneSettings(max_steps=_flag("--max-steps", args.max_steps, "cli", "tune_max_steps"),
-                            e_th=_flag("--e-th", args.e_th, "cli", "tune_e_th"))
+    settings = TuneSettings(
+        max_steps=_flag("--max-steps", args.max_steps, "cli", "tune_max_steps"),
+        e_th=_flag("--e-th", args.e_th, "cli", "tune_e_th"),
+    )
     result = run_tune(cfg, args.out, settings)
     print((Path(args.out) / "report.md").read_text())
     if args.json:
@@ -198,7 +249,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="dmsnn", description="Differential Mapping Spiking Neural Network for robot control")
+    parser = argparse.ArgumentParser(
+        prog="dmsnn", description="Differential Mapping Spiking Neural Network for robot control"
+    )
     parser.add_argument("--version", action="version", version=f"dmsnn {__version__}")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an unexpected error")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -206,7 +259,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("train", help="train a DMSNN from a config and save the model")
     _add_config_args(p, default=None)
     p.add_argument("--out", required=True, help="model file to write (.npz)")
-    p.add_argument("--dataset", help="UR3 configs: train on a recorded babbling.npz instead of babbling (rendered) again")
+    p.add_argument(
+        "--dataset", help="UR3 configs: train on a recorded babbling.npz instead of babbling (rendered) again"
+    )
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_train)
 
@@ -220,7 +275,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_servo)
 
     p = sub.add_parser("reproduce", help="reproduce a paper experiment (figures, results.json, report.md)")
-    p.add_argument("experiment", help="planar2dof, summation, ur3-planar, ur3-spatial, or all (each with its preset, and tune)")
+    p.add_argument(
+        "experiment", help="planar2dof, summation, ur3-planar, ur3-spatial, or all (each with its preset, and tune)"
+    )
     p.add_argument("--config", help="config file or preset (default: the experiment's preset)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")
     p.add_argument("--out", required=True, help="output directory")
@@ -265,7 +322,10 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:
         if args.debug:
             raise
-        print(f"dmsnn: unexpected error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback)", file=sys.stderr)
+        print(
+            f"dmsnn: unexpected error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback)",
+            file=sys.stderr,
+        )
         return 1
 
 

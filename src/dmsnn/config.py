@@ -270,7 +270,9 @@ def _defaults() -> dict[str, Any]:
 def preset_names() -> list[str]:
     """Names of the configs shipped in :mod:`dmsnn.presets` (without ``.toml``)."""
     return sorted(
-        p.name[:-5] for p in resources.files("dmsnn.presets").iterdir() if p.name.endswith(".toml") and p.name != "defaults.toml"
+        p.name[:-5]
+        for p in resources.files("dmsnn.presets").iterdir()
+        if p.name.endswith(".toml") and p.name != "defaults.toml"
     )
 
 
@@ -346,7 +348,9 @@ def validate(cfg: Mapping[str, Any]) -> dict[str, Any]:
             node = node.setdefault(part, {})
         if not isinstance(node, dict):
             raise ConfigError(f"[{section}] must be a table")
-        subsections = {s.split(".")[-1] for s in SCHEMA if s.startswith(section + ".") and s.count(".") == section.count(".") + 1}
+        subsections = {
+            s.split(".")[-1] for s in SCHEMA if s.startswith(section + ".") and s.count(".") == section.count(".") + 1
+        }
         for key in node:
             if key not in fields and key not in subsections:
                 raise ConfigError(f"unknown key {section}.{key}; allowed: {sorted(fields) + sorted(subsections)}")
@@ -357,7 +361,7 @@ def validate(cfg: Mapping[str, Any]) -> dict[str, Any]:
     _check_experiment(out.get("experiment"))
     _check_timing(out)
     if "robot" not in out or not isinstance(out["robot"], dict):
-        raise ConfigError("[robot] section is required (e.g. kind = \"planar\")")
+        raise ConfigError('[robot] section is required (e.g. kind = "planar")')
     try:
         robot = make_robot(out["robot"])
     except ValueError as exc:
@@ -384,14 +388,20 @@ def _check_experiment(section: Any) -> None:
 def _check_timing(cfg: Mapping[str, Any]) -> None:
     """Every simulated span must hold at least one step, and the readout at least one control period."""
     dt = cfg["network"]["timing"]["dt_ms"]
-    spans = {"network.timing.iteration_ms": cfg["network"]["timing"]["iteration_ms"],
-             "control.period_ms": cfg["control"]["period_ms"]}
+    spans = {
+        "network.timing.iteration_ms": cfg["network"]["timing"]["iteration_ms"],
+        "control.period_ms": cfg["control"]["period_ms"],
+    }
     for field, value in spans.items():
         if value < dt:
-            raise ConfigError(f"{field} ({value:g}) must be at least network.timing.dt_ms ({dt:g}): it needs one simulation step")
+            raise ConfigError(
+                f"{field} ({value:g}) must be at least network.timing.dt_ms ({dt:g}): it needs one simulation step"
+            )
     if cfg["control"]["readout_ms"] < cfg["control"]["period_ms"]:
-        raise ConfigError(f"control.readout_ms ({cfg['control']['readout_ms']:g}) must be at least control.period_ms "
-                          f"({cfg['control']['period_ms']:g}): the readout counts whole control periods")
+        raise ConfigError(
+            f"control.readout_ms ({cfg['control']['readout_ms']:g}) must be at least control.period_ms "
+            f"({cfg['control']['period_ms']:g}): the readout counts whole control periods"
+        )
 
 
 def with_defaults(cfg: Mapping[str, Any]) -> dict[str, Any]:
@@ -429,7 +439,9 @@ def dumps_toml(cfg: Mapping[str, Any]) -> str:
     lines: list[str] = []
 
     def section(name: str, node: Mapping[str, Any]) -> None:
-        scalars = {k: v for k, v in node.items() if not (isinstance(v, Mapping) and f"{name}.{k}".lstrip(".") in _TABLES)}
+        scalars = {
+            k: v for k, v in node.items() if not (isinstance(v, Mapping) and f"{name}.{k}".lstrip(".") in _TABLES)
+        }
         if scalars:
             lines.append(f"[{name}]")
             lines.extend(f"{k} = {_toml_value(False if v is None else v)}" for k, v in scalars.items())

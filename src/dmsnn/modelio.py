@@ -160,17 +160,29 @@ def load_model(path: str | Path) -> TrainedModel:
     try:
         config = validate(with_defaults(header["config"]))
         model = TrainedModel(
-            config, header["ranges"], Weights(w_exc, w_inh), float(header["reference_speed_m_s"]),
-            int(header["iterations"]), lin, transform, header.get("meta", {}),
+            config,
+            header["ranges"],
+            Weights(w_exc, w_inh),
+            float(header["reference_speed_m_s"]),
+            int(header["iterations"]),
+            lin,
+            transform,
+            header.get("meta", {}),
         )
         spec = model.spec
     except (ConfigError, KeyError, TypeError, ValueError) as exc:
         raise ModelFileError(f"model file {path} holds an invalid model: {exc}") from exc
     if w_exc.shape != (spec.n_inputs, spec.n_outputs) or w_inh.shape != w_exc.shape:
-        raise ModelFileError(f"model file {path}: weights of shape {w_exc.shape} do not fit the network ({spec.n_inputs}, {spec.n_outputs})")
+        raise ModelFileError(
+            f"model file {path}: weights of shape {w_exc.shape} do not fit the network ({spec.n_inputs}, "
+            f"{spec.n_outputs})"
+        )
     task_dim = lin.shape[1]
     if transform.shape != (task_dim, task_dim) or not np.all(np.isfinite(transform)):
-        raise ModelFileError(f"model file {path}: xdot_transform must be a finite ({task_dim}, {task_dim}) matrix, got shape {transform.shape}")
+        raise ModelFileError(
+            f"model file {path}: xdot_transform must be a finite ({task_dim}, {task_dim}) matrix, got shape "
+            f"{transform.shape}"
+        )
     _check_values(path, model, spec.synapses.c_e, spec.synapses.c_i)
     return model
 
@@ -194,6 +206,8 @@ def _check_values(path: Path, model: TrainedModel, c_e: float, c_i: float) -> No
             f"(allowed [0, {c_e:g}]), inhibitory in [{w.inh.min():g}, {w.inh.max():g}] (allowed [{c_i:g}, 0])"
         )
     if not (np.isfinite(model.reference_speed_m_s) and model.reference_speed_m_s > 0):
-        raise ModelFileError(f"model file {path}: reference_speed_m_s must be a finite number > 0, got {model.reference_speed_m_s}")
+        raise ModelFileError(
+            f"model file {path}: reference_speed_m_s must be a finite number > 0, got {model.reference_speed_m_s}"
+        )
     if not np.all(np.isfinite(model.linear_map)):
         raise ModelFileError(f"model file {path}: linear_map contains NaN or inf")

@@ -4,6 +4,14 @@ from .controllers import Controller, DmsnnController, LinearMapController, PinvC
 from .servo import ServoReport, ServoSettings, Trial, run_protocol, servo_trial, trial_pairs
 
 __all__ = [
-    "Controller", "DmsnnController", "LinearMapController", "PinvController", "ServoReport", "ServoSettings",
-    "Trial", "run_protocol", "servo_trial", "trial_pairs",
+    "Controller",
+    "DmsnnController",
+    "LinearMapController",
+    "PinvController",
+    "ServoReport",
+    "ServoSettings",
+    "Trial",
+    "run_protocol",
+    "servo_trial",
+    "trial_pairs",
 ]

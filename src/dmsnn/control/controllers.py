@@ -51,7 +51,9 @@ class PinvController:
 
     name = "pinv"
 
-    def __init__(self, robot: Kinematics, eps: float = 1e-5, jacobian: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
+    def __init__(
+        self, robot: Kinematics, eps: float = 1e-5, jacobian: Callable[[np.ndarray], np.ndarray] | None = None
+    ) -> None:
         self.robot = robot
         self.eps = eps
         self.jacobian = jacobian if jacobian is not None else robot.jacobian

@@ -33,9 +33,7 @@ def _as_point(name: str, point: np.ndarray) -> np.ndarray:
     """Return ``point`` as a finite float vector of shape ``(d,)``."""
     arr = np.asarray(point, dtype=float)
     if arr.ndim != 1 or arr.size == 0:
-        raise ValueError(
-            f"{name} must be a non-empty 1-D vector; got shape {arr.shape}"
-        )
+        raise ValueError(f"{name} must be a non-empty 1-D vector; got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must contain only finite values")
     return arr
@@ -68,8 +66,7 @@ def algorithm2_max_deviation(path: np.ndarray, reference: np.ndarray) -> float:
         raise ValueError("reference must contain at least one point")
     if path.shape[1] != reference.shape[1]:
         raise ValueError(
-            f"path and reference must have the same point dimension; "
-            f"got {path.shape[1]} and {reference.shape[1]}"
+            f"path and reference must have the same point dimension; got {path.shape[1]} and {reference.shape[1]}"
         )
     rows = max(1, _CHUNK_ELEMENTS // max(1, reference.size))
     worst_sq = 0.0
@@ -80,9 +77,7 @@ def algorithm2_max_deviation(path: np.ndarray, reference: np.ndarray) -> float:
     return float(np.sqrt(worst_sq))
 
 
-def straight_reference(
-    start: np.ndarray, goal: np.ndarray, spacing_m: float = 1e-4
-) -> np.ndarray:
+def straight_reference(start: np.ndarray, goal: np.ndarray, spacing_m: float = 1e-4) -> np.ndarray:
     """Evenly spaced points on the segment ``start -> goal``, both ends included.
 
     Used as the reference ``Omega`` of Algorithm 2 for straight-line servoing.
@@ -104,10 +99,7 @@ def straight_reference(
     start = _as_point("start", start)
     goal = _as_point("goal", goal)
     if start.shape != goal.shape:
-        raise ValueError(
-            "start and goal must have the same shape; "
-            f"got {start.shape} and {goal.shape}"
-        )
+        raise ValueError(f"start and goal must have the same shape; got {start.shape} and {goal.shape}")
     if not (np.isfinite(spacing_m) and spacing_m > 0.0):
         raise ValueError(f"spacing_m must be finite and > 0 m; got {spacing_m!r}")
     n_points = int(np.ceil(np.linalg.norm(goal - start) / spacing_m)) + 1
@@ -115,9 +107,7 @@ def straight_reference(
     return start + t[:, None] * (goal - start)
 
 
-def segment_max_deviation(
-    path: np.ndarray, start: np.ndarray, goal: np.ndarray
-) -> float:
+def segment_max_deviation(path: np.ndarray, start: np.ndarray, goal: np.ndarray) -> float:
     """Exact maximum distance (metres) from path points to segment ``start -> goal``.
 
     Closed form (clamped orthogonal projection), the limit of
@@ -137,11 +127,7 @@ def segment_max_deviation(
     axis = goal - start
     length_sq = float(axis @ axis)
     rel = path - start
-    t = (
-        np.clip(rel @ axis / length_sq, 0.0, 1.0)
-        if length_sq > 0.0
-        else np.zeros(len(path))
-    )
+    t = np.clip(rel @ axis / length_sq, 0.0, 1.0) if length_sq > 0.0 else np.zeros(len(path))
     return float(np.linalg.norm(rel - t[:, None] * axis, axis=1).max())
 
 
@@ -172,16 +158,13 @@ def e_mean_sigma(deltas: Sequence[float]) -> tuple[float, float]:
     return e_mean, sigma
 
 
-def _velocity_pair(
-    v_desired: np.ndarray, other: np.ndarray, other_name: str
-) -> tuple[np.ndarray, np.ndarray]:
+def _velocity_pair(v_desired: np.ndarray, other: np.ndarray, other_name: str) -> tuple[np.ndarray, np.ndarray]:
     """Validate two equally shaped ``(N, n)`` velocity arrays."""
     desired = _as_points("v_desired", v_desired)
     other_arr = _as_points(other_name, other)
     if desired.shape != other_arr.shape:
         raise ValueError(
-            f"v_desired and {other_name} must have the same shape; "
-            f"got {desired.shape} and {other_arr.shape}"
+            f"v_desired and {other_name} must have the same shape; got {desired.shape} and {other_arr.shape}"
         )
     return desired, other_arr
 
@@ -236,7 +219,5 @@ def direction_error_deg(v_desired: np.ndarray, v_achieved: np.ndarray) -> np.nda
     with np.errstate(divide="ignore", invalid="ignore"):
         unit_d = desired / norm_d
         unit_a = achieved / norm_a
-    angle = 2.0 * np.arctan2(
-        np.linalg.norm(unit_d - unit_a, axis=1), np.linalg.norm(unit_d + unit_a, axis=1)
-    )
+    angle = 2.0 * np.arctan2(np.linalg.norm(unit_d - unit_a, axis=1), np.linalg.norm(unit_d + unit_a, axis=1))
     return np.where(valid, np.rad2deg(angle), np.nan)

@@ -21,7 +21,6 @@ from .controllers import Controller
 from .gain_schedule import approach_velocity
 from .metrics import algorithm2_max_deviation, direction_error_deg, e_mean_sigma, straight_reference, xi
 
-
 MAX_TRIAL_BYTES = 4 * 2**30
 
 
@@ -56,10 +55,14 @@ class ServoSettings:
     gain_per_s: float = 2.0
 
     @classmethod
-    def from_config(cls, cfg: Mapping[str, Any]) -> "ServoSettings":
+    def from_config(cls, cfg: Mapping[str, Any]) -> ServoSettings:
         s = cfg["servo"]
         return cls(
-            cfg["control"]["period_ms"] / 1e3, s["max_steps"], s["success_mm"] / 1e3, s["max_speed_m_s"], s["gain_per_s"]
+            cfg["control"]["period_ms"] / 1e3,
+            s["max_steps"],
+            s["success_mm"] / 1e3,
+            s["max_speed_m_s"],
+            s["gain_per_s"],
         )
 
 
@@ -75,7 +78,11 @@ def check_target(robot: Kinematics, x_target: np.ndarray) -> np.ndarray:
 
 
 def servo_trial(
-    robot: Kinematics, controller: Controller, q_start: np.ndarray, x_target: np.ndarray, settings: ServoSettings,
+    robot: Kinematics,
+    controller: Controller,
+    q_start: np.ndarray,
+    x_target: np.ndarray,
+    settings: ServoSettings,
     target_index: int = 0,
 ) -> Trial:
     """Drive from ``q_start`` toward ``x_target`` with ``controller``; never runs past ``max_steps``."""
@@ -102,8 +109,15 @@ def servo_trial(
     final = float(np.linalg.norm(x_target - path[-1]))
     dim = robot.task_dim
     return Trial(
-        target_index, np.array(q_start, dtype=float), x_target, np.array(path),
-        np.array(vds).reshape(-1, dim), np.array(vas).reshape(-1, dim), final < settings.success_m, final, steps,
+        target_index,
+        np.array(q_start, dtype=float),
+        x_target,
+        np.array(path),
+        np.array(vds).reshape(-1, dim),
+        np.array(vas).reshape(-1, dim),
+        final < settings.success_m,
+        final,
+        steps,
     )
 
 
@@ -144,14 +158,23 @@ class ServoReport:
             "median_steps": float(np.median([t.steps for t in self.trials])) if self.trials else float("nan"),
             "final_error_mm": [1e3 * t.final_error_m for t in self.trials],
             "per_target": {
-                str(k): {"e_mean_mm": 1e3 * float(np.mean(v)), "sigma_mm": 1e3 * float(np.std(v, ddof=1)) if len(v) > 1 else 0.0, "n": len(v)}
+                str(k): {
+                    "e_mean_mm": 1e3 * float(np.mean(v)),
+                    "sigma_mm": 1e3 * float(np.std(v, ddof=1)) if len(v) > 1 else 0.0,
+                    "n": len(v),
+                }
                 for k, v in sorted(per_target.items())
             },
         }
 
 
 def run_protocol(
-    robot: Kinematics, controller: Controller, settings: ServoSettings, n_targets: int, repeats: int, seed: int,
+    robot: Kinematics,
+    controller: Controller,
+    settings: ServoSettings,
+    n_targets: int,
+    repeats: int,
+    seed: int,
     progress: bool = False,
 ) -> ServoReport:
     """The paper's protocol: ``repeats`` servo runs to each of ``n_targets`` seeded random targets.

@@ -39,10 +39,18 @@ class VisualServoSettings:
     max_lost_frames: int = 5
 
     @classmethod
-    def from_config(cls, cfg: Mapping[str, Any]) -> "VisualServoSettings":
+    def from_config(cls, cfg: Mapping[str, Any]) -> VisualServoSettings:
         vs = cfg["visual_servo"]
-        return cls(cfg["control"]["period_ms"] / 1e3, vs["max_time_s"], vs["success_px"], vs["success_depth_mm"] / 1e3,
-                   vs["max_speed_m_s"], vs["gain_per_s"], vs["task"] == "spatial", cfg["vision"]["filter_lambda"])
+        return cls(
+            cfg["control"]["period_ms"] / 1e3,
+            vs["max_time_s"],
+            vs["success_px"],
+            vs["success_depth_mm"] / 1e3,
+            vs["max_speed_m_s"],
+            vs["gain_per_s"],
+            vs["task"] == "spatial",
+            cfg["vision"]["filter_lambda"],
+        )
 
     @property
     def dims(self) -> int:
@@ -78,8 +86,14 @@ def reached(obs: Observation, target: Observation, s: VisualServoSettings) -> bo
 
 
 def visual_servo_trial(
-    arm: RobotArm, camera: Camera, tracker: MarkerTracker, controller: Controller, active: np.ndarray,
-    target: Observation, settings: VisualServoSettings, gif_stride: int = 0,
+    arm: RobotArm,
+    camera: Camera,
+    tracker: MarkerTracker,
+    controller: Controller,
+    active: np.ndarray,
+    target: Observation,
+    settings: VisualServoSettings,
+    gif_stride: int = 0,
 ) -> VisualTrial:
     """Servo the marker to ``target``; ``active`` selects the controlled joints (0-based)."""
     filt = FirstOrderFilter(settings.filter_lambda)
@@ -123,8 +137,16 @@ def visual_servo_trial(
         arm.wait(settings.period_s)
     arm.stop()
     t_reach = times[-1] if success else float("nan")
-    return VisualTrial(np.array(times), np.array(pix).reshape(-1, 2), np.array(dep), success, lost, t_reach,
-                       (target.u, target.v), frames)
+    return VisualTrial(
+        np.array(times),
+        np.array(pix).reshape(-1, 2),
+        np.array(dep),
+        success,
+        lost,
+        t_reach,
+        (target.u, target.v),
+        frames,
+    )
 
 
 def summarize(trials: list[VisualTrial], spatial: bool) -> dict[str, Any]:

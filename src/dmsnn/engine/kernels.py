@@ -244,12 +244,39 @@ def train_batch(
     spk_i = np.empty(n_steps * n, dtype=np.int64)
     for k in range(ext_batch.shape[0]):
         ns = run_steps(
-            v, u, syn, params, ext_batch[k], n_steps, dt, substeps, n_in, w_net, lateral,
-            out_bundle_lo, out_bundle_hi, spk_t, spk_i,
+            v,
+            u,
+            syn,
+            params,
+            ext_batch[k],
+            n_steps,
+            dt,
+            substeps,
+            n_in,
+            w_net,
+            lateral,
+            out_bundle_lo,
+            out_bundle_hi,
+            spk_t,
+            spk_i,
         )
         for s in range(ns):
             spike_counts[k, spk_i[s]] += 1
         stdp_update(
-            spk_t, spk_i, ns, n_in, n - n_in, table, nearest, w_exc, w_inh, w_net, colsum, c_e, c_i, inh_sign, budget,
+            spk_t,
+            spk_i,
+            ns,
+            n_in,
+            n - n_in,
+            table,
+            nearest,
+            w_exc,
+            w_inh,
+            w_net,
+            colsum,
+            c_e,
+            c_i,
+            inh_sign,
+            budget,
             row_budget,
         )

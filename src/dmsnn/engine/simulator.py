@@ -18,11 +18,11 @@ class Weights:
     inh: np.ndarray
 
     @classmethod
-    def initial(cls, spec: NetworkSpec) -> "Weights":
+    def initial(cls, spec: NetworkSpec) -> Weights:
         shape = (spec.n_inputs, spec.n_outputs)
         return cls(np.full(shape, spec.synapses.initial_e), np.full(shape, spec.synapses.initial_i))
 
-    def copy(self) -> "Weights":
+    def copy(self) -> Weights:
         return Weights(self.exc.copy(), self.inh.copy())
 
     @property
@@ -111,8 +111,16 @@ class Simulator:
     def _stdp_args(self) -> tuple:
         syn = self.spec.synapses
         return (
-            self.spec.stdp.pairing == "nearest", self._exc, self._inh, self._net, self._colsum, syn.c_e, syn.c_i,
-            1.0 if syn.inhibitory_update == "same" else -1.0, syn.incoming_budget or 0.0, syn.outgoing_budget or 0.0,
+            self.spec.stdp.pairing == "nearest",
+            self._exc,
+            self._inh,
+            self._net,
+            self._colsum,
+            syn.c_e,
+            syn.c_i,
+            1.0 if syn.inhibitory_update == "same" else -1.0,
+            syn.incoming_budget or 0.0,
+            syn.outgoing_budget or 0.0,
         )
 
     def train(self, external_batch: np.ndarray, n_steps: int) -> np.ndarray:
@@ -130,9 +138,30 @@ class Simulator:
         timing = self.spec.timing
         nearest, w_exc, w_inh, w_net, colsum, c_e, c_i, inh_sign, budget, row_budget = self._stdp_args()
         train_batch(
-            self.v, self.u, self.syn, self._params, ext, n_steps, timing.dt_ms, timing.substeps, self.spec.n_inputs,
-            w_exc, w_inh, w_net, colsum, self._lateral, self._lo, self._hi, self._table, nearest, c_e, c_i, inh_sign,
-            budget, row_budget, counts,
+            self.v,
+            self.u,
+            self.syn,
+            self._params,
+            ext,
+            n_steps,
+            timing.dt_ms,
+            timing.substeps,
+            self.spec.n_inputs,
+            w_exc,
+            w_inh,
+            w_net,
+            colsum,
+            self._lateral,
+            self._lo,
+            self._hi,
+            self._table,
+            nearest,
+            c_e,
+            c_i,
+            inh_sign,
+            budget,
+            row_budget,
+            counts,
         )
         self.step_count += n_steps * ext.shape[0]
         return counts
@@ -151,8 +180,21 @@ class Simulator:
         spk_t, spk_i = self._buffers(n_steps)
         timing = self.spec.timing
         ns = run_steps(
-            self.v, self.u, self.syn, self._params, ext, n_steps, timing.dt_ms, timing.substeps,
-            self.spec.n_inputs, self._net, self._lateral, self._lo, self._hi, spk_t, spk_i,
+            self.v,
+            self.u,
+            self.syn,
+            self._params,
+            ext,
+            n_steps,
+            timing.dt_ms,
+            timing.substeps,
+            self.spec.n_inputs,
+            self._net,
+            self._lateral,
+            self._lo,
+            self._hi,
+            spk_t,
+            spk_i,
         )
         if learn:
             stdp_update(spk_t, spk_i, ns, self.spec.n_inputs, self.spec.n_outputs, self._table, *self._stdp_args())

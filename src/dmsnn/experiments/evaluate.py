@@ -23,12 +23,21 @@ def make_controller(model: TrainedModel, kind: str = "dmsnn") -> Controller:
     raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {kind!r}")
 
 
-def servo_report(model: TrainedModel, kind: str = "dmsnn", servo: Mapping[str, Any] | None = None,
-                 progress: bool = False) -> ServoReport:
-    """Run the servo protocol of ``model.config`` (``servo`` overrides its [servo] keys); ``progress``: a bar on stderr."""
+def servo_report(
+    model: TrainedModel, kind: str = "dmsnn", servo: Mapping[str, Any] | None = None, progress: bool = False
+) -> ServoReport:
+    """Run the servo protocol of ``model.config`` (``servo`` overrides its [servo] keys); ``progress``: a bar on
+    stderr."""
     cfg = dict(model.config)
     if servo:
         cfg["servo"] = {**cfg["servo"], **servo}
     s = cfg["servo"]
-    return run_protocol(model.robot, make_controller(model, kind), ServoSettings.from_config(cfg), s["targets"], s["repeats"],
-                        s["seed"], progress)
+    return run_protocol(
+        model.robot,
+        make_controller(model, kind),
+        ServoSettings.from_config(cfg),
+        s["targets"],
+        s["repeats"],
+        s["seed"],
+        progress,
+    )

@@ -124,15 +124,23 @@ def plot_err_trials(series: Sequence[Mapping[str, Any]], out: Path) -> Path:
         err = np.asarray(s.get("e_mean_mm", [math.nan] * len(it)), dtype=float)
         if not (len(it) == len(rate) == len(err)):
             raise ValueError(f"series {s.get('label')!r}: iterations, success_rate, e_mean_mm lengths differ")
-        (h,) = ax.plot(it, 100.0 * rate, color="black", linestyle=ls, marker="o", markersize=3,
-                       label=f"successful trials, {s['label']}")
+        (h,) = ax.plot(
+            it,
+            100.0 * rate,
+            color="black",
+            linestyle=ls,
+            marker="o",
+            markersize=3,
+            label=f"successful trials, {s['label']}",
+        )
         handles.append(h)
         with np.errstate(invalid="ignore"):
             shown = np.where(rate >= SUCCESS_THRESHOLD, err, np.nan)
         if np.isfinite(shown).any():
             any_err = True
-            (he,) = ax_err.plot(it, shown, color="red", linestyle=ls, marker="s", markersize=3,
-                                label=f"mean error, {s['label']}")
+            (he,) = ax_err.plot(
+                it, shown, color="red", linestyle=ls, marker="s", markersize=3, label=f"mean error, {s['label']}"
+            )
             handles.append(he)
     ax.set_xlabel("training iteration")
     ax.set_ylabel("successful trials (%)")
@@ -179,8 +187,16 @@ def plot_err_std(per_target: Sequence[Mapping[str, Any]], out: Path) -> Path:
             xs.append(pos[str(k)] + offset)
             ys.append(mean)
             es.append(sig if math.isfinite(sig) else 0.0)
-        ax.errorbar(xs, ys, yerr=es, fmt=markers[j % len(markers)], markersize=4, capsize=3,
-                    linewidth=1.0, label=str(entry["label"]))
+        ax.errorbar(
+            xs,
+            ys,
+            yerr=es,
+            fmt=markers[j % len(markers)],
+            markersize=4,
+            capsize=3,
+            linewidth=1.0,
+            label=str(entry["label"]),
+        )
     ax.set_xticks(range(len(keys)))
     ax.set_xticklabels(keys, fontsize="small" if len(keys) > 20 else None)
     ax.set_xlim(-0.7, max(len(keys) - 0.3, 0.7))
@@ -285,8 +301,15 @@ def plot_weights(
     axes = fig.subplots(1, n, squeeze=False)[0]
     im = None
     for ax, (iteration, _), w in zip(axes, snapshots, mats):
-        im = ax.imshow(w.T, cmap="viridis", norm=norm, origin="lower", aspect="auto",
-                       interpolation="nearest", extent=(-0.5, n_in - 0.5, -0.5, n_out - 0.5))
+        im = ax.imshow(
+            w.T,
+            cmap="viridis",
+            norm=norm,
+            origin="lower",
+            aspect="auto",
+            interpolation="nearest",
+            extent=(-0.5, n_in - 0.5, -0.5, n_out - 0.5),
+        )
         for _, a, _b in ins[1:]:
             ax.axvline(a - 0.5, color="white", linewidth=1.2)
         for _, a, _b in outs[1:]:
@@ -379,8 +402,17 @@ def plot_servo_2d(
     ax: Axes = fig.add_subplot(1, 1, 1)
     if arm_points is not None:
         arm = np.asarray(arm_points, dtype=float).reshape(-1, 2) * 1e3
-        ax.plot(arm[:, 0], arm[:, 1], "-o", color="0.45", linewidth=3.0, markersize=5,
-                markerfacecolor="white", label="arm at start", zorder=1)
+        ax.plot(
+            arm[:, 0],
+            arm[:, 1],
+            "-o",
+            color="0.45",
+            linewidth=3.0,
+            markersize=5,
+            markerfacecolor="white",
+            label="arm at start",
+            zorder=1,
+        )
     xi = p[0]
     ax.plot([xi[0], xd[0]], [xi[1], xd[1]], "--", color="gray", linewidth=1.0, label=r"straight line $x_i \to x_d$")
     ax.plot(p[:, 0], p[:, 1], "-", color="black", linewidth=1.5, label=label, zorder=3)
@@ -406,10 +438,24 @@ def plot_servo_2d(
                 u = np.where(nrm > 0, v / nrm, 0.0)
             return np.nan_to_num(u) * arrow_len
 
-        for v, colour, lab in ((vd, "tab:blue", r"$\vec v_d$ (desired)"), (va, "tab:orange", r"$\vec v_{est}$ (achieved)")):
+        for v, colour, lab in (
+            (vd, "tab:blue", r"$\vec v_d$ (desired)"),
+            (va, "tab:orange", r"$\vec v_{est}$ (achieved)"),
+        ):
             u = unit(v[idx])
-            ax.quiver(p[idx, 0], p[idx, 1], u[:, 0], u[:, 1], color=colour, angles="xy",
-                      scale_units="xy", scale=1.0, width=0.005, label=lab, zorder=5)
+            ax.quiver(
+                p[idx, 0],
+                p[idx, 1],
+                u[:, 0],
+                u[:, 1],
+                color=colour,
+                angles="xy",
+                scale_units="xy",
+                scale=1.0,
+                width=0.005,
+                label=lab,
+                zorder=5,
+            )
     pad = 0.08 * (span if span > 0 else 1.0) + arrow_len  # keep markers and arrows inside the frame
     lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
     ax.set_xlim(lo[0], hi[0])
@@ -451,10 +497,17 @@ def plot_stdp_windows(stdp: Mapping[str, Any], out: Path) -> Path:
     """Fig. stdp from a ``[network.stdp]`` config table: symmetric windows for several tau2 (and the
     printed exp(+|dt|/tau2) form), antisymmetric windows for several S_a/S_b."""
     s = stdp["s"]
-    sym = [(f"tau2 = {t:g} ms", StdpRule(kind="symmetric", s=s, tau1_ms=stdp["tau1_ms"], tau2_ms=t)) for t in (10.0, 18.0, 30.0)]
-    sym.append(("tau2 = 18 ms, printed exp(+|dt|/tau2)", StdpRule(kind="symmetric", s=s, tau2_ms=18.0, decay_sign="printed")))
-    asym = [(f"S_a = {a:g}, S_b = {b:g}", StdpRule(kind="antisymmetric", s_a=a, s_b=b))
-            for a, b in ((s, s), (s / 2, s), (s, s / 2))]
+    sym = [
+        (f"tau2 = {t:g} ms", StdpRule(kind="symmetric", s=s, tau1_ms=stdp["tau1_ms"], tau2_ms=t))
+        for t in (10.0, 18.0, 30.0)
+    ]
+    sym.append(
+        ("tau2 = 18 ms, printed exp(+|dt|/tau2)", StdpRule(kind="symmetric", s=s, tau2_ms=18.0, decay_sign="printed"))
+    )
+    asym = [
+        (f"S_a = {a:g}, S_b = {b:g}", StdpRule(kind="antisymmetric", s_a=a, s_b=b))
+        for a, b in ((s, s), (s / 2, s), (s, s / 2))
+    ]
     return plot_stdp(sym, asym, stdp["window_ms"], out)
 
 
@@ -481,7 +534,9 @@ def plot_babbling(positions: np.ndarray, out: Path) -> Path:
     return save_figure(fig, out)
 
 
-def plot_velocity_comparison(times_s: np.ndarray, camera: np.ndarray, encoder: np.ndarray, out: Path, window_s: float = 12.0) -> Path:
+def plot_velocity_comparison(
+    times_s: np.ndarray, camera: np.ndarray, encoder: np.ndarray, out: Path, window_s: float = 12.0
+) -> Path:
     """Fig. filter_3dof/4dof: camera velocity (filtered) against the velocity implied by the encoders (m/s)."""
     t = np.asarray(times_s, float)
     sel = t <= t[0] + window_s
@@ -500,7 +555,9 @@ def plot_velocity_comparison(times_s: np.ndarray, camera: np.ndarray, encoder: n
     return save_figure(fig, out)
 
 
-def plot_error_traces(traces: Mapping[str, Sequence[tuple[np.ndarray, np.ndarray]]], success_px: float, out: Path) -> Path:
+def plot_error_traces(
+    traces: Mapping[str, Sequence[tuple[np.ndarray, np.ndarray]]], success_px: float, out: Path
+) -> Path:
     """Figs. 3dof/4dof_servoing: image error norm (px) against time for every servo run, one panel per controller."""
     fig = new_figure(5.0 * len(traces), 3.8)
     for k, (name, runs) in enumerate(traces.items(), start=1):
@@ -518,7 +575,9 @@ def plot_error_traces(traces: Mapping[str, Sequence[tuple[np.ndarray, np.ndarray
     return save_figure(fig, out)
 
 
-def mark_target(rgb: np.ndarray, target_px: tuple[float, float], colour: tuple[int, int, int] = (230, 30, 30)) -> np.ndarray:
+def mark_target(
+    rgb: np.ndarray, target_px: tuple[float, float], colour: tuple[int, int, int] = (230, 30, 30)
+) -> np.ndarray:
     """A copy of an RGB frame with a cross at the target pixel (for the servo GIF)."""
     out = np.ascontiguousarray(rgb).copy()
     cv2.drawMarker(out, (int(round(target_px[0])), int(round(target_px[1]))), colour, cv2.MARKER_CROSS, 18, 2)
@@ -531,5 +590,9 @@ def write_gif(frames: Sequence[np.ndarray], out: Path, fps: int = 15, scale: flo
     if scale != 1.0:
         images = [im.resize((max(1, int(im.width * scale)), max(1, int(im.height * scale)))) for im in images]
     duration_ms = int(1000 / max(fps, 1))
-    return atomic_write(out, lambda fh: images[0].save(fh, format="GIF", save_all=True, append_images=images[1:],
-                                                       duration=duration_ms, loop=0))
+    return atomic_write(
+        out,
+        lambda fh: images[0].save(
+            fh, format="GIF", save_all=True, append_images=images[1:], duration=duration_ms, loop=0
+        ),
+    )

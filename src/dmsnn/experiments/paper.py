@@ -23,8 +23,15 @@ TUNE_PRESET = "planar2dof"  # §II-F, Algorithm 1 and Figs. phase_portrait, four
 QUICK_TUNE = (["training.iterations=1500", "servo.targets=3", "servo.repeats=1"], TuneSettings(max_steps=2))
 
 
-def run_experiment(name: str, cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, workers: int = 2,
-                   dataset: str | Path | None = None, progress: bool = True) -> dict[str, Any]:
+def run_experiment(
+    name: str,
+    cfg: Mapping[str, Any],
+    out_dir: str | Path,
+    quick: bool = False,
+    workers: int = 2,
+    dataset: str | Path | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
     """One experiment of :data:`EXPERIMENTS` on a validated config; writes results.json, report.md and figures."""
     if name not in EXPERIMENTS:
         raise DmsnnError(f"unknown experiment {name!r}; available: {sorted(EXPERIMENTS)} or 'all'")

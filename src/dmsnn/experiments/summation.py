@@ -37,8 +37,17 @@ def summation_layout(cfg: Mapping[str, Any], layout: str) -> Layout:
     if layout == "1d":
         return SeparateLayout(TASK, n, width, neurons_per_bundle=n, width_steps=width)
     if layout == "2d":  # the network's own plasticity settings, as for (a): the comparison is of layouts only
-        return ConjunctiveLayout(TASK, n, width, grid=n, width_steps=width, s=None, outgoing_budget=None,
-                                 input_current=None, weight_scale=1.0)
+        return ConjunctiveLayout(
+            TASK,
+            n,
+            width,
+            grid=n,
+            width_steps=width,
+            s=None,
+            outgoing_budget=None,
+            input_current=None,
+            weight_scale=1.0,
+        )
     raise ValueError(f"layout must be one of {list(LAYOUTS)}, got {layout!r}")
 
 
@@ -53,7 +62,9 @@ def _values(cfg: Mapping[str, Any], layout: str, pairs: np.ndarray) -> dict[str,
     return summation_layout(cfg, layout).values(pairs, None, pairs.sum(axis=1, keepdims=True))
 
 
-def decode_sums(cfg: Mapping[str, Any], spec: NetworkSpec, weights: Weights, pairs: np.ndarray, layout: str) -> np.ndarray:
+def decode_sums(
+    cfg: Mapping[str, Any], spec: NetworkSpec, weights: Weights, pairs: np.ndarray, layout: str
+) -> np.ndarray:
     """Decoded n_sum for each test pair: fresh state, inputs + output bias, count after ``settle_ms``."""
     sim = Simulator(spec, weights)
     dt, sm = spec.timing.dt_ms, cfg["summation"]
@@ -84,17 +95,25 @@ def run_layout(cfg: Mapping[str, Any], layout: str, seed: int) -> dict[str, Any]
     silent = np.isnan(decoded)
     err = np.abs(decoded - true)
     return {
-        "layout": layout, "seed": seed, "n_neurons": spec.n_neurons, "n_input_neurons": spec.n_inputs,
+        "layout": layout,
+        "seed": seed,
+        "n_neurons": spec.n_neurons,
+        "n_input_neurons": spec.n_inputs,
         "mean_error_pct_of_range": float(100 * np.nanmean(err) / (2 * (hi - lo))) if not silent.all() else float("nan"),
-        "mean_relative_error_pct": float(100 * np.nanmean(err / np.maximum(true, 1e-9))) if not silent.all() else float("nan"),
+        "mean_relative_error_pct": float(100 * np.nanmean(err / np.maximum(true, 1e-9)))
+        if not silent.all()
+        else float("nan"),
         "silent_fraction": float(silent.mean()),
         "train_ms_per_iteration": 1e3 * res.engine_s / sm["iterations"],
         "wall_s": time.perf_counter() - t0,
-        "true": true, "decoded": decoded,
+        "true": true,
+        "decoded": decoded,
     }
 
 
-def reproduce(cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, progress: bool = True) -> dict[str, Any]:
+def reproduce(
+    cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, progress: bool = True
+) -> dict[str, Any]:
     """Both layouts on every seed; writes results.json, report.md and the decoded-vs-true scatter plot."""
     t0 = time.perf_counter()
     out = Path(out_dir)
@@ -109,16 +128,30 @@ def reproduce(cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, 
             r = run_layout(cfg, layout, seed)
             runs.append(r)
             if progress:
-                print(f"  layout {layout} seed {seed}: {r['n_neurons']} neurons, mean error "
-                      f"{r['mean_error_pct_of_range']:.2f} % of range ({r['mean_relative_error_pct']:.1f} % relative)")
+                print(
+                    f"  layout {layout} seed {seed}: {r['n_neurons']} neurons, mean error "
+                    f"{r['mean_error_pct_of_range']:.2f} % of range ({r['mean_relative_error_pct']:.1f} % relative)"
+                )
     by = {lay: [r for r in runs if r["layout"] == lay] for lay in LAYOUTS}
-    figures.plot_summation([(f"({'a' if lay == '1d' else 'b'}) {lay}: {by[lay][0]['n_neurons']} neurons", by[lay][0]["true"], by[lay][0]["decoded"]) for lay in LAYOUTS],
-                           out / "summation_scatter.png")
+    figures.plot_summation(
+        [
+            (
+                f"({'a' if lay == '1d' else 'b'}) {lay}: {by[lay][0]['n_neurons']} neurons",
+                by[lay][0]["true"],
+                by[lay][0]["decoded"],
+            )
+            for lay in LAYOUTS
+        ],
+        out / "summation_scatter.png",
+    )
     results = {
-        "experiment": "summation", "quick": quick, "config": cfg,
+        "experiment": "summation",
+        "quick": quick,
+        "config": cfg,
         "mean_error_1d_pct": float(np.mean([r["mean_error_pct_of_range"] for r in by["1d"]])),
         "mean_error_2d_pct": float(np.mean([r["mean_error_pct_of_range"] for r in by["2d"]])),
-        "n_neurons_1d": by["1d"][0]["n_neurons"], "n_neurons_2d": by["2d"][0]["n_neurons"],
+        "n_neurons_1d": by["1d"][0]["n_neurons"],
+        "n_neurons_2d": by["2d"][0]["n_neurons"],
         "runs": [{k: v for k, v in r.items() if k not in ("true", "decoded")} for r in runs],
         "wall_s": time.perf_counter() - t0,
     }
@@ -130,14 +163,24 @@ def reproduce(cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, 
 def report_markdown(results: Mapping[str, Any]) -> str:
     sm = results["config"]["summation"]
     lines = [
-        "# Summation: layout selection (paper §III-A)", "",
-        f"N = {sm['neurons_per_bundle']} per 1-D bundle, {sm['iterations']} training iterations, {sm['test_samples']} held-out "
-        f"test pairs per seed, seeds {sm['seeds']}. Error: mean |decoded − true| in % of the n_sum range.", "",
-        "| layout | neurons | seed | mean error (% of range) | relative error (%) | silent |", "|---|---|---|---|---|---|",
+        "# Summation: layout selection (paper §III-A)",
+        "",
+        f"N = {sm['neurons_per_bundle']} per 1-D bundle, {sm['iterations']} training iterations, "
+        f"{sm['test_samples']} held-out "
+        f"test pairs per seed, seeds {sm['seeds']}. Error: mean |decoded − true| in % of the n_sum range.",
+        "",
+        "| layout | neurons | seed | mean error (% of range) | relative error (%) | silent |",
+        "|---|---|---|---|---|---|",
     ]
     for r in results["runs"]:
-        lines.append(f"| {r['layout']} | {r['n_neurons']} | {r['seed']} | {r['mean_error_pct_of_range']:.2f} | "
-                     f"{r['mean_relative_error_pct']:.1f} | {r['silent_fraction']:.0%} |")
-    lines += ["", f"Mean over seeds: 1-D {results['mean_error_1d_pct']:.2f} %, 2-D {results['mean_error_2d_pct']:.2f} % "
-              "(paper: 7.5 % and about 2 %).", ""]
+        lines.append(
+            f"| {r['layout']} | {r['n_neurons']} | {r['seed']} | {r['mean_error_pct_of_range']:.2f} | "
+            f"{r['mean_relative_error_pct']:.1f} | {r['silent_fraction']:.0%} |"
+        )
+    lines += [
+        "",
+        f"Mean over seeds: 1-D {results['mean_error_1d_pct']:.2f} %, 2-D {results['mean_error_2d_pct']:.2f} % "
+        "(paper: 7.5 % and about 2 %).",
+        "",
+    ]
     return "\n".join(lines)

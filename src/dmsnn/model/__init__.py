@@ -7,6 +7,15 @@ from .neuron import IzhikevichParams
 from .stdp import StdpRule
 
 __all__ = [
-    "Bundle", "DirectionCode", "DriveSpec", "InhibitionSpec", "IzhikevichParams", "NetworkSpec", "PopulationCode",
-    "StdpRule", "SynapseSpec", "TimingSpec", "lateral_inhibition",
+    "Bundle",
+    "DirectionCode",
+    "DriveSpec",
+    "InhibitionSpec",
+    "IzhikevichParams",
+    "NetworkSpec",
+    "PopulationCode",
+    "StdpRule",
+    "SynapseSpec",
+    "TimingSpec",
+    "lateral_inhibition",
 ]

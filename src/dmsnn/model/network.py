@@ -72,7 +72,9 @@ class Bundle:
     def decode(self, counts: np.ndarray) -> float:
         """Central-neuron voting over spike counts (1-D scalar bundles only); NaN when silent."""
         if len(self.codes) != 1 or not isinstance(self.codes[0], PopulationCode):
-            raise ValueError(f"bundle {self.name!r} is a product or direction code; decoding is defined for 1-D bundles")
+            raise ValueError(
+                f"bundle {self.name!r} is a product or direction code; decoding is defined for 1-D bundles"
+            )
         return self.codes[0].decode(counts)
 
 
@@ -127,7 +129,8 @@ class DriveSpec:
 
 @dataclass(frozen=True)
 class TimingSpec:
-    """Simulation clock: ``dt_ms`` per step, ``substeps`` Euler sub-steps for v, ``iteration_ms`` per training sample."""
+    """Simulation clock: ``dt_ms`` per step, ``substeps`` Euler sub-steps for v, ``iteration_ms`` per training
+    sample."""
 
     dt_ms: float = 1.0
     substeps: int = 4
@@ -194,7 +197,9 @@ class NetworkSpec:
 
     def neuron_params(self) -> np.ndarray:
         """Per-neuron (a, b, c, d), shape (n_neurons, 4)."""
-        rows = [np.tile([b.neuron.a, b.neuron.b, b.neuron.c, b.neuron.d], (b.size, 1)) for b in self.inputs + self.outputs]
+        rows = [
+            np.tile([b.neuron.a, b.neuron.b, b.neuron.c, b.neuron.d], (b.size, 1)) for b in self.inputs + self.outputs
+        ]
         return np.vstack(rows)
 
     def lateral_matrix(self) -> np.ndarray:
@@ -230,4 +235,6 @@ class NetworkSpec:
 
     def bias_currents(self) -> np.ndarray:
         """Tonic control-time current of every output neuron, shape (n_outputs,)."""
-        return np.concatenate([np.full(b.size, self.drive.output_bias * b.neuron.bifurcation_current) for b in self.outputs])
+        return np.concatenate(
+            [np.full(b.size, self.drive.output_bias * b.neuron.bifurcation_current) for b in self.outputs]
+        )

@@ -36,10 +36,7 @@ def _build_planar(params: Mapping[str, Any]) -> Kinematics:
         raise ValueError(f"robot.{missing[0]} is required for kind 'planar'")
     unknown = sorted(set(params) - set(required))
     if unknown:
-        raise ValueError(
-            f"robot.{unknown[0]} is not a planar robot setting; "
-            f"allowed: {list(required)}"
-        )
+        raise ValueError(f"robot.{unknown[0]} is not a planar robot setting; allowed: {list(required)}")
     _numbers(params, *required)
     return PlanarArm(params["link_lengths_m"], params["joint_ranges_deg"])
 
@@ -84,7 +81,9 @@ def make_robot(section: Mapping[str, Any]) -> Kinematics:
     """
     kind = section.get("kind")
     if kind is None:
-        raise ValueError(f"robot.kind is required: one of {sorted(_BUILDERS)} (a [robot] table describes the whole robot)")
+        raise ValueError(
+            f"robot.kind is required: one of {sorted(_BUILDERS)} (a [robot] table describes the whole robot)"
+        )
     if not isinstance(kind, str) or kind not in _BUILDERS:
         raise ValueError(f"robot.kind must be one of {sorted(_BUILDERS)}; got {kind!r}")
     params = {key: value for key, value in section.items() if key != "kind"}

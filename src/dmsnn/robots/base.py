@@ -97,10 +97,15 @@ def check_joint_ranges(joint_ranges_deg: Sequence[Sequence[float]], n: int) -> t
     except (TypeError, ValueError) as exc:
         raise ValueError(f"joint_ranges_deg must be {n} [lo, hi] pairs; got {joint_ranges_deg!r}") from exc
     if ranges.shape != (n, 2):
-        raise ValueError(f"joint_ranges_deg must be {n} [lo, hi] pairs (one per joint, i.e. one per link for a planar arm); got shape {ranges.shape}")
+        raise ValueError(
+            f"joint_ranges_deg must be {n} [lo, hi] pairs (one per joint, i.e. one per link for a planar "
+            f"arm); got shape {ranges.shape}"
+        )
     lim = MAX_ABS_RANGE_DEG
     if not np.all(np.isfinite(ranges) & (np.abs(ranges) <= lim)):
-        raise ValueError(f"joint_ranges_deg must be finite and within [-{lim:g}, {lim:g}] deg; got {joint_ranges_deg!r}")
+        raise ValueError(
+            f"joint_ranges_deg must be finite and within [-{lim:g}, {lim:g}] deg; got {joint_ranges_deg!r}"
+        )
     if not np.all(ranges[:, 0] < ranges[:, 1]):
         raise ValueError(f"joint_ranges_deg pairs must satisfy lo < hi; got {joint_ranges_deg!r}")
     rad = np.deg2rad(ranges)

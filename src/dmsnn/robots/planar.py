@@ -10,6 +10,7 @@ from .base import JointRanges, check_joint_ranges
 
 __all__ = ["PlanarArm"]
 
+
 class PlanarArm(JointRanges):
     """Planar arm whose link ``k`` points at absolute angle ``q[0] + ... + q[k]``.
 
@@ -34,18 +35,11 @@ class PlanarArm(JointRanges):
         try:
             lengths = np.array(link_lengths_m, dtype=float)
         except (TypeError, ValueError) as exc:
-            raise ValueError(
-                f"link_lengths_m must be a list of numbers; got {link_lengths_m!r}"
-            ) from exc
+            raise ValueError(f"link_lengths_m must be a list of numbers; got {link_lengths_m!r}") from exc
         if lengths.ndim != 1 or lengths.size < 2:
-            raise ValueError(
-                "link_lengths_m must be a flat list of at least 2 lengths; "
-                f"got {link_lengths_m!r}"
-            )
+            raise ValueError(f"link_lengths_m must be a flat list of at least 2 lengths; got {link_lengths_m!r}")
         if not np.all(np.isfinite(lengths) & (lengths > 0.0)):
-            raise ValueError(
-                f"link_lengths_m must all be finite and > 0 m; got {link_lengths_m!r}"
-            )
+            raise ValueError(f"link_lengths_m must all be finite and > 0 m; got {link_lengths_m!r}")
         lengths.setflags(write=False)
         self._ranges_deg, self._ranges_rad = check_joint_ranges(joint_ranges_deg, lengths.size)
         self._lengths = lengths
@@ -99,15 +93,11 @@ class PlanarArm(JointRanges):
         """Vectorised :meth:`fk`: shape ``(n, n_joints)`` rad -> ``(n, 2)`` m."""
         q_batch = np.asarray(q_batch, dtype=float)
         if q_batch.ndim != 2 or q_batch.shape[1] != self.n_joints:
-            raise ValueError(
-                f"q_batch must have shape (n, {self.n_joints}); got {q_batch.shape}"
-            )
+            raise ValueError(f"q_batch must have shape (n, {self.n_joints}); got {q_batch.shape}")
         if not np.all(np.isfinite(q_batch)):
             raise ValueError("q_batch must be finite (rad)")
         phi = np.cumsum(q_batch, axis=1)
-        return np.stack(
-            [np.cos(phi) @ self._lengths, np.sin(phi) @ self._lengths], axis=1
-        )
+        return np.stack([np.cos(phi) @ self._lengths, np.sin(phi) @ self._lengths], axis=1)
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Jacobian ``d(x, y)/dq`` in m/rad, shape ``(2, n_joints)``.
@@ -122,7 +112,4 @@ class PlanarArm(JointRanges):
         return np.stack([-tail_y, tail_x])
 
     def __repr__(self) -> str:
-        return (
-            f"PlanarArm(link_lengths_m={self._lengths.tolist()}, "
-            f"joint_ranges_deg={self._ranges_deg.tolist()})"
-        )
+        return f"PlanarArm(link_lengths_m={self._lengths.tolist()}, joint_ranges_deg={self._ranges_deg.tolist()})"

@@ -24,12 +24,17 @@ UR3_DH = {
 
 
 class UR3(JointRanges):
-    """The 6-joint UR3: ``fk(q)`` is the tool point (flange + ``tool_offset_m`` in the flange frame) in the base frame, m."""
+    """The 6-joint UR3: ``fk(q)`` is the tool point (flange + ``tool_offset_m`` in the flange frame) in the base
+    frame, m."""
 
     n_joints = 6
     task_dim = 3
 
-    def __init__(self, joint_ranges_deg: Sequence[Sequence[float]] | None = None, tool_offset_m: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+    def __init__(
+        self,
+        joint_ranges_deg: Sequence[Sequence[float]] | None = None,
+        tool_offset_m: Sequence[float] = (0.0, 0.0, 0.0),
+    ) -> None:
         ranges = [[-360.0, 360.0]] * 6 if joint_ranges_deg is None else joint_ranges_deg
         self._ranges_deg, self._ranges_rad = check_joint_ranges(ranges, 6)
         tool = np.asarray(tool_offset_m, dtype=float)
@@ -52,7 +57,14 @@ class UR3(JointRanges):
             ct, st = np.cos(q[i]), np.sin(q[i])
             ca, sa = np.cos(UR3_DH["alpha"][i]), np.sin(UR3_DH["alpha"][i])
             a, d = UR3_DH["a"][i], UR3_DH["d"][i]
-            step = np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0.0, sa, ca, d], [0.0, 0.0, 0.0, 1.0]])
+            step = np.array(
+                [
+                    [ct, -st * ca, st * sa, a * ct],
+                    [st, ct * ca, -ct * sa, a * st],
+                    [0.0, sa, ca, d],
+                    [0.0, 0.0, 0.0, 1.0],
+                ]
+            )
             out[i + 1] = out[i] @ step
         return out
 
@@ -73,11 +85,21 @@ class UR3(JointRanges):
 class JointSubset(JointRanges):
     """A robot seen through some of its joints: the others stay at ``home`` (what the paper's 3/4-DOF UR3 cases do)."""
 
-    def __init__(self, robot: UR3, active: Sequence[int], home_rad: Sequence[float], joint_ranges_deg: Sequence[Sequence[float]]) -> None:
+    def __init__(
+        self, robot: UR3, active: Sequence[int], home_rad: Sequence[float], joint_ranges_deg: Sequence[Sequence[float]]
+    ) -> None:
         self.robot = robot
         idx = np.asarray(active, dtype=int)
-        if idx.ndim != 1 or idx.size == 0 or len(set(idx.tolist())) != idx.size or idx.min() < 0 or idx.max() >= robot.n_joints:
-            raise ValueError(f"active_joints must be distinct joint numbers in [1, {robot.n_joints}]; got {(idx + 1).tolist()}")
+        if (
+            idx.ndim != 1
+            or idx.size == 0
+            or len(set(idx.tolist())) != idx.size
+            or idx.min() < 0
+            or idx.max() >= robot.n_joints
+        ):
+            raise ValueError(
+                f"active_joints must be distinct joint numbers in [1, {robot.n_joints}]; got {(idx + 1).tolist()}"
+            )
         self.active = idx
         self.home = np.asarray(home_rad, dtype=float)
         if self.home.shape != (robot.n_joints,) or not np.all(np.isfinite(self.home)):

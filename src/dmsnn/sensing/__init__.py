@@ -3,4 +3,13 @@
 from .camera import Camera, CameraIntrinsics, Frame, RobotArm
 from .tracker import FirstOrderFilter, MarkerLost, MarkerTracker, Observation
 
-__all__ = ["Camera", "CameraIntrinsics", "FirstOrderFilter", "Frame", "MarkerLost", "MarkerTracker", "Observation", "RobotArm"]
+__all__ = [
+    "Camera",
+    "CameraIntrinsics",
+    "FirstOrderFilter",
+    "Frame",
+    "MarkerLost",
+    "MarkerTracker",
+    "Observation",
+    "RobotArm",
+]

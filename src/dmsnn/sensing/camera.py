@@ -31,7 +31,8 @@ class CameraIntrinsics:
 
 @dataclass(frozen=True)
 class Frame:
-    """One RGB-D capture: ``rgb`` (H, W, 3) uint8, ``depth`` (H, W) float32 metres along the optical axis (0 = no return)."""
+    """One RGB-D capture: ``rgb`` (H, W, 3) uint8, ``depth`` (H, W) float32 metres along the optical axis (0 =
+    no return)."""
 
     rgb: np.ndarray
     depth: np.ndarray

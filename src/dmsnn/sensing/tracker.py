@@ -53,9 +53,16 @@ class MarkerTracker:
     depth_window_px: int = 1
 
     @classmethod
-    def from_config(cls, section: Mapping[str, Any]) -> "MarkerTracker":
-        return cls(tuple(section["hsv_lo"]), tuple(section["hsv_hi"]), section["blur_ksize"], section["morph_ksize"],
-                   section["min_area_px"], section["marker_radius_m"], section["depth_window_px"])
+    def from_config(cls, section: Mapping[str, Any]) -> MarkerTracker:
+        return cls(
+            tuple(section["hsv_lo"]),
+            tuple(section["hsv_hi"]),
+            section["blur_ksize"],
+            section["morph_ksize"],
+            section["min_area_px"],
+            section["marker_radius_m"],
+            section["depth_window_px"],
+        )
 
     def mask(self, rgb: np.ndarray) -> np.ndarray:
         """Binary marker mask (uint8 0/255) of an RGB image."""

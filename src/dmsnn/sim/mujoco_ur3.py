@@ -45,14 +45,18 @@ class MujocoUR3:
 
     n_joints = 6
 
-    def __init__(self, camera: Mapping[str, Any], home_deg: Sequence[float], rng: np.random.Generator | None = None) -> None:
+    def __init__(
+        self, camera: Mapping[str, Any], home_deg: Sequence[float], rng: np.random.Generator | None = None
+    ) -> None:
         path = resources.files("dmsnn.robots").joinpath("assets/ur3.xml")
         spec = mujoco.MjSpec.from_file(str(path))
         self._rot = look_at_axes(np.asarray(camera["pos_m"], float), np.asarray(camera["look_at_m"], float))
         w, h, f = int(camera["width"]), int(camera["height"]), float(camera["focal_px"])
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, self._rot.ravel())
-        spec.worldbody.add_camera(name="d415", pos=list(camera["pos_m"]), quat=quat.tolist(), fovy=float(np.degrees(2 * np.arctan(h / 2 / f))))
+        spec.worldbody.add_camera(
+            name="d415", pos=list(camera["pos_m"]), quat=quat.tolist(), fovy=float(np.degrees(2 * np.arctan(h / 2 / f)))
+        )
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self.intrinsics = CameraIntrinsics(w, h, f, f, (w - 1) / 2.0, (h - 1) / 2.0)

@@ -65,16 +65,19 @@ class TrainedModel:
             return self.robot_object
         if "custom_robot" in self.meta:
             raise ConfigError(
-                f"this model was trained on a custom robot ({self.meta['custom_robot']}) that its config does not describe; "
+                f"this model was trained on a custom robot ({self.meta['custom_robot']}) that its config "
+                f"does not describe; "
                 "attach it first: model.attach_robot(robot) (the command line cannot servo it)"
             )
         return make_robot(self.config["robot"])
 
-    def attach_robot(self, robot: Kinematics) -> "TrainedModel":
+    def attach_robot(self, robot: Kinematics) -> TrainedModel:
         """Use ``robot`` for servoing (e.g. after loading a model trained on a custom robot); returns self."""
         if (robot.n_joints, robot.task_dim) != (self.n_joints, self.task_dim):
-            raise ConfigError(f"robot has {robot.n_joints} joints and task dimension {robot.task_dim}; "
-                              f"the model was trained for {self.n_joints} and {self.task_dim}")
+            raise ConfigError(
+                f"robot has {robot.n_joints} joints and task dimension {robot.task_dim}; "
+                f"the model was trained for {self.n_joints} and {self.task_dim}"
+            )
         self.robot_object = robot
         return self
 
@@ -114,7 +117,8 @@ def cycled(samples: Samples, n: int) -> Samples:
 
 
 def conditioned(layout: Layout, samples: Samples, n: int) -> Samples:
-    """``samples`` scaled as ``layout`` presents them (:meth:`Layout.speed_gain`), cycled back to ``n`` if any were dropped."""
+    """``samples`` scaled as ``layout`` presents them (:meth:`Layout.speed_gain`), cycled back to ``n`` if any
+    were dropped."""
     gain = layout.speed_gain(samples.xdot)
     if gain is None:
         return samples
@@ -298,8 +302,17 @@ def train_samples(
     custom = {} if custom_robot is None else {"custom_robot": type(custom_robot).__name__}
 
     def model(weights: Weights, done: int, meta: dict[str, Any] | None = None) -> TrainedModel:
-        return TrainedModel(dict(cfg), p.ranges, weights, p.reference_speed_m_s, done, p.linear_map, p.xdot_transform,
-                            {**(meta or {}), **custom}, custom_robot)
+        return TrainedModel(
+            dict(cfg),
+            p.ranges,
+            weights,
+            p.reference_speed_m_s,
+            done,
+            p.linear_map,
+            p.xdot_transform,
+            {**(meta or {}), **custom},
+            custom_robot,
+        )
 
     def snapshot(done: int, weights: Weights) -> None:
         if on_checkpoint is not None:

@@ -22,7 +22,19 @@ from .analysis import (
 )
 
 __all__ = [
-    "Equilibrium", "classify", "describe", "equilibria", "fi_curve", "firing_rate", "four_pre_response",
-    "hopf_current", "linearization", "min_weight_to_fire", "phase_trajectory", "rheobase",
-    "simulate_neuron", "u_nullcline", "v_nullcline",
+    "Equilibrium",
+    "classify",
+    "describe",
+    "equilibria",
+    "fi_curve",
+    "firing_rate",
+    "four_pre_response",
+    "hopf_current",
+    "linearization",
+    "min_weight_to_fire",
+    "phase_trajectory",
+    "rheobase",
+    "simulate_neuron",
+    "u_nullcline",
+    "v_nullcline",
 ]

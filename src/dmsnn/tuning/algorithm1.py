@@ -76,8 +76,11 @@ def step_config(cfg: Mapping[str, Any], b: float, settings: TuneSettings) -> tup
 def tune(cfg: Mapping[str, Any], settings: TuneSettings = TuneSettings(), progress: bool = True) -> TuneResult:
     """Run Algorithm 1 from ``settings.b_start``; returns the best config and the log of every step."""
     t0 = time.perf_counter()
-    held_out = {"seed": cfg["servo"]["seed"] + HELD_OUT_SEED_OFFSET, "targets": settings.servo_targets,
-                "repeats": settings.servo_repeats}
+    held_out = {
+        "seed": cfg["servo"]["seed"] + HELD_OUT_SEED_OFFSET,
+        "targets": settings.servo_targets,
+        "repeats": settings.servo_repeats,
+    }
     result = TuneResult(config=dict(cfg))
     best_xi = np.inf
     for k in range(settings.max_steps):
@@ -86,17 +89,25 @@ def tune(cfg: Mapping[str, Any], settings: TuneSettings = TuneSettings(), progre
         model = train(step_cfg).model
         s = servo_report(model, servo=held_out).summary()
         entry = {
-            "step": k, "b": b, "I_star": info["analysis"]["I_star"], "hopf_current": info["analysis"]["hopf_current"],
+            "step": k,
+            "b": b,
+            "I_star": info["analysis"]["I_star"],
+            "hopf_current": info["analysis"]["hopf_current"],
             "rheobase_simulated": info["analysis"]["rheobase_simulated"],
             "classification_at_bias": info["analysis"]["classification"],
-            "c_e": step_cfg["network"]["synapses"]["c_e"], "s": info["s"],
-            "xi": s["xi"], "success_rate": s["success_rate"], "e_mean_mm": s["e_mean_mm"],
+            "c_e": step_cfg["network"]["synapses"]["c_e"],
+            "s": info["s"],
+            "xi": s["xi"],
+            "success_rate": s["success_rate"],
+            "e_mean_mm": s["e_mean_mm"],
             "direction_error_deg": s["direction_error_deg"],
         }
         result.log.append(entry)
         if progress:
-            print(f"  step {k}: b={b:+.2f} I*={entry['I_star']:.2f} C_E={entry['c_e']:.2f} S={entry['s']:.4f} "
-                  f"-> xi={s['xi']:.3f}, success {s['success_rate']:.0%}, e_mean {s['e_mean_mm']:.1f} mm")
+            print(
+                f"  step {k}: b={b:+.2f} I*={entry['I_star']:.2f} C_E={entry['c_e']:.2f} S={entry['s']:.4f} "
+                f"-> xi={s['xi']:.3f}, success {s['success_rate']:.0%}, e_mean {s['e_mean_mm']:.1f} mm"
+            )
         if np.isfinite(s["xi"]) and s["xi"] < best_xi:
             best_xi, result.best_step, result.config, result.model = s["xi"], k, step_cfg, model
         if s["xi"] < settings.e_th:

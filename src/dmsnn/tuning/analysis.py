@@ -207,7 +207,9 @@ def _kernel_args(params: IzhikevichParams, n: int) -> tuple[np.ndarray, ...]:
     return par, np.zeros((n, 0)), np.zeros((0, 0)), empty, empty.copy()
 
 
-def _initial_state(params: IzhikevichParams, n: int, v0: float | None, u0: float | None) -> tuple[np.ndarray, np.ndarray]:
+def _initial_state(
+    params: IzhikevichParams, n: int, v0: float | None, u0: float | None
+) -> tuple[np.ndarray, np.ndarray]:
     rv, ru = params.resting_state
     v = np.full(n, rv if v0 is None else float(v0))
     u = np.full(n, (ru if v0 is None else params.b * float(v0)) if u0 is None else float(u0))
@@ -230,8 +232,9 @@ def _run_constant(
     par, w_net, lateral, lo, hi = _kernel_args(params, n)
     spk_t = np.empty(n_steps * n, np.int64)
     spk_i = np.empty(n_steps * n, np.int64)
-    ns = run_steps(v, u, np.zeros(n), par, cur, int(n_steps), float(dt_ms), int(substeps), n,
-                   w_net, lateral, lo, hi, spk_t, spk_i)
+    ns = run_steps(
+        v, u, np.zeros(n), par, cur, int(n_steps), float(dt_ms), int(substeps), n, w_net, lateral, lo, hi, spk_t, spk_i
+    )
     return spk_t[:ns].copy(), spk_i[:ns].copy()
 
 
@@ -428,21 +431,26 @@ def describe(
     rel = (rheo - i_star) / max(abs(i_star), 1.0)
     scheme = f"Euler discretisation (dt = {dt_ms:g} ms, {substeps} v sub-steps)"
     if abs(rel) <= agree_rtol:
-        note = (f"Simulated rheobase {rheo:.4g} agrees with I* = {i_star:.4g} ({100 * rel:+.2f} %): "
-                + ("there is no Hopf point (b <= a), so spiking starts at the saddle-node; the residual "
-                   f"comes from {scheme} and the finite observation window."
-                   if i_h is None else
-                   f"the Andronov-Hopf current I_H = {i_h:.4g} lies just below I*, and {scheme} "
-                   "shifts the onset slightly."))
+        note = f"Simulated rheobase {rheo:.4g} agrees with I* = {i_star:.4g} ({100 * rel:+.2f} %): " + (
+            "there is no Hopf point (b <= a), so spiking starts at the saddle-node; the residual "
+            f"comes from {scheme} and the finite observation window."
+            if i_h is None
+            else f"the Andronov-Hopf current I_H = {i_h:.4g} lies just below I*, and {scheme} "
+            "shifts the onset slightly."
+        )
     elif i_h is not None:
-        note = (f"Simulated rheobase {rheo:.4g} differs from I* = {i_star:.4g} ({100 * rel:+.2f} %) because "
-                f"b > a: the rest state loses stability at the Andronov-Hopf current I_H = {i_h:.4g} before "
-                "the saddle-node I* (a subcritical Hopf can let spiking start even slightly below I_H), so I* "
-                f"is only an upper bound of the rheobase; {scheme} shifts it slightly.")
+        note = (
+            f"Simulated rheobase {rheo:.4g} differs from I* = {i_star:.4g} ({100 * rel:+.2f} %) because "
+            f"b > a: the rest state loses stability at the Andronov-Hopf current I_H = {i_h:.4g} before "
+            "the saddle-node I* (a subcritical Hopf can let spiking start even slightly below I_H), so I* "
+            f"is only an upper bound of the rheobase; {scheme} shifts it slightly."
+        )
     else:
-        note = (f"Simulated rheobase {rheo:.4g} differs from I* = {i_star:.4g} ({100 * rel:+.2f} %) although "
-                f"b <= a (no Hopf point): the onset is shifted by {scheme}, the initial state "
-                "and the finite observation window (slow spiking near the saddle-node).")
+        note = (
+            f"Simulated rheobase {rheo:.4g} differs from I* = {i_star:.4g} ({100 * rel:+.2f} %) although "
+            f"b <= a (no Hopf point): the onset is shifted by {scheme}, the initial state "
+            "and the finite observation window (slow spiking near the saddle-node)."
+        )
     return {
         "params": {"a": params.a, "b": params.b, "c": params.c, "d": params.d},
         "current": float(current),
@@ -546,8 +554,9 @@ def min_weight_to_fire(
         raise ValueError("n_pre must be >= 1")
 
     def fires(w: float) -> bool:
-        return four_pre_response(params, w, n_pre, spacing_ms, bias, duration_ms, dt_ms=dt_ms,
-                                 substeps=substeps)["fired"]
+        return four_pre_response(params, w, n_pre, spacing_ms, bias, duration_ms, dt_ms=dt_ms, substeps=substeps)[
+            "fired"
+        ]
 
     lo = 0.0
     if fires(lo):

@@ -84,13 +84,13 @@ def plot_phase_portrait(
     sx, sy = dv / (v_hi - v_lo), du / (u_hi - u_lo)
     norm = np.hypot(sx, sy)
     norm[norm == 0] = 1.0
-    ax.quiver(vg, ug, sx / norm, sy / norm, angles="xy", color="0.7", width=0.0025, headwidth=4,
-              scale=30.0, zorder=1)
+    ax.quiver(vg, ug, sx / norm, sy / norm, angles="xy", color="0.7", width=0.0025, headwidth=4, scale=30.0, zorder=1)
 
     vv = np.linspace(v_lo, v_hi, 600)
     ax.plot(vv, v_nullcline(vv, current), color="black", linewidth=1.6, label=r"$v$-nullcline ($\dot v = 0$)")
-    ax.plot(vv, u_nullcline(params, vv), color="black", linewidth=1.6, linestyle="--",
-            label=r"$u$-nullcline ($\dot u = 0$)")
+    ax.plot(
+        vv, u_nullcline(params, vv), color="black", linewidth=1.6, linestyle="--", label=r"$u$-nullcline ($\dot u = 0$)"
+    )
 
     # trajectory, broken at resets: each upstroke is continued to the 30 mV peak (solid) and the
     # reset jump (v <- c, u <- u + d) drawn dotted
@@ -102,22 +102,40 @@ def plot_phase_portrait(
         for k in idx:
             pv.extend([*v_t[start:k], SPIKE_THRESHOLD_MV, np.nan])
             pu.extend([*u_t[start:k], u_t[k - 1], np.nan])
-            ax.plot([SPIKE_THRESHOLD_MV, v_t[k]], [u_t[k - 1], u_t[k]], color="tab:blue", linestyle=":",
-                    linewidth=0.9, zorder=2)
+            ax.plot(
+                [SPIKE_THRESHOLD_MV, v_t[k]],
+                [u_t[k - 1], u_t[k]],
+                color="tab:blue",
+                linestyle=":",
+                linewidth=0.9,
+                zorder=2,
+            )
             start = k
         pv.extend(v_t[start:])
         pu.extend(u_t[start:])
         seg_v, seg_u = np.asarray(pv, float), np.asarray(pu, float)
-    ax.plot(seg_v, seg_u, color="tab:blue", linewidth=1.2, zorder=2,
-            label=f"trajectory from rest, {duration_ms:g} ms, Euler {dt_ms:g} ms "
-                  f"({traj['spike_times_ms'].size} spikes; dotted: resets)")
+    ax.plot(
+        seg_v,
+        seg_u,
+        color="tab:blue",
+        linewidth=1.2,
+        zorder=2,
+        label=f"trajectory from rest, {duration_ms:g} ms, Euler {dt_ms:g} ms "
+        f"({traj['spike_times_ms'].size} spikes; dotted: resets)",
+    )
     ax.plot([v_t[0]], [u_t[0]], marker="s", color="tab:blue", markersize=5, linestyle="none", zorder=3)
 
     seen: set[str] = set()
     for e in eqs:
         marker, filled = _MARKERS.get(e.kind, ("o", False))
-        kw = dict(marker=marker, markersize=9, linestyle="none", zorder=4, color="tab:red",
-                  markeredgewidth=2.0 if marker == "x" else 1.5)
+        kw = dict(
+            marker=marker,
+            markersize=9,
+            linestyle="none",
+            zorder=4,
+            color="tab:red",
+            markeredgewidth=2.0 if marker == "x" else 1.5,
+        )
         if marker != "x":
             kw["markerfacecolor"] = "tab:red" if filled else "white"
             kw["markeredgecolor"] = "tab:red"
@@ -132,8 +150,10 @@ def plot_phase_portrait(
     ax.set_ylabel("recovery variable $u$ (mV)")
     i_h = hopf_current(params)
     hopf = f", $I_H$ = {i_h:.3g}" if i_h is not None else ""
-    ax.set_title(f"phase portrait, {_params_text(params)}\n$I$ = {current:g}, $I^*$ = {params.bifurcation_current:.4g}{hopf}",
-                 fontsize="medium")
+    ax.set_title(
+        f"phase portrait, {_params_text(params)}\n$I$ = {current:g}, $I^*$ = {params.bifurcation_current:.4g}{hopf}",
+        fontsize="medium",
+    )
     ax.legend(loc="lower right", fontsize="x-small", framealpha=0.9)
     fig.tight_layout()
     return save_figure(fig, out)
@@ -172,8 +192,7 @@ def plot_four_pre(
             k = int(round(ts / dt)) + 1
             ax.vlines(t[k], v[k], SPIKE_THRESHOLD_MV, color=color, linewidth=1.2)
         v_lo = float(np.min(v))
-        ax.vlines(r["input_times_ms"], v_lo - 12.0, v_lo - 4.0, color="black", linewidth=1.5,
-                  label="input pulses")
+        ax.vlines(r["input_times_ms"], v_lo - 12.0, v_lo - 4.0, color="black", linewidth=1.5, label="input pulses")
         ax.axhline(SPIKE_THRESHOLD_MV, color="0.6", linewidth=0.8, linestyle=":")
         ax.set_ylabel("$v$ (mV)")
         ax.set_ylim(v_lo - 15.0, SPIKE_THRESHOLD_MV + 8.0)
@@ -213,8 +232,13 @@ def plot_fi_curves(
     for k, (label, p) in enumerate(curves):
         color = colors[k % len(colors)]
         ax.plot(cur, fi_curve(p, cur), color=color, linewidth=1.4, label=f"{label} ({_params_text(p)})")
-        ax.axvline(p.bifurcation_current, color=color, linestyle="--", linewidth=0.9,
-                   label=f"$I^*$ = {p.bifurcation_current:.4g}")
+        ax.axvline(
+            p.bifurcation_current,
+            color=color,
+            linestyle="--",
+            linewidth=0.9,
+            label=f"$I^*$ = {p.bifurcation_current:.4g}",
+        )
         i_h = hopf_current(p)
         if i_h is not None:
             ax.axvline(i_h, color=color, linestyle=":", linewidth=0.9, label=f"$I_H$ = {i_h:.4g}")

@@ -70,7 +70,13 @@ def excitatory_bound(spec: NetworkSpec, target_rate_hz: float = 15.0, rho: float
     i_target = current_for_rate(out, target_rate_hz)
     bias = spec.drive.output_bias * out.bifurcation_current
     c_e = (i_target - bias) / (rho * r)
-    return {"c_e": float(c_e), "input_rate_per_ms": r, "i_target": i_target, "bias": bias, "I_star_out": out.bifurcation_current}
+    return {
+        "c_e": float(c_e),
+        "input_rate_per_ms": r,
+        "i_target": i_target,
+        "bias": bias,
+        "I_star_out": out.bifurcation_current,
+    }
 
 
 @dataclass(frozen=True)
@@ -81,8 +87,14 @@ class LearningRate:
 
 
 def learning_rate(
-    spec: NetworkSpec, values: dict[str, np.ndarray], itr_star: int, c_e: float, fill: float = 1.0,
-    quantile: float = 0.99, probe_iterations: int = 300, probe_s: float = 1e-6,
+    spec: NetworkSpec,
+    values: dict[str, np.ndarray],
+    itr_star: int,
+    c_e: float,
+    fill: float = 1.0,
+    quantile: float = 0.99,
+    probe_iterations: int = 300,
+    probe_s: float = 1e-6,
 ) -> LearningRate:
     """S for a given Itr* (rule above), measured on the first ``probe_iterations`` training samples."""
     probe = replace(spec, stdp=replace(spec.stdp, s=probe_s, s_a=probe_s, s_b=probe_s))

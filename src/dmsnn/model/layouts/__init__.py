@@ -42,6 +42,16 @@ def make_layout(net: Mapping[str, Any], task: Task) -> Layout:
 
 
 __all__ = [
-    "LAYOUTS", "ConjunctiveLayout", "InputEncoder", "Layout", "SeparateLayout", "Task", "VotingDecoder", "data_ranges",
-    "make_layout", "theta_name", "thetadot_name", "xdot_name",
+    "LAYOUTS",
+    "ConjunctiveLayout",
+    "InputEncoder",
+    "Layout",
+    "SeparateLayout",
+    "Task",
+    "VotingDecoder",
+    "data_ranges",
+    "make_layout",
+    "theta_name",
+    "thetadot_name",
+    "xdot_name",
 ]

@@ -62,11 +62,13 @@ class Task:
     velocity_dim: int = 0
 
     @classmethod
-    def differential_map(cls, n_joints: int, task_dim: int) -> "Task":
+    def differential_map(cls, n_joints: int, task_dim: int) -> Task:
         """The paper's task: theta_1..m and xdot (R^n) in, theta_dot_1..m out."""
         if n_joints < 1 or task_dim < 1:
             raise ValueError(f"a differential map needs >= 1 joint and >= 1 task dimension, got {n_joints}, {task_dim}")
-        return cls(tuple(theta_name(k) for k in range(n_joints)), tuple(thetadot_name(k) for k in range(n_joints)), task_dim)
+        return cls(
+            tuple(theta_name(k) for k in range(n_joints)), tuple(thetadot_name(k) for k in range(n_joints)), task_dim
+        )
 
     @property
     def velocity_names(self) -> tuple[str, ...]:
@@ -105,7 +107,8 @@ class Layout(ABC):
         """Input neurons the layout will build from ``settings`` (checked before anything is allocated)."""
 
     def speed_gain(self, velocity: np.ndarray) -> np.ndarray | None:
-        """Per-sample factor (k,) applied to training velocities and outputs alike (0 drops a sample); None = as recorded."""
+        """Per-sample factor (k,) applied to training velocities and outputs alike (0 drops a sample); None = as
+        recorded."""
         return None
 
     # Before a trial the network settles on the start posture and zero velocity (False), or on the
@@ -134,12 +137,22 @@ class Layout(ABC):
     def output_bundles(self, ranges: Ranges, neuron: IzhikevichParams) -> tuple[Bundle, ...]:
         """One 1-D Gaussian bundle per output variable over its range."""
         return tuple(
-            Bundle(name, "output", (PopulationCode(float(ranges[name][0]), float(ranges[name][1]), self.output_size,
-                                                   self.output_width_steps),), neuron)
+            Bundle(
+                name,
+                "output",
+                (
+                    PopulationCode(
+                        float(ranges[name][0]), float(ranges[name][1]), self.output_size, self.output_width_steps
+                    ),
+                ),
+                neuron,
+            )
             for name in self.task.outputs
         )
 
-    def bundles(self, ranges: Ranges, input_neuron: IzhikevichParams, output_neuron: IzhikevichParams) -> tuple[Bundle, ...]:
+    def bundles(
+        self, ranges: Ranges, input_neuron: IzhikevichParams, output_neuron: IzhikevichParams
+    ) -> tuple[Bundle, ...]:
         """Input bundles, then output bundles."""
         return self.input_bundles(ranges, input_neuron) + self.output_bundles(ranges, output_neuron)
 

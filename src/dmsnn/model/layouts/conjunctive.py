@@ -37,7 +37,9 @@ from .base import Layout, Ranges, Task
 def _order(joints_per_neuron: int, n_scalars: int) -> int:
     """How many scalars each bundle conjoins: ``joints_per_neuron``, or all of them for 0."""
     if not 0 <= joints_per_neuron <= n_scalars:
-        raise ValueError(f"network.conjunctive.joints_per_neuron must be in [0, {n_scalars}] (0 = all), got {joints_per_neuron}")
+        raise ValueError(
+            f"network.conjunctive.joints_per_neuron must be in [0, {n_scalars}] (0 = all), got {joints_per_neuron}"
+        )
     return joints_per_neuron or n_scalars
 
 
@@ -72,11 +74,20 @@ class ConjunctiveLayout(Layout):
         return "_".join([self.task.scalars[i] for i in group] + (["dir"] if self.task.velocity_dim else []))
 
     def input_bundles(self, ranges: Ranges, neuron: IzhikevichParams) -> tuple[Bundle, ...]:
-        direction = (DirectionCode(self.task.velocity_dim, self.directions, self.direction_width_steps),) if self.task.velocity_dim else ()
+        direction = (
+            (DirectionCode(self.task.velocity_dim, self.directions, self.direction_width_steps),)
+            if self.task.velocity_dim
+            else ()
+        )
         bundles = []
         for group in self.groups():
             axes = tuple(
-                PopulationCode(float(ranges[self.task.scalars[i]][0]), float(ranges[self.task.scalars[i]][1]), self.grid, self.width_steps)
+                PopulationCode(
+                    float(ranges[self.task.scalars[i]][0]),
+                    float(ranges[self.task.scalars[i]][1]),
+                    self.grid,
+                    self.width_steps,
+                )
                 for i in group
             )
             bundles.append(Bundle(self._bundle_name(group), "input", axes + direction, neuron))
@@ -114,7 +125,9 @@ class ConjunctiveLayout(Layout):
         if self.input_current is not None:
             spec = replace(spec, drive=replace(spec.drive, input_current=self.input_current))
         if self.outgoing_budget is not None:
-            spec = replace(spec, synapses=replace(spec.synapses, incoming_budget=None, outgoing_budget=self.outgoing_budget))
+            spec = replace(
+                spec, synapses=replace(spec.synapses, incoming_budget=None, outgoing_budget=self.outgoing_budget)
+            )
         return spec
 
     def control_weight_scale(self) -> float:

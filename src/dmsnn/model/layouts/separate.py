@@ -39,8 +39,16 @@ class SeparateLayout(Layout):
 
     def input_bundles(self, ranges: Ranges, neuron: IzhikevichParams) -> tuple[Bundle, ...]:
         return tuple(
-            Bundle(name, "input", (PopulationCode(float(ranges[name][0]), float(ranges[name][1]), self.neurons_per_bundle,
-                                                  self.width_steps),), neuron)
+            Bundle(
+                name,
+                "input",
+                (
+                    PopulationCode(
+                        float(ranges[name][0]), float(ranges[name][1]), self.neurons_per_bundle, self.width_steps
+                    ),
+                ),
+                neuron,
+            )
             for name in self._names()
         )
 
