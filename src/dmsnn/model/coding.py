@@ -1,5 +1,5 @@
-"""Population codes: Gaussian tuning over a value (eq. alpha_i) with central-neuron voting
-decoding (eq. psi_est), and a direction code over unit vectors (conjunctive layout)."""
+"""Population codes: Gaussian tuning over a value (paper eq. 4) with central-neuron voting
+decoding (eq. 5), and a direction code over unit vectors (conjunctive layout)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Distance-dependent lateral inhibition inside an output bundle (eq. inter_inhib)."""
+"""Distance-dependent lateral inhibition inside an output bundle (paper eq. 3)."""
 
 from __future__ import annotations
 

@@ -106,7 +106,7 @@ class SynapseSpec:
 
 @dataclass(frozen=True)
 class InhibitionSpec:
-    """Lateral inhibition inside each output bundle (eq. inter_inhib), scaled by ``gain``."""
+    """Lateral inhibition inside each output bundle (paper eq. 3), scaled by ``gain``."""
 
     sigma_n: float = 0.1
     gain: float = 3.0

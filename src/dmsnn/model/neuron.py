@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 SPIKE_THRESHOLD_MV = 30.0
-"""Membrane potential (mV) at which a spike is emitted and the state reset (eq. reset)."""
+"""Membrane potential (mV) at which a spike is emitted and the state reset (paper eq. 11)."""
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""STDP learning windows: the paper's symmetric rule (eq. sym_STDP) and antisymmetric rule (eq. asym_STDP)."""
+"""STDP learning windows: the paper's symmetric rule (paper eq. 15) and antisymmetric rule (eq. 14)."""
 
 from __future__ import annotations
 

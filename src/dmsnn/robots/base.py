@@ -16,7 +16,7 @@ class Kinematics(Protocol):
 
     Joint angles are in radians, task-space positions in metres. The
     controller only needs ``fk`` and ``jacobian`` to generate babbling data
-    (paper Eq. ``inv_j``) and to simulate servoing, so any robot that
+    (paper eq. 2) and to simulate servoing, so any robot that
     provides them can be plugged in.
     """
 

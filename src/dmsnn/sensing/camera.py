@@ -25,7 +25,7 @@ class CameraIntrinsics:
         return np.stack([self.fx * p[..., 0] / p[..., 2] + self.cx, self.fy * p[..., 1] / p[..., 2] + self.cy], axis=-1)
 
     def back_project(self, u: float, v: float, depth_m: float) -> np.ndarray:
-        """The paper's eq. (eqlabel): x1 = (u - c_x) x3 / F, x2 = (v - c_y) x3 / F, x3 = depth."""
+        """The paper's eq. 20: x1 = (u - c_x) x3 / F, x2 = (v - c_y) x3 / F, x3 = depth."""
         return np.array([(u - self.cx) * depth_m / self.fx, (v - self.cy) * depth_m / self.fy, depth_m])
 
 

@@ -3,7 +3,7 @@
 Gaussian blur → HSV → inRange mask → morphological open and close → largest contour →
 image moments (rho_x = M10/M00, rho_y = M01/M00) → depth at the centroid (median over the
 marker's pixels next to the centroid, corrected from the front surface the camera sees to
-the sphere's centre along the viewing ray) → back-projection (eq. eqlabel). A frame without a
+the sphere's centre along the viewing ray) → back-projection (paper eq. 20). A frame without a
 large enough blob raises :class:`MarkerLost`; nothing is silently replaced.
 """
 

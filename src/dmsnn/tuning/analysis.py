@@ -13,7 +13,7 @@ Phase-plane facts used here:
 * Equilibria: 0.04 v^2 + (5 - b) v + 140 + I = 0 -- two roots below, one double root at
   and none above I* = (5 - b)^2 / 0.16 - 140 (:attr:`IzhikevichParams.bifurcation_current`),
   where the stable equilibrium and the saddle merge at v_sn = -(5 - b) / 0.08.
-* Linearisation (eq. linearization): L = [[0.08 v + 5, -1], [a b, -a]], with
+* Linearisation (paper eq. 16): L = [[0.08 v + 5, -1], [a b, -a]], with
   trace = 0.08 v + 5 - a and det = a (b - 0.08 v - 5).
 * trace = 0 at v_H = (a - 5) / 0.08 where det = a (b - a): an Andronov-Hopf point of the
   rest branch only when b > a (then v_H < v_sn, on the lower branch, at I_H < I*).
@@ -113,7 +113,7 @@ class Equilibrium:
 
 
 def linearization(params: IzhikevichParams, v: float) -> np.ndarray:
-    """Jacobian L of (f, g) at membrane potential ``v`` (mV) (paper eq. linearization).
+    """Jacobian L of (f, g) at membrane potential ``v`` (mV) (paper eq. 16).
 
     ``L = [[0.08 v + 5, -1], [a b, -a]]`` (1/ms); it does not depend on u or I.
     """
