@@ -25,7 +25,7 @@ def test_train_then_servo_json(tmp_path, capsys):
     data = json.loads(out.read_text())
     assert SERVO_KEYS <= set(data)
     assert data["n_trials"] == 2 and len(data["final_error_mm"]) == 2
-    assert data["n_neurons"] == 216 and data["layout"] == "separate"
+    assert data["n_neurons"] == 216 and data["layout"] == "separate" and data["n_targets"] == 2
     assert (
         main(["servo", str(model), "--targets", "2", "--repeats", "1", "--controller", "pinv", "--json", str(out)]) == 0
     )

@@ -149,6 +149,7 @@ class ServoReport:
         return {
             "controller": self.controller,
             "n_trials": len(self.trials),
+            "n_targets": len({t.target_index for t in self.trials}),  # distinct: repeats of a reset network are copies
             "n_success": len(ok),
             "success_rate": len(ok) / len(self.trials) if self.trials else float("nan"),
             "e_mean_mm": 1e3 * e_mean,
