@@ -439,8 +439,8 @@ def plot_servo_2d(
             return np.nan_to_num(u) * arrow_len
 
         for v, colour, lab in (
-            (vd, "tab:blue", r"$\vec v_d$ (desired)"),
-            (va, "tab:orange", r"$\vec v_{est}$ (achieved)"),
+            (vd, "tab:blue", r"$\vec v_d$ desired (direction only)"),
+            (va, "tab:orange", r"$\vec v_{est}$ achieved (direction only)"),
         ):
             u = unit(v[idx])
             ax.quiver(
