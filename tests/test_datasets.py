@@ -50,3 +50,17 @@ def test_babbling_moves_linearly_in_joint_space(arm):
 def test_samples_reject_non_finite():
     with pytest.raises(ValueError, match="xdot contains NaN"):
         Samples(np.zeros((2, 2)), np.array([[0.0, np.nan], [0.0, 0.0]]), np.zeros((2, 2)))
+
+
+def test_sample_generation_shows_progress_when_asked(capsys):
+    from dmsnn.robots import PlanarArm
+    from dmsnn.training.datasets import babbling_samples, paper_samples
+
+    arm = PlanarArm([0.3, 0.3], [[0, 90], [30, 120]])
+    a = paper_samples(arm, 50, np.random.default_rng(0), progress=True)
+    assert "samples" in capsys.readouterr().err
+    b = paper_samples(arm, 50, np.random.default_rng(0))
+    np.testing.assert_array_equal(a.thetadot, b.thetadot)  # the bar changes nothing
+    assert capsys.readouterr().err == ""
+    babbling_samples(arm, 30, np.random.default_rng(0), progress=True)
+    assert "babbling" in capsys.readouterr().err

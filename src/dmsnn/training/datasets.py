@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from tqdm import tqdm
 
 from ..robots import Kinematics, regularized_pinv
 
@@ -47,11 +48,17 @@ def random_directions(rng: np.random.Generator, n: int, dim: int) -> np.ndarray:
     return g / np.linalg.norm(g, axis=1, keepdims=True)
 
 
-def paper_samples(robot: Kinematics, n: int, rng: np.random.Generator, speed_m_s: float = 1.0) -> Samples:
-    """The paper's 2-DOF scheme: random theta, random xdot of norm ``speed_m_s``, theta_dot = J# xdot."""
+def paper_samples(
+    robot: Kinematics, n: int, rng: np.random.Generator, speed_m_s: float = 1.0, progress: bool = False
+) -> Samples:
+    """The paper's 2-DOF scheme: random theta, random xdot of norm ``speed_m_s``, theta_dot = J# xdot.
+
+    ``progress``: a bar on stderr (millions of samples take minutes).
+    """
     theta = robot.sample_joints(rng, n)
     xdot = speed_m_s * random_directions(rng, n, robot.task_dim)
-    thetadot = np.stack([regularized_pinv(robot.jacobian(q)) @ x for q, x in zip(theta, xdot)])
+    pairs = tqdm(zip(theta, xdot), total=n, desc="samples", unit="sample", disable=not progress, leave=False)
+    thetadot = np.stack([regularized_pinv(robot.jacobian(q)) @ x for q, x in pairs])
     return Samples(theta, xdot, thetadot)
 
 
@@ -62,8 +69,9 @@ def babbling_samples(
     kappa_range_rad_s: tuple[float, float] = (0.2, 1.0),
     sample_rate_hz: float = 25.0,
     target_tolerance_rad: float = 1e-3,
+    progress: bool = False,
 ) -> Samples:
-    """Joint-space motor babbling sampled at ``sample_rate_hz``; xdot from observed positions."""
+    """Joint-space motor babbling sampled at ``sample_rate_hz``; xdot from observed positions (``progress``: a bar)."""
     dt = 1.0 / sample_rate_hz
     lo, hi = robot.joint_ranges_rad[:, 0], robot.joint_ranges_rad[:, 1]
     q = robot.sample_joints(rng, 1)[0]
@@ -71,6 +79,7 @@ def babbling_samples(
     kappa = rng.uniform(*kappa_range_rad_s)
     theta, xdot, thetadot = [], [], []
     x = robot.fk(q)
+    bar = tqdm(total=n, desc="babbling", unit="sample", disable=not progress, leave=False)
     while len(theta) < n:
         err = target - q
         dist = np.linalg.norm(err)
@@ -87,5 +96,7 @@ def babbling_samples(
         theta.append(q.copy())
         xdot.append((x_next - x) / dt)
         thetadot.append(omega)
+        bar.update(1)
         q, x = q_next, x_next
+    bar.close()
     return Samples(np.array(theta), np.array(xdot), np.array(thetadot))

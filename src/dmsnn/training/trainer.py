@@ -19,13 +19,15 @@ from ..robots import Kinematics, make_robot
 from .datasets import Samples, babbling_samples, paper_samples
 
 
-def make_samples(cfg: Mapping[str, Any], robot: Kinematics, n: int, rng: np.random.Generator) -> Samples:
-    """Draw ``n`` training samples with the scheme named by ``training.data``."""
+def make_samples(
+    cfg: Mapping[str, Any], robot: Kinematics, n: int, rng: np.random.Generator, progress: bool = False
+) -> Samples:
+    """Draw ``n`` training samples with the scheme named by ``training.data`` (``progress``: a bar on stderr)."""
     tr = cfg["training"]
     if tr["data"] == "paper":
-        return paper_samples(robot, n, rng, tr["speed_m_s"])
+        return paper_samples(robot, n, rng, tr["speed_m_s"], progress)
     bab = tr["babbling"]
-    return babbling_samples(robot, n, rng, tuple(bab["kappa_range_rad_s"]), bab["sample_rate_hz"])
+    return babbling_samples(robot, n, rng, tuple(bab["kappa_range_rad_s"]), bab["sample_rate_hz"], progress=progress)
 
 
 def bundle_ranges(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples: Samples) -> dict[str, list[float]]:
@@ -235,7 +237,8 @@ def train(
     """
     custom = robot is not None
     robot = robot if custom else make_robot(cfg["robot"])
-    samples = make_samples(cfg, robot, cfg["training"]["iterations"], np.random.default_rng(cfg["training"]["seed"]))
+    rng = np.random.default_rng(cfg["training"]["seed"])
+    samples = make_samples(cfg, robot, cfg["training"]["iterations"], rng, progress)
     return train_samples(cfg, robot.joint_ranges_rad, samples, progress, on_checkpoint, robot if custom else None)
 
 
