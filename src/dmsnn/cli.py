@@ -154,9 +154,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     from .config import validate
-    from .control import ServoSettings, servo_trial, trial_pairs
     from .experiments import figures
-    from .experiments.evaluate import make_controller, servo_report
+    from .experiments.evaluate import servo_2d_figure, servo_report
     from .modelio import check_output_dir, save_model, write_json
     from .training import train
 
@@ -196,21 +195,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         out / "weights.png",
         vmax=spec.synapses.c_e,
     )
-    robot = model.robot
-    q0, xd = trial_pairs(robot, 1, cfg["servo"]["seed"])[0]
-    settings = ServoSettings.from_config(cfg)
-    paths = {layout: servo_trial(robot, make_controller(r.model), q0, xd, settings) for layout, r in runs.items()}
-    trial = paths.pop(main_layout)
-    figures.plot_servo_2d(
-        trial.path,
-        trial.target_x,
-        trial.v_desired,
-        trial.v_achieved,
-        out / "servo_2d.png",
-        arm_points=robot.joint_positions(q0),
-        label=f"{main_layout} layout",
-        others=[(f"{layout} layout", t.path) for layout, t in paths.items()],
-    )
+    servo_2d_figure([(f"{layout} layout", r.model) for layout, r in runs.items()], out / "servo_2d.png")
     print(f"models, results.json, weights.png and servo_2d.png written to {out}/")
     return 0
 

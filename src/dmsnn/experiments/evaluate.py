@@ -2,12 +2,23 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
-from ..control import DmsnnController, LinearMapController, PinvController, ServoReport, ServoSettings, run_protocol
+from ..control import (
+    DmsnnController,
+    LinearMapController,
+    PinvController,
+    ServoReport,
+    ServoSettings,
+    run_protocol,
+    servo_trial,
+    trial_pairs,
+)
 from ..control.controllers import Controller
 from ..training.trainer import TrainedModel
+from . import figures
 
 CONTROLLERS = ("dmsnn", "pinv", "linear")
 
@@ -40,4 +51,18 @@ def servo_report(
         s["repeats"],
         s["seed"],
         progress,
+    )
+
+
+def servo_2d_figure(models: Sequence[tuple[str, TrainedModel]], out: Path) -> Path:
+    """Fig. servo_2d: each labelled model driven to the first target of its servo seed (the first with arrows)."""
+    (label, first), *rest = models
+    cfg, robot = first.config, first.robot
+    q0, xd = trial_pairs(robot, 1, cfg["servo"]["seed"])[0]
+    settings = ServoSettings.from_config(cfg)
+    trial = servo_trial(robot, make_controller(first), q0, xd, settings)
+    others = [(name, servo_trial(robot, make_controller(m), q0, xd, settings).path) for name, m in rest]
+    arm = robot.joint_positions(q0) if hasattr(robot, "joint_positions") else None
+    return figures.plot_servo_2d(
+        trial.path, trial.target_x, trial.v_desired, trial.v_achieved, out, arm_points=arm, label=label, others=others
     )

@@ -12,13 +12,12 @@ from typing import Any
 import numpy as np
 
 from ..config import validate
-from ..control import ServoSettings, servo_trial, trial_pairs
 from ..engine import Simulator
 from ..modelio import save_model, write_json, write_text
 from ..robots import make_robot
 from ..training.trainer import TrainedModel, make_samples, prepare, train
 from . import figures
-from .evaluate import make_controller, servo_report
+from .evaluate import servo_2d_figure, servo_report
 
 METRICS = ("success_rate", "e_mean_mm", "sigma_servoing_mm", "direction_error_deg", "xi", "median_steps")
 
@@ -229,29 +228,12 @@ def _figures(
         vmax=cfg["network"]["synapses"]["c_e"],
     )
     figures.plot_stdp_windows(cfg["network"]["stdp"], out / "stdp.png")
-    robot = model.robot
-    q0, xd = trial_pairs(robot, 1, cfg["servo"]["seed"])[0]
-    settings = ServoSettings.from_config(cfg)
-    trial = servo_trial(robot, make_controller(model), q0, xd, settings)
-    others = [
-        (
-            f"{r['layout']} layout ({r['n_neurons']} neurons)",
-            servo_trial(robot, make_controller(r["model"]), q0, xd, settings).path,
-        )
+    layouts = [(f"{main['layout']} layout ({main['n_neurons']} neurons)", model)] + [
+        (f"{r['layout']} layout ({r['n_neurons']} neurons)", r["model"])
         for r in runs
         if r["layout"] != main["layout"] and r["seed"] == main["seed"]
     ]
-    arm = robot.joint_positions(q0) if hasattr(robot, "joint_positions") else None
-    figures.plot_servo_2d(
-        trial.path,
-        trial.target_x,
-        trial.v_desired,
-        trial.v_achieved,
-        out / "servo_2d.png",
-        arm_points=arm,
-        label=f"{main['layout']} layout ({main['n_neurons']} neurons)",
-        others=others,
-    )
+    servo_2d_figure(layouts, out / "servo_2d.png")
 
 
 def _fmt(x: Any, spec: str = ".1f") -> str:
