@@ -80,7 +80,6 @@ class Layout(ABC):
     """An input layout for ``task``; outputs: ``output_size`` neurons per output, width in grid steps."""
 
     name: ClassVar[str]
-    direction_only: ClassVar[bool] = False  # codes the direction of the velocity, not its size
     task: Task
     output_size: int
     output_width_steps: float

@@ -49,7 +49,6 @@ class ConjunctiveLayout(Layout):
 
     name: ClassVar[str] = "conjunctive"
     settings_key: ClassVar[str] = "network.conjunctive"
-    direction_only: ClassVar[bool] = True
     settles_on_command: ClassVar[bool] = True
     joints_per_neuron: int = 0
     grid: int = 8
