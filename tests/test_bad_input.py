@@ -242,3 +242,11 @@ def test_train_takes_a_robot_object_and_a_saved_model_refuses_to_guess_it(tmp_pa
     assert loaded.attach_robot(robot).robot is robot
     with pytest.raises(ConfigError, match="3 joints"):
         loaded.attach_robot(PlanarArm([0.2, 0.2, 0.2], [[0, 60], [20, 80], [20, 80]]))
+
+
+def test_training_too_large_for_memory_is_refused_before_sampling(tmp_path, capsys):
+    argv = ["train", "planar2dof", "--set", "training.iterations=10000000", "--out", str(tmp_path / "m.npz")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "training.iterations = 10000000 (checkpoint_every 300) with 216 neurons would need" in err
+    assert not (tmp_path / "m.npz").exists()

@@ -112,6 +112,30 @@ class TrainingRun:
     spike_counts: np.ndarray  # (iterations, n_neurons) spikes per neuron per iteration
 
 
+MAX_TRAINING_BYTES = 4 * 2**30
+
+
+def check_training_size(cfg: Mapping[str, Any], n_joints: int, task_dim: int) -> None:
+    """Refuse, before any sample is drawn, a run whose per-iteration arrays would exceed :data:`MAX_TRAINING_BYTES`.
+
+    Training keeps a spike count per neuron and iteration, a few copies of the samples, and the
+    external currents of one checkpoint interval.
+    """
+    tr = cfg["training"]
+    layout = differential_map_layout(cfg, n_joints, task_dim)
+    n_neurons = (
+        type(layout).n_input_neurons(type(layout).settings(cfg["network"]), layout.task)
+        + n_joints * cfg["network"]["neurons_per_bundle"]
+    )
+    per_iteration = 8 * (n_neurons + 4 * (2 * n_joints + task_dim))
+    need = tr["iterations"] * per_iteration + min(tr["checkpoint_every"], tr["iterations"]) * 16 * n_neurons
+    if need > MAX_TRAINING_BYTES:
+        raise ConfigError(
+            f"training.iterations = {tr['iterations']} (checkpoint_every {tr['checkpoint_every']}) with {n_neurons} "
+            f"neurons would need {need / 2**30:.1f} GiB (limit {MAX_TRAINING_BYTES / 2**30:.0f} GiB)"
+        )
+
+
 def cycled(samples: Samples, n: int) -> Samples:
     """Exactly ``n`` samples: the first ``n``, repeating the stream from the start if it is shorter."""
     idx = np.arange(n) % len(samples)
@@ -237,6 +261,7 @@ def train(
     """
     custom = robot is not None
     robot = robot if custom else make_robot(cfg["robot"])
+    check_training_size(cfg, robot.n_joints, robot.task_dim)
     rng = np.random.default_rng(cfg["training"]["seed"])
     samples = make_samples(cfg, robot, cfg["training"]["iterations"], rng, progress)
     return train_samples(cfg, robot.joint_ranges_rad, samples, progress, on_checkpoint, robot if custom else None)
@@ -298,6 +323,7 @@ def train_samples(
     t0 = time.perf_counter()
     tr = cfg["training"]
     n_iter = tr["iterations"]
+    check_training_size(cfg, samples.theta.shape[1], samples.xdot.shape[1])
     p = prepare(cfg, joint_ranges_rad, samples)
     every = tr["checkpoint_every"]
     stops = sorted({*range(every, n_iter + 1, every), n_iter})
