@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from dmsnn.engine import Raster, Simulator, Weights
-from dmsnn.engine.kernels import run_steps
+from dmsnn.engine.kernels import Topology, run_steps
 from dmsnn.model import InhibitionSpec, IzhikevichParams, NetworkSpec, StdpRule, SynapseSpec
 from dmsnn.model.layouts import SeparateLayout, Task
 from dmsnn.model.neuron import SPIKE_THRESHOLD_MV
@@ -92,23 +92,8 @@ def simulate(p: IzhikevichParams, currents, n_steps: int = 2000, v0=None, u0=Non
     spk_t = np.empty(n_steps * n, np.int64)
     spk_i = np.empty(n_steps * n, np.int64)
     empty = np.empty(0, np.int64)
-    ns = run_steps(
-        v,
-        u,
-        syn,
-        params,
-        cur,
-        n_steps,
-        1.0,
-        4,
-        n,
-        np.zeros((n, 0)),
-        np.zeros((0, 0)),
-        empty,
-        empty,
-        spk_t,
-        spk_i,
-    )
+    net = Topology(params, n, np.zeros((0, 0)), empty, empty, 1.0, 4)  # n unconnected neurons
+    ns = run_steps(net, v, u, syn, cur, n_steps, np.zeros((n, 0)), spk_t, spk_i)
     return spk_t[:ns].copy(), spk_i[:ns].copy(), v, u
 
 

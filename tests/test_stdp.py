@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from dmsnn.engine.kernels import stdp_update
+from dmsnn.engine.kernels import Plasticity, Topology, stdp_update
 from dmsnn.model import StdpRule
 
 
@@ -146,24 +146,10 @@ def apply(
     i = np.array(neurons, dtype=np.int64)
     net = exc + inh
     colsum = (exc - inh).sum(axis=0)
-    changed = stdp_update(
-        t,
-        i,
-        len(t),
-        n_in,
-        n_out,
-        rule.table(1.0),
-        nearest,
-        exc,
-        inh,
-        net,
-        colsum,
-        c_e,
-        c_i,
-        inh_sign,
-        budget,
-        row_budget,
-    )
+    empty = np.empty(0, np.int64)
+    topo = Topology(np.zeros((4, n_in + n_out)), n_in, np.zeros((n_out, n_out)), empty, empty, 1.0, 4)
+    plast = Plasticity(exc, inh, net, colsum, rule.table(1.0), nearest, c_e, c_i, inh_sign, budget, row_budget)
+    changed = stdp_update(topo, plast, t, i, len(t))
     np.testing.assert_allclose(net, exc + inh)  # derived state kept in step
     np.testing.assert_allclose(colsum, (exc - inh).sum(axis=0), atol=1e-12)
     return exc, inh, changed

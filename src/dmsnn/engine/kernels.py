@@ -12,38 +12,64 @@ step t + 1 only (a one-step current pulse). Only rows of neurons that spiked are
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
 THRESHOLD = 30.0
 
 
+class Topology(NamedTuple):
+    """The fixed structure of a built network, as the kernels take it."""
+
+    params: np.ndarray  # (4, n): rows a, b, c, d of every neuron
+    n_in: int  # neurons 0..n_in-1 are inputs, the rest outputs
+    lateral: np.ndarray  # (n_out, n_out) lateral weights inside output bundles
+    out_lo: np.ndarray  # (n_out,) first output index of each output neuron's bundle
+    out_hi: np.ndarray  # (n_out,) one past its last
+    dt: float  # ms per step
+    substeps: int  # Euler sub-steps of v per step
+
+
+class Plasticity(NamedTuple):
+    """The plastic weights (updated in place), kept-in-step derived arrays, and the STDP rule's constants."""
+
+    w_exc: np.ndarray  # (n_in, n_out) in [0, c_e]
+    w_inh: np.ndarray  # (n_in, n_out) in [c_i, 0]
+    w_net: np.ndarray  # w_exc + w_inh
+    colsum: np.ndarray  # (n_out,) column sums of |w_exc| + |w_inh|
+    table: np.ndarray  # the window sampled at the time step
+    nearest: bool  # nearest-spike pairing (else all pairs)
+    c_e: float
+    c_i: float
+    inh_sign: float  # +1: the inhibitory weight gets the same change, -1 the opposite
+    budget: float  # per-output cap on sum |w| (0 = off)
+    row_budget: float  # per-input cap on sum |w| (0 = off)
+
+
 @njit(cache=True)
 def run_steps(
+    net: Topology,
     v: np.ndarray,
     u: np.ndarray,
     syn: np.ndarray,
-    params: np.ndarray,
     ext: np.ndarray,
     n_steps: int,
-    dt: float,
-    substeps: int,
-    n_in: int,
     w_net: np.ndarray,
-    lateral: np.ndarray,
-    out_bundle_lo: np.ndarray,
-    out_bundle_hi: np.ndarray,
     spk_t: np.ndarray,
     spk_i: np.ndarray,
 ) -> int:
     """Advance the network ``n_steps`` steps in place; return the number of spikes written.
 
-    ``params`` is (4, n): rows a, b, c, d. ``w_net`` (n_in, n_out) is the summed
+    ``net`` holds the fixed structure (:class:`Topology`). ``w_net`` (n_in, n_out) is the summed
     excitatory + inhibitory weight of each input→output pair. ``spk_t``/``spk_i`` receive step index and
     neuron index of each spike, in time order; they must hold at least ``n_steps * n``
-    entries. ``out_bundle_lo/hi[k]`` give, for output neuron k, the output-index range
-    of its own bundle (lateral targets).
+    entries. ``net.out_lo/out_hi[k]`` give, for output neuron k, the output-index
+    range of its own bundle (lateral targets).
     """
+    params, dt, substeps, n_in = net.params, net.dt, net.substeps, net.n_in
+    lateral, out_bundle_lo, out_bundle_hi = net.lateral, net.out_lo, net.out_hi
     n = v.shape[0]
     n_out = n - n_in
     h = dt / substeps
@@ -87,27 +113,11 @@ def run_steps(
 
 
 @njit(cache=True)
-def stdp_update(
-    spk_t: np.ndarray,
-    spk_i: np.ndarray,
-    ns: int,
-    n_in: int,
-    n_out: int,
-    table: np.ndarray,
-    nearest: bool,
-    w_exc: np.ndarray,
-    w_inh: np.ndarray,
-    w_net: np.ndarray,
-    colsum: np.ndarray,
-    c_e: float,
-    c_i: float,
-    inh_sign: float,
-    budget: float,
-    row_budget: float,
-) -> int:
+def stdp_update(net: Topology, plast: Plasticity, spk_t: np.ndarray, spk_i: np.ndarray, ns: int) -> int:
     """Apply STDP for all pre/post pairs of one raster; return the number of synapse pairs changed.
 
-    ``table[k]`` is the weight change for Dt = t_post - t_pre = k - K steps (|Dt| <= K).
+    ``plast`` (:class:`Plasticity`) holds the weights and the rule. ``table[k]`` is the weight
+    change for Dt = t_post - t_pre = k - K steps (|Dt| <= K).
     With ``nearest`` each post spike pairs, per presynaptic neuron, with its nearest pre
     spike in the potentiating part (table > 0) and its nearest in the depressing part
     (table < 0); otherwise with every pre spike in the window. Changes are summed over
@@ -120,6 +130,16 @@ def stdp_update(
     (= w_exc + w_inh) and ``colsum`` (= column sums of |w_exc| + |w_inh|) are kept in
     step with every change, so the budget test costs O(changes), not O(n_in).
     """
+    n_in, n_out = net.n_in, plast.w_exc.shape[1]
+    table, nearest, w_exc, w_inh, w_net, colsum = (
+        plast.table,
+        plast.nearest,
+        plast.w_exc,
+        plast.w_inh,
+        plast.w_net,
+        plast.colsum,
+    )
+    c_e, c_i, inh_sign, budget, row_budget = plast.c_e, plast.c_i, plast.inh_sign, plast.budget, plast.row_budget
     n = n_in + n_out
     half = (table.shape[0] - 1) // 2
     counts = np.zeros(n, dtype=np.int64)
@@ -210,29 +230,13 @@ def stdp_update(
 
 @njit(cache=True)
 def train_batch(
+    net: Topology,
+    plast: Plasticity,
     v: np.ndarray,
     u: np.ndarray,
     syn: np.ndarray,
-    params: np.ndarray,
     ext_batch: np.ndarray,
     n_steps: int,
-    dt: float,
-    substeps: int,
-    n_in: int,
-    w_exc: np.ndarray,
-    w_inh: np.ndarray,
-    w_net: np.ndarray,
-    colsum: np.ndarray,
-    lateral: np.ndarray,
-    out_bundle_lo: np.ndarray,
-    out_bundle_hi: np.ndarray,
-    table: np.ndarray,
-    nearest: bool,
-    c_e: float,
-    c_i: float,
-    inh_sign: float,
-    budget: float,
-    row_budget: float,
     spike_counts: np.ndarray,
 ) -> None:
     """Run one training iteration per row of ``ext_batch`` (run_steps, then stdp_update).
@@ -243,40 +247,7 @@ def train_batch(
     spk_t = np.empty(n_steps * n, dtype=np.int64)
     spk_i = np.empty(n_steps * n, dtype=np.int64)
     for k in range(ext_batch.shape[0]):
-        ns = run_steps(
-            v,
-            u,
-            syn,
-            params,
-            ext_batch[k],
-            n_steps,
-            dt,
-            substeps,
-            n_in,
-            w_net,
-            lateral,
-            out_bundle_lo,
-            out_bundle_hi,
-            spk_t,
-            spk_i,
-        )
+        ns = run_steps(net, v, u, syn, ext_batch[k], n_steps, plast.w_net, spk_t, spk_i)
         for s in range(ns):
             spike_counts[k, spk_i[s]] += 1
-        stdp_update(
-            spk_t,
-            spk_i,
-            ns,
-            n_in,
-            n - n_in,
-            table,
-            nearest,
-            w_exc,
-            w_inh,
-            w_net,
-            colsum,
-            c_e,
-            c_i,
-            inh_sign,
-            budget,
-            row_budget,
-        )
+        stdp_update(net, plast, spk_t, spk_i, ns)

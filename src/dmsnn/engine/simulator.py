@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.network import NetworkSpec
-from .kernels import run_steps, stdp_update, train_batch
+from .kernels import Plasticity, Topology, run_steps, stdp_update, train_batch
 
 
 @dataclass
@@ -44,6 +44,20 @@ class Raster:
         return np.bincount(self.neurons[sel], minlength=n_neurons)
 
 
+def topology(spec: NetworkSpec) -> Topology:
+    """The kernels' view of a spec's fixed structure: neuron parameters, lateral weights, bundle bounds, clock."""
+    lo = np.empty(spec.n_outputs, dtype=np.int64)
+    hi = np.empty(spec.n_outputs, dtype=np.int64)
+    start = 0
+    for b in spec.outputs:
+        lo[start : start + b.size] = start
+        hi[start : start + b.size] = start + b.size
+        start += b.size
+    params = np.ascontiguousarray(spec.neuron_params().T)
+    lateral = np.ascontiguousarray(spec.lateral_matrix())
+    return Topology(params, spec.n_inputs, lateral, lo, hi, float(spec.timing.dt_ms), int(spec.timing.substeps))
+
+
 class Simulator:
     """Runs a network: neuron state, weights, and optional spike recording.
 
@@ -56,16 +70,7 @@ class Simulator:
     def __init__(self, spec: NetworkSpec, weights: Weights | None = None, record: bool = False) -> None:
         self.spec = spec
         self.set_weights(weights if weights is not None else Weights.initial(spec))
-        self._params = np.ascontiguousarray(spec.neuron_params().T)
-        self._lateral = np.ascontiguousarray(spec.lateral_matrix())
-        lo = np.empty(spec.n_outputs, dtype=np.int64)
-        hi = np.empty(spec.n_outputs, dtype=np.int64)
-        start = 0
-        for b in spec.outputs:
-            lo[start : start + b.size] = start
-            hi[start : start + b.size] = start + b.size
-            start += b.size
-        self._lo, self._hi = lo, hi
+        self._topology = topology(spec)
         self._table = spec.stdp.table(spec.timing.dt_ms)
         self._capacity = 0
         self.record = record
@@ -108,20 +113,14 @@ class Simulator:
             self._capacity = need
         return self._spk_t, self._spk_i
 
-    def _stdp_args(self) -> tuple:
+    def _plasticity(self) -> Plasticity:
+        """The live weight arrays (updated in place by the kernels) and the rule's constants."""
         syn = self.spec.synapses
-        return (
-            self.spec.stdp.pairing == "nearest",
-            self._exc,
-            self._inh,
-            self._net,
-            self._colsum,
-            syn.c_e,
-            syn.c_i,
-            1.0 if syn.inhibitory_update == "same" else -1.0,
-            syn.incoming_budget or 0.0,
+        return Plasticity(
+            self._exc, self._inh, self._net, self._colsum, self._table, self.spec.stdp.pairing == "nearest",
+            syn.c_e, syn.c_i, 1.0 if syn.inhibitory_update == "same" else -1.0, syn.incoming_budget or 0.0,
             syn.outgoing_budget or 0.0,
-        )
+        )  # fmt: skip
 
     def train(self, external_batch: np.ndarray, n_steps: int) -> np.ndarray:
         """One learning iteration of ``n_steps`` per row of ``external_batch`` (k, n_neurons), compiled end to end.
@@ -135,34 +134,7 @@ class Simulator:
         if not np.all(np.isfinite(ext)):
             raise ValueError("external current contains NaN or inf")
         counts = np.zeros(ext.shape, dtype=np.int64)
-        timing = self.spec.timing
-        nearest, w_exc, w_inh, w_net, colsum, c_e, c_i, inh_sign, budget, row_budget = self._stdp_args()
-        train_batch(
-            self.v,
-            self.u,
-            self.syn,
-            self._params,
-            ext,
-            n_steps,
-            timing.dt_ms,
-            timing.substeps,
-            self.spec.n_inputs,
-            w_exc,
-            w_inh,
-            w_net,
-            colsum,
-            self._lateral,
-            self._lo,
-            self._hi,
-            self._table,
-            nearest,
-            c_e,
-            c_i,
-            inh_sign,
-            budget,
-            row_budget,
-            counts,
-        )
+        train_batch(self._topology, self._plasticity(), self.v, self.u, self.syn, ext, n_steps, counts)
         self.step_count += n_steps * ext.shape[0]
         return counts
 
@@ -178,26 +150,9 @@ class Simulator:
         if not np.all(np.isfinite(ext)):
             raise ValueError("external current contains NaN or inf")
         spk_t, spk_i = self._buffers(n_steps)
-        timing = self.spec.timing
-        ns = run_steps(
-            self.v,
-            self.u,
-            self.syn,
-            self._params,
-            ext,
-            n_steps,
-            timing.dt_ms,
-            timing.substeps,
-            self.spec.n_inputs,
-            self._net,
-            self._lateral,
-            self._lo,
-            self._hi,
-            spk_t,
-            spk_i,
-        )
+        ns = run_steps(self._topology, self.v, self.u, self.syn, ext, n_steps, self._net, spk_t, spk_i)
         if learn:
-            stdp_update(spk_t, spk_i, ns, self.spec.n_inputs, self.spec.n_outputs, self._table, *self._stdp_args())
+            stdp_update(self._topology, self._plasticity(), spk_t, spk_i, ns)
         raster = Raster(spk_t[:ns].copy(), spk_i[:ns].copy())
         if self.record:
             self.recorded.append(Raster(raster.steps + self.step_count, raster.neurons))

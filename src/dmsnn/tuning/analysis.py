@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from dmsnn.engine.kernels import run_steps
+from dmsnn.engine.kernels import Topology, run_steps
 from dmsnn.model.neuron import IzhikevichParams
 
 __all__ = [
@@ -200,11 +200,11 @@ def hopf_current(params: IzhikevichParams) -> float | None:
 # ---------------------------------------------------------------- simulation through the engine
 
 
-def _kernel_args(params: IzhikevichParams, n: int) -> tuple[np.ndarray, ...]:
-    """Engine arrays for ``n`` isolated neurons: params (4, n), w_net (n, 0), lateral, bundles."""
+def _isolated(params: IzhikevichParams, n: int, dt_ms: float, substeps: int) -> tuple[Topology, np.ndarray]:
+    """The kernel's view of ``n`` unconnected neurons (all inputs, no outputs), and their empty weights (n, 0)."""
     par = np.ascontiguousarray(np.repeat(np.array([[params.a], [params.b], [params.c], [params.d]], float), n, axis=1))
     empty = np.empty(0, np.int64)
-    return par, np.zeros((n, 0)), np.zeros((0, 0)), empty, empty.copy()
+    return Topology(par, n, np.zeros((0, 0)), empty, empty.copy(), float(dt_ms), int(substeps)), np.zeros((n, 0))
 
 
 def _initial_state(
@@ -229,12 +229,10 @@ def _run_constant(
     cur = np.ascontiguousarray(np.atleast_1d(np.asarray(currents, dtype=float)).ravel())
     n = cur.size
     v, u = _initial_state(params, n, v0, u0)
-    par, w_net, lateral, lo, hi = _kernel_args(params, n)
+    net, w_net = _isolated(params, n, dt_ms, substeps)
     spk_t = np.empty(n_steps * n, np.int64)
     spk_i = np.empty(n_steps * n, np.int64)
-    ns = run_steps(
-        v, u, np.zeros(n), par, cur, int(n_steps), float(dt_ms), int(substeps), n, w_net, lateral, lo, hi, spk_t, spk_i
-    )
+    ns = run_steps(net, v, u, np.zeros(n), cur, int(n_steps), w_net, spk_t, spk_i)
     return spk_t[:ns].copy(), spk_i[:ns].copy()
 
 
@@ -254,7 +252,7 @@ def _run_traced(
     n_steps = int(ext.shape[0])
     v, u = _initial_state(params, 1, v0, u0)
     syn = np.zeros(1)
-    par, w_net, lateral, lo, hi = _kernel_args(params, 1)
+    net, w_net = _isolated(params, 1, dt_ms, substeps)
     spk_t = np.empty(1, np.int64)
     spk_i = np.empty(1, np.int64)
     cur = np.empty(1)
@@ -264,7 +262,7 @@ def _run_traced(
     spikes: list[int] = []
     for t in range(n_steps):
         cur[0] = ext[t]
-        if run_steps(v, u, syn, par, cur, 1, float(dt_ms), int(substeps), 1, w_net, lateral, lo, hi, spk_t, spk_i):
+        if run_steps(net, v, u, syn, cur, 1, w_net, spk_t, spk_i):
             spikes.append(t)
         vs[t + 1] = v[0]
         us[t + 1] = u[0]
