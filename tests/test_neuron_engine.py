@@ -477,3 +477,13 @@ def test_raster_counts():
     r = Raster(np.array([0, 3, 3, 7]), np.array([1, 0, 1, 2]))
     np.testing.assert_array_equal(r.counts(4), [1, 2, 1, 0])
     np.testing.assert_array_equal(r.counts(4, from_step=3), [1, 1, 1, 0])
+
+
+def test_make_simulator_is_the_factory_and_names_its_backends():
+    from dmsnn.engine import BACKENDS, make_simulator
+
+    spec = tiny_spec()
+    sim = make_simulator(spec, record=True)
+    assert isinstance(sim, BACKENDS["numba"]) and sim.record
+    with pytest.raises(ValueError, match=r"backend must be one of \['numba'\], got 'nest'"):
+        make_simulator(spec, backend="nest")

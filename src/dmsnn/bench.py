@@ -9,7 +9,7 @@ import numpy as np
 
 from .config import load_config
 from .control.controllers import DmsnnController
-from .engine import Simulator
+from .engine import Simulator, make_simulator
 from .model.from_config import build_spec, differential_map_layout
 from .training.trainer import TrainedModel
 
@@ -46,8 +46,8 @@ def bench_network(
     )
     ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
     steps = spec.timing.steps_per_iteration
-    Simulator(spec).train(ext[:2], steps)  # compile
-    sim = Simulator(spec)
+    make_simulator(spec).train(ext[:2], steps)  # compile
+    sim = make_simulator(spec)
     t0 = time.perf_counter()
     counts = sim.train(ext, steps)
     elapsed = time.perf_counter() - t0

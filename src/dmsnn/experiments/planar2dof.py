@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from ..config import validate
-from ..engine import Simulator
+from ..engine import make_simulator
 from ..modelio import save_model, write_json, write_text
 from ..robots import make_robot
 from ..training.trainer import TrainedModel, make_samples, prepare, train
@@ -128,7 +128,7 @@ def training_raster(cfg: Mapping[str, Any], n_iterations: int) -> tuple[np.ndarr
     spec = prepared.spec
     values = {k: v[:n_iterations] for k, v in prepared.values.items()}
     ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
-    sim = Simulator(spec, record=True)
+    sim = make_simulator(spec, record=True)
     for row in ext:
         sim.run(row, spec.timing.steps_per_iteration, learn=True)
     steps = np.concatenate([r.steps for r in sim.recorded])

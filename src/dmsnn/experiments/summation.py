@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ..engine import Simulator, Weights
+from ..engine import Weights, make_simulator
 from ..model import NetworkSpec
 from ..model.from_config import layout_spec
 from ..model.layouts import ConjunctiveLayout, Layout, SeparateLayout, Task
@@ -66,7 +66,7 @@ def decode_sums(
     cfg: Mapping[str, Any], spec: NetworkSpec, weights: Weights, pairs: np.ndarray, layout: str
 ) -> np.ndarray:
     """Decoded n_sum for each test pair: fresh state, inputs + output bias, count after ``settle_ms``."""
-    sim = Simulator(spec, weights)
+    sim = make_simulator(spec, weights)
     dt, sm = spec.timing.dt_ms, cfg["summation"]
     settle, readout = int(round(sm["settle_ms"] / dt)), int(round(sm["readout_ms"] / dt))
     ext_in = spec.input_currents(summation_layout(cfg, layout).input_values(pairs, None))

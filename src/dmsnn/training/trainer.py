@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from ..engine import Simulator, Weights
+from ..engine import Simulator, Weights, make_simulator
 from ..errors import ConfigError
 from ..model import NetworkSpec
 from ..model.from_config import build_spec, differential_map_layout
@@ -225,8 +225,8 @@ def learn(
         vals = {k: v[sl] for k, v in values.items()}
         return np.concatenate([spec.input_currents(vals), spec.teacher_currents(vals)], axis=1)
 
-    Simulator(spec).train(currents(slice(0, 1)), 1)  # JIT compile / cache load, kept out of the timing
-    sim = Simulator(spec)
+    make_simulator(spec).train(currents(slice(0, 1)), 1)  # JIT compile / cache load, kept out of the timing
+    sim = make_simulator(spec)
     counts = np.zeros((n_iter, spec.n_neurons), dtype=np.int64)
     checkpoints: list[tuple[int, Weights]] = []
     done, engine_s = 0, 0.0
