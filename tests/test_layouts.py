@@ -205,6 +205,9 @@ def test_conjunctive_controller_settles_on_its_first_command(conjunctive_model):
     ctrl.reset(q)
     ctrl.command(q, np.array([0.1, 0.0]))
     assert len(ctrl._window) == ctrl.readout_periods  # the 100 ms settle filled the window
+
+
+def test_prepare_builds_the_configured_layout(conjunctive_model):
     assert (
         prepare(
             conjunctive_model.config,

@@ -19,7 +19,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..coding import PopulationCode
-from ..network import Bundle, NetworkSpec
+from ..network import Bundle, NetworkSpec, Role
 from ..neuron import IzhikevichParams
 
 Ranges = Mapping[str, list[float] | tuple[float, float]]
@@ -48,6 +48,19 @@ def data_ranges(values: np.ndarray, margin: float = 0.0) -> list[tuple[float, fl
     lo, hi = np.where(flat, lo - 0.5, lo), np.where(flat, hi + 0.5, hi)
     span = hi - lo
     return [(float(a - margin * s), float(b + margin * s)) for a, b, s in zip(lo, hi, span)]
+
+
+def range_code(ranges: Ranges, name: str, size: int, width_steps: float) -> PopulationCode:
+    """A Gaussian code of ``size`` centres over the range of variable ``name``."""
+    lo, hi = ranges[name]
+    return PopulationCode(float(lo), float(hi), size, width_steps)
+
+
+def scalar_bundles(
+    names: tuple[str, ...], role: Role, ranges: Ranges, size: int, width_steps: float, neuron: IzhikevichParams
+) -> tuple[Bundle, ...]:
+    """One 1-D bundle per named variable, each coding its range."""
+    return tuple(Bundle(name, role, (range_code(ranges, name, size, width_steps),), neuron) for name in names)
 
 
 @dataclass(frozen=True)
@@ -135,19 +148,7 @@ class Layout(ABC):
     # -- outputs: shared --------------------------------------------------------------
     def output_bundles(self, ranges: Ranges, neuron: IzhikevichParams) -> tuple[Bundle, ...]:
         """One 1-D Gaussian bundle per output variable over its range."""
-        return tuple(
-            Bundle(
-                name,
-                "output",
-                (
-                    PopulationCode(
-                        float(ranges[name][0]), float(ranges[name][1]), self.output_size, self.output_width_steps
-                    ),
-                ),
-                neuron,
-            )
-            for name in self.task.outputs
-        )
+        return scalar_bundles(self.task.outputs, "output", ranges, self.output_size, self.output_width_steps, neuron)
 
     def bundles(
         self, ranges: Ranges, input_neuron: IzhikevichParams, output_neuron: IzhikevichParams

@@ -28,10 +28,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..coding import DirectionCode, PopulationCode
+from ..coding import DirectionCode
 from ..network import Bundle, NetworkSpec
 from ..neuron import IzhikevichParams
-from .base import Layout, Ranges, Task
+from .base import Layout, Ranges, Task, range_code
 
 
 def _order(joints_per_neuron: int, n_scalars: int) -> int:
@@ -80,15 +80,7 @@ class ConjunctiveLayout(Layout):
         )
         bundles = []
         for group in self.groups():
-            axes = tuple(
-                PopulationCode(
-                    float(ranges[self.task.scalars[i]][0]),
-                    float(ranges[self.task.scalars[i]][1]),
-                    self.grid,
-                    self.width_steps,
-                )
-                for i in group
-            )
+            axes = tuple(range_code(ranges, self.task.scalars[i], self.grid, self.width_steps) for i in group)
             bundles.append(Bundle(self._bundle_name(group), "input", axes + direction, neuron))
         return tuple(bundles)
 

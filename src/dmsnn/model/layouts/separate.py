@@ -14,10 +14,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..coding import PopulationCode
 from ..network import Bundle, NetworkSpec
 from ..neuron import IzhikevichParams
-from .base import Encoder, Layout, Ranges, Task
+from .base import Encoder, Layout, Ranges, Task, scalar_bundles
 
 
 @dataclass(frozen=True)
@@ -38,19 +37,7 @@ class SeparateLayout(Layout):
         return self.task.scalars + self.task.velocity_names
 
     def input_bundles(self, ranges: Ranges, neuron: IzhikevichParams) -> tuple[Bundle, ...]:
-        return tuple(
-            Bundle(
-                name,
-                "input",
-                (
-                    PopulationCode(
-                        float(ranges[name][0]), float(ranges[name][1]), self.neurons_per_bundle, self.width_steps
-                    ),
-                ),
-                neuron,
-            )
-            for name in self._names()
-        )
+        return scalar_bundles(self._names(), "input", ranges, self.neurons_per_bundle, self.width_steps, neuron)
 
     def input_values(self, scalars: np.ndarray, velocity: np.ndarray | None) -> dict[str, np.ndarray]:
         cols = scalars if velocity is None else np.concatenate([scalars, velocity], axis=1)
