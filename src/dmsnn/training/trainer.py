@@ -41,11 +41,6 @@ def bundle_ranges(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples:
     return {name: [float(r[0]), float(r[1])] for name, r in named}
 
 
-def sample_values(layout: Layout, samples: Samples) -> dict[str, np.ndarray]:
-    """Bundle name → per-iteration values (inputs and taught outputs) of ``samples`` under ``layout``."""
-    return layout.values(samples.theta, samples.xdot, samples.thetadot)
-
-
 @dataclass
 class TrainedModel:
     """A trained DMSNN: the validated config, bundle ranges, weights and provenance."""
@@ -282,7 +277,7 @@ class Prepared:
     @property
     def values(self) -> dict[str, np.ndarray]:
         """Bundle name → per-iteration values (inputs and taught outputs)."""
-        return sample_values(self.layout, self.samples)
+        return self.layout.values(self.samples.theta, self.samples.xdot, self.samples.thetadot)
 
 
 def prepare(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples: Samples) -> Prepared:
