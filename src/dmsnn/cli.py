@@ -82,10 +82,12 @@ def cmd_servo(args: argparse.Namespace) -> int:
         check_output_file(args.json, "--json")
     ur3 = model.config["robot"]["kind"] == "ur3"
     section = "visual_servo" if ur3 else "servo"  # defaults: the model's own protocol
-    targets, seed = (
-        model.config[section][k] if v is None else _flag(f"--{k}", v, section, k)
-        for k, v in (("targets", args.targets), ("seed", args.seed))
-    )
+
+    def protocol(key: str, value: object) -> Any:
+        """``--key`` checked by the schema, or the model's own ``[section].key`` when not given."""
+        return model.config[section][key] if value is None else _flag(f"--{key}", value, section, key)
+
+    targets, seed = protocol("targets", args.targets), protocol("seed", args.seed)
     if ur3:
         from .experiments.ur3 import servo_model
 
@@ -96,11 +98,7 @@ def cmd_servo(args: argparse.Namespace) -> int:
             f"median time to reach {summary['median_time_to_reach_s']:.2f} s"
         )
     else:
-        repeats = (
-            model.config["servo"]["repeats"]
-            if args.repeats is None
-            else _flag("--repeats", args.repeats, "servo", "repeats")
-        )
+        repeats = protocol("repeats", args.repeats)
         servo = {"targets": targets, "repeats": repeats, "seed": seed}
         summary = servo_report(model, args.controller, servo, progress=True).summary()
         _print_table([summary])
