@@ -54,11 +54,16 @@ def test_learned_weights_follow_the_inverse_jacobian(run):
     assert np.sign(slope_learned) == np.sign(model.linear_map[0, 0]) != 0
 
 
-def test_training_raster_replays_the_first_iterations():
-    """The firing figure's raster is a replay; it must be the training run's own spikes."""
-    from dmsnn.experiments.planar2dof import training_raster
+def test_training_monitor_records_the_first_iterations_and_changes_nothing():
+    """The firing figure's raster is recorded during training; recording leaves the result bit for bit."""
+    from dmsnn.engine import SpikeMonitor
 
     cfg = load_config("planar2dof", ["training.iterations=50", "training.checkpoint_every=50"])
-    steps, neurons, spec = training_raster(cfg, 6)
-    counts = np.bincount(neurons[steps < 6 * spec.timing.steps_per_iteration], minlength=spec.n_neurons)
-    np.testing.assert_array_equal(counts, train(cfg).spike_counts[:6].sum(axis=0))
+    plain = train(cfg)
+    run = train(cfg, monitor=SpikeMonitor(until_step=6 * 80))
+    np.testing.assert_array_equal(run.model.weights.exc, plain.model.weights.exc)
+    np.testing.assert_array_equal(run.spike_counts, plain.spike_counts)
+    steps, neurons = run.raster.steps, run.raster.neurons
+    assert steps.max() < 6 * 80 and np.all(np.diff(steps) >= 0)
+    counts = np.bincount(neurons, minlength=run.model.spec.n_neurons)
+    np.testing.assert_array_equal(counts, plain.spike_counts[:6].sum(axis=0))

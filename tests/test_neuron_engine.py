@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from dmsnn.engine import Raster, Simulator, Weights
+from dmsnn.engine import Raster, SpikeMonitor, Weights
 from dmsnn.engine.kernels import Topology, run_steps
 from dmsnn.model import InhibitionSpec, IzhikevichParams, NetworkSpec, StdpRule, SynapseSpec
 from dmsnn.model.layouts import SeparateLayout, Task
@@ -271,7 +271,7 @@ def test_tiny_spec_layout():
     np.testing.assert_allclose(cur[16:], spec.drive.teacher_current * OUT.bifurcation_current * alpha_out, rtol=1e-12)
 
 
-def test_determinism_bit_for_bit():
+def test_determinism_bit_for_bit(Simulator):
     spec = tiny_spec(stdp=StdpRule(s=0.05))
     a, b = Simulator(spec), Simulator(spec)
     rng = np.random.default_rng(1)
@@ -283,32 +283,32 @@ def test_determinism_bit_for_bit():
         np.testing.assert_array_equal(ra.neurons, rb.neurons)
     np.testing.assert_array_equal(a.weights.exc, b.weights.exc)
     np.testing.assert_array_equal(a.weights.inh, b.weights.inh)
-    np.testing.assert_array_equal(a.v, b.v)
+    np.testing.assert_array_equal(a.state.v, b.state.v)
     assert np.any(a.weights.exc != 0)  # learning did something
 
 
-def test_reset_restores_state():
+def test_reset_restores_state(Simulator):
     spec = tiny_spec()
-    sim = Simulator(spec, record=True)
+    sim = Simulator(spec, monitor=SpikeMonitor())
     ext = training_current(spec, {"theta1": 0.3, "xdot1": 0.2, "thetadot1": -1.0})
-    v0, u0 = sim.v.copy(), sim.u.copy()
+    v0, u0 = sim.state.v, sim.state.u
     r1 = sim.run(ext, 150)
-    assert r1.steps.size > 0 and sim.step_count == 150 and len(sim.recorded) == 1
-    assert not np.array_equal(sim.v, v0)
+    assert r1.steps.size > 0 and sim.step_count == 150 and sim.monitor.steps.size == r1.steps.size
+    assert not np.array_equal(sim.state.v, v0)
     sim.reset()
-    np.testing.assert_array_equal(sim.v, v0)
-    np.testing.assert_array_equal(sim.u, u0)
-    np.testing.assert_array_equal(sim.syn, 0.0)
-    assert sim.step_count == 0 and sim.recorded == []
+    np.testing.assert_array_equal(sim.state.v, v0)
+    np.testing.assert_array_equal(sim.state.u, u0)
+    np.testing.assert_array_equal(sim.state.pending, 0.0)
+    assert sim.step_count == 0 and sim.monitor.steps.size == 0
     # resting state per bundle
-    np.testing.assert_allclose(sim.v[:16], FAST.resting_state[0])
-    np.testing.assert_allclose(sim.v[16:], OUT.resting_state[0])
+    np.testing.assert_allclose(sim.state.v[:16], FAST.resting_state[0])
+    np.testing.assert_allclose(sim.state.v[16:], OUT.resting_state[0])
     r2 = sim.run(ext, 150)
     np.testing.assert_array_equal(r1.steps, r2.steps)
     np.testing.assert_array_equal(r1.neurons, r2.neurons)
 
 
-def test_reset_keeps_learned_weights_and_matches_fresh_simulator():
+def test_reset_keeps_learned_weights_and_matches_fresh_simulator(Simulator):
     spec = tiny_spec(stdp=StdpRule(s=0.05))
     sim = Simulator(spec)
     rng = np.random.default_rng(2)
@@ -324,24 +324,22 @@ def test_reset_keeps_learned_weights_and_matches_fresh_simulator():
     np.testing.assert_array_equal(ra.neurons, rb.neurons)
 
 
-def test_split_runs_equal_one_run():
+def test_split_runs_equal_one_run(Simulator):
     """Pending synaptic pulses carry over between run() calls."""
     spec = tiny_spec(synapses=SynapseSpec(initial_e=1.0, initial_i=-0.2))
     ext = training_current(spec, {"theta1": 0.6, "xdot1": -0.3, "thetadot1": 0.5})
-    one = Simulator(spec, record=True)
-    one.run(ext, 120)
-    split = Simulator(spec, record=True)
+    one = Simulator(spec)
+    whole = one.run(ext, 120)
+    split = Simulator(spec, monitor=SpikeMonitor())
     for n in (1, 7, 40, 72):
         split.run(ext, n)
-    steps = np.concatenate([r.steps for r in split.recorded])
-    neurons = np.concatenate([r.neurons for r in split.recorded])
-    np.testing.assert_array_equal(steps, one.recorded[0].steps)
-    np.testing.assert_array_equal(neurons, one.recorded[0].neurons)
-    np.testing.assert_array_equal(split.v, one.v)
+    np.testing.assert_array_equal(split.monitor.steps, whole.steps)
+    np.testing.assert_array_equal(split.monitor.neurons, whole.neurons)
+    np.testing.assert_array_equal(split.state.v, one.state.v)
 
 
 @pytest.mark.parametrize("update", ["same", "opposite"])
-def test_weight_bounds_invariant(update):
+def test_weight_bounds_invariant(Simulator, update):
     c_e, c_i, budget = 2.0, -1.5, 6.0
     spec = tiny_spec(
         synapses=SynapseSpec(c_e=c_e, c_i=c_i, inhibitory_update=update, incoming_budget=budget),
@@ -350,9 +348,9 @@ def test_weight_bounds_invariant(update):
     sim = Simulator(spec)
     rng = np.random.default_rng(3)
     max_col = 0.0
-    for _ in range(120):
-        ext = training_current(spec, random_values(rng)) * rng.uniform(0.5, 1.5)
-        sim.run(ext, 80, learn=True)
+    for _ in range(12):  # 12 engine calls of 10 iterations: the bounds hold after every call
+        batch = [training_current(spec, random_values(rng)) * rng.uniform(0.5, 1.5) for _ in range(10)]
+        sim.train(np.array(batch), 80)
         exc, inh = sim.weights.exc, sim.weights.inh
         assert np.all(exc >= 0.0) and np.all(exc <= c_e)
         assert np.all(inh >= c_i) and np.all(inh <= 0.0)
@@ -362,29 +360,30 @@ def test_weight_bounds_invariant(update):
     assert max_col > 0.9 * budget  # the budget actually bound
 
 
-def test_weight_clipping_without_budget():
+def test_weight_clipping_without_budget(Simulator):
     spec = tiny_spec(synapses=SynapseSpec(c_e=1.0, c_i=-1.0, incoming_budget=None), stdp=StdpRule(s=0.3))
     sim = Simulator(spec)
     rng = np.random.default_rng(4)
-    for _ in range(60):
-        sim.run(training_current(spec, random_values(rng)), 80, learn=True)
+    sim.train(np.array([training_current(spec, random_values(rng)) for _ in range(60)]), 80)
     assert sim.weights.exc.max() == 1.0  # saturated at c_e
     assert np.all((sim.weights.exc >= 0) & (sim.weights.exc <= 1.0))
     assert np.all((sim.weights.inh >= -1.0) & (sim.weights.inh <= 0.0))
 
 
-def _trace(spec: NetworkSpec, weights: Weights, ext: np.ndarray, n_steps: int):
+def _states(Simulator, spec: NetworkSpec, weights: Weights, ext: np.ndarray, stops: list[int]):
+    """Run under constant ``ext`` to each step count in ``stops``; the state (v) at each, and every spike (step, i)."""
     sim = Simulator(spec, weights=weights)
-    vs, spikes = [], []
-    for t in range(n_steps):
-        r = sim.run(ext, 1)
-        vs.append(sim.v.copy())
-        spikes.extend((t, int(i)) for i in r.neurons)
-    return np.array(vs), spikes
+    vs, spikes, done = [], [], 0
+    for stop in stops:
+        r = sim.run(ext, stop - done)
+        spikes.extend((done + int(t), int(i)) for t, i in zip(r.steps, r.neurons))
+        vs.append(sim.state.v)
+        done = stop
+    return vs, spikes
 
 
 @pytest.mark.parametrize("w_exc,w_inh", [(5.0, 0.0), (0.0, -5.0), (3.0, -1.0)])
-def test_synaptic_pulse_one_step_delay(w_exc, w_inh):
+def test_synaptic_pulse_one_step_delay(Simulator, w_exc, w_inh):
     spec = tiny_spec()
     ext = np.zeros(spec.n_neurons)
     ext[0] = 2.0 * FAST.bifurcation_current
@@ -393,49 +392,56 @@ def test_synaptic_pulse_one_step_delay(w_exc, w_inh):
     hand = Weights.initial(spec)
     hand.exc[0, post] = w_exc
     hand.inh[0, post] = w_inh
-    v0, spikes0 = _trace(spec, zero, ext, 80)
-    v1, spikes1 = _trace(spec, hand, ext, 80)
+    _, spikes0 = _states(Simulator, spec, zero, ext, [80])
     pre_spikes = [t for t, i in spikes0 if i == 0]
     assert pre_spikes, "driven input neuron must spike"
     ts = pre_spikes[0]
     assert all(i == 0 for _, i in spikes0)  # nothing else spikes
+    stops = [ts + 1, ts + 2, 80]  # after the spike step, after the next one, and at the end
+    v0, _ = _states(Simulator, spec, zero, ext, stops)
+    v1, spikes1 = _states(Simulator, spec, hand, ext, stops)
     j = spec.n_inputs + post
     # identical up to and including the spike step, different right after it
-    np.testing.assert_array_equal(v0[: ts + 1], v1[: ts + 1])
-    diff = v1[ts + 1] - v0[ts + 1]
+    np.testing.assert_array_equal(v0[0], v1[0])
+    diff = v1[1] - v0[1]
     assert diff[j] != 0.0
     assert np.all(np.delete(diff, j) == 0.0)
     assert diff[j] == pytest.approx(pulse_response(OUT, w_exc + w_inh), rel=0.05)
     assert np.sign(diff[j]) == np.sign(w_exc + w_inh)
     # input neurons never feel the output
-    np.testing.assert_array_equal(v0[:, : spec.n_inputs], v1[:, : spec.n_inputs])
+    np.testing.assert_array_equal(v0[2][: spec.n_inputs], v1[2][: spec.n_inputs])
+    assert [s for s in spikes1 if s[1] < spec.n_inputs] == spikes0
 
 
-def test_net_zero_pair_is_no_pulse():
+def test_net_zero_pair_is_no_pulse(Simulator):
     spec = tiny_spec()
     ext = np.zeros(spec.n_neurons)
     ext[0] = 8.0
     hand = Weights.initial(spec)
     hand.exc[0, 2] = 2.5
     hand.inh[0, 2] = -2.5
-    v0, _ = _trace(spec, Weights.initial(spec), ext, 60)
-    v1, _ = _trace(spec, hand, ext, 60)
-    np.testing.assert_array_equal(v0, v1)
+    stops = [20, 40, 60]
+    v0, s0 = _states(Simulator, spec, Weights.initial(spec), ext, stops)
+    v1, s1 = _states(Simulator, spec, hand, ext, stops)
+    assert s0 and s0 == s1
+    np.testing.assert_array_equal(np.array(v0), np.array(v1))
 
 
-def test_lateral_inhibition_pulse():
+def test_lateral_inhibition_pulse(Simulator):
     gain = 3.0
     on = tiny_spec(inhibition=InhibitionSpec(sigma_n=0.1, gain=gain))
     off = tiny_spec(inhibition=InhibitionSpec(sigma_n=0.1, gain=0.0))
     ext = np.zeros(on.n_neurons)
     ext[on.n_inputs] = 2.0 * OUT.bifurcation_current  # first output neuron
     w = Weights.initial(on)
-    v_on, sp_on = _trace(on, w, ext, 120)
-    v_off, sp_off = _trace(off, w, ext, 120)
+    _, sp_on = _states(Simulator, on, w, ext, [120])
+    _, sp_off = _states(Simulator, off, w, ext, [120])
     assert sp_on and sp_on == sp_off
     ts = sp_on[0][0]
-    np.testing.assert_array_equal(v_on[: ts + 1], v_off[: ts + 1])
-    diff = v_on[ts + 1] - v_off[ts + 1]
+    v_on, _ = _states(Simulator, on, w, ext, [ts + 1, ts + 2])
+    v_off, _ = _states(Simulator, off, w, ext, [ts + 1, ts + 2])
+    np.testing.assert_array_equal(v_on[0], v_off[0])
+    diff = v_on[1] - v_off[1]
     assert diff[on.n_inputs] == 0.0  # no self-inhibition
     lat = on.lateral_matrix()
     for k in range(1, N_PER):
@@ -445,7 +451,7 @@ def test_lateral_inhibition_pulse():
     np.testing.assert_array_equal(diff[: on.n_inputs], 0.0)
 
 
-def test_train_equals_run_with_learning():
+def test_train_equals_run_with_learning(Simulator):
     """``Simulator.train`` is documented as equal to ``run(row, n_steps, learn=True)`` per row."""
     spec = tiny_spec(stdp=StdpRule(s=0.05), synapses=SynapseSpec(incoming_budget=10.0))
     rng = np.random.default_rng(5)
@@ -456,11 +462,11 @@ def test_train_equals_run_with_learning():
     np.testing.assert_array_equal(counts, expected)
     np.testing.assert_array_equal(a.weights.exc, b.weights.exc)
     np.testing.assert_array_equal(a.weights.inh, b.weights.inh)
-    np.testing.assert_array_equal(a.v, b.v)
+    np.testing.assert_array_equal(a.state.v, b.state.v)
     assert a.step_count == b.step_count == 12 * 80
 
 
-def test_run_argument_validation():
+def test_run_argument_validation(Simulator):
     spec = tiny_spec()
     sim = Simulator(spec)
     with pytest.raises(ValueError):
@@ -480,10 +486,30 @@ def test_raster_counts():
 
 
 def test_make_simulator_is_the_factory_and_names_its_backends():
-    from dmsnn.engine import BACKENDS, make_simulator
+    from dmsnn.engine import BackendUnavailable, backend_class, make_simulator
 
     spec = tiny_spec()
-    sim = make_simulator(spec, record=True)
-    assert isinstance(sim, BACKENDS["numba"]) and sim.record
-    with pytest.raises(ValueError, match=r"backend must be one of \['numba'\], got 'nest'"):
+    monitor = SpikeMonitor()
+    sim = make_simulator(spec, monitor=monitor)
+    assert isinstance(sim, backend_class("numba")) and sim.monitor is monitor and sim.backend == "numba"
+    with pytest.raises(ValueError, match=r"backend must be one of \['brian2', 'numba'\], got 'nest'"):
         make_simulator(spec, backend="nest")
+    assert issubclass(BackendUnavailable, Exception)
+
+
+def test_monitor_keeps_spikes_before_until_step_and_train_matches_run(Simulator):
+    """A monitor bounded by until_step records training's first iterations, and recording changes nothing."""
+    spec = tiny_spec(stdp=StdpRule(s=0.05))
+    rng = np.random.default_rng(4)
+    batch = np.array([training_current(spec, random_values(rng)) for _ in range(5)])
+    plain = Simulator(spec)
+    counts = plain.train(batch, 80)
+    watched = Simulator(spec, monitor=SpikeMonitor(until_step=2 * 80 + 10))
+    np.testing.assert_array_equal(watched.train(batch, 80), counts)
+    np.testing.assert_array_equal(watched.weights.exc, plain.weights.exc)
+    steps = watched.monitor.steps
+    assert steps.max() < 170 and np.all(np.diff(steps) >= 0)
+    first_two = np.bincount(watched.monitor.neurons[steps < 160], minlength=spec.n_neurons)
+    np.testing.assert_array_equal(first_two, counts[:2].sum(axis=0))
+    with pytest.raises(ValueError, match="until_step"):
+        SpikeMonitor(until_step=-1)

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 import pytest
 from scipy.integrate import quad
 
+from dmsnn.engine.base import PlasticityRule
 from dmsnn.engine.kernels import Plasticity, Topology, stdp_update
+from dmsnn.engine.stdp_numpy import stdp_step
 from dmsnn.model import StdpRule
 
 
@@ -106,7 +109,7 @@ def test_antisymmetric_formula_and_sign():
 # ---------------------------------------------------------------- table
 
 
-def test_table_sampling():
+def test_table_sampling(apply):
     rule = StdpRule()
     tab = rule.table(1.0)
     assert tab.shape == (61,)
@@ -121,10 +124,17 @@ def test_table_sampling():
     assert anti[30] == pytest.approx(-0.005) and anti[31] == pytest.approx(0.005 * math.exp(-1 / 20))
 
 
-# ---------------------------------------------------------------- stdp_update kernel on hand rasters
+# ---------------------------------------------------------------- the kernel and the NumPy rule on hand rasters
 
 
-def apply(
+@pytest.fixture(params=["numba", "numpy"])
+def apply(request):
+    """The Numba kernel, then the reference backend's NumPy implementation, on the same hand raster."""
+    return functools.partial(run_rule, request.param)
+
+
+def run_rule(
+    impl,
     rule,
     times,
     neurons,
@@ -147,15 +157,18 @@ def apply(
     net = exc + inh
     colsum = (exc - inh).sum(axis=0)
     empty = np.empty(0, np.int64)
+    constants = PlasticityRule(rule.table(1.0), nearest, c_e, c_i, inh_sign, budget, row_budget)
+    if impl == "numpy":  # the reference backend's independent implementation
+        changed = stdp_step(constants, n_in, exc, inh, t, i)
+        return exc, inh, changed
     topo = Topology(np.zeros((4, n_in + n_out)), n_in, np.zeros((n_out, n_out)), empty, empty, 1.0, 4)
-    plast = Plasticity(exc, inh, net, colsum, rule.table(1.0), nearest, c_e, c_i, inh_sign, budget, row_budget)
-    changed = stdp_update(topo, plast, t, i, len(t))
+    changed = stdp_update(topo, Plasticity(exc, inh, net, colsum, *constants), t, i, len(t))
     np.testing.assert_allclose(net, exc + inh)  # derived state kept in step
     np.testing.assert_allclose(colsum, (exc - inh).sum(axis=0), atol=1e-12)
     return exc, inh, changed
 
 
-def test_single_pair_potentiation():
+def test_single_pair_potentiation(apply):
     rule = StdpRule(s=0.05)
     exc, inh, changed = apply(rule, [10, 15], [0, 1], 1, 1)
     assert changed == 1
@@ -165,14 +178,14 @@ def test_single_pair_potentiation():
     assert inh[0, 0] == pytest.approx(-sym(5.0, 0.05, 20.0, 18.0), rel=1e-12)
 
 
-def test_pre_after_post_same_for_symmetric_rule():
+def test_pre_after_post_same_for_symmetric_rule(apply):
     rule = StdpRule(s=0.05)
     a, _, _ = apply(rule, [10, 15], [0, 1], 1, 1)
     b, _, _ = apply(rule, [10, 15], [1, 0], 1, 1)  # post at 10, pre at 15: dt = -5
     assert a[0, 0] == pytest.approx(b[0, 0], rel=1e-12)
 
 
-def test_depression_and_inhibitory_same_update():
+def test_depression_and_inhibitory_same_update(apply):
     rule = StdpRule(s=0.05)
     exc, inh, _ = apply(rule, [10, 35], [0, 1], 1, 1, exc=[[1.0]], inh=[[-1.0]])
     dw = sym(25.0, 0.05, 20.0, 18.0)
@@ -181,7 +194,7 @@ def test_depression_and_inhibitory_same_update():
     assert inh[0, 0] == pytest.approx(-1.0 + dw, rel=1e-12)
 
 
-def test_outside_window_no_change():
+def test_outside_window_no_change(apply):
     rule = StdpRule(s=0.05)
     exc, inh, changed = apply(rule, [10, 41], [0, 1], 1, 1, exc=[[1.0]])
     assert changed == 0 and exc[0, 0] == 1.0
@@ -189,7 +202,7 @@ def test_outside_window_no_change():
     assert changed == 1 and exc[0, 0] == pytest.approx(1.0 + sym(30.0, 0.05, 20.0, 18.0))
 
 
-def test_antisymmetric_kernel():
+def test_antisymmetric_kernel(apply):
     rule = StdpRule(kind="antisymmetric", s_a=0.03, s_b=0.02)
     exc, _, _ = apply(rule, [15, 10], [0, 1], 1, 1, exc=[[1.0]])  # post before pre: dt = -5
     assert exc[0, 0] == pytest.approx(1.0 - 0.03 * math.exp(-5 / 20), rel=1e-12)
@@ -197,7 +210,7 @@ def test_antisymmetric_kernel():
     assert exc[0, 0] == pytest.approx(1.0 + 0.02 * math.exp(-5 / 20), rel=1e-12)
 
 
-def test_all_versus_nearest_pairing():
+def test_all_versus_nearest_pairing(apply):
     rule_all = StdpRule(s=0.05, pairing="all")
     rule_near = StdpRule(s=0.05, pairing="nearest")
     p = lambda d: sym(d, 0.05, 20.0, 18.0)
@@ -216,14 +229,14 @@ def test_all_versus_nearest_pairing():
     assert n[0, 0] == pytest.approx(1.0 + p(3) + p(22), rel=1e-12)
 
 
-def test_multiple_post_spikes_sum():
+def test_multiple_post_spikes_sum(apply):
     rule = StdpRule(s=0.05, pairing="all")
     p = lambda d: sym(d, 0.05, 20.0, 18.0)
     exc, _, _ = apply(rule, [10, 14, 50], [1, 0, 1], 1, 1, exc=[[1.0]])  # post 10 & 50, pre 14: dt -4, 36 (out)
     assert exc[0, 0] == pytest.approx(1.0 + p(4), rel=1e-12)
 
 
-def test_clipping_at_bounds():
+def test_clipping_at_bounds(apply):
     rule = StdpRule(s=0.5)
     exc, inh, _ = apply(rule, [10, 15], [0, 1], 1, 1, exc=[[3.9]], c_e=4.0, inh_sign=-1.0, inh=[[-3.9]], c_i=-4.0)
     assert exc[0, 0] == 4.0
@@ -233,7 +246,7 @@ def test_clipping_at_bounds():
     assert inh[0, 0] == 0.0  # -dw > 0 clipped at 0
 
 
-def test_multi_neuron_raster_indexing():
+def test_multi_neuron_raster_indexing(apply):
     """Pairs are formed per (pre, post) pair of neurons; neurons that do not spike are untouched."""
     rule = StdpRule(s=0.05, pairing="all")
     p = lambda d: sym(d, 0.05, 20.0, 18.0)
@@ -249,7 +262,7 @@ def test_multi_neuron_raster_indexing():
     assert changed == 4
 
 
-def test_budget_rescales_column():
+def test_budget_rescales_column(apply):
     rule = StdpRule(s=0.05)
     exc0 = np.array([[3.0], [3.0]])
     inh0 = np.array([[-1.0], [-1.0]])
@@ -261,7 +274,7 @@ def test_budget_rescales_column():
     assert np.abs(exc).sum() + np.abs(inh).sum() == pytest.approx(4.0)
 
 
-def test_outgoing_budget_rescales_rows_of_spiking_inputs_only():
+def test_outgoing_budget_rescales_rows_of_spiking_inputs_only(apply):
     rule = StdpRule(s=0.05)
     exc0 = np.array([[3.0, 2.0], [3.0, 2.0]])
     inh0 = np.zeros((2, 2))
@@ -272,3 +285,24 @@ def test_outgoing_budget_rescales_rows_of_spiking_inputs_only():
     np.testing.assert_allclose(exc[0], row * 4.0 / row.sum(), rtol=1e-12)
     assert np.abs(exc[0]).sum() + np.abs(inh[0]).sum() == pytest.approx(4.0)
     np.testing.assert_array_equal(exc[1], [3.0, 2.0])  # a silent input is not touched, even above the cap
+
+
+@pytest.mark.parametrize("pairing", ["nearest", "all"])
+@pytest.mark.parametrize("seed", range(4))
+def test_numpy_rule_equals_kernel_on_random_rasters(pairing, seed):
+    """Dense random rasters (several spikes per neuron in the window), budgets binding: the two implementations
+    agree on every weight (the changes are summed in the same order; the budgets' rescaling to 1e-12)."""
+    rng = np.random.default_rng(seed)
+    n_in, n_out, steps = 12, 5, 80
+    spikes = sorted({(int(t), int(i)) for t, i in zip(rng.integers(0, steps, 300), rng.integers(0, n_in + n_out, 300))})
+    t, i = (list(x) for x in zip(*spikes))
+    rule = StdpRule(s=0.3, pairing=pairing, kind="symmetric" if seed % 2 else "antisymmetric")
+    exc0 = rng.uniform(0, 2.0, (n_in, n_out))
+    inh0 = -rng.uniform(0, 2.0, (n_in, n_out))
+    kw = {"exc": exc0, "inh": inh0, "c_e": 2.0, "c_i": -2.0, "inh_sign": -1.0, "budget": 30.0, "row_budget": 12.0}
+    ek, ik, ck = run_rule("numba", rule, t, i, n_in, n_out, **kw)
+    en, in_, cn = run_rule("numpy", rule, t, i, n_in, n_out, **kw)
+    assert ck == cn > 0
+    np.testing.assert_allclose(en, ek, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(in_, ik, rtol=0, atol=1e-12)
+    assert not np.allclose(ek, exc0)  # the rule did something

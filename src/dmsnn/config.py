@@ -1,8 +1,8 @@
 """Experiment configuration: TOML files, command-line overrides and validation.
 
-A config is a nested dict with the sections ``robot``, ``network``, ``training``,
-``control`` and ``servo``. :func:`load_config` merges a file over the built-in defaults
-(:data:`DEFAULTS`), applies ``--set section.key=value`` overrides, and validates every
+A config is a nested dict with the sections ``robot``, ``engine``, ``network``,
+``training``, ``control``, ``servo`` and the experiments' own. :func:`load_config` merges
+a file over the built-in defaults (:data:`DEFAULTS`), applies ``--set section.key=value`` overrides, and validates every
 value, raising :class:`~dmsnn.errors.ConfigError` with the field name and allowed range.
 """
 
@@ -121,6 +121,12 @@ _STDP_S = _num(0.0, 100.0)
 _BUDGET = _num(0.0, 1e9, lo_open=True)
 
 SCHEMA: dict[str, dict[str, Validator]] = {
+    "engine": {
+        "backend": _choice("numba", "brian2"),
+    },
+    "engine.brian2": {
+        "target": _choice("numpy", "cython"),
+    },
     "network": {
         "layout": _choice(*LAYOUTS),
         "neurons_per_bundle": _num(2, 4096, integer=True),

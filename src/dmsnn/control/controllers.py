@@ -12,7 +12,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..engine import Weights, make_simulator
+from ..engine import Weights, simulator_for
 from ..errors import SensorError
 from ..model.layouts import VotingDecoder
 from ..robots import Kinematics, regularized_pinv
@@ -114,7 +114,7 @@ class DmsnnController:
         self.readout_periods = max(1, int(round(ctrl["readout_ms"] / ctrl["period_ms"])))
         scale = self.layout.control_weight_scale()
         weights = model.weights if scale == 1.0 else Weights(scale * model.weights.exc, scale * model.weights.inh)
-        self.sim = make_simulator(self.spec, weights)
+        self.sim = simulator_for(model.config["engine"], self.spec, weights)
         self.encoder = self.layout.encoder(self.spec)
         self.decoder = VotingDecoder(self.spec)
         self.bias = self.spec.bias_currents()

@@ -1,4 +1,4 @@
-"""Numba kernels: Izhikevich integration with event-driven synapses, and STDP from a spike raster.
+"""Numba kernels of the default backend: Izhikevich integration with event-driven synapses, STDP from a raster.
 
 Integration scheme (per time step ``dt``): the total current I = external + synaptic
 pulses received from spikes of the previous step; v advances by ``substeps`` forward-Euler
@@ -17,7 +17,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-THRESHOLD = 30.0
+from ..model.neuron import SPIKE_THRESHOLD_MV
+
+THRESHOLD = SPIKE_THRESHOLD_MV  # a compile-time constant of the kernels
 
 
 class Topology(NamedTuple):

@@ -12,13 +12,13 @@ from typing import Any
 import numpy as np
 
 from ..config import validate
-from ..engine import make_simulator
+from ..engine import SpikeMonitor
 from ..modelio import save_model, write_json, write_text
-from ..robots import make_robot
-from ..training.trainer import TrainedModel, make_samples, prepare, train
+from ..training.trainer import TrainedModel, train
 from . import figures
 from .evaluate import servo_2d_figure, servo_report
 
+FIRING_ITERATIONS = 6  # training iterations the firing figure shows
 METRICS = ("success_rate", "e_mean_mm", "sigma_servoing_mm", "direction_error_deg", "xi", "median_steps")
 
 
@@ -64,7 +64,9 @@ def _run(task: tuple[dict[str, Any], float, int]) -> dict[str, Any]:
             }
         )
 
-    run = train(cfg, on_checkpoint=evaluate)
+    timing = cfg["network"]["timing"]
+    monitor = SpikeMonitor(until_step=FIRING_ITERATIONS * round(timing["iteration_ms"] / timing["dt_ms"]))
+    run = train(cfg, on_checkpoint=evaluate, monitor=monitor)
     return {
         "layout": cfg["network"]["layout"],
         "n_neurons": run.model.spec.n_neurons,
@@ -74,6 +76,7 @@ def _run(task: tuple[dict[str, Any], float, int]) -> dict[str, Any]:
         "checkpoints": checkpoints,
         "train_ms_per_iteration": run.ms_per_iteration,
         "model": run.model,
+        "raster": run.raster,
         "snapshots": [(it, w.exc) for it, w in run.checkpoints],
         "config": cfg,
     }
@@ -119,23 +122,6 @@ def _tasks(cfg: Mapping[str, Any]) -> list[tuple[dict[str, Any], float, int]]:
     return tasks
 
 
-def training_raster(cfg: Mapping[str, Any], n_iterations: int) -> tuple[np.ndarray, np.ndarray, Any]:
-    """Replay the first training iterations with spike recording (identical to training: the engine is
-    deterministic)."""
-    robot = make_robot(cfg["robot"])
-    samples = make_samples(cfg, robot, cfg["training"]["iterations"], np.random.default_rng(cfg["training"]["seed"]))
-    prepared = prepare(cfg, robot.joint_ranges_rad, samples)
-    spec = prepared.spec
-    values = {k: v[:n_iterations] for k, v in prepared.values.items()}
-    ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
-    sim = make_simulator(spec, record=True)
-    for row in ext:
-        sim.run(row, spec.timing.steps_per_iteration, learn=True)
-    steps = np.concatenate([r.steps for r in sim.recorded])
-    neurons = np.concatenate([r.neurons for r in sim.recorded])
-    return steps, neurons, spec
-
-
 def _bundle_rows(spec: Any, role: str) -> list[tuple[str, int, int]]:
     offset = 0 if role == "input" else spec.n_inputs
     return [
@@ -179,7 +165,7 @@ def reproduce(
         "experiment": "planar2dof",
         "quick": quick,
         "config": cfg,
-        "runs": [{k: v for k, v in r.items() if k not in ("model", "snapshots", "config")} for r in runs],
+        "runs": [{k: v for k, v in r.items() if k not in ("model", "raster", "snapshots", "config")} for r in runs],
         "baselines": {k: {m: v[m] for m in (*METRICS, "final_error_mm", "n_trials")} for k, v in baselines.items()},
         "timing": {
             "train_ms_per_iteration": float(np.mean([r["train_ms_per_iteration"] for r in runs])),
@@ -212,10 +198,10 @@ def _figures(
     figures.plot_err_std(
         [{"label": f"iteration {c['iteration']}", "targets": c["per_target"]} for c in picks], out / "err_std.png"
     )
-    steps, neurons, spec = training_raster(main["config"], 6)  # the main run's own first iterations
+    spec, raster = model.spec, main["raster"]  # the main run's first iterations, recorded while it trained
     rows = [(b.name, spec.slices[b.name].start, spec.slices[b.name].stop) for b in spec.inputs + spec.outputs]
     figures.plot_firing(
-        steps, neurons, rows, spec.timing.dt_ms, out / "firing.png", iteration_ms=spec.timing.iteration_ms
+        raster.steps, raster.neurons, rows, spec.timing.dt_ms, out / "firing.png", iteration_ms=spec.timing.iteration_ms
     )
     snaps = dict(main["snapshots"])
     first, final = min(snaps), cfg["training"]["iterations"]

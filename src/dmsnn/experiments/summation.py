@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ..engine import Weights, make_simulator
+from ..engine import Weights, simulator_for
 from ..model import NetworkSpec
 from ..model.from_config import layout_spec
 from ..model.layouts import ConjunctiveLayout, Layout, SeparateLayout, Task
@@ -66,7 +66,7 @@ def decode_sums(
     cfg: Mapping[str, Any], spec: NetworkSpec, weights: Weights, pairs: np.ndarray, layout: str
 ) -> np.ndarray:
     """Decoded n_sum for each test pair: fresh state, inputs + output bias, count after ``settle_ms``."""
-    sim = make_simulator(spec, weights)
+    sim = simulator_for(cfg["engine"], spec, weights)
     dt, sm = spec.timing.dt_ms, cfg["summation"]
     settle, readout = int(round(sm["settle_ms"] / dt)), int(round(sm["readout_ms"] / dt))
     ext_in = spec.input_currents(summation_layout(cfg, layout).input_values(pairs, None))
@@ -89,7 +89,7 @@ def run_layout(cfg: Mapping[str, Any], layout: str, seed: int) -> dict[str, Any]
     test_pairs = rng.uniform(lo, hi, (sm["test_samples"], 2))
     spec = summation_spec(cfg, layout)
     t0 = time.perf_counter()
-    res = learn(spec, _values(cfg, layout, train_pairs), [sm["iterations"]])
+    res = learn(spec, _values(cfg, layout, train_pairs), [sm["iterations"]], engine=cfg["engine"])
     decoded = decode_sums(cfg, spec, res.sim.weights, test_pairs, layout)
     true = test_pairs.sum(axis=1)
     silent = np.isnan(decoded)

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from ..engine import Simulator, Weights, make_simulator
+from ..engine import Raster, Simulator, SpikeMonitor, Weights, simulator_for
 from ..errors import ConfigError
 from ..model import NetworkSpec
 from ..model.from_config import build_spec, differential_map_layout
@@ -105,6 +105,7 @@ class TrainingRun:
     ms_per_iteration: float
     wall_s: float
     spike_counts: np.ndarray  # (iterations, n_neurons) spikes per neuron per iteration
+    raster: Raster | None = None  # what the monitor passed to train() recorded (absolute steps)
 
 
 MAX_TRAINING_BYTES = 4 * 2**30
@@ -204,12 +205,15 @@ def learn(
     stops: list[int],
     on_stop: Callable[[int, Weights], None] | None = None,
     progress: bool = False,
+    engine: Mapping[str, Any] | None = None,
+    monitor: SpikeMonitor | None = None,
 ) -> Learned:
     """STDP training of any network on a stream of bundle values (one row = one iteration).
 
     ``values[name]`` holds the per-iteration values of every input and output bundle
     (outputs are taught); weights are snapshotted at each iteration count in ``stops``
-    (the last must equal the stream length).
+    (the last must equal the stream length). ``engine``: a config's ``[engine]`` table
+    (None: the default backend); ``monitor`` records the spikes it wants.
     """
     n_iter = len(next(iter(values.values())))
     if not stops or stops[-1] != n_iter:
@@ -220,8 +224,8 @@ def learn(
         vals = {k: v[sl] for k, v in values.items()}
         return np.concatenate([spec.input_currents(vals), spec.teacher_currents(vals)], axis=1)
 
-    make_simulator(spec).train(currents(slice(0, 1)), 1)  # JIT compile / cache load, kept out of the timing
-    sim = make_simulator(spec)
+    sim = simulator_for(engine or {"backend": "numba"}, spec, monitor=monitor)
+    sim.compile()  # JIT compile / cache load, kept out of the timing
     counts = np.zeros((n_iter, spec.n_neurons), dtype=np.int64)
     checkpoints: list[tuple[int, Weights]] = []
     done, engine_s = 0, 0.0
@@ -245,6 +249,7 @@ def train(
     progress: bool = False,
     on_checkpoint: Callable[[int, TrainedModel], None] | None = None,
     robot: Kinematics | None = None,
+    monitor: SpikeMonitor | None = None,
 ) -> TrainingRun:
     """Train a DMSNN as the config says, on samples drawn by ``training.data`` from the config's robot.
 
@@ -252,14 +257,17 @@ def train(
     the model then records it as a custom robot and servos it only once it is attached
     (:meth:`TrainedModel.attach_robot`; it is attached to the returned models). The sample
     stream is drawn from ``numpy.random.default_rng(training.seed)``; the engine itself is
-    deterministic, so a seed fixes the result bit for bit.
+    deterministic, so a seed fixes the result bit for bit. ``monitor``: a
+    :class:`~dmsnn.engine.SpikeMonitor` for the training spikes (in ``TrainingRun.raster``).
     """
     custom = robot is not None
     robot = robot if custom else make_robot(cfg["robot"])
     check_training_size(cfg, robot.n_joints, robot.task_dim)
     rng = np.random.default_rng(cfg["training"]["seed"])
     samples = make_samples(cfg, robot, cfg["training"]["iterations"], rng, progress)
-    return train_samples(cfg, robot.joint_ranges_rad, samples, progress, on_checkpoint, robot if custom else None)
+    return train_samples(
+        cfg, robot.joint_ranges_rad, samples, progress, on_checkpoint, robot if custom else None, monitor
+    )
 
 
 @dataclass
@@ -311,6 +319,7 @@ def train_samples(
     progress: bool = False,
     on_checkpoint: Callable[[int, TrainedModel], None] | None = None,
     custom_robot: Kinematics | None = None,
+    monitor: SpikeMonitor | None = None,
 ) -> TrainingRun:
     """Train on given samples (e.g. recorded babbling), one per iteration, cycling if there are fewer
     samples than ``training.iterations``; weights are snapshotted every ``training.checkpoint_every``.
@@ -342,7 +351,9 @@ def train_samples(
         if on_checkpoint is not None:
             on_checkpoint(done, model(weights, done))
 
-    res = learn(p.spec, p.values, stops, snapshot, progress)
+    res = learn(p.spec, p.values, stops, snapshot, progress, cfg["engine"], monitor)
     meta = {"seed": tr["seed"], "n_neurons": p.spec.n_neurons, "data": tr["data"], "layout": p.layout.name}
     final = model(res.sim.weights.copy(), n_iter, meta)
-    return TrainingRun(final, res.checkpoints, 1e3 * res.engine_s / n_iter, time.perf_counter() - t0, res.spike_counts)
+    raster = None if monitor is None else monitor.raster
+    wall = time.perf_counter() - t0
+    return TrainingRun(final, res.checkpoints, 1e3 * res.engine_s / n_iter, wall, res.spike_counts, raster)

@@ -19,7 +19,7 @@ Phase-plane facts used here:
   rest branch only when b > a (then v_H < v_sn, on the lower branch, at I_H < I*).
 
 The simulated quantities (:func:`simulate_neuron`, :func:`firing_rate`, :func:`rheobase`,
-:func:`four_pre_response`) use the engine kernel :func:`dmsnn.engine.kernels.run_steps`
+:func:`four_pre_response`) run on the engine (:func:`dmsnn.engine.make_simulator`, default backend)
 (NeMo scheme, default dt = 1 ms with 4 Euler sub-steps for v), so they describe the network's
 neurons exactly as trained, discretisation included.
 """
@@ -33,7 +33,9 @@ from typing import Any
 
 import numpy as np
 
-from dmsnn.engine.kernels import Topology, run_steps
+from dmsnn.engine import Simulator, make_simulator
+from dmsnn.model.coding import PopulationCode
+from dmsnn.model.network import Bundle, InhibitionSpec, NetworkSpec, SynapseSpec, TimingSpec
 from dmsnn.model.neuron import IzhikevichParams
 
 __all__ = [
@@ -200,20 +202,38 @@ def hopf_current(params: IzhikevichParams) -> float | None:
 # ---------------------------------------------------------------- simulation through the engine
 
 
-def _isolated(params: IzhikevichParams, n: int, dt_ms: float, substeps: int) -> tuple[Topology, np.ndarray]:
-    """The kernel's view of ``n`` unconnected neurons (all inputs, no outputs), and their empty weights (n, 0)."""
-    par = np.ascontiguousarray(np.repeat(np.array([[params.a], [params.b], [params.c], [params.d]], float), n, axis=1))
-    empty = np.empty(0, np.int64)
-    return Topology(par, n, np.zeros((0, 0)), empty, empty.copy(), float(dt_ms), int(substeps)), np.zeros((n, 0))
+def _isolated(params: IzhikevichParams, n: int, dt_ms: float, substeps: int) -> Simulator:
+    """A simulator of ``n`` unconnected neurons (inputs 0..n-1; at least two, and a silent pair of outputs that no
+    weight reaches), every neuron at the engine's clock."""
+    n_probe = max(n, 2)
+    code = PopulationCode(0.0, 1.0, n_probe)
+    spec = NetworkSpec(
+        (Bundle("probe", "input", (code,), params), Bundle("sink", "output", (PopulationCode(0.0, 1.0, 2),), params)),
+        synapses=SynapseSpec(incoming_budget=None),
+        inhibition=InhibitionSpec(gain=0.0),
+        timing=TimingSpec(dt_ms=float(dt_ms), substeps=int(substeps)),
+    )
+    return make_simulator(spec)
 
 
-def _initial_state(
-    params: IzhikevichParams, n: int, v0: float | None, u0: float | None
-) -> tuple[np.ndarray, np.ndarray]:
+def _start(
+    params: IzhikevichParams, n: int, dt_ms: float, substeps: int, v0: float | None, u0: float | None
+) -> Simulator:
+    """The isolated simulator with every neuron at (v0, u0) (default: the I = 0 rest state; u0 = b v0 when only v0
+    is given)."""
+    sim = _isolated(params, n, dt_ms, substeps)
     rv, ru = params.resting_state
-    v = np.full(n, rv if v0 is None else float(v0))
-    u = np.full(n, (ru if v0 is None else params.b * float(v0)) if u0 is None else float(u0))
-    return v, u
+    v = rv if v0 is None else float(v0)
+    u = (ru if v0 is None else params.b * float(v0)) if u0 is None else float(u0)
+    sim.set_state(np.full(sim.spec.n_neurons, v), np.full(sim.spec.n_neurons, u))
+    return sim
+
+
+def _drive(sim: Simulator, currents: np.ndarray) -> np.ndarray:
+    """External current of every neuron of the isolated simulator: ``currents`` on the probes, 0 elsewhere."""
+    ext = np.zeros(sim.spec.n_neurons)
+    ext[: len(currents)] = currents
+    return ext
 
 
 def _run_constant(
@@ -225,15 +245,12 @@ def _run_constant(
     v0: float | None = None,
     u0: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """One kernel call: independent neurons under constant currents; (spike steps, neuron idx)."""
-    cur = np.ascontiguousarray(np.atleast_1d(np.asarray(currents, dtype=float)).ravel())
-    n = cur.size
-    v, u = _initial_state(params, n, v0, u0)
-    net, w_net = _isolated(params, n, dt_ms, substeps)
-    spk_t = np.empty(n_steps * n, np.int64)
-    spk_i = np.empty(n_steps * n, np.int64)
-    ns = run_steps(net, v, u, np.zeros(n), cur, int(n_steps), w_net, spk_t, spk_i)
-    return spk_t[:ns].copy(), spk_i[:ns].copy()
+    """One engine run: independent neurons under constant currents; (spike steps, neuron idx)."""
+    cur = np.atleast_1d(np.asarray(currents, dtype=float)).ravel()
+    sim = _start(params, cur.size, dt_ms, substeps, v0, u0)
+    raster = sim.run(_drive(sim, cur), int(n_steps))
+    keep = raster.neurons < cur.size
+    return raster.steps[keep], raster.neurons[keep]
 
 
 def _run_traced(
@@ -244,28 +261,25 @@ def _run_traced(
     v0: float | None,
     u0: float | None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Step one neuron through ``ext`` (current per step), one kernel call per step.
+    """Step one neuron through ``ext`` (current per step), one engine run per step.
 
     Returns spike times (ms, step index * dt), and v, u traces of length len(ext) + 1 (state
     at t = k dt, k = 0..n_steps; v after a spike is the reset value c).
     """
     n_steps = int(ext.shape[0])
-    v, u = _initial_state(params, 1, v0, u0)
-    syn = np.zeros(1)
-    net, w_net = _isolated(params, 1, dt_ms, substeps)
-    spk_t = np.empty(1, np.int64)
-    spk_i = np.empty(1, np.int64)
-    cur = np.empty(1)
+    sim = _start(params, 1, dt_ms, substeps, v0, u0)
     vs = np.empty(n_steps + 1)
     us = np.empty(n_steps + 1)
-    vs[0], us[0] = v[0], u[0]
+    state = sim.state
+    vs[0], us[0] = state.v[0], state.u[0]
     spikes: list[int] = []
     for t in range(n_steps):
-        cur[0] = ext[t]
-        if run_steps(net, v, u, syn, cur, 1, w_net, spk_t, spk_i):
+        raster = sim.run(_drive(sim, ext[t : t + 1]), 1)
+        if np.any(raster.neurons == 0):
             spikes.append(t)
-        vs[t + 1] = v[0]
-        us[t + 1] = u[0]
+        state = sim.state
+        vs[t + 1] = state.v[0]
+        us[t + 1] = state.u[0]
     return np.asarray(spikes, dtype=float) * dt_ms, vs, us
 
 

@@ -1,0 +1,87 @@
+"""The default backend: the Numba kernels of :mod:`dmsnn.engine.kernels` on arrays compiled from the spec.
+
+Integration scheme (per time step ``dt``), the one every backend follows: the total current
+I = external + synaptic pulses received from spikes of the previous step; v advances by
+``substeps`` forward-Euler sub-steps of dt/substeps (stopping early once v >= 30 mV), then
+u advances by one Euler step of dt, then a neuron with v >= 30 mV spikes and is reset
+(v <- c, u <- u + d). This is NeMo's scheme (the simulator the paper used). A spike of
+neuron i at step t adds W[i, j] to the current of neuron j at step t + 1 only.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..model.network import NetworkSpec
+from .base import PlasticityRule, Raster, Simulator, SpikeMonitor, Weights
+from .kernels import Plasticity, Topology, run_steps, stdp_update, train_batch
+
+
+def topology(spec: NetworkSpec) -> Topology:
+    """The kernels' view of a spec's fixed structure: neuron parameters, lateral weights, bundle bounds, clock."""
+    lo = np.empty(spec.n_outputs, dtype=np.int64)
+    hi = np.empty(spec.n_outputs, dtype=np.int64)
+    start = 0
+    for b in spec.outputs:
+        lo[start : start + b.size] = start
+        hi[start : start + b.size] = start + b.size
+        start += b.size
+    params = np.ascontiguousarray(spec.neuron_params().T)
+    lateral = np.ascontiguousarray(spec.lateral_matrix())
+    return Topology(params, spec.n_inputs, lateral, lo, hi, float(spec.timing.dt_ms), int(spec.timing.substeps))
+
+
+class NumbaSimulator(Simulator):
+    """Compiled, single-threaded, event-driven: only the weight rows of neurons that spiked are touched."""
+
+    backend = "numba"
+
+    def __init__(self, spec: NetworkSpec, weights: Weights | None = None, monitor: SpikeMonitor | None = None) -> None:
+        self._topology = topology(spec)
+        self._rule = PlasticityRule.of(spec)
+        self._capacity = 0
+        self._spk_t = self._spk_i = np.empty(0, dtype=np.int64)
+        super().__init__(spec, weights, monitor)
+
+    def _load_weights(self, exc: np.ndarray, inh: np.ndarray) -> None:
+        self._exc, self._inh = exc, inh
+        self._net = exc + inh
+        self._colsum = (exc - inh).sum(axis=0)
+
+    def _weight_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._exc, self._inh
+
+    def _state_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.v, self.u, self.syn
+
+    def _reset_state(self, v: np.ndarray, u: np.ndarray) -> None:
+        self.v, self.u = v, u
+        self.syn = np.zeros(self.spec.n_neurons)
+
+    def _buffers(self, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+        need = n_steps * self.spec.n_neurons
+        if need > self._capacity:
+            self._spk_t = np.empty(need, dtype=np.int64)
+            self._spk_i = np.empty(need, dtype=np.int64)
+            self._capacity = need
+        return self._spk_t, self._spk_i
+
+    def _plasticity(self) -> Plasticity:
+        """The live weight arrays (updated in place by the kernels) and the rule's constants."""
+        return Plasticity(self._exc, self._inh, self._net, self._colsum, *self._rule)
+
+    def compile(self) -> None:
+        super().compile()
+        self._train(np.zeros((0, self.spec.n_neurons)), 0)
+
+    def _train(self, ext: np.ndarray, n_steps: int) -> np.ndarray:
+        counts = np.zeros(ext.shape, dtype=np.int64)
+        train_batch(self._topology, self._plasticity(), self.v, self.u, self.syn, ext, n_steps, counts)
+        return counts
+
+    def _run(self, ext: np.ndarray, n_steps: int, learn: bool) -> Raster:
+        spk_t, spk_i = self._buffers(n_steps)
+        ns = run_steps(self._topology, self.v, self.u, self.syn, ext, n_steps, self._net, spk_t, spk_i)
+        if learn:
+            stdp_update(self._topology, self._plasticity(), spk_t, spk_i, ns)
+        return Raster(spk_t[:ns].copy(), spk_i[:ns].copy())
