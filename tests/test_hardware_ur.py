@@ -1,0 +1,552 @@
+"""Tests for dmsnn.hardware.URArm and its safety functions, with test doubles of the two ur_rtde interfaces.
+
+Ground truth: the doubles record every call the adapter makes (what reached ``speedJ``, each
+``speedStop``, ``setWatchdog`` and ``kickWatchdog``) and serve scripted joint readings and safety
+flags; the safety properties are checked on random commands with hypothesis. When ur_rtde is
+installed, the doubles' methods are checked against the real classes' signatures.
+"""
+
+from __future__ import annotations
+
+import inspect
+import math
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from dmsnn.errors import ConfigError, DmsnnError, SensorError
+from dmsnn.hardware import (
+    MAX_JOINT_SPEED_RAD_S,
+    DeviceNotFound,
+    DryRunControl,
+    HardwareNotInstalled,
+    RobotSafetyStop,
+    UnsafeCommand,
+    URArm,
+    clamp_speed,
+    guard_ranges,
+    safe_velocity,
+)
+from dmsnn.hardware import ur_arm as ur_arm_module
+from dmsnn.hardware.ur_arm import RTDEControl, RTDEReceive
+from dmsnn.sensing import RobotArm
+
+# The paper's planar task (ur3-planar preset): joints 2, 3, 4 = 0-based 1, 2, 3.
+JOINTS = [1, 2, 3]
+RANGES_DEG = [[-180.0, -90.0], [-45.0, 0.0], [90.0, 180.0]]
+RANGES_RAD = np.deg2rad(RANGES_DEG)
+HOME_RAD = np.deg2rad([0.0, -135.0, -20.0, 135.0, -90.0, 0.0])  # inside every range
+LIMIT = 0.5  # rad/s
+
+
+class FakeControl:
+    """Double of rtde_control.RTDEControlInterface: records calls; ``speedj_ok`` scripts speedJ's reply."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple] = []
+        self.speedj_ok = True
+
+    def speedJ(self, qd: list[float], acceleration: float = 0.5, time: float = 0.0) -> bool:
+        self.calls.append(("speedJ", list(qd), acceleration, time))
+        return self.speedj_ok
+
+    def speedStop(self, a: float = 10.0) -> bool:
+        self.calls.append(("speedStop", a))
+        return True
+
+    def setWatchdog(self, min_frequency: float = 10.0) -> bool:
+        self.calls.append(("setWatchdog", min_frequency))
+        return True
+
+    def kickWatchdog(self) -> bool:
+        self.calls.append(("kickWatchdog",))
+        return True
+
+    def stopScript(self) -> None:
+        self.calls.append(("stopScript",))
+
+    def disconnect(self) -> None:
+        self.calls.append(("disconnect",))
+
+    def names(self) -> list[str]:
+        return [c[0] for c in self.calls]
+
+    def count(self, name: str) -> int:
+        return self.names().count(name)
+
+    def speedj(self) -> list[np.ndarray]:
+        """Every joint-speed vector (6, rad/s) that reached speedJ."""
+        return [np.array(c[1]) for c in self.calls if c[0] == "speedJ"]
+
+
+class FakeReceive:
+    """Double of rtde_receive.RTDEReceiveInterface: scripted joint angles (rad) and safety state."""
+
+    def __init__(self, q: np.ndarray = HOME_RAD) -> None:
+        self.q = np.array(q, dtype=float)
+        self.emergency = False
+        self.protective = False
+        self.safety_mode = 1  # NORMAL
+        self.disconnected = False
+
+    def getActualQ(self) -> list[float]:
+        return self.q.tolist()
+
+    def isEmergencyStopped(self) -> bool:
+        return self.emergency
+
+    def isProtectiveStopped(self) -> bool:
+        return self.protective
+
+    def getSafetyMode(self) -> int:
+        return self.safety_mode
+
+    def disconnect(self) -> None:
+        self.disconnected = True
+
+
+def make_arm(receive: FakeReceive | None = None, **options) -> tuple[URArm, FakeControl, FakeReceive]:
+    ctrl, recv = FakeControl(), receive or FakeReceive()
+    arm = URArm(
+        "ur3.test",
+        JOINTS,
+        max_joint_speed_rad_s=LIMIT,
+        joint_ranges_deg=RANGES_DEG,
+        control=ctrl,
+        receive=recv,
+        **options,
+    )
+    return arm, ctrl, recv
+
+
+def test_is_a_robot_arm_of_the_controlled_joints():
+    arm, _, recv = make_arm()
+    assert isinstance(arm, RobotArm)
+    assert arm.n_joints == 3
+    np.testing.assert_array_equal(arm.read_joints(), HOME_RAD[JOINTS])
+
+
+def test_watchdog_armed_at_construction_and_kicked_per_command_and_read():
+    arm, ctrl, _ = make_arm(watchdog_hz=20.0)
+    assert ctrl.calls[0] == ("setWatchdog", 20.0)
+    assert ctrl.count("kickWatchdog") == 0
+    arm.send_velocity(np.array([0.1, 0.0, -0.1]))
+    assert ctrl.count("kickWatchdog") == 1
+    arm.read_joints()
+    assert ctrl.count("kickWatchdog") == 2
+
+
+def test_wait_sleeps_the_duration_and_kicks_twice_per_watchdog_period():
+    now = [0.0]
+    slept: list[float] = []
+
+    def sleep(s: float) -> None:
+        slept.append(s)
+        now[0] += s
+
+    arm, ctrl, _ = make_arm(watchdog_hz=10.0, clock=lambda: now[0], sleep=sleep)
+    arm.wait(0.32)
+    assert sum(slept) == pytest.approx(0.32)
+    assert max(slept) <= 0.05 + 1e-12  # half of the 0.1 s watchdog period
+    assert ctrl.count("kickWatchdog") >= len(slept)
+    arm.wait(0.0)
+    assert sum(slept) == pytest.approx(0.32)
+
+
+def test_uncontrolled_joints_always_get_zero_and_the_command_goes_to_the_controlled_ones():
+    arm, ctrl, _ = make_arm(acceleration_rad_s2=3.0)
+    arm.send_velocity(np.array([0.1, -0.2, 0.3]))
+    name, qd, acc, t = ctrl.calls[-2]  # the last call is the watchdog kick
+    assert name == "speedJ" and acc == 3.0 and t == 0.0
+    np.testing.assert_allclose(qd, [0.0, 0.1, -0.2, 0.3, 0.0, 0.0])
+
+
+def test_a_fast_command_is_scaled_to_the_limit_keeping_its_direction():
+    arm, ctrl, _ = make_arm()
+    cmd = np.array([2.0, -1.0, 0.5])
+    arm.send_velocity(cmd)
+    sent = ctrl.speedj()[-1][JOINTS]
+    assert np.max(np.abs(sent)) == pytest.approx(LIMIT)
+    np.testing.assert_allclose(sent, cmd * LIMIT / 2.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-1e6, 1e6), min_size=3, max_size=3))
+def test_every_sent_command_respects_the_limit_and_the_direction(values):
+    arm, ctrl, _ = make_arm()
+    cmd = np.array(values)
+    arm.send_velocity(cmd)
+    sent = ctrl.speedj()[-1]
+    assert np.all(sent[[0, 4, 5]] == 0.0)
+    active = sent[JOINTS]
+    assert np.max(np.abs(active)) <= LIMIT
+    peak = np.max(np.abs(cmd))
+    if peak <= LIMIT:
+        np.testing.assert_array_equal(active, cmd)
+    else:  # one positive factor: same direction
+        np.testing.assert_allclose(active, cmd * (LIMIT / peak), rtol=1e-12, atol=1e-15)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-1e6, 1e6), min_size=1, max_size=6), st.floats(1e-3, 10.0))
+def test_clamp_speed_bounds_each_joint_and_keeps_the_direction(values, limit):
+    qdot = np.array(values)
+    out = clamp_speed(qdot, limit)
+    assert np.max(np.abs(out)) <= limit
+    assert np.all(np.sign(out) == np.sign(qdot) * (np.abs(out) > 0))  # no component changes sign
+    peak = np.max(np.abs(qdot))
+    if peak <= limit:
+        np.testing.assert_array_equal(out, qdot)
+    else:
+        np.testing.assert_allclose(out * peak / limit, qdot, rtol=1e-9, atol=1e-9 * peak)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.floats(-4.0, 4.0), min_size=3, max_size=3),
+    st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
+)
+def test_guard_ranges_never_pushes_a_joint_at_its_limit_further_out(q, qdot):
+    q, qdot = np.array(q), np.array(qdot)
+    out = guard_ranges(q, qdot, RANGES_RAD)
+    lo, hi = RANGES_RAD.T
+    assert not np.any((q >= hi) & (out > 0)) and not np.any((q <= lo) & (out < 0))
+    inside = (q > lo) & (q < hi)
+    np.testing.assert_array_equal(out[inside], qdot[inside])
+    inward = ((q >= hi) & (qdot <= 0)) | ((q <= lo) & (qdot >= 0))
+    np.testing.assert_array_equal(out[inward], qdot[inward])
+
+
+def test_safe_velocity_guards_before_it_clamps():
+    q = np.array([RANGES_RAD[0, 1], -0.3, 2.0])  # joint 0 at its upper limit
+    out = safe_velocity(q, np.array([3.0, 0.2, -0.1]), RANGES_RAD, 0.5)
+    np.testing.assert_allclose(out, [0.0, 0.2, -0.1])  # the zeroed joint does not scale the others down
+
+
+@pytest.mark.parametrize("beyond_rad", [0.0, 0.05])
+def test_a_joint_at_or_beyond_its_upper_limit_may_only_move_back(beyond_rad):
+    q = HOME_RAD.copy()
+    q[2] = RANGES_RAD[1, 1] + beyond_rad  # joint index 2 (elbow) at/above its 0 deg limit
+    arm, ctrl, _ = make_arm(FakeReceive(q))
+    arm.send_velocity(np.array([0.1, 0.2, 0.1]))
+    np.testing.assert_allclose(ctrl.speedj()[-1][JOINTS], [0.1, 0.0, 0.1])
+    arm.send_velocity(np.array([0.1, -0.2, 0.1]))
+    np.testing.assert_allclose(ctrl.speedj()[-1][JOINTS], [0.1, -0.2, 0.1])
+
+
+@pytest.mark.parametrize("beyond_rad", [0.0, 0.05])
+def test_a_joint_at_or_beyond_its_lower_limit_may_only_move_back(beyond_rad):
+    q = HOME_RAD.copy()
+    q[3] = RANGES_RAD[2, 0] - beyond_rad  # joint index 3 (wrist 1) at/below its 90 deg limit
+    arm, ctrl, _ = make_arm(FakeReceive(q))
+    arm.send_velocity(np.array([0.1, 0.1, -0.3]))
+    np.testing.assert_allclose(ctrl.speedj()[-1][JOINTS], [0.1, 0.1, 0.0])
+    arm.send_velocity(np.array([0.1, 0.1, 0.3]))
+    np.testing.assert_allclose(ctrl.speedj()[-1][JOINTS], [0.1, 0.1, 0.3])
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_a_non_finite_command_raises_and_stops_the_arm(bad):
+    arm, ctrl, _ = make_arm()
+    with pytest.raises(UnsafeCommand, match=r"not finite for joint index\(es\) \[2\]"):
+        arm.send_velocity(np.array([0.1, bad, 0.0]))
+    assert ctrl.names()[-1] == "speedStop"
+    assert ctrl.count("speedJ") == 0
+
+
+@pytest.mark.parametrize("cmd", [np.zeros(6), np.zeros(2), np.zeros((3, 1)), 0.1])
+def test_a_wrongly_shaped_command_raises_naming_the_shape_and_stops(cmd):
+    arm, ctrl, _ = make_arm()
+    with pytest.raises(UnsafeCommand, match=r"3 velocities \(rad/s\).*\[1, 2, 3\].*got shape"):
+        arm.send_velocity(cmd)
+    assert ctrl.names()[-1] == "speedStop" and ctrl.count("speedJ") == 0
+
+
+def test_a_non_numeric_command_raises():
+    arm, ctrl, _ = make_arm()
+    with pytest.raises(UnsafeCommand, match="3 numbers"):
+        arm.send_velocity(["fast", "slow", "stop"])
+    assert ctrl.names()[-1] == "speedStop"
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_a_non_finite_reading_raises_naming_the_joint_and_stops(bad):
+    q = HOME_RAD.copy()
+    q[3] = bad
+    arm, ctrl, _ = make_arm(FakeReceive(q))
+    with pytest.raises(SensorError, match=r"joint index\(es\) \[3\] is not finite"):
+        arm.read_joints()
+    assert ctrl.names()[-1] == "speedStop"
+    with pytest.raises(SensorError, match=r"\[3\]"):
+        arm.send_velocity(np.zeros(3))
+    assert ctrl.names()[-1] == "speedStop" and ctrl.count("speedJ") == 0
+
+
+def test_a_short_reading_raises():
+    arm, ctrl, recv = make_arm()
+    recv.q = np.zeros(0)  # what ur_rtde returns before its first package
+    with pytest.raises(SensorError, match="expected 6 joint angles"):
+        arm.read_joints()
+
+
+@pytest.mark.parametrize(
+    ("flag", "match"),
+    [
+        ("emergency", "emergency-stopped"),
+        ("protective", "protective stop"),
+        ("safeguard", r"safety mode SAFEGUARD_STOP \(5\)"),
+        ("fault", r"safety mode FAULT \(9\)"),
+    ],
+)
+def test_a_safety_stop_is_detected_reported_and_stops_the_arm(flag, match):
+    arm, ctrl, recv = make_arm()
+    arm.send_velocity(np.array([0.1, 0.1, 0.1]))
+    if flag in ("emergency", "protective"):
+        setattr(recv, flag, True)
+    recv.safety_mode = {"emergency": 7, "protective": 3, "safeguard": 5, "fault": 9}[flag]
+    n_speedj = ctrl.count("speedJ")
+    with pytest.raises(RobotSafetyStop, match=match):
+        arm.send_velocity(np.array([0.1, 0.1, 0.1]))
+    assert ctrl.names()[-1] == "speedStop" and ctrl.count("speedJ") == n_speedj
+
+
+def test_reduced_mode_still_moves():
+    arm, ctrl, recv = make_arm()
+    recv.safety_mode = 2
+    arm.send_velocity(np.array([0.1, 0.1, 0.1]))
+    assert ctrl.count("speedJ") == 1
+
+
+def test_a_robot_in_a_safety_stop_is_refused_at_construction():
+    recv = FakeReceive()
+    recv.protective = True
+    with pytest.raises(RobotSafetyStop, match="protective stop"):
+        make_arm(recv)
+
+
+def test_a_refused_speedj_raises_and_stops():
+    arm, ctrl, _ = make_arm()
+    ctrl.speedj_ok = False
+    with pytest.raises(RobotSafetyStop, match="refused speedJ"):
+        arm.send_velocity(np.array([0.1, 0.1, 0.1]))
+    assert ctrl.names()[-1] == "speedStop"
+
+
+def test_stop_calls_speedstop_with_the_deceleration():
+    arm, ctrl, _ = make_arm(stop_deceleration_rad_s2=4.0)
+    arm.stop()
+    assert ctrl.calls[-1] == ("speedStop", 4.0)
+
+
+def test_with_block_always_ends_in_speedstop():
+    arm, ctrl, _ = make_arm()
+    with arm:
+        arm.send_velocity(np.array([0.1, 0.1, 0.1]))
+    assert ctrl.names()[-1] == "speedStop"
+
+
+def test_an_exception_inside_with_ends_in_speedstop_and_propagates():
+    arm, ctrl, _ = make_arm()
+    with pytest.raises(ZeroDivisionError):
+        with arm:
+            arm.send_velocity(np.array([0.1, 0.1, 0.1]))
+            _ = 1 / 0
+    assert ctrl.names()[-1] == "speedStop"
+    assert ctrl.count("stopScript") == 0  # injected interfaces are the caller's to close
+
+
+def test_ctrl_c_inside_with_ends_in_speedstop():
+    arm, ctrl, _ = make_arm()
+    with pytest.raises(KeyboardInterrupt):
+        with arm:
+            arm.send_velocity(np.array([0.1, 0.1, 0.1]))
+            raise KeyboardInterrupt
+    assert ctrl.names()[-1] == "speedStop"
+
+
+def test_ctrl_c_during_wait_stops_the_arm_even_without_with():
+    def sleep(_s: float) -> None:
+        raise KeyboardInterrupt
+
+    arm, ctrl, _ = make_arm(sleep=sleep)
+    arm.send_velocity(np.array([0.1, 0.1, 0.1]))
+    with pytest.raises(KeyboardInterrupt):
+        arm.wait(1.0)
+    assert ctrl.names()[-1] == "speedStop"
+
+
+def test_a_failing_speedstop_keeps_the_original_error():
+    arm, ctrl, _ = make_arm()
+
+    def broken(a: float = 10.0) -> bool:
+        raise RuntimeError("connection lost")
+
+    ctrl.speedStop = broken
+    with pytest.raises(UnsafeCommand) as info:
+        arm.send_velocity(np.array([np.nan, 0.0, 0.0]))
+    assert "connection lost" in "".join(info.value.__notes__)
+
+
+def test_a_closed_arm_refuses_commands():
+    arm, ctrl, _ = make_arm()
+    arm.close()
+    arm.close()  # idempotent
+    assert ctrl.count("speedStop") == 1
+    with pytest.raises(DmsnnError, match="closed"):
+        arm.send_velocity(np.zeros(3))
+    arm.stop()  # a no-op once closed
+    assert ctrl.count("speedJ") == 0 and ctrl.count("speedStop") == 1
+
+
+def _fake_rtde(monkeypatch, control_error: Exception | None = None) -> dict[str, list]:
+    """Replace the lazy import of ur_rtde by modules whose classes record their instances."""
+    made: dict[str, list] = {"control": [], "receive": []}
+
+    class Control(FakeControl):
+        def __init__(self, host: str) -> None:
+            super().__init__()
+            if control_error is not None:
+                raise control_error
+            made["control"].append((host, self))
+
+    class Receive(FakeReceive):
+        def __init__(self, host: str) -> None:
+            super().__init__()
+            made["receive"].append((host, self))
+
+    modules = {
+        "rtde_control": type(sys)("rtde_control"),
+        "rtde_receive": type(sys)("rtde_receive"),
+    }
+    modules["rtde_control"].RTDEControlInterface = Control
+    modules["rtde_receive"].RTDEReceiveInterface = Receive
+    monkeypatch.setattr(ur_arm_module, "import_extra", modules.__getitem__)
+    return made
+
+
+def test_interfaces_made_from_host_are_stopped_and_disconnected_on_close(monkeypatch):
+    made = _fake_rtde(monkeypatch)
+    with URArm("10.0.0.5", JOINTS, max_joint_speed_rad_s=LIMIT, joint_ranges_deg=RANGES_DEG) as arm:
+        arm.send_velocity(np.array([0.1, 0.1, 0.1]))
+    (host, ctrl), (rhost, recv) = made["control"][0], made["receive"][0]
+    assert host == rhost == "10.0.0.5"
+    assert ctrl.names()[-3:] == ["speedStop", "stopScript", "disconnect"]
+    assert recv.disconnected
+
+
+def test_an_unreachable_robot_is_reported_and_the_receive_link_released(monkeypatch):
+    made = _fake_rtde(monkeypatch, control_error=RuntimeError("Connection refused"))
+    with pytest.raises(DeviceNotFound, match=r"10\.0\.0\.9.*Connection refused.*network"):
+        URArm("10.0.0.9", JOINTS, max_joint_speed_rad_s=LIMIT, joint_ranges_deg=RANGES_DEG)
+    assert made["receive"][0][1].disconnected
+
+
+@pytest.mark.parametrize("module", ["rtde_control", "rtde_receive"])
+def test_missing_ur_rtde_says_how_to_install_it(monkeypatch, module):
+    monkeypatch.setitem(sys.modules, module, None)  # makes the import fail as if not installed
+    with pytest.raises(HardwareNotInstalled, match=re.escape('pip install -e ".[hardware]"')):
+        URArm("10.0.0.5", JOINTS, max_joint_speed_rad_s=LIMIT, joint_ranges_deg=RANGES_DEG)
+
+
+def test_the_package_imports_without_the_hardware_libraries():
+    code = (
+        "import sys\n"
+        "for m in ('rtde_control', 'rtde_receive', 'pyrealsense2'): sys.modules[m] = None\n"
+        "import dmsnn.hardware\n"
+        "print(sorted(dmsnn.hardware.__all__)[:1])\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "['DeviceNotFound']"
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"joints": [1, 1, 2]}, "joints must be distinct"),
+        ({"joints": [1, 2, 6]}, r"in 0\.\.5"),
+        ({"joints": [True, 2, 3]}, "joints must be"),
+        ({"joints": []}, "joints must be"),
+        ({"joints": 3}, "joints must be"),
+        ({"max_joint_speed_rad_s": 0.0}, r"max_joint_speed_rad_s must be a finite number in \(0, 3\.14159\] rad/s"),
+        ({"max_joint_speed_rad_s": 4.0}, "max_joint_speed_rad_s"),
+        ({"max_joint_speed_rad_s": math.nan}, "max_joint_speed_rad_s"),
+        ({"max_joint_speed_rad_s": "fast"}, "max_joint_speed_rad_s"),
+        ({"joint_ranges_deg": [[-180.0, -90.0], [-45.0, 0.0]]}, "joint_ranges_deg must be 3"),
+        ({"joint_ranges_deg": [[0.0, -90.0], [-45.0, 0.0], [90.0, 180.0]]}, "lo < hi"),
+        ({"host": ""}, "host must be"),
+        ({"speed": 1.0}, r"unknown URArm option\(s\) \['speed'\]; allowed: acceleration_rad_s2"),
+        ({"acceleration_rad_s2": 0.0}, r"acceleration_rad_s2 must be a finite number in \(0, 20\] rad/s\^2"),
+        ({"stop_deceleration_rad_s2": 50.0}, "stop_deceleration_rad_s2"),
+        ({"watchdog_hz": 1.0}, r"watchdog_hz must be a finite number in \[2, 125\] Hz"),
+        ({"sleep": 0.1}, "sleep must be callable"),
+    ],
+)
+def test_bad_arguments_are_refused_naming_the_field(change, match):
+    kwargs = {
+        "host": "ur3.test",
+        "joints": JOINTS,
+        "max_joint_speed_rad_s": LIMIT,
+        "joint_ranges_deg": RANGES_DEG,
+        "control": FakeControl(),
+        "receive": FakeReceive(),
+        **change,
+    }
+    with pytest.raises(ConfigError, match=match):
+        URArm(kwargs.pop("host"), kwargs.pop("joints"), **kwargs)
+
+
+def test_dry_run_checks_everything_and_moves_nothing():
+    q = HOME_RAD.copy()
+    q[1] = RANGES_RAD[0, 0]  # shoulder at its lower limit
+    dry = DryRunControl()
+    with URArm(
+        "ur3.test",
+        JOINTS,
+        max_joint_speed_rad_s=LIMIT,
+        joint_ranges_deg=RANGES_DEG,
+        control=dry,
+        receive=FakeReceive(q),
+    ) as arm:
+        arm.send_velocity(np.array([-1.0, 0.25, 0.0]))
+        with pytest.raises(UnsafeCommand):
+            arm.send_velocity(np.array([np.inf, 0.0, 0.0]))
+    assert dry.n_commands == 1 and dry.n_stops == 2  # the refused command, then the end of the with block
+    np.testing.assert_allclose(dry.last_command, [0.0, 0.0, 0.25, 0.0, 0.0, 0.0])  # guarded, under the limit
+
+
+def test_the_speed_ceiling_is_the_ur3_joint_limit():
+    assert MAX_JOINT_SPEED_RAD_S == pytest.approx(np.deg2rad(180.0))
+    arm, _, _ = make_arm()
+    with pytest.raises(ConfigError, match="wait duration_s"):
+        arm.wait(-1.0)
+
+
+def _params(fn) -> list[str]:
+    return [p for p in inspect.signature(fn).parameters if p != "self"]
+
+
+@pytest.mark.parametrize(
+    ("protocol", "fake"), [(RTDEControl, FakeControl), (RTDEControl, DryRunControl), (RTDEReceive, FakeReceive)]
+)
+def test_the_doubles_implement_the_protocols(protocol, fake):
+    for name in [n for n in vars(protocol) if not n.startswith("_")]:
+        assert _params(getattr(fake, name)) == _params(getattr(protocol, name)), name
+
+
+@pytest.mark.parametrize(
+    ("module", "cls", "protocol"),
+    [("rtde_control", "RTDEControlInterface", RTDEControl), ("rtde_receive", "RTDEReceiveInterface", RTDEReceive)],
+)
+def test_the_protocols_match_the_real_ur_rtde_classes(module, cls, protocol):
+    real = getattr(pytest.importorskip(module), cls)
+    for name in [n for n in vars(protocol) if not n.startswith("_")]:
+        assert hasattr(real, name), f"{cls} has no {name}"
+        # pybind11 puts the signature on the docstring's first line: name(self: ..., qd: list[float], ...) -> bool
+        sig = real.__dict__[name].__doc__.splitlines()[0]
+        names = re.findall(r"(\w+):", sig[sig.index("(") + 1 : sig.rindex(")")])
+        assert names[1:] == _params(getattr(protocol, name)), f"{cls}.{name}: {sig}"
