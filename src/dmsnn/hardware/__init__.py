@@ -7,6 +7,7 @@ they are missing.
 """
 
 from .errors import DeviceNotFound, HardwareNotInstalled, RobotSafetyStop, UnsafeCommand
+from .realsense import RealSenseCamera
 from .safety import MAX_JOINT_SPEED_RAD_S, clamp_speed, guard_ranges, safe_velocity
 from .ur_arm import DryRunControl, URArm, URArmOptions
 
@@ -15,6 +16,7 @@ __all__ = [
     "DeviceNotFound",
     "DryRunControl",
     "HardwareNotInstalled",
+    "RealSenseCamera",
     "RobotSafetyStop",
     "URArm",
     "URArmOptions",
