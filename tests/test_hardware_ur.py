@@ -3,7 +3,8 @@
 Ground truth: the doubles record every call the adapter makes (what reached ``speedJ``, each
 ``speedStop``, ``setWatchdog`` and ``kickWatchdog``) and serve scripted joint readings and safety
 flags; the safety properties are checked on random commands with hypothesis. When ur_rtde is
-installed, the doubles' methods are checked against the real classes' signatures.
+installed, the doubles' methods are checked against the real classes' signatures. A kinematic
+double seen by the MuJoCo camera runs the babbling recorder and a visual servo trial through URArm.
 """
 
 from __future__ import annotations
@@ -19,7 +20,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from dmsnn.config import load_config
+from dmsnn.control.controllers import PinvController
+from dmsnn.control.visual_servo import VisualServoSettings, visual_servo_trial
 from dmsnn.errors import ConfigError, DmsnnError, SensorError
+from dmsnn.experiments.ur3 import record_babbling
 from dmsnn.hardware import (
     MAX_JOINT_SPEED_RAD_S,
     DeviceNotFound,
@@ -34,7 +39,9 @@ from dmsnn.hardware import (
 )
 from dmsnn.hardware import ur_arm as ur_arm_module
 from dmsnn.hardware.ur_arm import RTDEControl, RTDEReceive
-from dmsnn.sensing import RobotArm
+from dmsnn.robots import make_robot
+from dmsnn.sensing import MarkerTracker, RobotArm
+from dmsnn.sim.mujoco_ur3 import MujocoUR3
 
 # The paper's planar task (ur3-planar preset): joints 2, 3, 4 = 0-based 1, 2, 3.
 JOINTS = [1, 2, 3]
@@ -550,3 +557,71 @@ def test_the_protocols_match_the_real_ur_rtde_classes(module, cls, protocol):
         sig = real.__dict__[name].__doc__.splitlines()[0]
         names = re.findall(r"(\w+):", sig[sig.index("(") + 1 : sig.rindex(")")])
         assert names[1:] == _params(getattr(protocol, name)), f"{cls}.{name}: {sig}"
+
+
+class KinematicUR3(FakeControl, FakeReceive):
+    """Both RTDE interfaces of an ideal velocity-tracking UR3: ``sleep(dt)`` integrates the last speedJ."""
+
+    def __init__(self, q: np.ndarray) -> None:
+        FakeControl.__init__(self)
+        FakeReceive.__init__(self, q)
+        self.qd = np.zeros(6)
+        self.t = 0.0
+
+    def speedJ(self, qd: list[float], acceleration: float = 0.5, time: float = 0.0) -> bool:
+        self.qd = np.array(qd)
+        return super().speedJ(qd, acceleration, time)
+
+    def speedStop(self, a: float = 10.0) -> bool:
+        self.qd = np.zeros(6)
+        return super().speedStop(a)
+
+    def sleep(self, dt: float) -> None:
+        self.q += self.qd * dt
+        self.t += dt
+
+    def clock(self) -> float:
+        return self.t
+
+
+class RenderedCamera:
+    """The simulated D415 looking at the double's current pose."""
+
+    def __init__(self, sim, robot: KinematicUR3) -> None:
+        self.sim, self.robot, self.intrinsics = sim, robot, sim.intrinsics
+
+    def capture(self):
+        self.sim.reset(np.rad2deg(self.robot.q))
+        return self.sim.capture()
+
+
+def test_urarm_drives_the_babbling_recorder_and_a_visual_servo_trial():
+    """docs/hardware.md §7 with a kinematic double for the robot and the MuJoCo camera for the D415."""
+    cfg = load_config("ur3-planar")
+    robot = make_robot(cfg["robot"])
+    ranges = np.array([[h - 5.0, h + 5.0] for h in cfg["robot"]["home_deg"]])
+    ranges[robot.active] = cfg["robot"]["joint_ranges_deg"]
+    double = KinematicUR3(np.deg2rad(cfg["robot"]["home_deg"]))
+    sim = MujocoUR3(cfg["camera"], cfg["robot"]["home_deg"])
+    camera = RenderedCamera(sim, double)
+    try:
+        opts = {"control": double, "receive": double, "clock": double.clock, "sleep": double.sleep}
+        with URArm("ur3.test", range(6), max_joint_speed_rad_s=0.6, joint_ranges_deg=ranges, **opts) as arm:
+            data = record_babbling(cfg, arm, camera, robot, 25, np.random.default_rng(0))
+            assert data["theta"].shape == (25, 3) and data["xdot"].shape == (25, 2)
+            assert np.all(np.abs(double.qd) == 0.0)  # the recorder ends with stop()
+            sent = np.array(double.speedj())
+            assert np.all(sent[:, [0, 4, 5]] == 0.0) and np.abs(sent).max() <= 0.6
+            tracker = MarkerTracker.from_config(cfg["vision"])
+            double.q[robot.active] += np.deg2rad([4.0, -4.0, 3.0])
+            target = tracker.detect(camera.capture())
+            double.q[robot.active] -= np.deg2rad([4.0, -4.0, 3.0])
+            rot = sim.camera_rotation_cv
+            ctrl = PinvController(robot, jacobian=lambda q: (rot.T @ robot.jacobian(q))[:2])
+            trial = visual_servo_trial(
+                arm, camera, tracker, ctrl, robot.active, target, VisualServoSettings.from_config(cfg)
+            )
+        assert trial.success, trial.final_error_px
+        assert double.names()[-1] == "speedStop"
+    finally:
+        sim.close()
