@@ -70,11 +70,12 @@ class RealSenseCamera:
     """Colour + depth of one RealSense device, depth aligned to colour, as a :class:`Camera`.
 
     ``serial``: the device's serial number (``rs-enumerate-devices``); None takes the only connected
-    device. ``width`` x ``height`` (px) at ``fps`` for both streams (640 x 480 at 30 fps is the
-    paper's D415 mode). ``timeout_ms``: how long :meth:`capture` waits for a depth + colour pair.
+    device. ``width`` x ``height`` (px) at ``fps`` for both streams (the simulated D415's 640 x 480
+    at 30 fps by default). ``timeout_ms``: how long :meth:`capture` waits for a depth + colour pair.
     ``device``: stream from this ``rs.device`` (e.g. an ``rs.software_device``) instead of looking
-    ``serial`` up among the connected ones. Lens distortion is not modelled: the D415's colour stream
-    reports zero coefficients. Use it as a context manager, or call :meth:`close`.
+    ``serial`` up among the connected ones. Lens distortion is ignored, as in the tracker's pinhole
+    model (D400 colour streams report zero coefficients). Use it as a context manager, or call
+    :meth:`close`.
     """
 
     def __init__(
