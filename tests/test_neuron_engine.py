@@ -513,3 +513,17 @@ def test_monitor_keeps_spikes_before_until_step_and_train_matches_run(Simulator)
     np.testing.assert_array_equal(first_two, counts[:2].sum(axis=0))
     with pytest.raises(ValueError, match="until_step"):
         SpikeMonitor(until_step=-1)
+
+
+def test_run_sequence_equals_one_run_per_row(Simulator):
+    """``run_sequence`` (Brian2: one Network.run with a network operation) is ``run`` per row, learning included."""
+    spec = tiny_spec(stdp=StdpRule(s=0.05))
+    rng = np.random.default_rng(6)
+    rows = np.array([training_current(spec, random_values(rng)) for _ in range(6)])
+    seq, one = Simulator(spec), Simulator(spec)
+    raster = seq.run_sequence(rows, 20, learn=True)
+    parts = [one.run(row, 20, learn=True) for row in rows]
+    np.testing.assert_array_equal(raster.steps, np.concatenate([p.steps + 20 * k for k, p in enumerate(parts)]))
+    np.testing.assert_array_equal(raster.neurons, np.concatenate([p.neurons for p in parts]))
+    np.testing.assert_array_equal(seq.weights.exc, one.weights.exc)
+    assert seq.step_count == one.step_count == 120

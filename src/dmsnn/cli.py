@@ -1,4 +1,4 @@
-"""Command line: ``dmsnn train | servo | reproduce | bench | demo``; a thin layer over the library."""
+"""The ``dmsnn`` command line (train, servo, reproduce, tune, bench, crosscheck, demo), thin over the library."""
 
 from __future__ import annotations
 
@@ -150,6 +150,33 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_crosscheck(args: argparse.Namespace) -> int:
+    from .errors import ConfigError
+    from .experiments.crosscheck import crosscheck, summary_lines
+    from .modelio import check_output_file, load_model, write_json
+
+    check_output_file(args.json, "--json")
+    model = load_model(args.model) if args.model else None
+    cfg = load_config(model.config if model else args.config, args.overrides)
+    iterations = _flag("--iterations", args.iterations, "cli", "crosscheck_iterations")
+    if iterations > cfg["training"]["iterations"]:
+        raise ConfigError(
+            f"--iterations ({iterations}) must be at most training.iterations ({cfg['training']['iterations']}): "
+            "the check replays the training stream"
+        )
+    result = crosscheck(
+        cfg,
+        _flag("--seconds", args.seconds, "cli", "crosscheck_seconds"),
+        iterations,
+        _flag("--targets", args.targets, "cli", "crosscheck_targets"),
+        _flag("--target", args.target, "engine.brian2", "target"),
+        model,
+    )
+    print("\n".join(summary_lines(result)))
+    write_json(args.json, result)
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from .config import validate
     from .experiments import figures
@@ -283,6 +310,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--iterations", type=int, default=2000)
     p.add_argument("--json", help="write the figures as JSON here")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("crosscheck", help="the same network through the numba engine and Brian2, compared")
+    _add_config_args(p)
+    p.add_argument("--json", required=True, help="write the comparison as JSON here")
+    p.add_argument("--model", help="a trained model whose weights and config to use (default: train CONFIG)")
+    p.add_argument("--seconds", type=float, default=10.0, help="simulated control-like input (s)")
+    p.add_argument("--iterations", type=int, default=200, help="training iterations compared")
+    p.add_argument("--targets", type=int, default=3, help="servo targets with each backend's weights")
+    p.add_argument("--target", default="numpy", help="Brian2 code generation target: numpy or cython")
+    p.set_defaults(func=cmd_crosscheck)
 
     p = sub.add_parser("demo", help="train the 2-DOF map, servo, print the table, write figures (about a minute)")
     p.add_argument("--out", default="dmsnn-demo", help="output directory (default ./dmsnn-demo)")

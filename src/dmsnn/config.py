@@ -264,6 +264,9 @@ CLI_FLAGS: dict[str, Validator] = {
     "tune_max_steps": _num(1, 100, integer=True),
     "tune_e_th": _num(0.0, 10.0, lo_open=True),
     "current": _num(-1000.0, 1000.0),
+    "crosscheck_seconds": _num(0.001, 600.0, lo_open=True),  # simulated control time
+    "crosscheck_iterations": _num(1, 100_000, integer=True),
+    "crosscheck_targets": _num(1, 1000, integer=True),
 }
 """Validators of the command-line numbers that are not config keys (their defaults live in argparse)."""
 

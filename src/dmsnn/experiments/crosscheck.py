@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..engine import Raster, make_simulator
+from ..errors import ConfigError
 from ..robots import make_robot
 from ..training.trainer import TrainedModel, make_samples, prepare, train
 from .evaluate import servo_report
@@ -65,8 +66,11 @@ def crosscheck(
     p = prepare(cfg, robot.joint_ranges_rad, samples)
     spec = p.spec
     model = model if model is not None else train(cfg).model
-    if model.spec.n_neurons != spec.n_neurons:
-        raise ValueError(f"the model has {model.spec.n_neurons} neurons, the config's network {spec.n_neurons}")
+    if (model.spec.n_inputs, model.spec.n_outputs) != (spec.n_inputs, spec.n_outputs):
+        raise ConfigError(
+            f"the model's network ({model.spec.n_inputs} inputs, {model.spec.n_outputs} outputs) is not the config's "
+            f"({spec.n_inputs}, {spec.n_outputs}): leave out the --set keys that change the network"
+        )
     values = p.values
     inputs = spec.input_currents(values)
     teach = spec.teacher_currents(values)
