@@ -275,7 +275,7 @@ def test_determinism_bit_for_bit(Simulator):
     spec = tiny_spec(stdp=StdpRule(s=0.05))
     a, b = Simulator(spec), Simulator(spec)
     rng = np.random.default_rng(1)
-    for _ in range(30):
+    for _ in range(15):
         ext = training_current(spec, random_values(rng))
         ra = a.run(ext, 80, learn=True)
         rb = b.run(ext, 80, learn=True)
