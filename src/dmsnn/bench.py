@@ -1,4 +1,5 @@
-"""Engine benchmark: ms per 80 ms training iteration (exact STDP, one core, after JIT) and per control period."""
+"""Engine benchmark: ms per 80 ms training iteration (exact STDP, one core, after JIT) and per control period;
+with ``peers``, Brian2 and NEST on the same network in the same run (:mod:`dmsnn.peers`)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from .config import load_config
 from .control.controllers import DmsnnController
 from .engine import Simulator, make_simulator
 from .model.from_config import build_spec, differential_map_layout
+from .peers import peer_ms
 from .training.trainer import TrainedModel
 
 # joints, task dims, preset (None: the defaults), overrides; the separate sizes keep the defaults' synapse settings
@@ -24,6 +26,10 @@ TARGET_MS = {"2dof": 0.1, "4dof": 0.5, "2dof-conjunctive": 1.0, "4dof-conjunctiv
 PAPER_MS = 10.0  # paper Table compare: 80 ms of simulated time took 10 ms on NeMo
 
 
+PEER_SIZES = ("2dof", "4dof")  # the sizes the peers run (the conjunctive ones are much slower on them)
+PEER_ITERATIONS = {"2dof": 40, "4dof": 12}  # timed iterations per peer (each after 2 untimed ones)
+
+
 def bench_network(
     n_joints: int,
     task_dim: int,
@@ -31,8 +37,12 @@ def bench_network(
     overrides: tuple[str, ...] = (),
     iterations: int = 2000,
     seed: int = 0,
+    peer_iterations: int = 0,
 ) -> dict[str, Any]:
-    """Time ``Simulator.train`` on random stimuli for a preset's network (its layout and size); returns figures."""
+    """Time ``Simulator.train`` on random stimuli for a preset's network (its layout and size); returns figures.
+
+    ``peer_iterations`` > 0 also times the peers (:func:`dmsnn.peers.peer_ms`) on the first of the same stimuli.
+    """
     cfg = load_config(preset, overrides)
     layout = differential_map_layout(cfg, n_joints, task_dim)
     names = layout.task.scalars + layout.task.velocity_names + layout.task.outputs
@@ -46,14 +56,15 @@ def bench_network(
     )
     ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
     steps = spec.timing.steps_per_iteration
-    make_simulator(spec).train(ext[:2], steps)  # compile
     sim = make_simulator(spec)
+    sim.compile()
     t0 = time.perf_counter()
     counts = sim.train(ext, steps)
     elapsed = time.perf_counter() - t0
     ms = 1e3 * elapsed / iterations
     control_ms = control_period_ms(cfg, ranges, sim, n_joints, task_dim, rng)
     period = cfg["control"]["period_ms"]
+    peers = {} if peer_iterations <= 0 else {"peers": peer_ms(spec, ext[: peer_iterations + 2])}
     return {
         "layout": layout.name,
         "n_neurons": spec.n_neurons,
@@ -65,6 +76,7 @@ def bench_network(
         "control_period_ms": period,
         "control_ms_per_period": control_ms,
         "control_realtime_factor": period / control_ms,
+        **peers,
     }
 
 
@@ -89,13 +101,20 @@ def control_period_ms(
     return 1e3 * (time.perf_counter() - t0) / periods
 
 
-def run_bench(iterations: int = 2000) -> dict[str, Any]:
-    """Both standard sizes, with their targets and the paper's figure for comparison."""
+def run_bench(iterations: int = 2000, peers: bool = False) -> dict[str, Any]:
+    """Every size, with its target and the paper's figure for comparison; ``peers``: Brian2 and NEST too, on the
+    2-DOF and 4-DOF sizes, with dmsnn's speed-up over each and over the fastest."""
     out: dict[str, Any] = {}
     for name, (m, n, preset, overrides) in SIZES.items():
-        r = bench_network(m, n, preset, overrides, iterations)
+        k = PEER_ITERATIONS[name] if peers and name in PEER_SIZES else 0
+        r = bench_network(m, n, preset, overrides, iterations, peer_iterations=k)
         r["target_ms"] = TARGET_MS[name]
         r["ratio_to_target"] = r["ms_per_iteration"] / TARGET_MS[name]
         r["speedup_vs_paper"] = PAPER_MS / r["ms_per_iteration"]
+        timed = {p: ms for p, ms in r.get("peers", {}).items() if isinstance(ms, float)}
+        if timed:
+            r["speedup_vs_peers"] = {p: ms / r["ms_per_iteration"] for p, ms in timed.items()}
+            r["best_peer"] = min(timed, key=timed.get)
+            r["speedup_vs_best_peer"] = timed[r["best_peer"]] / r["ms_per_iteration"]
         out[name] = r
     return out

@@ -135,7 +135,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     if args.json:
         check_output_file(args.json, "--json")
-    res = run_bench(_flag("--iterations", args.iterations, "cli", "bench_iterations"))
+    res = run_bench(_flag("--iterations", args.iterations, "cli", "bench_iterations"), peers=args.peers)
     for name, r in res.items():
         print(
             f"{name} ({r['layout']} layout): {r['n_neurons']} neurons, {r['ms_per_iteration']:.4f} ms per 80 "
@@ -144,6 +144,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
             f"the paper's 10 ms; "
             f"{r['realtime_factor']:.0f}x real time); control: {r['control_ms_per_period']:.3f} ms per "
             f"{r['control_period_ms']:g} ms period ({r['control_realtime_factor']:.0f}x real time)"
+        )
+        for peer, ms in r.get("peers", {}).items():
+            figure = f"{ms:.3f} ms, dmsnn {ms / r['ms_per_iteration']:.0f}x faster" if isinstance(ms, float) else ms
+            print(f"  {peer}: {figure}")
+        if "best_peer" in r:
+            print(f"  fastest peer: {r['best_peer']}, dmsnn {r['speedup_vs_best_peer']:.0f}x faster")
+    if args.peers:
+        print(
+            "  (NEST runs an approximation of the network: its izhikevich neuron and stdp_nn_symm_synapse; "
+            "Brian2 runs the same network as dmsnn: dmsnn crosscheck)"
         )
     if args.json:
         write_json(args.json, {k: dict(v) for k, v in res.items()})
@@ -308,6 +318,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="engine speed: ms per training iteration for 2-DOF and 4-DOF networks")
     p.add_argument("--iterations", type=int, default=2000)
+    p.add_argument(
+        "--peers", action="store_true", help="also time Brian2 (cython) and NEST on the 2-DOF and 4-DOF sizes"
+    )
     p.add_argument("--json", help="write the figures as JSON here")
     p.set_defaults(func=cmd_bench)
 
