@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from ..model.neuron import SPIKE_THRESHOLD_MV
+from .base import PlasticityRule
 
 THRESHOLD = SPIKE_THRESHOLD_MV  # a compile-time constant of the kernels
 
@@ -41,13 +42,7 @@ class Plasticity(NamedTuple):
     w_inh: np.ndarray  # (n_in, n_out) in [c_i, 0]
     w_net: np.ndarray  # w_exc + w_inh
     colsum: np.ndarray  # (n_out,) column sums of |w_exc| + |w_inh|
-    table: np.ndarray  # the window sampled at the time step
-    nearest: bool  # nearest-spike pairing (else all pairs)
-    c_e: float
-    c_i: float
-    inh_sign: float  # +1: the inhibitory weight gets the same change, -1 the opposite
-    budget: float  # per-output cap on sum |w| (0 = off)
-    row_budget: float  # per-input cap on sum |w| (0 = off)
+    rule: PlasticityRule
 
 
 @njit(cache=True)
@@ -133,15 +128,8 @@ def stdp_update(net: Topology, plast: Plasticity, spk_t: np.ndarray, spk_i: np.n
     step with every change, so the budget test costs O(changes), not O(n_in).
     """
     n_in, n_out = net.n_in, plast.w_exc.shape[1]
-    table, nearest, w_exc, w_inh, w_net, colsum = (
-        plast.table,
-        plast.nearest,
-        plast.w_exc,
-        plast.w_inh,
-        plast.w_net,
-        plast.colsum,
-    )
-    c_e, c_i, inh_sign, budget, row_budget = plast.c_e, plast.c_i, plast.inh_sign, plast.budget, plast.row_budget
+    w_exc, w_inh, w_net, colsum = plast.w_exc, plast.w_inh, plast.w_net, plast.colsum
+    table, nearest, c_e, c_i, inh_sign, budget, row_budget = plast.rule
     n = n_in + n_out
     half = (table.shape[0] - 1) // 2
     counts = np.zeros(n, dtype=np.int64)

@@ -68,7 +68,7 @@ class NumbaSimulator(Simulator):
 
     def _plasticity(self) -> Plasticity:
         """The live weight arrays (updated in place by the kernels) and the rule's constants."""
-        return Plasticity(self._exc, self._inh, self._net, self._colsum, *self._rule)
+        return Plasticity(self._exc, self._inh, self._net, self._colsum, self._rule)
 
     def compile(self) -> None:
         super().compile()
