@@ -94,3 +94,19 @@ def test_missing_brian2_is_a_clear_error(monkeypatch):
 
     with pytest.raises(BackendUnavailable, match=r'backend .brian2. needs brian2: pip install -e "\.\[reference\]"'):
         make_simulator(tiny_spec(), backend="brian2")
+
+
+def test_engine_config_keys_are_checked_and_chosen(tmp_path):
+    from dmsnn.errors import ConfigError
+    from dmsnn.training import train
+
+    with pytest.raises(ConfigError, match=r"engine.backend must be one of \['numba', 'brian2'\], got 'nest'"):
+        load_config("planar2dof", ["engine.backend=nest"])
+    with pytest.raises(ConfigError, match=r"engine.brian2.target must be one of \['numpy', 'cython'\]"):
+        load_config("planar2dof", ["engine.brian2.target=cpp"])
+    if "brian2" in available_backends():  # training on the reference backend gives the default engine's weights
+        cfg = ["training.iterations=30", "training.checkpoint_every=30"]
+        ref = train(load_config("planar2dof", [*cfg, "engine.backend=brian2"])).model
+        default = train(load_config("planar2dof", cfg)).model
+        np.testing.assert_array_equal(ref.weights.exc, default.weights.exc)
+        assert ref.config["engine"]["backend"] == "brian2"
