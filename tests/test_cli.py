@@ -179,7 +179,7 @@ def test_reproduce_all_runs_every_experiment_with_its_preset(tmp_path, monkeypat
 
     monkeypatch.setattr(paper, "EXPERIMENTS", {name: fake(name) for name in paper.EXPERIMENTS})
     monkeypatch.setattr(
-        tuning, "run_tune", lambda cfg, out_dir, settings, progress: fake("tune")(cfg, out_dir, quick=True)
+        tuning, "run_tune", lambda cfg, out_dir, settings, progress, ex: fake("tune")(cfg, out_dir, quick=True)
     )
     out = tmp_path / "all"
     assert main(["reproduce", "all", "--quick", "--out", str(out)]) == 0

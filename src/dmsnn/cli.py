@@ -37,6 +37,30 @@ def _flag(name: str, value: object, section: str, key: str) -> Any:
     return (CLI_FLAGS if section == "cli" else SCHEMA[section])[key](name, value)
 
 
+def _add_executor_args(p: argparse.ArgumentParser, workers: int | None, runs: str) -> None:
+    """--workers N (an embedded Dask cluster) or --scheduler ADDRESS (a running one) for the parallel ``runs``."""
+    where = p.add_mutually_exclusive_group()
+    default = "the number of cores" if workers is None else str(workers)
+    where.add_argument(
+        "--workers", type=int, default=workers, help=f"{runs} run in this many local processes (default {default})"
+    )
+    where.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help=f"{runs} run on the Dask cluster of this scheduler ('dask scheduler' + 'dask worker') instead",
+    )
+
+
+def _executor(args: argparse.Namespace) -> Any:
+    """The :class:`~dmsnn.execution.Executor` of --workers / --scheduler (connected on first use)."""
+    from .execution import Executor, default_workers
+
+    if args.scheduler is not None:
+        return Executor(scheduler=args.scheduler)
+    workers = min(default_workers(), 64) if args.workers is None else args.workers
+    return Executor(workers=_flag("--workers", workers, "cli", "workers"))
+
+
 def _print_table(rows: list[dict]) -> None:
     print(f"{'controller':<18} {'success':>8} {'e_mean mm':>10} {'sigma mm':>9} {'dir err deg':>12} {'xi':>7}")
     for s in rows:
@@ -113,17 +137,17 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from .modelio import check_output_dir
 
     check_output_dir(args.out, "--out")
-    _flag("--workers", args.workers, "cli", "workers")
-    if args.experiment == "all":
-        if args.config or args.overrides or args.dataset:
-            raise DmsnnError(
-                "reproduce all runs every experiment with its own preset; --config, --set and --dataset "
-                "apply to one experiment"
-            )
-        reproduce_all(args.out, quick=args.quick, workers=args.workers)
-    else:
-        cfg = load_config(args.config or args.experiment, args.overrides)
-        run_experiment(args.experiment, cfg, args.out, args.quick, args.workers, args.dataset)
+    with _executor(args) as executor:
+        if args.experiment == "all":
+            if args.config or args.overrides or args.dataset:
+                raise DmsnnError(
+                    "reproduce all runs every experiment with its own preset; --config, --set and --dataset "
+                    "apply to one experiment"
+                )
+            reproduce_all(args.out, quick=args.quick, executor=executor)
+        else:
+            cfg = load_config(args.config or args.experiment, args.overrides)
+            run_experiment(args.experiment, cfg, args.out, args.quick, executor, args.dataset)
     print((Path(args.out) / "report.md").read_text())
     print(f"results written to {args.out}/results.json")
     return 0
@@ -224,7 +248,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
         max_steps=_flag("--max-steps", args.max_steps, "cli", "tune_max_steps"),
         e_th=_flag("--e-th", args.e_th, "cli", "tune_e_th"),
     )
-    result = run_tune(cfg, args.out, settings)
+    with _executor(args) as executor:
+        result = run_tune(cfg, args.out, settings, executor=executor)
     print((Path(args.out) / "report.md").read_text())
     if args.json:
         print(json.dumps({"best": result["log"][result["best_step"]], "comparison": result["comparison"]}, indent=2))
@@ -265,7 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--quick", action="store_true", help="reduced run (minutes → seconds)")
-    p.add_argument("--workers", type=int, default=2, help="parallel training runs (planar2dof)")
+    _add_executor_args(p, 2, "planar2dof's training runs and the tuning steps (all)")
     p.add_argument("--dataset", help="ur3-*: reuse a recorded babbling.npz instead of babbling again")
     p.set_defaults(func=cmd_reproduce)
 
@@ -277,6 +302,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--neuron", help="analyse one neuron instead: a,b,c,d")
     p.add_argument("--current", type=float, help="constant input current for --neuron (default I*)")
     p.add_argument("--json", action="store_true", help="print JSON")
+    _add_executor_args(p, 2, "the tuning steps")
     p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("bench", help="engine speed: ms per training iteration for 2-DOF and 4-DOF networks")

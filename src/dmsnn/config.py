@@ -11,7 +11,7 @@ from __future__ import annotations
 import copy
 import math
 import tomllib
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -321,16 +321,20 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     return keys, value
 
 
+def set_value(cfg: dict[str, Any], keys: Sequence[str], value: Any, what: str) -> None:
+    """Set the dotted key ``keys`` of ``cfg`` to ``value`` (in place); ``what`` names the input in errors."""
+    node = cfg
+    for k in keys[:-1]:
+        node = node.setdefault(k, {})
+        if not isinstance(node, dict):
+            raise ConfigError(f"{what}: {k} is not a section")
+    node[keys[-1]] = value
+
+
 def apply_overrides(cfg: dict[str, Any], overrides: Iterable[str]) -> None:
     """Set each ``section.key=value`` in ``cfg`` (in place)."""
     for text in overrides:
-        keys, value = parse_override(text)
-        node = cfg
-        for k in keys[:-1]:
-            node = node.setdefault(k, {})
-            if not isinstance(node, dict):
-                raise ConfigError(f"override {text!r}: {k} is not a section")
-        node[keys[-1]] = value
+        set_value(cfg, *parse_override(text), f"override {text!r}")
 
 
 def validate(cfg: Mapping[str, Any]) -> dict[str, Any]:

@@ -17,7 +17,7 @@ from ..control import (
     trial_pairs,
 )
 from ..control.controllers import Controller
-from ..training.trainer import TrainedModel
+from ..training.trainer import TrainedModel, train
 from . import figures
 
 CONTROLLERS = ("dmsnn", "pinv", "linear")
@@ -52,6 +52,12 @@ def servo_report(
         s["seed"],
         progress,
     )
+
+
+def train_and_servo(cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """Train ``cfg`` and run its own servo protocol: the JSON of ``dmsnn servo`` (a top-level task for executors)."""
+    model = train(cfg).model
+    return {**servo_report(model).summary(), "layout": model.layout.name, "n_neurons": model.spec.n_neurons}
 
 
 def servo_2d_figure(models: Sequence[tuple[str, TrainedModel]], out: Path) -> Path:

@@ -9,6 +9,7 @@ from typing import Any
 
 from ..config import load_config
 from ..errors import DmsnnError
+from ..execution import Executor, using
 from ..modelio import write_json, write_text
 from ..tuning.algorithm1 import TuneSettings
 from . import planar2dof, summation, tuning, ur3
@@ -28,16 +29,18 @@ def run_experiment(
     cfg: Mapping[str, Any],
     out_dir: str | Path,
     quick: bool = False,
-    workers: int = 2,
+    executor: Executor | None = None,
     dataset: str | Path | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """One experiment of :data:`EXPERIMENTS` on a validated config; writes results.json, report.md and figures."""
+    """One experiment of :data:`EXPERIMENTS` on a validated config; writes results.json, report.md and figures.
+
+    ``executor`` runs planar2dof's training runs (default: an embedded cluster of 2 workers)."""
     if name not in EXPERIMENTS:
         raise DmsnnError(f"unknown experiment {name!r}; available: {sorted(EXPERIMENTS)} or 'all'")
     kwargs: dict[str, Any] = {"progress": progress}
     if name == "planar2dof":
-        kwargs["workers"] = workers
+        kwargs["executor"] = executor
     if name.startswith("ur3"):
         kwargs["dataset"] = dataset
     elif dataset is not None:
@@ -45,8 +48,13 @@ def run_experiment(
     return EXPERIMENTS[name](cfg, out_dir, quick=quick, **kwargs)
 
 
-def reproduce_all(out_dir: str | Path, quick: bool = False, workers: int = 2, progress: bool = True) -> dict[str, Any]:
+def reproduce_all(
+    out_dir: str | Path, quick: bool = False, progress: bool = True, executor: Executor | None = None
+) -> dict[str, Any]:
     """Each experiment with its preset into ``out_dir/NAME``, Algorithm 1 into ``out_dir/tune``, and an index.
+
+    planar2dof's training runs and Algorithm 1's steps share ``executor`` (default: an embedded
+    cluster of 2 workers, started once).
 
     ``out_dir/report.md`` gathers the experiments' reports; ``out_dir/results.json`` lists each
     one's folder and wall time (their own results.json hold the numbers).
@@ -55,17 +63,18 @@ def reproduce_all(out_dir: str | Path, quick: bool = False, workers: int = 2, pr
     out.mkdir(parents=True, exist_ok=True)
     index: dict[str, Any] = {"quick": quick, "experiments": {}}
     sections = []
-    for name in [*EXPERIMENTS, "tune"]:
-        if progress:
-            print(f"== {name} ==")
-        t0 = time.perf_counter()
-        if name == "tune":
-            overrides, settings = QUICK_TUNE if quick else ([], TuneSettings())
-            tuning.run_tune(load_config(TUNE_PRESET, overrides), out / name, settings, progress)
-        else:
-            run_experiment(name, load_config(name), out / name, quick, workers, progress=progress)
-        index["experiments"][name] = {"dir": name, "wall_s": time.perf_counter() - t0}
-        sections.append((out / name / "report.md").read_text())
-        write_json(out / "results.json", index)  # after each experiment: a stopped run keeps what it finished
+    with using(executor, workers=2) as ex:
+        for name in [*EXPERIMENTS, "tune"]:
+            if progress:
+                print(f"== {name} ==")
+            t0 = time.perf_counter()
+            if name == "tune":
+                overrides, settings = QUICK_TUNE if quick else ([], TuneSettings())
+                tuning.run_tune(load_config(TUNE_PRESET, overrides), out / name, settings, progress, ex)
+            else:
+                run_experiment(name, load_config(name), out / name, quick, ex, progress=progress)
+            index["experiments"][name] = {"dir": name, "wall_s": time.perf_counter() - t0}
+            sections.append((out / name / "report.md").read_text())
+            write_json(out / "results.json", index)  # after each experiment: a stopped run keeps what it finished
     write_text(out / "report.md", "\n\n".join(sections))
     return index

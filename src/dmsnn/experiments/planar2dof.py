@@ -5,7 +5,6 @@ from __future__ import annotations
 import copy
 import time
 from collections.abc import Mapping
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +12,7 @@ import numpy as np
 
 from ..config import validate
 from ..engine import make_simulator
+from ..execution import Executor, using
 from ..modelio import save_model, write_json, write_text
 from ..robots import make_robot
 from ..training.trainer import TrainedModel, make_samples, prepare, train
@@ -145,9 +145,16 @@ def _bundle_rows(spec: Any, role: str) -> list[tuple[str, int, int]]:
 
 
 def reproduce(
-    cfg: Mapping[str, Any], out_dir: str | Path, quick: bool = False, workers: int = 2, progress: bool = True
+    cfg: Mapping[str, Any],
+    out_dir: str | Path,
+    quick: bool = False,
+    progress: bool = True,
+    executor: Executor | None = None,
 ) -> dict[str, Any]:
-    """Run the whole §III-B reproduction; write results.json, report.md, figures and the final model to ``out_dir``."""
+    """Run the whole §III-B reproduction; write results.json, report.md, figures and the final model to ``out_dir``.
+
+    The training runs (seeds x b values x layouts) are tasks of ``executor`` (default: an embedded
+    cluster of 2 worker processes)."""
     t0 = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -158,9 +165,9 @@ def reproduce(
             f"planar2dof: {len(tasks)} training runs, checkpoints every "
             f"{cfg['training']['checkpoint_every']} iterations"
         )
-    with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
+    with using(executor, workers=2) as ex:
         runs = []
-        for r in pool.map(_run, tasks):
+        for r in ex.map(_run, tasks):
             runs.append(r)
             if progress:
                 last = r["checkpoints"][-1]

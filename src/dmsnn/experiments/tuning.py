@@ -7,13 +7,14 @@ from pathlib import Path
 from typing import Any
 
 from ..config import dumps_toml
+from ..execution import Executor, using
 from ..model.neuron import IzhikevichParams
 from ..modelio import write_json, write_text
 from ..training.trainer import train
 from ..tuning.algorithm1 import TuneSettings, tune
 from ..tuning.plots import plot_fi_curves, plot_four_pre, plot_phase_portrait, plot_tuning_trace
 from . import figures
-from .evaluate import servo_report
+from .evaluate import servo_report, train_and_servo
 
 COMPARED = ("success_rate", "e_mean_mm", "sigma_servoing_mm", "direction_error_deg", "xi")
 
@@ -39,20 +40,24 @@ def neuron_figures(cfg: Mapping[str, Any], out: Path) -> list[Path]:
 
 
 def run_tune(
-    cfg: Mapping[str, Any], out_dir: str | Path, settings: TuneSettings | None = None, progress: bool = True
+    cfg: Mapping[str, Any],
+    out_dir: str | Path,
+    settings: TuneSettings | None = None,
+    progress: bool = True,
+    executor: Executor | None = None,
 ) -> dict[str, Any]:
     """Tune (default :class:`TuneSettings`), then servo the tuned and the given config on the config's own (unseen)
-    servo targets."""
+    servo targets. The given config trains on ``executor`` (default: one embedded worker) beside the tuning steps."""
     settings = TuneSettings() if settings is None else settings
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    res = tune(cfg, settings, progress)
-    write_text(out / "tuned.toml", dumps_toml(res.config))
-    tuned = res.model if res.model is not None else train(res.config).model  # no finite xi: train the start config
-    compare = {
-        name: {k: servo_report(m).summary()[k] for k in COMPARED}
-        for name, m in (("tuned", tuned), ("preset", train(cfg).model))
-    }
+    with using(executor) as ex:
+        preset = ex.submit(train_and_servo, dict(cfg))
+        res = tune(cfg, settings, progress, ex)
+        write_text(out / "tuned.toml", dumps_toml(res.config))
+        tuned = res.model if res.model is not None else train(res.config).model  # no finite xi: the start config
+        compare = {"tuned": servo_report(tuned).summary(), "preset": preset.result()}
+    compare = {name: {k: s[k] for k in COMPARED} for name, s in compare.items()}
     plot_tuning_trace(res.log, out / "tuning_trace.png")
     neuron_figures(res.config, out)
     result = {

@@ -14,16 +14,18 @@ from __future__ import annotations
 import copy
 import time
 from collections.abc import Mapping
+from contextlib import closing
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from ..config import validate
+from ..execution import Executor, using
 from ..experiments.evaluate import servo_report
 from ..model.neuron import IzhikevichParams
 from ..robots import make_robot
-from ..training.trainer import make_samples, prepare, train
+from ..training.trainer import TrainedModel, make_samples, prepare, train
 from .analysis import describe
 from .rules import excitatory_bound, learning_rate
 
@@ -73,8 +75,48 @@ def step_config(cfg: Mapping[str, Any], b: float, settings: TuneSettings) -> tup
     return validate(new), {"analysis": analysis, "c_e_rule": ce, "s": lr.s, "g_per_iteration": lr.g_per_iteration}
 
 
-def tune(cfg: Mapping[str, Any], settings: TuneSettings = TuneSettings(), progress: bool = True) -> TuneResult:
-    """Run Algorithm 1 from ``settings.b_start``; returns the best config and the log of every step."""
+StepTask = tuple[int, Mapping[str, Any], float, TuneSettings, Mapping[str, Any]]
+"""(step k, config, output-neuron b, settings, held-out servo protocol)"""
+
+
+def run_step(task: StepTask) -> tuple[dict[str, Any], dict[str, Any], TrainedModel]:
+    """Step ``k`` of Algorithm 1 at output-neuron ``b``: its config, its log entry and its trained model (a task).
+
+    Steps depend only on their ``b``, so they can run in any order and in parallel.
+    """
+    k, cfg, b, settings, held_out = task
+    step_cfg, info = step_config(cfg, b, settings)
+    model = train(step_cfg).model
+    s = servo_report(model, servo=held_out).summary()
+    entry = {
+        "step": k,
+        "b": b,
+        "I_star": info["analysis"]["I_star"],
+        "hopf_current": info["analysis"]["hopf_current"],
+        "rheobase_simulated": info["analysis"]["rheobase_simulated"],
+        "classification_at_bias": info["analysis"]["classification"],
+        "c_e": step_cfg["network"]["synapses"]["c_e"],
+        "s": info["s"],
+        "xi": s["xi"],
+        "success_rate": s["success_rate"],
+        "e_mean_mm": s["e_mean_mm"],
+        "direction_error_deg": s["direction_error_deg"],
+    }
+    return step_cfg, entry, model
+
+
+def tune(
+    cfg: Mapping[str, Any],
+    settings: TuneSettings = TuneSettings(),
+    progress: bool = True,
+    executor: Executor | None = None,
+) -> TuneResult:
+    """Run Algorithm 1 from ``settings.b_start``; returns the best config and the log of every step.
+
+    The steps are tasks of ``executor`` (default: one embedded worker), as many in flight as it
+    has workers: the next steps train while one is judged, and those past the stopping step are
+    cancelled, so the log is the sequential algorithm's.
+    """
     t0 = time.perf_counter()
     held_out = {
         "seed": cfg["servo"]["seed"] + HELD_OUT_SEED_OFFSET,
@@ -83,34 +125,23 @@ def tune(cfg: Mapping[str, Any], settings: TuneSettings = TuneSettings(), progre
     }
     result = TuneResult(config=dict(cfg))
     best_xi = np.inf
-    for k in range(settings.max_steps):
-        b = round(settings.b_start + k * settings.b_step, 10)
-        step_cfg, info = step_config(cfg, b, settings)
-        model = train(step_cfg).model
-        s = servo_report(model, servo=held_out).summary()
-        entry = {
-            "step": k,
-            "b": b,
-            "I_star": info["analysis"]["I_star"],
-            "hopf_current": info["analysis"]["hopf_current"],
-            "rheobase_simulated": info["analysis"]["rheobase_simulated"],
-            "classification_at_bias": info["analysis"]["classification"],
-            "c_e": step_cfg["network"]["synapses"]["c_e"],
-            "s": info["s"],
-            "xi": s["xi"],
-            "success_rate": s["success_rate"],
-            "e_mean_mm": s["e_mean_mm"],
-            "direction_error_deg": s["direction_error_deg"],
-        }
-        result.log.append(entry)
-        if progress:
-            print(
-                f"  step {k}: b={b:+.2f} I*={entry['I_star']:.2f} C_E={entry['c_e']:.2f} S={entry['s']:.4f} "
-                f"-> xi={s['xi']:.3f}, success {s['success_rate']:.0%}, e_mean {s['e_mean_mm']:.1f} mm"
-            )
-        if np.isfinite(s["xi"]) and s["xi"] < best_xi:
-            best_xi, result.best_step, result.config, result.model = s["xi"], k, step_cfg, model
-        if s["xi"] < settings.e_th:
-            break
+    tasks = (
+        (k, dict(cfg), round(settings.b_start + k * settings.b_step, 10), settings, held_out)
+        for k in range(settings.max_steps)
+    )
+    with using(executor) as ex, closing(ex.map(run_step, tasks, window=ex.n_workers)) as steps:
+        for step_cfg, entry, model in steps:
+            result.log.append(entry)
+            k, xi = entry["step"], entry["xi"]
+            if progress:
+                print(
+                    f"  step {k}: b={entry['b']:+.2f} I*={entry['I_star']:.2f} C_E={entry['c_e']:.2f} "
+                    f"S={entry['s']:.4f} -> xi={xi:.3f}, success {entry['success_rate']:.0%}, "
+                    f"e_mean {entry['e_mean_mm']:.1f} mm"
+                )
+            if np.isfinite(xi) and xi < best_xi:
+                best_xi, result.best_step, result.config, result.model = xi, k, step_cfg, model
+            if xi < settings.e_th:
+                break
     result.wall_s = time.perf_counter() - t0
     return result

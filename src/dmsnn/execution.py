@@ -1,0 +1,149 @@
+"""The one executor of independent runs (sweeps, reproduction seeds, tuning steps): Dask distributed.
+
+:class:`Executor` runs top-level, picklable functions of plain data on Dask workers: by default
+an embedded :class:`~distributed.LocalCluster` of worker processes with one thread each, or,
+given ``scheduler="tcp://HOST:PORT"``, a running cluster (``dask scheduler`` + ``dask worker``,
+or dask-jobqueue). The cluster starts on the first submit, so an executor that is never used
+costs nothing. A task that raises is rerun ``retries`` times; a task whose worker dies is rerun
+on another worker by the scheduler itself. Closing (or leaving the ``with`` block, Ctrl-C
+included) cancels what is still running and stops an embedded cluster's processes.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
+from typing import TYPE_CHECKING, Any
+
+from .errors import DmsnnError
+
+if TYPE_CHECKING:  # distributed is imported on first use: commands that never submit do not pay for it
+    from distributed import Client, Future, LocalCluster
+
+RETRIES = 2
+CONNECT_TIMEOUT_S = 10
+
+
+class SchedulerError(DmsnnError, ConnectionError):
+    """No Dask scheduler answered at the given address."""
+
+
+def default_workers() -> int:
+    """The number of cores this process may use (the embedded cluster's default size)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+class Executor:
+    """Dask client on an embedded cluster of ``workers`` processes, or on the cluster at ``scheduler``."""
+
+    def __init__(self, workers: int | None = None, scheduler: str | None = None, retries: int = RETRIES) -> None:
+        if workers is not None and scheduler is not None:
+            raise ValueError("give workers (an embedded cluster) or scheduler (a running one), not both")
+        self.workers = default_workers() if workers is None and scheduler is None else workers
+        self.scheduler = scheduler
+        self.retries = retries
+        self._cluster: LocalCluster | None = None
+        self._client: Client | None = None
+
+    @property
+    def client(self) -> Client:
+        """The Dask client, started (or connected) on first use."""
+        if self._client is None:
+            from distributed import Client, LocalCluster
+
+            if self.scheduler is None:
+                self._cluster = LocalCluster(
+                    n_workers=self.workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=logging.ERROR,
+                )
+                self._client = Client(self._cluster)
+            else:
+                try:
+                    self._client = Client(self.scheduler, timeout=CONNECT_TIMEOUT_S)
+                except (OSError, ValueError, TypeError) as exc:
+                    raise SchedulerError(
+                        f"--scheduler {self.scheduler}: no Dask scheduler answered within {CONNECT_TIMEOUT_S} s "
+                        f"({type(exc).__name__}: {exc}); start one with 'dask scheduler' and give its "
+                        "tcp://HOST:PORT"
+                    ) from exc
+        return self._client
+
+    @property
+    def n_workers(self) -> int:
+        """Workers that take tasks now: the embedded cluster's size, or those connected to the scheduler (≥ 1)."""
+        if self.scheduler is None:
+            return int(self.workers or 1)
+        return max(1, len(self.client.scheduler_info(n_workers=-1)["workers"]))
+
+    def describe(self) -> str:
+        """One line for progress output: where the tasks run."""
+        if self.scheduler is None:
+            return f"embedded Dask cluster of {self.workers} worker process{'es' if self.workers != 1 else ''}"
+        return f"Dask scheduler {self.scheduler} ({self.n_workers} workers now)"
+
+    def submit(self, fn: Callable[..., Any], *args: Any) -> Future:
+        """Run ``fn(*args)`` on a worker (``fn`` top-level and picklable, ``args`` plain data)."""
+        return self.client.submit(fn, *args, retries=self.retries, pure=False)
+
+    @staticmethod
+    def as_completed(futures: Iterable[Future]) -> Iterator[Future]:
+        """``futures`` in the order they finish."""
+        from distributed import as_completed
+
+        return iter(as_completed(list(futures)))
+
+    def map(self, fn: Callable[..., Any], items: Iterable[Any], window: int | None = None) -> Iterator[Any]:
+        """``fn(item)`` for each item, yielded in order; at most ``window`` tasks in flight (None: all at once).
+
+        Tasks are submitted ahead of the consumer, so stopping early (leaving the loop) wastes at
+        most ``window`` runs: those still in flight are cancelled.
+        """
+        todo = iter(items)
+        pending: deque[Future] = deque()
+        try:
+            while True:
+                while window is None or len(pending) < window:
+                    item = next(todo, _END)
+                    if item is _END:
+                        break
+                    pending.append(self.submit(fn, item))
+                if not pending:
+                    return
+                yield pending.popleft().result()
+        finally:
+            if pending and self._client is not None:
+                self._client.cancel(list(pending))
+
+    def close(self) -> None:
+        """Disconnect; stop the embedded cluster's worker processes (a running cluster is left running)."""
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+_END = object()
+
+
+@contextmanager
+def using(executor: Executor | None, workers: int = 1) -> Iterator[Executor]:
+    """``executor`` as it is, or a new embedded one of ``workers`` processes that is closed on exit."""
+    if executor is not None:
+        yield executor
+        return
+    with Executor(workers=workers) as own:
+        yield own
