@@ -1,0 +1,82 @@
+"""The UR3 held-out protocol: retrain on a recorded babbling run, servo with ground-truth marker positions.
+
+Instead of rendering each control frame and tracking the marker, the servo loop reads the
+marker's true camera-frame position from the simulator (an oracle tracker); only the targets
+are rendered once each, as in :func:`~dmsnn.experiments.ur3.make_targets`. A 40-target run
+takes seconds: fast enough to compare settings (``benchmarks/ur3_heldout.py``, ``dmsnn sweep``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from ..control.controllers import DmsnnController
+from ..control.visual_servo import VisualServoSettings, summarize, visual_servo_trial
+from ..robots import make_robot
+from ..sensing import Frame, Observation
+from ..training.datasets import Samples
+from ..training.trainer import TrainedModel, train_samples
+from . import ur3
+
+
+class OracleCamera:
+    """A camera that renders nothing; paired with :class:`OracleTracker`."""
+
+    def __init__(self, scene: Any) -> None:
+        self.scene = scene
+        self.intrinsics = scene.intrinsics
+
+    def capture(self) -> Frame:
+        return Frame(None, None, self.intrinsics, self.scene.time_s)
+
+
+class OracleTracker:
+    """The marker's true camera-frame position (m) and pixel, read from the simulator."""
+
+    def __init__(self, scene: Any) -> None:
+        self.scene = scene
+
+    def detect(self, frame: Frame) -> Observation:
+        p_cam = self.scene.world_to_camera(self.scene.marker_world())
+        u, v = self.scene.intrinsics.project(p_cam)
+        return Observation(u, v, float(p_cam[2]), p_cam, 0.0)
+
+
+def retrain(cfg: Mapping[str, Any], data: Mapping[str, np.ndarray]) -> TrainedModel:
+    """Train ``cfg`` on a recorded babbling run (``theta``, ``xdot``, ``thetadot`` of :func:`ur3.load_dataset`)."""
+    robot = make_robot(cfg["robot"])
+    return train_samples(cfg, robot.joint_ranges_rad, Samples(data["theta"], data["xdot"], data["thetadot"])).model
+
+
+def oracle_servo(cfg: Mapping[str, Any], scene: Any, model: TrainedModel) -> dict[str, Any]:
+    """The DMSNN servoed to ``visual_servo.targets`` targets of ``visual_servo.seed`` with the oracle tracker.
+
+    Returns :func:`~dmsnn.control.visual_servo.summarize` of the trials (success rate, median time
+    to reach in s, final errors in px and, spatial, mm).
+    """
+    robot = make_robot(cfg["robot"])
+    settings = VisualServoSettings.from_config(cfg)
+    controller = DmsnnController(model)
+    trials = []
+    for start, target in ur3.make_targets(cfg, scene, robot):
+        scene.reset(np.rad2deg(robot.full(start)))
+        trials.append(
+            visual_servo_trial(
+                scene, OracleCamera(scene), OracleTracker(scene), controller, robot.active, target, settings
+            )
+        )
+    return summarize(trials, settings.spatial)
+
+
+def heldout_metrics(cfg: Mapping[str, Any], data: Mapping[str, np.ndarray]) -> dict[str, Any]:
+    """Retrain ``cfg`` on ``data`` and servo with the oracle: the metrics of one UR3 run of ``dmsnn sweep``."""
+    model = retrain(cfg, data)
+    scene = ur3.make_scene(cfg)
+    try:
+        summary = oracle_servo(cfg, scene, model)
+    finally:
+        scene.close()
+    return {**summary, "layout": model.layout.name, "n_neurons": model.spec.n_neurons}
