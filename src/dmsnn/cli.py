@@ -1,4 +1,4 @@
-"""Command line: ``dmsnn train | servo | reproduce | bench | demo``; a thin layer over the library."""
+"""Command line: ``dmsnn train | servo | reproduce | sweep | tune | bench | demo``; a thin layer over the library."""
 
 from __future__ import annotations
 
@@ -153,6 +153,25 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .experiments.sweep import Sweep, parse_grid, parse_seeds, run_sweep
+    from .modelio import check_output_dir
+
+    base = load_config(args.config, args.overrides)
+    seeds = [base["training"]["seed"]] if args.seeds is None else parse_seeds(args.seeds)
+    sweep = Sweep.plan(base, parse_grid(args.grid), seeds, args.dataset)
+    check_output_dir(args.out, "--out")
+    with _executor(args) as executor:
+        rows = run_sweep(sweep, args.out, executor)
+    print((Path(args.out) / "summary.md").read_text())
+    failed = sum(r["status"] != "ok" for r in rows)
+    print(
+        f"results written to {args.out}/results.csv"
+        + (f" ({failed} failed runs: see the error column)" if failed else "")
+    )
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from .bench import run_bench
     from .modelio import check_output_file, write_json
@@ -304,6 +323,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON")
     _add_executor_args(p, 2, "the tuning steps")
     p.set_defaults(func=cmd_tune)
+
+    p = sub.add_parser(
+        "sweep", help="train and servo every grid point x training seed as Dask tasks; results.csv, summary.md"
+    )
+    _add_config_args(p, default=None)
+    p.add_argument(
+        "--grid",
+        action="append",
+        required=True,
+        metavar="SECTION.KEY=V1,V2,...",
+        help="a config key and its values, read as --set reads one (repeatable: the grid is their product)",
+    )
+    p.add_argument("--seeds", help="training seeds, e.g. 0,1,2 (default: the config's training.seed)")
+    p.add_argument("--out", required=True, help="output directory; a rerun into it skips the finished runs")
+    p.add_argument("--dataset", help="UR3 configs: the recorded babbling.npz every run trains on")
+    _add_executor_args(p, None, "the runs")
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("bench", help="engine speed: ms per training iteration for 2-DOF and 4-DOF networks")
     p.add_argument("--iterations", type=int, default=2000)

@@ -59,7 +59,7 @@ class Executor:
                     n_workers=self.workers,
                     threads_per_worker=1,
                     processes=True,
-                    dashboard_address=None,
+                    dashboard_address="127.0.0.1:0",  # its HTTP server (health, metrics) on a free local port
                     silence_logs=logging.ERROR,
                 )
                 self._client = Client(self._cluster)
@@ -85,7 +85,8 @@ class Executor:
         """One line for progress output: where the tasks run."""
         if self.scheduler is None:
             return f"embedded Dask cluster of {self.workers} worker process{'es' if self.workers != 1 else ''}"
-        return f"Dask scheduler {self.scheduler} ({self.n_workers} workers now)"
+        n = self.n_workers
+        return f"Dask scheduler {self.scheduler} ({n} worker{'s' if n != 1 else ''} now)"
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> Future:
         """Run ``fn(*args)`` on a worker (``fn`` top-level and picklable, ``args`` plain data)."""

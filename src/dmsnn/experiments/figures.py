@@ -35,6 +35,7 @@ __all__ = [
     "plot_weights",
     "plot_stdp",
     "plot_servo_2d",
+    "plot_sweep",
     "save_figure",
 ]
 
@@ -596,3 +597,55 @@ def write_gif(frames: Sequence[np.ndarray], out: Path, fps: int = 15, scale: flo
             fh, format="GIF", save_all=True, append_images=images[1:], duration=duration_ms, loop=0
         ),
     )
+
+
+# ---------------------------------------------------------------- dmsnn sweep
+
+
+def plot_sweep(
+    key: str,
+    values: Sequence[str],
+    panels: Sequence[tuple[str, Mapping[str, tuple[np.ndarray, np.ndarray]]]],
+    out: Path,
+) -> Path:
+    """Each metric against grid ``key``: one small panel per metric, mean ± sd over seeds.
+
+    ``values``: the key's grid values as text, in grid order (numbers give a numeric axis, anything
+    else a categorical one). ``panels``: (metric name, {series label: (means, sds)}) with arrays
+    aligned with ``values``; a series is one combination of the other grid keys ("" when there
+    are none). NaN means are left out.
+    """
+    try:
+        x = np.array([float(v) for v in values])
+        ticks = None
+    except ValueError:
+        x, ticks = np.arange(len(values), dtype=float), list(values)
+    cols = min(3, max(1, len(panels)))
+    rows = max(1, math.ceil(len(panels) / cols))
+    fig = new_figure(3.2 * cols, 2.5 * rows)
+    for i, (metric, series) in enumerate(panels):
+        ax: Axes = fig.add_subplot(rows, cols, i + 1)
+        for k, (label, (mean, sd)) in enumerate(series.items()):
+            mean, sd = np.asarray(mean, dtype=float), np.asarray(sd, dtype=float)
+            ok = np.isfinite(mean)
+            ax.errorbar(
+                x[ok],
+                mean[ok],
+                yerr=np.nan_to_num(sd[ok]),
+                marker="o",
+                markersize=3,
+                capsize=3,
+                linestyle=_LINESTYLES[k % len(_LINESTYLES)],
+                label=label or None,
+            )
+        ax.set_title(metric, fontsize="small")
+        ax.set_xlabel(key, fontsize="small")
+        ax.tick_params(labelsize="x-small")
+        if ticks is not None:
+            ax.set_xticks(x, ticks)
+        ax.grid(True, alpha=0.3)
+        if i == 0 and any(series):
+            ax.legend(fontsize="x-small")
+    fig.suptitle(f"mean ± sd over seeds against {key}", fontsize="small")
+    fig.tight_layout()
+    return save_figure(fig, out)
