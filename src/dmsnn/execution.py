@@ -25,6 +25,13 @@ if TYPE_CHECKING:  # distributed is imported on first use: commands that never s
 
 RETRIES = 2
 CONNECT_TIMEOUT_S = 10
+LEAN_WORKERS = {
+    "distributed.worker.profile.enabled": False,  # the 10 ms stack sampler: no dashboard here to show it
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,  # glibc's default: far fewer syscalls
+    "distributed.admin.tick.interval": "1s",  # event-loop watchdog (default 20 ms)
+    "distributed.admin.system-monitor.interval": "5s",  # CPU/memory samples for the dashboard (default 500 ms)
+}
+"""Settings of the embedded cluster's workers: what a run of seconds needs, not a dashboard's sampling."""
 
 
 class SchedulerError(DmsnnError, ConnectionError):
@@ -52,16 +59,18 @@ class Executor:
     def client(self) -> Client:
         """The Dask client, started (or connected) on first use."""
         if self._client is None:
+            import dask
             from distributed import Client, LocalCluster
 
             if self.scheduler is None:
-                self._cluster = LocalCluster(
-                    n_workers=self.workers,
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address="127.0.0.1:0",  # its HTTP server (health, metrics) on a free local port
-                    silence_logs=logging.ERROR,
-                )
+                with dask.config.set(LEAN_WORKERS):
+                    self._cluster = LocalCluster(
+                        n_workers=self.workers,
+                        threads_per_worker=1,
+                        processes=True,
+                        dashboard_address="127.0.0.1:0",  # its HTTP server (health, metrics) on a free local port
+                        silence_logs=logging.ERROR,
+                    )
                 self._client = Client(self._cluster)
             else:
                 try:

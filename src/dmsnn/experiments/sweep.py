@@ -374,10 +374,11 @@ def summary_markdown(sweep: Sweep, rows: Sequence[Mapping[str, str]]) -> str:
     varying, constant = metric_columns(sweep, rows)
     name = sweep.config.get("experiment", {}).get("name", "config")
     grid_text = "; ".join(f"{k} = {', '.join(cell(v) for v in vs)}" for k, vs in sweep.grid.items())
+    seeds = sorted({int(r["seed"]) for r in rows})  # a resumed directory may hold more seeds than this run asked
     lines = [
-        f"# Sweep of {name}: {len(sweep.points())} points x {len(sweep.seeds)} training seeds",
+        f"# Sweep of {name}: {len(sweep.points())} points x {len(seeds)} training seeds",
         "",
-        f"Grid: {grid_text}. Training seeds: {', '.join(map(str, sweep.seeds))}. Each cell: mean ± sd over the "
+        f"Grid: {grid_text}. Training seeds: {', '.join(map(str, seeds))}. Each cell: mean ± sd over the "
         "point's ok runs (results.csv has every run).",
         "",
         "| " + " | ".join([*sweep.grid, "ok", *varying]) + " |",
