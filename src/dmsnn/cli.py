@@ -1,4 +1,4 @@
-"""The ``dmsnn`` command line (train, servo, reproduce, tune, bench, crosscheck, demo), thin over the library."""
+"""The ``dmsnn`` command line (train, servo, reproduce, sweep, tune, bench, crosscheck, demo) over the library."""
 
 from __future__ import annotations
 
@@ -35,6 +35,30 @@ def _flag(name: str, value: object, section: str, key: str) -> Any:
     from .config import CLI_FLAGS, SCHEMA
 
     return (CLI_FLAGS if section == "cli" else SCHEMA[section])[key](name, value)
+
+
+def _add_executor_args(p: argparse.ArgumentParser, workers: int | None, runs: str) -> None:
+    """--workers N (an embedded Dask cluster) or --scheduler ADDRESS (a running one) for the parallel ``runs``."""
+    where = p.add_mutually_exclusive_group()
+    default = "the number of cores" if workers is None else str(workers)
+    where.add_argument(
+        "--workers", type=int, default=workers, help=f"{runs} run in this many local processes (default {default})"
+    )
+    where.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help=f"{runs} run on the Dask cluster of this scheduler ('dask scheduler' + 'dask worker') instead",
+    )
+
+
+def _executor(args: argparse.Namespace) -> Any:
+    """The :class:`~dmsnn.execution.Executor` of --workers / --scheduler (connected on first use)."""
+    from .execution import Executor, default_workers
+
+    if args.scheduler is not None:
+        return Executor(scheduler=args.scheduler)
+    workers = min(default_workers(), 64) if args.workers is None else args.workers
+    return Executor(workers=_flag("--workers", workers, "cli", "workers"))
 
 
 def _print_table(rows: list[dict]) -> None:
@@ -113,19 +137,38 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from .modelio import check_output_dir
 
     check_output_dir(args.out, "--out")
-    _flag("--workers", args.workers, "cli", "workers")
-    if args.experiment == "all":
-        if args.config or args.overrides or args.dataset:
-            raise DmsnnError(
-                "reproduce all runs every experiment with its own preset; --config, --set and --dataset "
-                "apply to one experiment"
-            )
-        reproduce_all(args.out, quick=args.quick, workers=args.workers)
-    else:
-        cfg = load_config(args.config or args.experiment, args.overrides)
-        run_experiment(args.experiment, cfg, args.out, args.quick, args.workers, args.dataset)
+    with _executor(args) as executor:
+        if args.experiment == "all":
+            if args.config or args.overrides or args.dataset:
+                raise DmsnnError(
+                    "reproduce all runs every experiment with its own preset; --config, --set and --dataset "
+                    "apply to one experiment"
+                )
+            reproduce_all(args.out, quick=args.quick, executor=executor)
+        else:
+            cfg = load_config(args.config or args.experiment, args.overrides)
+            run_experiment(args.experiment, cfg, args.out, args.quick, executor, args.dataset)
     print((Path(args.out) / "report.md").read_text())
     print(f"results written to {args.out}/results.json")
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .experiments.sweep import Sweep, parse_grid, parse_seeds, run_sweep
+    from .modelio import check_output_dir
+
+    base = load_config(args.config, args.overrides)
+    seeds = [base["training"]["seed"]] if args.seeds is None else parse_seeds(args.seeds)
+    sweep = Sweep.plan(base, parse_grid(args.grid), seeds, args.dataset)
+    check_output_dir(args.out, "--out")
+    with _executor(args) as executor:
+        rows = run_sweep(sweep, args.out, executor)
+    print((Path(args.out) / "summary.md").read_text())
+    failed = sum(r["status"] != "ok" for r in rows)
+    print(
+        f"results written to {args.out}/results.csv"
+        + (f" ({failed} failed runs: see the error column)" if failed else "")
+    )
     return 0
 
 
@@ -261,7 +304,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
         max_steps=_flag("--max-steps", args.max_steps, "cli", "tune_max_steps"),
         e_th=_flag("--e-th", args.e_th, "cli", "tune_e_th"),
     )
-    result = run_tune(cfg, args.out, settings)
+    with _executor(args) as executor:
+        result = run_tune(cfg, args.out, settings, executor=executor)
     print((Path(args.out) / "report.md").read_text())
     if args.json:
         print(json.dumps({"best": result["log"][result["best_step"]], "comparison": result["comparison"]}, indent=2))
@@ -302,7 +346,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--quick", action="store_true", help="reduced run (minutes → seconds)")
-    p.add_argument("--workers", type=int, default=2, help="parallel training runs (planar2dof)")
+    _add_executor_args(p, 2, "planar2dof's training runs and the tuning steps (all)")
     p.add_argument("--dataset", help="ur3-*: reuse a recorded babbling.npz instead of babbling again")
     p.set_defaults(func=cmd_reproduce)
 
@@ -314,7 +358,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--neuron", help="analyse one neuron instead: a,b,c,d")
     p.add_argument("--current", type=float, help="constant input current for --neuron (default I*)")
     p.add_argument("--json", action="store_true", help="print JSON")
+    _add_executor_args(p, 2, "the tuning steps")
     p.set_defaults(func=cmd_tune)
+
+    p = sub.add_parser(
+        "sweep", help="train and servo every grid point x training seed as Dask tasks; results.csv, summary.md"
+    )
+    _add_config_args(p, default=None)
+    p.add_argument(
+        "--grid",
+        action="append",
+        required=True,
+        metavar="SECTION.KEY=V1,V2,...",
+        help="a config key and its values, read as --set reads one (repeatable: the grid is their product)",
+    )
+    p.add_argument("--seeds", help="training seeds, e.g. 0,1,2 (default: the config's training.seed)")
+    p.add_argument("--out", required=True, help="output directory; a rerun into it skips the finished runs")
+    p.add_argument("--dataset", help="UR3 configs: the recorded babbling.npz every run trains on")
+    _add_executor_args(p, None, "the runs")
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("bench", help="engine speed: ms per training iteration for 2-DOF and 4-DOF networks")
     p.add_argument("--iterations", type=int, default=2000)
