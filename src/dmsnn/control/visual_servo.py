@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ..sensing import Camera, FirstOrderFilter, MarkerLost, MarkerTracker, Observation, RobotArm
+from ..sensing import ArmSubset, Camera, FirstOrderFilter, MarkerLost, MarkerTracker, Observation, RobotArm
 from .controllers import Controller
 from .gain_schedule import approach_velocity
 
@@ -90,16 +90,21 @@ def visual_servo_trial(
     camera: Camera,
     tracker: MarkerTracker,
     controller: Controller,
-    active: np.ndarray,
+    active: np.ndarray | None,
     target: Observation,
     settings: VisualServoSettings,
     gif_stride: int = 0,
 ) -> VisualTrial:
-    """Servo the marker to ``target``; ``active`` selects the controlled joints (0-based)."""
+    """Servo the marker to ``target``.
+
+    ``active`` selects the controlled joints (0-based) among the arm's; None when ``arm`` has only
+    the controlled joints (``URArm``, :class:`~dmsnn.sensing.ArmSubset`).
+    """
+    if active is not None:
+        arm = ArmSubset(arm, active)
     filt = FirstOrderFilter(settings.filter_lambda)
     dims = settings.dims
-    q = arm.read_joints()
-    controller.reset(q[active])
+    controller.reset(arm.read_joints())
     times, pix, dep, frames = [], [], [], []
     lost_run, success, lost = 0, False, False
     n_periods = int(round(settings.max_time_s / settings.period_s))
@@ -130,10 +135,7 @@ def visual_servo_trial(
         z_goal = target.depth_m if settings.spatial else s_f[2]
         goal = frame.intrinsics.back_project(target.u, target.v, z_goal)
         v_d = approach_velocity((goal - s_f)[:dims], settings.max_speed_m_s, settings.gain_per_s)
-        q = arm.read_joints()
-        qdot = np.zeros_like(q)
-        qdot[active] = controller.command(q[active], v_d)
-        arm.send_velocity(qdot)
+        arm.send_velocity(controller.command(arm.read_joints(), v_d))
         arm.wait(settings.period_s)
     arm.stop()
     t_reach = times[-1] if success else float("nan")

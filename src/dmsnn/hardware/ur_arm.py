@@ -25,6 +25,7 @@ import numpy as np
 
 from ..errors import ConfigError, DmsnnError, SensorError
 from ..robots.base import check_joint_ranges
+from ..sensing.arms import format_command
 from .errors import DeviceNotFound, RobotSafetyStop, UnsafeCommand, import_extra
 from .safety import MAX_JOINT_SPEED_RAD_S, safe_velocity
 
@@ -86,21 +87,27 @@ class DryRunControl:
     reads the real encoders and safety state, applies every check, and leaves here what it would have sent.
 
     ``last_command``: the last 6 joint speeds (rad/s) given to speedJ (None before the first);
-    ``n_commands``: how many; ``n_stops``: how many speedStop calls.
+    ``n_commands``: how many; ``n_stops``: how many speedStop calls. ``log``, when given, receives
+    one line per call that would have moved or stopped the robot (``dmsnn servo --dry-run``).
     """
 
-    def __init__(self) -> None:
+    def __init__(self, log: Callable[[str], None] | None = None) -> None:
         self.last_command: list[float] | None = None
         self.n_commands = 0
         self.n_stops = 0
+        self.log = log
 
     def speedJ(self, qd: list[float], acceleration: float = 0.5, time: float = 0.0) -> bool:
         self.last_command = list(qd)
         self.n_commands += 1
+        if self.log is not None:
+            self.log(f"dry run: would send speedJ({format_command(qd)}, {acceleration:g} rad/s^2)")
         return True
 
     def speedStop(self, a: float = 10.0) -> bool:
         self.n_stops += 1
+        if self.log is not None:
+            self.log(f"dry run: would send speedStop({a:g} rad/s^2)")
         return True
 
     def setWatchdog(self, min_frequency: float = 10.0) -> bool:
