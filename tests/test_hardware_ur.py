@@ -14,6 +14,7 @@ import math
 import re
 import subprocess
 import sys
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -24,7 +25,14 @@ from dmsnn.config import load_config
 from dmsnn.control.controllers import PinvController
 from dmsnn.control.visual_servo import VisualServoSettings, visual_servo_trial
 from dmsnn.errors import ConfigError, DmsnnError, SensorError
-from dmsnn.experiments.ur3 import record_babbling
+from dmsnn.experiments.ur3 import (
+    MoveSettings,
+    babbled_targets,
+    estimate_camera_rotation,
+    move_to,
+    record_babbling,
+    rotation_angle_deg,
+)
 from dmsnn.hardware import (
     MAX_JOINT_SPEED_RAD_S,
     DeviceNotFound,
@@ -426,14 +434,19 @@ def _fake_rtde(monkeypatch, control_error: Exception | None = None) -> dict[str,
             super().__init__()
             made["receive"].append((host, self))
 
+    _patch_rtde(monkeypatch, Control, Receive)
+    return made
+
+
+def _patch_rtde(monkeypatch, control: Callable[[str], object], receive: Callable[[str], object]) -> None:
+    """URArm's lazy import of ur_rtde gives modules whose interface classes are ``control`` and ``receive``."""
     modules = {
         "rtde_control": type(sys)("rtde_control"),
         "rtde_receive": type(sys)("rtde_receive"),
     }
-    modules["rtde_control"].RTDEControlInterface = Control
-    modules["rtde_receive"].RTDEReceiveInterface = Receive
+    modules["rtde_control"].RTDEControlInterface = control
+    modules["rtde_receive"].RTDEReceiveInterface = receive
     monkeypatch.setattr(ur_arm_module, "import_extra", modules.__getitem__)
-    return made
 
 
 def test_interfaces_made_from_host_are_stopped_and_disconnected_on_close(monkeypatch):
@@ -585,43 +598,139 @@ class KinematicUR3(FakeControl, FakeReceive):
 
 
 class RenderedCamera:
-    """The simulated D415 looking at the double's current pose."""
+    """The simulated D415 looking at the double's current pose, time-stamped by the double's clock."""
 
     def __init__(self, sim, robot: KinematicUR3) -> None:
         self.sim, self.robot, self.intrinsics = sim, robot, sim.intrinsics
 
     def capture(self):
         self.sim.reset(np.rad2deg(self.robot.q))
-        return self.sim.capture()
+        frame = self.sim.capture()
+        return type(frame)(frame.rgb, frame.depth, frame.intrinsics, self.robot.t)
 
 
-def test_urarm_drives_the_babbling_recorder_and_a_visual_servo_trial():
-    """docs/hardware.md §7 with a kinematic double for the robot and the MuJoCo camera for the D415."""
+def test_urarm_drives_the_babbling_recorder_the_start_motion_and_a_visual_servo_trial():
+    """docs/hardware.md §7 with a kinematic double for the robot and the MuJoCo camera for the D415: URArm
+    exposes only the controlled joints, and the recorder, move_to and the servo loop take it as it is."""
     cfg = load_config("ur3-planar")
     robot = make_robot(cfg["robot"])
-    ranges = np.array([[h - 5.0, h + 5.0] for h in cfg["robot"]["home_deg"]])
-    ranges[robot.active] = cfg["robot"]["joint_ranges_deg"]
     double = KinematicUR3(np.deg2rad(cfg["robot"]["home_deg"]))
     sim = MujocoUR3(cfg["camera"], cfg["robot"]["home_deg"])
     camera = RenderedCamera(sim, double)
     try:
         opts = {"control": double, "receive": double, "clock": double.clock, "sleep": double.sleep}
-        with URArm("ur3.test", range(6), max_joint_speed_rad_s=0.6, joint_ranges_deg=ranges, **opts) as arm:
-            data = record_babbling(cfg, arm, camera, robot, 25, np.random.default_rng(0))
-            assert data["theta"].shape == (25, 3) and data["xdot"].shape == (25, 2)
+        ranges = cfg["robot"]["joint_ranges_deg"]
+        with URArm("ur3.test", robot.active, max_joint_speed_rad_s=0.6, joint_ranges_deg=ranges, **opts) as arm:
+            data = record_babbling(cfg, arm, camera, robot, 60, np.random.default_rng(0))
+            assert data["theta"].shape == (60, 3) and data["xdot"].shape == (60, 2)
             assert np.all(np.abs(double.qd) == 0.0)  # the recorder ends with stop()
             sent = np.array(double.speedj())
             assert np.all(sent[:, [0, 4, 5]] == 0.0) and np.abs(sent).max() <= 0.6
-            tracker = MarkerTracker.from_config(cfg["vision"])
-            double.q[robot.active] += np.deg2rad([4.0, -4.0, 3.0])
-            target = tracker.detect(camera.capture())
-            double.q[robot.active] -= np.deg2rad([4.0, -4.0, 3.0])
-            rot = sim.camera_rotation_cv
+            rot = estimate_camera_rotation(data, robot, 0.04).rotation  # no camera model: from the babbling
+            assert rotation_angle_deg(rot, sim.camera_rotation_cv) < 1.0
+            target = babbled_targets(data, robot, 1, 0, 0.04, camera.intrinsics)[0]
+            move_to(arm, target.start, MoveSettings(speed_rad_s=0.5))
+            np.testing.assert_allclose(double.q[robot.active], target.start, atol=1e-3)
             ctrl = PinvController(robot, jacobian=lambda q: (rot.T @ robot.jacobian(q))[:2])
             trial = visual_servo_trial(
-                arm, camera, tracker, ctrl, robot.active, target, VisualServoSettings.from_config(cfg)
+                arm,
+                camera,
+                MarkerTracker.from_config(cfg["vision"]),
+                ctrl,
+                None,
+                target.target,
+                VisualServoSettings.from_config(cfg),
             )
         assert trial.success, trial.final_error_px
         assert double.names()[-1] == "speedStop"
+        sent = np.array(double.speedj())
+        assert np.all(sent[:, [0, 4, 5]] == 0.0) and np.abs(sent).max() <= 0.6
     finally:
         sim.close()
+
+
+@pytest.fixture
+def ur_bench(monkeypatch):
+    """``--robot ur:HOST --camera realsense[:SERIAL]`` on doubles: both ur_rtde interfaces are one kinematic UR3
+    (URArm's waits run on its clock), and the RealSense is the MuJoCo camera looking at it."""
+    import dmsnn.hardware
+
+    cfg = load_config("ur3-planar")
+    double = KinematicUR3(np.deg2rad(cfg["robot"]["home_deg"]))
+    hosts: list[str] = []
+
+    def connect(host: str) -> KinematicUR3:
+        hosts.append(host)
+        return double
+
+    _patch_rtde(monkeypatch, connect, connect)
+    monkeypatch.setitem(ur_arm_module.URARM_DEFAULTS, "clock", double.clock)
+    monkeypatch.setitem(ur_arm_module.URARM_DEFAULTS, "sleep", double.sleep)
+    sim = MujocoUR3(cfg["camera"], cfg["robot"]["home_deg"])
+    cameras: list[tuple] = []
+
+    class FakeRealSense(RenderedCamera):
+        def __init__(self, serial: str | None = None, *, width: int, height: int) -> None:
+            super().__init__(sim, double)
+            cameras.append((serial, width, height))
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc_info: object) -> None:
+            cameras.append("closed")
+
+    monkeypatch.setattr(dmsnn.hardware, "RealSenseCamera", FakeRealSense)
+    yield double, hosts, cameras
+    sim.close()
+
+
+def test_cli_babbles_trains_and_servos_on_a_ur_and_a_realsense(ur_bench, tmp_path, capsys):
+    """The hardware path of the CLI end to end: URArm of the config's joints, ranges and speed limit, the RealSense
+    by serial; a dataset recorded on it trains a model, and the analytic baseline servos the arm."""
+    from dmsnn.cli import main
+
+    double, hosts, cameras = ur_bench
+    data_file, model_file = tmp_path / "b.npz", tmp_path / "m.npz"
+    overrides = ["--set", "training.iterations=80", "--set", "hardware.max_joint_speed_rad_s=0.1"]
+    devices = ["--robot", "ur:ur3.test", "--camera", "realsense:123456"]
+    assert main(["babble", "ur3-planar", *overrides, *devices, "--out", str(data_file)]) == 0
+    assert hosts == ["ur3.test", "ur3.test"] and cameras == [("123456", 640, 480), "closed"]
+    sent = np.array(double.speedj())
+    assert len(sent) >= 80 and np.all(sent[:, [0, 4, 5]] == 0.0)  # the uncontrolled joints get 0 rad/s
+    assert np.abs(sent).max() == pytest.approx(0.1)  # babbling at 0.2-0.6 rad/s, scaled to the config's limit
+    tail = double.names()[-5:]  # the double is both interfaces: each one's script stop and disconnect follow
+    assert tail[0] == "speedStop" and tail[1:].count("disconnect") == 2
+    assert "babbling dataset written to" in capsys.readouterr().out
+    train = ["train", "ur3-planar", "--set", "training.iterations=80", "--dataset", str(data_file), "--quiet"]
+    assert main([*train, "--out", str(model_file)]) == 0
+    out = tmp_path / "servo.json"
+    servo = ["servo", str(model_file), "--targets", "1", "--controller", "pinv", "--dataset", str(data_file)]
+    assert main([*servo, *devices, "--json", str(out)]) == 0
+    import json
+
+    res = json.loads(out.read_text())
+    assert res["controller"] == "analytic" and res["success_rate"] == 1.0 and not res["dry_run"]
+
+
+def test_cli_dry_run_on_a_ur_reads_the_robot_and_sends_nothing(ur_bench, capsys):
+    from dmsnn.cli import main
+
+    double, hosts, _ = ur_bench
+    assert main(["babble", "ur3-planar", "--robot", "ur:ur3.test", "--camera", "realsense", "--dry-run"]) == 0
+    assert hosts == ["ur3.test"]  # only the receive interface: no control script is uploaded
+    assert double.count("speedJ") == 0 and double.count("speedStop") == 0
+    out = capsys.readouterr().out
+    # 11 commands for 10 samples (the first frame only starts the filter): every check ran, six speeds, base at 0
+    assert out.count("dry run: would send speedJ([+0.0000, ") == 11
+    assert "dry run: would send speedStop(10 rad/s^2)" in out
+    assert "no dataset was written" in out
+
+
+def test_cli_refuses_a_robot_outside_its_ranges(ur_bench, capsys):
+    from dmsnn.cli import main
+
+    double, _, _ = ur_bench
+    double.q[2] = np.deg2rad(30.0)  # the elbow beyond [-45, 0] deg
+    assert main(["babble", "ur3-planar", "--robot", "ur:ur3.test", "--camera", "realsense", "--dry-run"]) == 2
+    assert "joint 3 at 30.0 deg is outside [-45, 0]" in capsys.readouterr().err

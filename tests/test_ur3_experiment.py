@@ -11,7 +11,7 @@ from dmsnn.control.visual_servo import VisualServoSettings, visual_servo_trial
 from dmsnn.errors import ModelFileError
 from dmsnn.experiments import ur3
 from dmsnn.robots import make_robot
-from dmsnn.sensing import MarkerTracker
+from dmsnn.sensing import ArmSubset, MarkerTracker
 
 
 @pytest.fixture(scope="module")
@@ -30,13 +30,20 @@ def test_babbling_dataset_round_trip(cfg, scene, tmp_path):
     robot = make_robot(cfg["robot"])
     rng = np.random.default_rng(0)
     scene.reset(np.rad2deg(robot.full(robot.sample_joints(rng, 1)[0])))
-    data = ur3.record_babbling(cfg, scene, scene, robot, 150, rng, scene.camera_rotation_cv)
+    arm, camera = ur3.sim_devices(scene, robot)  # the arm of the controlled joints, as URArm is
+    data = ur3.record_babbling(cfg, arm, camera, robot, 150, rng, scene.camera_rotation_cv)
     assert data["theta"].shape == (150, 3) and data["xdot"].shape == (150, 2) and data["thetadot"].shape == (150, 3)
+    assert data["marker_px"].shape == (150, 2) and data["marker_m"].shape == (150, 3)
+    np.testing.assert_array_equal(data["intrinsics"], [640, 480, 615.0, 615.0, 319.5, 239.5])
     # past the filter's start-up, the camera's filtered velocity follows the encoders' (true camera model x Jacobian)
     assert np.corrcoef(data["xdot"][10:].ravel(), data["enc_xdot"][10:].ravel())[0, 1] > 0.9
+    # the unfiltered observation is where MuJoCo's marker projects
+    scene_px = scene.intrinsics.project(scene.world_to_camera(scene.marker_world()))
+    np.testing.assert_allclose(data["marker_px"][-1], scene_px, atol=0.5)
     path = ur3.save_dataset(tmp_path / "b.npz", data, cfg)
     back = ur3.load_dataset(path, cfg)
     np.testing.assert_array_equal(back["xdot"], data["xdot"])
+    assert int(back["format_version"]) == ur3.DATASET_VERSION == 2
     other = load_config("ur3-planar", ["camera.focal_px=500"])
     with pytest.raises(ModelFileError, match="another robot, camera or vision setup"):
         ur3.load_dataset(path, other)
@@ -56,9 +63,22 @@ def test_babbling_dataset_round_trip(cfg, scene, tmp_path):
         np.savez(tmp_path / f"{name}.npz", **{**arrays, **change})
         with pytest.raises(ModelFileError, match=message):
             ur3.load_dataset(tmp_path / f"{name}.npz", cfg)
+    # format 1 (dmsnn 0.3): trains, but has no observations for targets or the camera rotation
+    old = {k: v for k, v in arrays.items() if k not in ("marker_px", "marker_m", "intrinsics", "meta")}
+    meta = repr((1, cfg["robot"], cfg["camera"], cfg["vision"])).encode()
+    np.savez(tmp_path / "v1.npz", meta=np.frombuffer(meta, dtype=np.uint8), **old)
+    v1 = ur3.load_dataset(tmp_path / "v1.npz", cfg)
+    assert int(v1["format_version"]) == 1 and "marker_m" not in v1
+    with pytest.raises(ModelFileError, match=r"format 1\).*camera rotation.*dmsnn babble"):
+        ur3.estimate_camera_rotation(v1, robot, 0.04)
+    future = repr((9, cfg["robot"], cfg["camera"], cfg["vision"])).encode()
+    np.savez(tmp_path / "v9.npz", **{**arrays, "meta": np.frombuffer(future, dtype=np.uint8)})
+    with pytest.raises(ModelFileError, match=r"unknown format .*formats \[1, 2\]"):
+        ur3.load_dataset(tmp_path / "v9.npz", cfg)
 
 
 def test_analytic_baseline_reaches_a_target(cfg, scene):
+    """The loop still takes a whole arm with ``active`` (benchmarks/ur3_heldout.py drives the scene so)."""
     robot = make_robot(cfg["robot"])
     settings = VisualServoSettings.from_config(cfg)
     rot = scene.camera_rotation_cv
@@ -71,6 +91,25 @@ def test_analytic_baseline_reaches_a_target(cfg, scene):
     assert trial.success and not trial.lost
     assert trial.final_error_px < 3.0
     assert np.all(np.diff(np.linalg.norm(trial.pixel_error, axis=1))[5:] < 1.0)  # converges without overshooting
+
+
+def test_the_protocol_moves_to_each_start_then_servos_to_a_babbled_target(cfg, scene):
+    """Babbling, the rotation estimate, the motion to the start and the servo trial, through RobotArm + Camera
+    alone; MuJoCo's truth only checks the outcome."""
+    robot = make_robot(cfg["robot"])
+    scene.reset(cfg["robot"]["home_deg"])
+    arm, camera = ur3.sim_devices(scene, robot)
+    data = ur3.babble(cfg, arm, camera, robot, 150)
+    cal = ur3.estimate_camera_rotation(data, robot, 0.04)
+    assert ur3.rotation_angle_deg(cal.rotation, scene.camera_rotation_cv) < 0.5
+    tasks = ur3.babbled_targets(data, robot, 2, 11, 0.04, camera.intrinsics)
+    ctrl = ur3.controllers_for(cfg, robot, None, cal.rotation, ["analytic"])
+    trials = ur3.run_trials(cfg, arm, camera, ctrl, tasks, progress=False)["analytic"]
+    assert all(t.success for t in trials)
+    # the uncontrolled joints held their home angles throughout
+    home = np.deg2rad(cfg["robot"]["home_deg"])
+    others = [0, 4, 5]
+    np.testing.assert_allclose(scene.read_joints()[others], home[others], atol=1e-3)
 
 
 def test_lost_marker_stops_the_trial(cfg, scene):
@@ -104,6 +143,8 @@ def test_reproduce_quick_contract(cfg, tmp_path):
         for key in ("success_rate", "n_targets", "median_time_to_reach_s", "final_error_px"):
             assert key in data[name]
     assert data["analytic"]["success_rate"] == 1.0
+    assert data["camera_calibration"]["error_deg"] < 2.0
+    assert np.linalg.det(np.array(data["camera_calibration"]["rotation"])) == pytest.approx(1.0)
     for f in (
         "train_3dof.png",
         "filter_3dof.png",
@@ -208,10 +249,42 @@ def test_babbling_records_through_the_interfaces_alone():
     arm = KinematicArm(robot.full(robot.sample_joints(rng, 1)[0]))
     rotation = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # camera z along base +y, y down
     camera = DrawnCamera(arm, robot, rotation, np.array([0.34, -1.35, 0.29]))
-    data = ur3.record_babbling(cfg, arm, camera, robot, 80, rng)
+    data = ur3.record_babbling(cfg, ArmSubset(arm, robot.active), camera, robot, 80, rng)
     assert "enc_xdot" not in data and data["lost_frames"] == 0
     truth = np.array([(rotation.T @ robot.jacobian(q) @ qd)[:2] for q, qd in zip(data["theta"], data["thetadot"])])
     assert np.corrcoef(data["xdot"][10:].ravel(), truth[10:].ravel())[0, 1] > 0.9
     np.testing.assert_allclose(np.diff(data["time"]), 1.0 / 25.0)
     model = train_samples(cfg, robot.joint_ranges_rad, Samples(data["theta"], data["xdot"], data["thetadot"])).model
     assert model.linear_map.shape == (3, 2)
+    with pytest.raises(ValueError, match="exposes 6 joints, the task controls 3.*ArmSubset"):
+        ur3.record_babbling(cfg, arm, camera, robot, 5, rng)  # a whole arm: wrap it
+
+
+def _tilted(rotation: np.ndarray, axis: np.ndarray, angle_deg: float) -> np.ndarray:
+    """``rotation`` turned by ``angle_deg`` about ``axis`` (Rodrigues)."""
+    k = np.asarray(axis, float) / np.linalg.norm(axis)
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    a = np.radians(angle_deg)
+    return (np.eye(3) + np.sin(a) * kx + (1 - np.cos(a)) * kx @ kx) @ rotation
+
+
+@pytest.mark.parametrize(
+    ("preset", "rotation", "position"),
+    [
+        ("ur3-planar", [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]], [0.34, -1.35, 0.29]),
+        ("ur3-spatial", [[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], [1.25, 0.07, 0.24]),
+    ],
+)
+def test_the_camera_rotation_is_recovered_from_babbling(preset, rotation, position):
+    """No MuJoCo: a tilted camera of known rotation; Procrustes on the babbling data finds it within 0.5 deg."""
+    cfg = load_config(preset)
+    robot = make_robot(cfg["robot"])
+    rng = np.random.default_rng(2)
+    arm = KinematicArm(robot.full(robot.sample_joints(rng, 1)[0]))
+    true = _tilted(np.array(rotation), [0.3, -0.5, 0.8], 7.0)
+    camera = DrawnCamera(arm, robot, true, np.array(position))
+    data = ur3.record_babbling(cfg, ArmSubset(arm, robot.active), camera, robot, 300, rng)
+    cal = ur3.estimate_camera_rotation(data, robot, 1.0 / 25.0)
+    assert ur3.rotation_angle_deg(cal.rotation, true) < 0.5
+    assert np.linalg.det(cal.rotation) == pytest.approx(1.0)
+    assert cal.relative_residual < 0.5 and cal.n_pairs > 250  # the drawn disc snaps to whole pixels

@@ -1,4 +1,4 @@
-"""Command line: ``dmsnn train | servo | reproduce | bench | demo``; a thin layer over the library."""
+"""Command line: ``dmsnn train | babble | servo | reproduce | bench | demo``; a thin layer over the library."""
 
 from __future__ import annotations
 
@@ -28,6 +28,15 @@ def _add_config_args(p: argparse.ArgumentParser, default: str | None = "planar2d
         metavar="SECTION.KEY=VALUE",
         help="override any config value, e.g. --set training.iterations=500 (repeatable)",
     )
+
+
+def _add_device_args(p: argparse.ArgumentParser) -> None:
+    """``--robot``, ``--camera`` and ``--dry-run`` of the UR3 commands that move an arm."""
+    p.add_argument("--robot", metavar="sim|ur:HOST", help="UR3: the MuJoCo arm (default) or a UR at HOST")
+    p.add_argument(
+        "--camera", metavar="sim|realsense[:SERIAL]", help="UR3: the rendered camera (default) or a RealSense"
+    )
+    p.add_argument("--dry-run", action="store_true", help="read the sensors, print the commands, send none")
 
 
 def _flag(name: str, value: object, section: str, key: str) -> Any:
@@ -72,6 +81,19 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_babble(args: argparse.Namespace) -> int:
+    from .experiments.ur3 import babble_command
+    from .modelio import check_output_file
+
+    cfg = load_config(args.config, args.overrides)
+    if args.out is None and not args.dry_run:
+        raise DmsnnError("dmsnn babble needs --out DATA.npz (or --dry-run, which writes nothing)")
+    if args.out is not None:
+        check_output_file(args.out, "--out")
+    babble_command(cfg, args.out, args.robot, args.camera, args.dry_run)
+    return 0
+
+
 def cmd_servo(args: argparse.Namespace) -> int:
     from .experiments.evaluate import servo_report
     from .modelio import check_output_file, load_model, write_json
@@ -88,10 +110,24 @@ def cmd_servo(args: argparse.Namespace) -> int:
         return model.config[section][key] if value is None else _flag(f"--{key}", value, section, key)
 
     targets, seed = protocol("targets", args.targets), protocol("seed", args.seed)
+    hardware_flags = (args.robot, args.camera, args.target_px, args.dataset, args.dry_run or None)
+    if not ur3 and any(flag is not None for flag in hardware_flags):
+        raise DmsnnError("--robot, --camera, --target-px, --dataset and --dry-run apply to UR3 models only")
     if ur3:
-        from .experiments.ur3 import servo_model
+        from .experiments.ur3 import servo_command
 
-        summary = servo_model(model, targets, seed, args.controller, progress=True)
+        summary = servo_command(
+            model,
+            args.model,
+            targets=targets,
+            seed=seed,
+            robot=args.robot,
+            camera=args.camera,
+            target_px=args.target_px,
+            controller=args.controller,
+            dataset=args.dataset,
+            dry_run=args.dry_run,
+        )
         print(
             f"{summary['controller']} visual servoing: success {summary['success_rate']:.0%} of "
             f"{summary['n_targets']} targets, "
@@ -248,13 +284,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_train)
 
+    p = sub.add_parser("babble", help="UR3: record a babbling dataset (camera + encoders) on an arm and camera")
+    _add_config_args(p, default=None)
+    p.add_argument("--out", help="dataset file to write (.npz), for 'dmsnn train CONFIG --dataset'")
+    _add_device_args(p)
+    p.set_defaults(func=cmd_babble)
+
     p = sub.add_parser("servo", help="run the servo protocol with a trained model")
     p.add_argument("model", help="model file written by 'dmsnn train'")
-    p.add_argument("--targets", type=int, help="number of targets (default: the model's servo protocol)")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--targets", type=int, help="number of targets (default: the model's servo protocol)")
+    which.add_argument(
+        "--target-px", metavar="U,V[,DEPTH_MM]", help="UR3: one target given in the image, from where the arm stands"
+    )
     p.add_argument("--repeats", type=int, help="runs per target, planar models (default: the model's servo protocol)")
     p.add_argument("--seed", type=int, help="seed of the targets (default: the model's servo protocol)")
     p.add_argument("--controller", default="dmsnn", choices=["dmsnn", "pinv", "linear"])
     p.add_argument("--json", help="write the metrics as JSON here")
+    p.add_argument(
+        "--dataset", help="UR3: the babbling run (targets, camera rotation; default: the one saved beside MODEL)"
+    )
+    _add_device_args(p)
     p.set_defaults(func=cmd_servo)
 
     p = sub.add_parser("reproduce", help="reproduce a paper experiment (figures, results.json, report.md)")

@@ -248,6 +248,11 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "max_speed_m_s": _num(0.0, 10.0, lo_open=True),
         "gain_per_s": _num(0.0, 1000.0, lo_open=True),
         "gif_stride": _num(1, 1000, integer=True),
+        "move_speed_rad_s": _num(0.0, math.pi, lo_open=True),
+        "move_timeout_s": _num(0.1, 3600.0),
+    },
+    "hardware": {
+        "max_joint_speed_rad_s": _num(0.0, math.pi, lo_open=True),  # the UR3's slowest joint: 180 deg/s
     },
     "reproduce": {
         "output_b": _floats(-1.0, 1.0),
