@@ -31,7 +31,7 @@ from .calibration import encoder_camera_velocity, estimate_camera_rotation, rota
 from .dataset import load_dataset, save_dataset
 from .devices import open_devices, parse_devices
 from .report import report_markdown, write_figures
-from .scene import make_scene, sim_devices
+from .scene import make_scene, sim_devices, true_camera_rotation
 from .servo_protocol import (
     ServoTask,
     babbled_targets,
@@ -122,7 +122,8 @@ def reproduce(
             save_dataset(out / "babbling.npz", data, cfg)
         t_babble = time.perf_counter() - t0
         cal = estimate_camera_rotation(data, robot, period)
-        error_deg = rotation_angle_deg(cal.rotation, scene.camera_rotation_cv)  # ground truth, for the report only
+        truth = true_camera_rotation(scene)  # for the report only
+        error_deg = rotation_angle_deg(cal.rotation, truth)
         if progress:
             print(f"camera rotation from the babbling: {error_deg:.2f} deg from MuJoCo's")
         samples = Samples(data["theta"], data["xdot"], data["thetadot"])
@@ -151,7 +152,7 @@ def reproduce(
         "camera_calibration": {
             **cal.summary(),
             "error_deg": error_deg,
-            "true_rotation": scene.camera_rotation_cv.tolist(),
+            "true_rotation": truth.tolist(),
         },
         "timing": {
             "babbling_s": t_babble,
@@ -189,7 +190,7 @@ def babble_command(
     t0 = time.perf_counter()
     with open_devices(cfg, choice, kin, dry_run, log) as dev:
         data = babble(cfg, dev.arm, dev.camera, kin, n)
-        truth = None if dev.scene is None else dev.scene.camera_rotation_cv
+        truth = None if dev.scene is None else true_camera_rotation(dev.scene)
     summary: dict[str, Any] = {
         "samples": len(data["theta"]),
         "lost_frames": int(data["lost_frames"]),

@@ -29,6 +29,12 @@ def sim_devices(scene: Any, robot: JointSubset) -> tuple[RobotArm, Camera]:
     return ArmSubset(scene, robot.active), scene
 
 
+def true_camera_rotation(scene: Any) -> np.ndarray:
+    """MuJoCo's base→camera rotation (columns: the OpenCV camera axes in the base frame): ground truth, which
+    only reports compare with; the pipeline estimates the rotation from babbling instead."""
+    return scene.camera_rotation_cv
+
+
 def make_targets(cfg: Mapping[str, Any], scene: Any, robot: JointSubset) -> list[tuple[np.ndarray, Observation]]:
     """Simulator only: seeded (start joints, target observation) pairs, each target what the camera sees with
     the arm *placed* at a random pose. ``benchmarks/ur3_heldout.py`` uses it; the reproduction draws its targets
