@@ -209,22 +209,19 @@ def test_device_flags_are_parsed(robot, camera, expected):
     assert ur3.parse_devices(robot, camera) == expected
 
 
-@pytest.mark.parametrize(
-    ("robot", "camera", "match"),
-    [
-        ("ur:", "realsense", "--robot must be sim or ur:HOST"),
-        ("ur", "realsense", "--robot must be sim or ur:HOST"),
-        ("ur:bad host", "realsense", "--robot must be sim or ur:HOST"),
-        ("ur:300.1.1.1", "realsense", "--robot must be sim or ur:HOST"),
-        ("ur:-lab", "realsense", "--robot must be sim or ur:HOST"),
-        ("kuka:10.0.0.1", "realsense", "--robot must be sim or ur:HOST"),
-        ("ur:10.0.0.1", "kinect", "--camera must be sim, realsense or realsense:SERIAL"),
-        ("ur:10.0.0.1", "realsense:", "--camera must be sim, realsense or realsense:SERIAL"),
-        ("ur:10.0.0.1", "realsense:a b", "--camera must be sim, realsense or realsense:SERIAL"),
-        ("ur:10.0.0.1", "sim", "the simulated camera sees only the simulated arm"),
-        ("sim", "realsense", "the simulated camera sees only the simulated arm"),
-    ],
-)
-def test_bad_device_flags_are_refused_naming_the_flag(robot, camera, match):
-    with pytest.raises(ConfigError, match=match):
+@pytest.mark.parametrize("robot", ["ur:", "ur", "ur:bad host", "ur:300.1.1.1", "ur:-lab", "kuka:10.0.0.1"])
+def test_a_bad_robot_flag_is_refused_naming_it(robot):
+    with pytest.raises(ConfigError, match="--robot must be sim or ur:HOST"):
+        ur3.parse_devices(robot, "realsense")
+
+
+@pytest.mark.parametrize("camera", ["kinect", "realsense:", "realsense:a b", "realsense:x:y"])
+def test_a_bad_camera_flag_is_refused_naming_it(camera):
+    with pytest.raises(ConfigError, match="--camera must be sim, realsense or realsense:SERIAL"):
+        ur3.parse_devices("ur:10.0.0.1", camera)
+
+
+@pytest.mark.parametrize(("robot", "camera"), [("ur:10.0.0.1", "sim"), ("sim", "realsense"), (None, "realsense")])
+def test_a_real_arm_needs_the_real_camera(robot, camera):
+    with pytest.raises(ConfigError, match="the simulated camera sees only the simulated arm"):
         ur3.parse_devices(robot, camera)
