@@ -76,6 +76,7 @@ def nest_ms(spec: NetworkSpec, ext: np.ndarray, warmup: int = 2) -> float:
     pre, post = neurons[: spec.n_inputs], neurons[spec.n_inputs :]
     syn, w0 = spec.synapses, Weights.initial(spec)
     delay = spec.timing.dt_ms
+    # NEST's STDP keeps a weight's sign, so a zero initial weight (the default) starts at +-1e-3 instead
     for weight, w_max in ((max(float(w0.exc.flat[0]), 1e-3), syn.c_e), (min(float(w0.inh.flat[0]), -1e-3), syn.c_i)):
         rule = {"synapse_model": "stdp_nn_symm_synapse", "weight": weight, "Wmax": w_max, "delay": delay}
         nest.Connect(pre, post, "all_to_all", rule)

@@ -25,7 +25,7 @@ import numpy as np
 from ..engine import Raster, make_simulator
 from ..errors import ConfigError
 from ..robots import make_robot
-from ..training.trainer import TrainedModel, make_samples, prepare, train
+from ..training.trainer import TrainedModel, make_samples, prepare, train_samples
 from .evaluate import servo_report
 
 REFERENCE = "brian2"
@@ -65,7 +65,7 @@ def crosscheck(
     samples = make_samples(cfg, robot, cfg["training"]["iterations"], np.random.default_rng(cfg["training"]["seed"]))
     p = prepare(cfg, robot.joint_ranges_rad, samples)
     spec = p.spec
-    model = model if model is not None else train(cfg).model
+    model = model if model is not None else train_samples(cfg, robot.joint_ranges_rad, samples).model
     if (model.spec.n_inputs, model.spec.n_outputs) != (spec.n_inputs, spec.n_outputs):
         raise ConfigError(
             f"the model's network ({model.spec.n_inputs} inputs, {model.spec.n_outputs} outputs) is not the config's "
