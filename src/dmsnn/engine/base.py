@@ -114,6 +114,18 @@ class PlasticityRule(NamedTuple):
         )  # fmt: skip
 
 
+def output_bundle_bounds(spec: NetworkSpec) -> tuple[np.ndarray, np.ndarray]:
+    """For each output neuron, the first and one-past-last output index of its own bundle (its lateral targets)."""
+    lo = np.empty(spec.n_outputs, dtype=np.int64)
+    hi = np.empty(spec.n_outputs, dtype=np.int64)
+    start = 0
+    for b in spec.outputs:
+        lo[start : start + b.size] = start
+        hi[start : start + b.size] = start + b.size
+        start += b.size
+    return lo, hi
+
+
 def resting_state(spec: NetworkSpec) -> tuple[np.ndarray, np.ndarray]:
     """(v, u) of every neuron at the resting state of its bundle's neuron model (mV, model units)."""
     bundles = spec.inputs + spec.outputs

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..model.network import NetworkSpec
 from ..model.neuron import SPIKE_THRESHOLD_MV
-from .base import PlasticityRule, Raster, Simulator, SpikeMonitor, Weights
+from .base import PlasticityRule, Raster, Simulator, SpikeMonitor, Weights, output_bundle_bounds
 from .stdp_numpy import stdp_step
 
 TARGETS = ("numpy", "cython")
@@ -108,7 +108,9 @@ class Brian2Simulator(Simulator):
         pre, post = np.meshgrid(np.arange(n_in), np.arange(spec.n_outputs), indexing="ij")
         plastic.connect(i=pre.ravel(), j=post.ravel())  # synapse k = (k // n_out, k % n_out): weights row-major
         lat = spec.lateral_matrix()
-        src, dst = np.nonzero(_bundle_blocks(spec))
+        lo, hi = output_bundle_bounds(spec)  # the kernel's lateral targets: every pair inside a bundle
+        src = np.repeat(np.arange(spec.n_outputs), hi - lo)
+        dst = np.concatenate([np.arange(a, b) for a, b in zip(lo, hi)])
         lateral = b2.Synapses(g[n_in:], g[n_in:], "w_lat : 1 (constant)", on_pre="I_syn_post += w_lat", **common)
         lateral.connect(i=src, j=dst)
         lateral.w_lat = lat[src, dst]
@@ -165,6 +167,8 @@ class Brian2Simulator(Simulator):
     def _sequence(self, ext: np.ndarray, n_steps: int, learn: bool) -> list[Raster]:
         """All rows in one ``Network.run``: a network operation at each row's first step ends the previous row
         (its spikes, and STDP with ``learn``) and switches the input."""
+        if len(ext) == 0 or n_steps == 0:
+            return [self._run(row, n_steps, learn) for row in ext]
         start = self._clock_step()
         parts: list[Raster] = []
 
@@ -181,8 +185,6 @@ class Brian2Simulator(Simulator):
                 finish()
             self._group.I_ext[:] = ext[step // n_steps]
 
-        if len(ext) == 0 or n_steps == 0:
-            return [self._run(row, n_steps, learn) for row in ext]
         op = b2.NetworkOperation(boundary, dt=self._dt, when="start")
         self._net.add(op)
         try:
@@ -191,13 +193,3 @@ class Brian2Simulator(Simulator):
             self._net.remove(op)
         finish()
         return parts
-
-
-def _bundle_blocks(spec: NetworkSpec) -> np.ndarray:
-    """(n_outputs, n_outputs) mask of pairs inside the same output bundle (the kernel's lateral targets)."""
-    mask = np.zeros((spec.n_outputs, spec.n_outputs), dtype=bool)
-    start = 0
-    for bundle in spec.outputs:
-        mask[start : start + bundle.size, start : start + bundle.size] = True
-        start += bundle.size
-    return mask

@@ -13,19 +13,13 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.network import NetworkSpec
-from .base import PlasticityRule, Raster, Simulator, SpikeMonitor, Weights
+from .base import PlasticityRule, Raster, Simulator, SpikeMonitor, Weights, output_bundle_bounds
 from .kernels import Plasticity, Topology, run_steps, stdp_update, train_batch
 
 
 def topology(spec: NetworkSpec) -> Topology:
     """The kernels' view of a spec's fixed structure: neuron parameters, lateral weights, bundle bounds, clock."""
-    lo = np.empty(spec.n_outputs, dtype=np.int64)
-    hi = np.empty(spec.n_outputs, dtype=np.int64)
-    start = 0
-    for b in spec.outputs:
-        lo[start : start + b.size] = start
-        hi[start : start + b.size] = start + b.size
-        start += b.size
+    lo, hi = output_bundle_bounds(spec)
     params = np.ascontiguousarray(spec.neuron_params().T)
     lateral = np.ascontiguousarray(spec.lateral_matrix())
     return Topology(params, spec.n_inputs, lateral, lo, hi, float(spec.timing.dt_ms), int(spec.timing.substeps))
