@@ -345,3 +345,22 @@ def test_send_velocity_rejects_bad_input(sim):
         s.send_velocity(np.zeros(5))
     with pytest.raises(ValueError, match="joint velocity"):
         s.send_velocity(np.array([0, 0, np.nan, 0, 0, 0]))
+
+
+def test_camera_roll_turns_the_camera_about_its_optical_axis() -> None:
+    """camera.roll_deg = a: the OpenCV camera axes turn by a about the viewing direction, so a point's camera-frame
+    (x, y) turns by -a and its depth stays."""
+    from dmsnn.config import load_config
+    from dmsnn.experiments.ur3 import make_scene
+
+    scenes = [make_scene(load_config("ur3-planar", [f"camera.roll_deg={a}"])) for a in (0.0, 30.0)]
+    try:
+        r0, r30 = (s.camera_rotation_cv for s in scenes)
+        a = np.deg2rad(30.0)
+        rz = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+        np.testing.assert_allclose(r30, r0 @ rz, atol=1e-6)
+        p0, p30 = (s.world_to_camera(s.marker_world()) for s in scenes)
+        np.testing.assert_allclose(p30, rz.T @ p0, atol=1e-6)
+    finally:
+        for s in scenes:
+            s.close()

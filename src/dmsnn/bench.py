@@ -10,6 +10,7 @@ import numpy as np
 
 from .config import load_config
 from .control.controllers import DmsnnController
+from .control.online_learning import AdaptiveDmsnnController
 from .engine import Simulator, make_simulator
 from .model.from_config import build_spec, differential_map_layout
 from .peers import peer_ms
@@ -23,6 +24,7 @@ SIZES: dict[str, tuple[int, int, str | None, tuple[str, ...]]] = {
     "4dof-conjunctive": (4, 3, "ur3-spatial", ("network.layout=conjunctive",)),
 }
 TARGET_MS = {"2dof": 0.1, "4dof": 0.5, "2dof-conjunctive": 1.0, "4dof-conjunctive": 5.0}
+LEARNING_BUDGET_MS = 5.0  # a control period with online learning, at the UR3-spatial size (4dof)
 PAPER_MS = 10.0  # paper Table compare: 80 ms of simulated time took 10 ms on NeMo
 
 
@@ -63,6 +65,7 @@ def bench_network(
     elapsed = time.perf_counter() - t0
     ms = 1e3 * elapsed / iterations
     control_ms = control_period_ms(cfg, ranges, sim, n_joints, task_dim, rng)
+    learning_ms = control_period_ms(cfg, ranges, sim, n_joints, task_dim, rng, learning=True)
     period = cfg["control"]["period_ms"]
     peers = {} if peer_iterations <= 0 else {"peers": peer_ms(spec, ext[: peer_iterations + 2])}
     return {
@@ -76,6 +79,8 @@ def bench_network(
         "control_period_ms": period,
         "control_ms_per_period": control_ms,
         "control_realtime_factor": period / control_ms,
+        "control_learning_ms_per_period": learning_ms,
+        "control_learning_budget_ms": LEARNING_BUDGET_MS,
         **peers,
     }
 
@@ -88,15 +93,23 @@ def control_period_ms(
     task_dim: int,
     rng: np.random.Generator,
     periods: int = 200,
+    learning: bool = False,
 ) -> float:
-    """Wall ms of one ``DmsnnController.command`` (encode, run one control period, decode) with trained weights."""
+    """Wall ms of one control period with trained weights: ``DmsnnController.command`` (encode, run one period,
+    decode); with ``learning``, :class:`AdaptiveDmsnnController`'s ``observe`` (pair, replay
+    ``iterations_per_period`` STDP iterations, load the weights) + ``command``, every period learned."""
     model = TrainedModel(cfg, ranges, sim.weights.copy(), 0.5, 0, np.zeros((n_joints, task_dim)), np.eye(task_dim))
-    ctrl = DmsnnController(model)
+    ctrl = AdaptiveDmsnnController(model, filter_lambda=0.5) if learning else DmsnnController(model)
     q = rng.uniform(-1, 1, n_joints)
     ctrl.reset(q)
     commands = rng.uniform(-1, 1, (periods, task_dim))
+    period_s = cfg["control"]["period_ms"] / 1e3
+    x = np.zeros(task_dim)
     t0 = time.perf_counter()
-    for v in commands:
+    for k, v in enumerate(commands):
+        if learning:
+            ctrl.observe(q, x, k * period_s)
+            x = x + v * period_s  # the sensor sees the commanded motion: every period passes the gates
         ctrl.command(q, v)
     return 1e3 * (time.perf_counter() - t0) / periods
 

@@ -174,7 +174,13 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     check_output_dir(args.out, "--out")
     with _executor(args) as executor:
-        if args.experiment == "all":
+        if args.experiment == "adaptation":
+            from .experiments.adaptation import reproduce as reproduce_adaptation
+
+            if args.config:
+                raise DmsnnError("reproduce adaptation trains its cases' presets; --set applies to both models")
+            reproduce_adaptation(args.out, args.overrides, args.quick, args.dataset)
+        elif args.experiment == "all":
             if args.config or args.overrides or args.dataset:
                 raise DmsnnError(
                     "reproduce all runs every experiment with its own preset; --config, --set and --dataset "
@@ -222,7 +228,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
             f"(target {r['target_ms']} ms, ratio {r['ratio_to_target']:.2f}; {r['speedup_vs_paper']:.0f}x "
             f"the paper's 10 ms; "
             f"{r['realtime_factor']:.0f}x real time); control: {r['control_ms_per_period']:.3f} ms per "
-            f"{r['control_period_ms']:g} ms period ({r['control_realtime_factor']:.0f}x real time)"
+            f"{r['control_period_ms']:g} ms period ({r['control_realtime_factor']:.0f}x real time); with online "
+            f"learning {r['control_learning_ms_per_period']:.3f} ms per period (budget "
+            f"{r['control_learning_budget_ms']:g} ms)"
         )
         for peer, ms in r.get("peers", {}).items():
             figure = f"{ms:.3f} ms, dmsnn {ms / r['ms_per_iteration']:.0f}x faster" if isinstance(ms, float) else ms
@@ -390,7 +398,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("reproduce", help="reproduce a paper experiment (figures, results.json, report.md)")
     p.add_argument(
-        "experiment", help="planar2dof, summation, ur3-planar, ur3-spatial, or all (each with its preset, and tune)"
+        "experiment",
+        help="planar2dof, summation, ur3-planar, ur3-spatial, all (each with its preset, and tune), or adaptation "
+        "(online learning after the camera or the tool changes; not in the paper)",
     )
     p.add_argument("--config", help="config file or preset (default: the experiment's preset)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")

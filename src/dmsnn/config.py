@@ -202,6 +202,15 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "readout_ms": _num(1.0, 10000.0),
         "warmup_ms": _num(0.0, 10000.0),
     },
+    "control.online_learning": {
+        "enabled": _bool,
+        "buffer_size": _num(1, 1_000_000, integer=True),
+        "iterations_per_period": _num(0, 1000, integer=True),
+        "min_speed_m_s": _num(0.0, 100.0),
+        "min_speed_ratio": _num(0.0, 10.0),
+        "teacher_current": _num(0.0, 1000.0),
+        "seed": _num(0, 2**32 - 1, integer=True),
+    },
     "servo": {
         "targets": _num(1, 100000, integer=True),
         "repeats": _num(1, 100000, integer=True),
@@ -227,6 +236,7 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "height": _num(16, 4096, integer=True),
         "focal_px": _num(1.0, 100000.0),
         "depth_noise_m": _num(0.0, 1.0),
+        "roll_deg": _num(-360.0, 360.0),
     },
     "vision": {
         "hsv_lo": _floats(0, 255),

@@ -20,6 +20,7 @@ from ..robots import Kinematics
 from .controllers import Controller
 from .gain_schedule import approach_velocity
 from .metrics import algorithm2_max_deviation, direction_error_deg, e_mean_sigma, straight_reference, xi
+from .online_learning import Learner
 
 MAX_TRIAL_BYTES = 4 * 2**30
 
@@ -85,14 +86,19 @@ def servo_trial(
     settings: ServoSettings,
     target_index: int = 0,
 ) -> Trial:
-    """Drive from ``q_start`` toward ``x_target`` with ``controller``; never runs past ``max_steps``."""
+    """Drive from ``q_start`` toward ``x_target`` with ``controller``; never runs past ``max_steps``.
+
+    A :class:`~.online_learning.Learner` observes (q, x) at the start of every period."""
     x_target = check_target(robot, x_target)
     q = np.array(q_start, dtype=float)
     controller.reset(q)
+    learner = controller if isinstance(controller, Learner) else None
     path, vds, vas = [robot.fk(q)], [], []
     steps = 0
     for steps in range(1, settings.max_steps + 1):
         x = path[-1]
+        if learner is not None:
+            learner.observe(q, x, (steps - 1) * settings.period_s)
         e = x_target - x
         dist = float(np.linalg.norm(e))
         if dist < settings.success_m:

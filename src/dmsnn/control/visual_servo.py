@@ -22,6 +22,7 @@ import numpy as np
 from ..sensing import ArmSubset, Camera, FirstOrderFilter, MarkerLost, MarkerTracker, Observation, RobotArm
 from .controllers import Controller
 from .gain_schedule import approach_velocity
+from .online_learning import Learner
 
 
 @dataclass(frozen=True)
@@ -98,13 +99,16 @@ def visual_servo_trial(
     """Servo the marker to ``target``.
 
     ``active`` selects the controlled joints (0-based) among the arm's; None when ``arm`` has only
-    the controlled joints (``URArm``, :class:`~dmsnn.sensing.ArmSubset`).
+    the controlled joints (``URArm``, :class:`~dmsnn.sensing.ArmSubset`). A
+    :class:`~.online_learning.Learner` observes the joints and the marker's camera-frame position at
+    every frame the marker is seen.
     """
     if active is not None:
         arm = ArmSubset(arm, active)
     filt = FirstOrderFilter(settings.filter_lambda)
     dims = settings.dims
     controller.reset(arm.read_joints())
+    learner = controller if isinstance(controller, Learner) else None
     times, pix, dep, frames = [], [], [], []
     lost_run, success, lost = 0, False, False
     n_periods = int(round(settings.max_time_s / settings.period_s))
@@ -135,7 +139,10 @@ def visual_servo_trial(
         z_goal = target.depth_m if settings.spatial else s_f[2]
         goal = frame.intrinsics.back_project(target.u, target.v, z_goal)
         v_d = approach_velocity((goal - s_f)[:dims], settings.max_speed_m_s, settings.gain_per_s)
-        arm.send_velocity(controller.command(arm.read_joints(), v_d))
+        q = arm.read_joints()
+        if learner is not None:
+            learner.observe(q, obs.position_m[:dims], k * settings.period_s)
+        arm.send_velocity(controller.command(q, v_d))
         arm.wait(settings.period_s)
     arm.stop()
     t_reach = times[-1] if success else float("nan")

@@ -7,7 +7,6 @@ from pathlib import Path
 from typing import Any
 
 from ..control import (
-    DmsnnController,
     LinearMapController,
     PinvController,
     ServoReport,
@@ -17,6 +16,7 @@ from ..control import (
     trial_pairs,
 )
 from ..control.controllers import Controller
+from ..control.online_learning import dmsnn_controller
 from ..training.trainer import TrainedModel, train
 from . import figures
 
@@ -24,9 +24,10 @@ CONTROLLERS = ("dmsnn", "pinv", "linear")
 
 
 def make_controller(model: TrainedModel, kind: str = "dmsnn") -> Controller:
-    """The DMSNN itself, or a baseline on the same robot/data: ``pinv`` or ``linear``."""
+    """The DMSNN itself (adapting if the model's ``control.online_learning.enabled``), or a baseline on the same
+    robot/data: ``pinv`` or ``linear``."""
     if kind == "dmsnn":
-        return DmsnnController(model)
+        return dmsnn_controller(model)
     if kind == "pinv":
         return PinvController(model.robot)
     if kind == "linear":

@@ -649,3 +649,35 @@ def plot_sweep(
     fig.suptitle(f"mean ± sd over seeds against {key}", fontsize="small")
     fig.tight_layout()
     return save_figure(fig, out)
+
+
+def plot_adaptation(
+    cases: Mapping[str, Mapping[str, tuple[Sequence[bool], Sequence[float]]]], out: Path, window: int = 5
+) -> Path:
+    """Fig. adaptation: per case (row), success (running mean over ``window`` targets) and time to target (s)
+    against the target index, for each controller (frozen, adapting, analytic)."""
+    fig = new_figure(9.0, 1.8 * len(cases) + 0.6)
+    styles = {"frozen": ("tab:blue", "o"), "adapting": ("tab:red", "s"), "analytic": ("tab:gray", "^")}
+    for row, (name, runs) in enumerate(cases.items()):
+        left: Axes = fig.add_subplot(len(cases), 2, 2 * row + 1)
+        right: Axes = fig.add_subplot(len(cases), 2, 2 * row + 2)
+        for ctrl, (success, times) in runs.items():
+            color, marker = styles.get(ctrl, ("black", "."))
+            s = np.asarray(success, float)
+            idx = np.arange(1, len(s) + 1)
+            running = np.array([s[max(0, k - window + 1) : k + 1].mean() for k in range(len(s))])
+            left.plot(idx, running, color=color, label=ctrl, linewidth=1.2)
+            right.plot(idx, np.asarray(times, float), marker, color=color, markersize=3, linestyle="none", label=ctrl)
+        left.set_ylim(-0.05, 1.05)
+        left.set_ylabel(f"{name}\nsuccess")
+        right.set_ylabel("time (s)")
+        for ax in (left, right):
+            ax.grid(True, alpha=0.3)
+        if row == 0:
+            left.legend(loc="lower right", fontsize="small")
+            left.set_title(f"success, running mean of {window} targets", fontsize="small")
+            right.set_title("time to target (reached only)", fontsize="small")
+    left.set_xlabel("target")
+    right.set_xlabel("target")
+    fig.tight_layout()
+    return save_figure(fig, out)

@@ -35,11 +35,20 @@ def look_at_axes(pos: np.ndarray, target: np.ndarray, up: Sequence[float] = (0.0
     return np.stack([x, y, -f], axis=1)
 
 
+def rolled(axes: np.ndarray, roll_deg: float) -> np.ndarray:
+    """``axes`` (columns: MuJoCo camera x, y, z) turned by ``roll_deg`` about the viewing direction (right-handed
+    about OpenCV's +z, which is MuJoCo's -z): the image content turns by -roll_deg about the principal point."""
+    a = np.deg2rad(roll_deg)
+    c, s = np.cos(a), np.sin(a)
+    rz_cv = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return axes @ _MJ_TO_CV @ rz_cv @ _MJ_TO_CV
+
+
 class MujocoUR3:
     """The simulated UR3 + D415: joints by velocity servos, frames by offscreen rendering.
 
-    ``camera`` keys: ``pos_m``, ``look_at_m``, ``width``, ``height``, ``focal_px`` (fx = fy;
-    MuJoCo renders square pixels with the principal point at the image centre),
+    ``camera`` keys: ``pos_m``, ``look_at_m``, ``roll_deg`` (about the optical axis, default 0), ``width``,
+    ``height``, ``focal_px`` (fx = fy; MuJoCo renders square pixels with the principal point at the image centre),
     ``depth_noise_m`` (std of additive Gaussian noise, 0 = off). ``home_deg``: initial joints.
     """
 
@@ -50,7 +59,8 @@ class MujocoUR3:
     ) -> None:
         path = resources.files("dmsnn.robots").joinpath("assets/ur3.xml")
         spec = mujoco.MjSpec.from_file(str(path))
-        self._rot = look_at_axes(np.asarray(camera["pos_m"], float), np.asarray(camera["look_at_m"], float))
+        axes = look_at_axes(np.asarray(camera["pos_m"], float), np.asarray(camera["look_at_m"], float))
+        self._rot = rolled(axes, float(camera.get("roll_deg", 0.0)))
         w, h, f = int(camera["width"]), int(camera["height"]), float(camera["focal_px"])
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, self._rot.ravel())

@@ -27,8 +27,13 @@ READABLE_VERSIONS = (1, 2)
 OBSERVATION_KEYS = ("marker_px", "marker_m", "intrinsics")  # new in format 2
 
 
+LATER_CAMERA_KEYS = {"roll_deg": 0.0}  # camera keys added after format 2: left out of the meta at these values,
+# so that recordings made before them still match a config that keeps them there
+
+
 def _meta(cfg: Mapping[str, Any], version: int) -> str:
-    return repr((version, cfg["robot"], cfg["camera"], cfg["vision"]))
+    camera = {k: v for k, v in cfg["camera"].items() if LATER_CAMERA_KEYS.get(k, object()) != v}
+    return repr((version, cfg["robot"], camera, cfg["vision"]))
 
 
 def _columns(cfg: Mapping[str, Any], version: int) -> dict[str, tuple[int, ...] | None]:

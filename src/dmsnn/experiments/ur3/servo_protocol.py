@@ -15,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from ...control.controllers import DmsnnController, LinearMapController, PinvController
+from ...control.controllers import LinearMapController, PinvController
+from ...control.online_learning import dmsnn_controller
 from ...control.visual_servo import VisualServoSettings, VisualTrial, visual_servo_trial
 from ...errors import ConfigError, DmsnnError, ModelFileError
 from ...robots import JointSubset
@@ -120,7 +121,7 @@ def controllers_for(
     out: dict[str, Any] = {}
     for name in names:
         if name == "dmsnn":
-            out[name] = DmsnnController(model)
+            out[name] = dmsnn_controller(model, cfg["vision"]["filter_lambda"])
         elif name == "analytic":
             if rot is None:
                 raise ValueError("the analytic baseline needs the camera rotation")

@@ -1,0 +1,234 @@
+"""Online adaptation: the DMSNN keeps learning from the robot's own motion while it servos.
+
+Every control period yields a true sample of the inverse differential map, whatever the
+network's current error: the posture θ, the task velocity ẋ the sensor saw over the
+period, and the joint velocity θ̇ that produced it. :class:`AdaptiveDmsnnController`
+collects these samples (:class:`VelocityPairs`), keeps the most recent ones in a
+:class:`ReplayBuffer`, and after each period runs ``iterations_per_period`` ordinary STDP
+training iterations on samples drawn from the buffer, on a *learner* copy of the network
+whose weights are then loaded into the network that controls. Learner and controller are
+separate simulators, so learning never perturbs the neuron state the readout depends on.
+
+Each sample is presented as the controller presents its queries: ẋ in the coordinates
+the bundles code (the model's ``xdot_transform``), ẋ and θ̇ scaled together to the model's
+reference speed (exact: the map is linear in the velocity), and the sign of ẋ and θ̇
+flipped on a random half of the draws (the map is odd in the velocity; flipping removes
+the posture-dependent mean of servo motions, which always head toward the targets).
+Three gates keep what the network teaches itself honest (each measured, docs/adaptation.md):
+
+- an observed speed below ``min_speed_m_s``: mostly sensor noise;
+- an observed speed below ``min_speed_ratio`` x the commanded one: on a redundant arm
+  mostly null-space motion, which rescaling to the reference speed would amplify into a
+  self-reinforcing drift;
+- a posture outside the trained joint ranges, where the joint codes saturate.
+
+The learner's teaching current is ``teacher_current`` (training uses
+``network.drive.teacher_current``): a trained network's own input drive competes with the
+teacher, and a stronger teacher restores the balance that training from zero had.
+No model, no teacher beyond the robot's own motion: only the encoders and the sensor.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from ..engine import Weights, simulator_for
+from ..model.layouts import theta_name
+from ..training.trainer import TrainedModel
+from .controllers import DmsnnController, check_reading
+
+
+@dataclass(frozen=True)
+class OnlineLearningSettings:
+    """``[control.online_learning]``: the defaults equal ``from_config`` of the default config (tested)."""
+
+    enabled: bool = False
+    buffer_size: int = 3000  # most recent learned samples kept (at most one per control period)
+    iterations_per_period: int = 1  # STDP training iterations replayed after each learned control period
+    min_speed_m_s: float = 0.02  # observed task speeds below this are not learned (mostly sensor noise)
+    min_speed_ratio: float = 0.5  # nor those below this x the commanded speed (mostly null-space motion)
+    teacher_current: float = 8.0  # peak teaching current while learning online, x I* of the output neuron
+    seed: int = 0  # replay draws and mirror signs
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any]) -> OnlineLearningSettings:
+        ol = cfg["control"]["online_learning"]
+        return cls(
+            ol["enabled"],
+            ol["buffer_size"],
+            ol["iterations_per_period"],
+            ol["min_speed_m_s"],
+            ol["min_speed_ratio"],
+            ol["teacher_current"],
+            ol["seed"],
+        )
+
+
+@runtime_checkable
+class Learner(Protocol):
+    """A controller that learns from what the loop measures after each command."""
+
+    def observe(self, q: np.ndarray, x: np.ndarray, time_s: float) -> None:
+        """The joint angles q (rad) and the sensed task position x (m) at ``time_s`` (s), once per control period."""
+
+
+class VelocityPairs:
+    """(θ, ẋ, θ̇) samples from consecutive measurements (q, x, t), one per control period.
+
+    θ is the posture at the start of the interval; ẋ and θ̇ are finite differences of q and x
+    passed through the same first-order filter (``filter_lambda``, 1 = none). The visual loop
+    filters the camera position (the paper's filter); filtering the encoder angles alike keeps
+    ẋ ≈ J θ̇ exact to first order even when θ̇ changes from one period to the next. A gap of more
+    than 1.5 periods (a lost frame, a new trial) restarts the pairing.
+    """
+
+    def __init__(self, period_s: float, filter_lambda: float = 1.0) -> None:
+        if not 0 < filter_lambda <= 1:
+            raise ValueError(f"filter_lambda must be in (0, 1], got {filter_lambda}")
+        self.period_s = period_s
+        self.lam = filter_lambda
+        self.reset()
+
+    def reset(self) -> None:
+        self._last: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float] | None = None
+
+    def __call__(self, q: np.ndarray, x: np.ndarray, time_s: float) -> tuple[np.ndarray, ...] | None:
+        """The sample that ends at this measurement, or None (the first one, or after a gap)."""
+        last = self._last
+        if last is None or not 0 < time_s - last[4] <= 1.5 * self.period_s:
+            self._last = (q.copy(), q.copy(), x.copy(), x.copy(), time_s)
+            return None
+        q_raw, q_f, _, x_f, t_last = last
+        q_new = q_f + self.lam * (q - q_f)
+        x_new = x_f + self.lam * (x - x_f)
+        dt = time_s - t_last
+        self._last = (q.copy(), q_new, x.copy(), x_new, time_s)
+        return q_raw, (x_new - x_f) / dt, (q_new - q_f) / dt
+
+
+class ReplayBuffer:
+    """The ``capacity`` most recent samples (θ, ẋ, θ̇), overwritten oldest first."""
+
+    def __init__(self, capacity: int, n_joints: int, task_dim: int) -> None:
+        self.theta = np.zeros((capacity, n_joints))
+        self.xdot = np.zeros((capacity, task_dim))
+        self.thetadot = np.zeros((capacity, n_joints))
+        self.capacity = capacity
+        self.added = 0
+
+    def __len__(self) -> int:
+        return min(self.added, self.capacity)
+
+    def add(self, theta: np.ndarray, xdot: np.ndarray, thetadot: np.ndarray) -> None:
+        k = self.added % self.capacity
+        self.theta[k], self.xdot[k], self.thetadot[k] = theta, xdot, thetadot
+        self.added += 1
+
+    def draw(self, rng: np.random.Generator, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``k`` samples drawn uniformly with replacement, ẋ and θ̇ sign-flipped together on a random half."""
+        idx = rng.integers(0, len(self), k)
+        sign = np.where(rng.random(k) < 0.5, -1.0, 1.0)[:, None]
+        return self.theta[idx], sign * self.xdot[idx], sign * self.thetadot[idx]
+
+
+class AdaptiveDmsnnController(DmsnnController):
+    """:class:`DmsnnController` that learns online from every observed period (see the module docstring).
+
+    ``period_s``: the control period the loop observes at (default ``control.period_ms``);
+    ``filter_lambda``: the first-order filter applied to the observed positions and angles (the
+    visual loop passes ``vision.filter_lambda``; exact kinematic sensing needs none). The adapted
+    weights persist across :meth:`reset` (a new trial); :meth:`adapted_model` returns them as a model.
+    """
+
+    name = "dmsnn-adapting"
+
+    def __init__(
+        self,
+        model: TrainedModel,
+        settings: OnlineLearningSettings | None = None,
+        period_s: float | None = None,
+        filter_lambda: float = 1.0,
+    ) -> None:
+        super().__init__(model)
+        self.settings = settings if settings is not None else OnlineLearningSettings.from_config(model.config)
+        period = period_s if period_s is not None else model.config["control"]["period_ms"] / 1e3
+        self.pairs = VelocityPairs(period, filter_lambda)
+        self.buffer = ReplayBuffer(self.settings.buffer_size, self.n_joints, self.task_dim)
+        drive = replace(self.spec.drive, teacher_current=self.settings.teacher_current)
+        self.learner_spec = replace(self.spec, drive=drive)
+        self.learner = simulator_for(model.config["engine"], self.learner_spec, model.weights)
+        self.learner.compile()
+        self._scale = self.layout.control_weight_scale()
+        self._steps = self.spec.timing.steps_per_iteration
+        self._rng = np.random.default_rng(self.settings.seed)
+        self.iterations_learned = 0
+        ranges = np.array([model.ranges[theta_name(k)] for k in range(self.n_joints)])
+        self._theta_lo, self._theta_hi = ranges[:, 0], ranges[:, 1]
+        self._commanded: float | None = (
+            None  # task speed (m/s) of the command whose period ends at the next observation
+        )
+
+    def command(self, q: np.ndarray, v_desired: np.ndarray) -> np.ndarray:
+        out = super().command(q, v_desired)
+        self._commanded = float(np.linalg.norm(v_desired))
+        return out
+
+    def reset(self, q: np.ndarray) -> None:
+        """A new trial: fresh control-network state and sample pairing; the learned weights and buffer stay."""
+        super().reset(q)
+        self.pairs.reset()
+        self._commanded = None
+
+    def observe(self, q: np.ndarray, x: np.ndarray, time_s: float) -> None:
+        """Learn from the period that ends at this measurement of q (rad) and x (m) (see :class:`Learner`)."""
+        q = check_reading("q", q, self.n_joints)
+        x = check_reading("x", x, self.task_dim)
+        sample = self.pairs(q, x, float(time_s))
+        if sample is None:
+            return
+        theta, xdot, thetadot = sample
+        commanded, self._commanded = self._commanded, None
+        observed = float(np.linalg.norm(xdot))
+        floor = max(self.settings.min_speed_m_s, 1e-12)
+        if commanded is None or observed < floor or observed < self.settings.min_speed_ratio * commanded:
+            return
+        if np.any(theta < self._theta_lo) or np.any(theta > self._theta_hi):
+            return
+        z = self.model.xdot_transform @ xdot
+        speed = float(np.linalg.norm(z))
+        ref = self.model.reference_speed_m_s
+        self.buffer.add(theta, z * (ref / speed), thetadot * (ref / speed))
+        self._learn(self.settings.iterations_per_period)
+
+    def _learn(self, k: int) -> None:
+        if k == 0:
+            return
+        theta, z, thetadot = self.buffer.draw(self._rng, k)
+        values = self.layout.values(theta, z, thetadot)
+        spec = self.learner_spec
+        ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
+        self.learner.train(ext, self._steps)
+        self.iterations_learned += k
+        learned = self.learner.weights
+        self.sim.set_weights(
+            learned if self._scale == 1.0 else Weights(self._scale * learned.exc, self._scale * learned.inh)
+        )
+
+    def adapted_model(self) -> TrainedModel:
+        """The model with the weights learned so far (unscaled, as training stores them)."""
+        meta = {**self.model.meta, "online_iterations": self.iterations_learned}
+        return replace(self.model, weights=self.learner.weights.copy(), meta=meta)
+
+
+def dmsnn_controller(model: TrainedModel, filter_lambda: float = 1.0) -> DmsnnController:
+    """The model's controller: adapting when its ``control.online_learning.enabled`` is true, else frozen.
+
+    ``filter_lambda``: the sensor's first-order filter (the visual loop's ``vision.filter_lambda``)."""
+    settings = OnlineLearningSettings.from_config(model.config)
+    if settings.enabled:
+        return AdaptiveDmsnnController(model, settings, filter_lambda=filter_lambda)
+    return DmsnnController(model)

@@ -1,0 +1,343 @@
+"""``dmsnn reproduce adaptation``: frozen vs online-learning DMSNN when the world changes after training.
+
+The protocol is data (``adaptation.toml`` beside this module): each case names a preset and the
+config overrides that perturb the *world* (the camera's roll or position, a link's length) while
+the model keeps what it learned in the unperturbed one. Per case, ``targets`` consecutive targets
+are servoed three times: by the frozen network, by the same network learning online
+(:class:`~dmsnn.control.online_learning.AdaptiveDmsnnController`, weights carried from target to
+target) and by the analytic baseline with its now-stale calibration (the camera rotation estimated
+from the unperturbed babbling, or the unperturbed arm's Jacobian). The planar arm also runs the
+drift check: ``drift_targets`` targets, nothing perturbed, frozen vs adapting.
+"""
+
+from __future__ import annotations
+
+import time
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..config import load_config, parse_override
+from ..control.controllers import Controller, DmsnnController, PinvController
+from ..control.online_learning import AdaptiveDmsnnController, OnlineLearningSettings
+from ..control.servo import ServoReport, ServoSettings, servo_trial, trial_pairs
+from ..control.visual_servo import VisualServoSettings, visual_servo_trial
+from ..errors import ConfigError
+from ..modelio import write_json, write_text
+from ..robots import make_robot
+from ..sensing import MarkerTracker
+from ..training.trainer import TrainedModel, train
+from . import figures, ur3
+from .ur3_heldout import OracleCamera, OracleTracker
+
+PROTOCOL_FILE = "adaptation.toml"
+PRESETS = ("ur3-planar", "planar2dof")  # the worlds a case may perturb: the UR3 seen by the camera, the paper's arm
+WORLD_SECTIONS = ("camera", "robot")  # what a perturbation may change (never the network or its training)
+QUICK = {"targets": 6, "last": 3, "drift_targets": 10, "iterations": 1500}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One perturbation: its name, the preset whose world it perturbs, the overrides (``section.key=value``)."""
+
+    name: str
+    preset: str
+    perturb: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """The whole experiment (``adaptation.toml``)."""
+
+    targets: int
+    last: int
+    drift_targets: int
+    layout: str
+    ur3_sensing: str
+    cases: tuple[Case, ...]
+
+
+def load_protocol(text: str | None = None) -> Protocol:
+    """The shipped protocol (or ``text``, TOML), validated: ConfigError naming the key otherwise."""
+    raw = tomllib.loads(text if text is not None else resources.files(__package__).joinpath(PROTOCOL_FILE).read_text())
+    where = PROTOCOL_FILE
+    allowed = {"targets", "last", "drift_targets", "layout", "ur3_sensing", "cases"}
+    unknown = sorted(set(raw) - allowed)
+    if unknown:
+        raise ConfigError(f"{where}: unknown key {unknown[0]}; allowed: {sorted(allowed)}")
+    for key, lo in (("targets", 1), ("last", 1), ("drift_targets", 1)):
+        if not isinstance(raw.get(key), int) or raw[key] < lo:
+            raise ConfigError(f"{where}: {key} must be an integer >= {lo}, got {raw.get(key)!r}")
+    if raw["last"] > raw["targets"]:
+        raise ConfigError(f"{where}: last ({raw['last']}) must be at most targets ({raw['targets']})")
+    if raw.get("ur3_sensing") not in ("oracle", "rendered"):
+        raise ConfigError(f"{where}: ur3_sensing must be 'oracle' or 'rendered', got {raw.get('ur3_sensing')!r}")
+    cases = []
+    for k, c in enumerate(raw.get("cases", [])):
+        if not isinstance(c, dict) or set(c) != {"name", "preset", "perturb"}:
+            raise ConfigError(f"{where}: cases[{k}] must have exactly the keys name, preset, perturb")
+        if c["preset"] not in PRESETS:
+            raise ConfigError(f"{where}: cases[{k}].preset must be one of {list(PRESETS)}, got {c['preset']!r}")
+        for text_ in c["perturb"]:
+            keys, _ = parse_override(text_)
+            if keys[0] not in WORLD_SECTIONS:
+                raise ConfigError(
+                    f"{where}: cases[{k}].perturb {text_!r} must change the world ({list(WORLD_SECTIONS)}), "
+                    "not the model"
+                )
+        cases.append(Case(str(c["name"]), c["preset"], tuple(c["perturb"])))
+    names = [c.name for c in cases]
+    if "none" not in names or len(set(names)) != len(names):
+        raise ConfigError(f"{where}: cases need distinct names, one of them 'none' (nothing perturbed); got {names}")
+    return Protocol(
+        raw["targets"], raw["last"], raw["drift_targets"], str(raw["layout"]), raw["ur3_sensing"], tuple(cases)
+    )
+
+
+@dataclass
+class TargetRun:
+    """One controller over a case's consecutive targets: success and time to target (s, NaN if not reached)."""
+
+    success: list[bool]
+    time_s: list[float]
+
+    def rate(self, last: int | None = None) -> float:
+        s = self.success[-last:] if last else self.success
+        return float(np.mean(s)) if s else float("nan")
+
+    def median_time(self, last: int | None = None) -> float:
+        t = np.array(self.time_s[-last:] if last else self.time_s)
+        t = t[np.isfinite(t)]
+        return float(np.median(t)) if len(t) else float("nan")
+
+
+@dataclass
+class World:
+    """A preset's trained model (frozen weights), its config, and the UR3 camera rotation fitted from babbling."""
+
+    cfg: dict[str, Any]
+    model: TrainedModel
+    rotation: np.ndarray | None = None
+
+
+def _model_config(preset: str, protocol: Protocol, overrides: Sequence[str], quick: bool) -> dict[str, Any]:
+    extra = [f"network.layout={protocol.layout}", *overrides]
+    if quick:
+        extra.append(f"training.iterations={QUICK['iterations']}")
+        extra.append(f"training.checkpoint_every={QUICK['iterations']}")
+    return load_config(preset, extra)
+
+
+def train_world(
+    preset: str,
+    protocol: Protocol,
+    overrides: Sequence[str],
+    out: Path,
+    quick: bool,
+    dataset: str | Path | None,
+    progress: bool,
+) -> World:
+    """Train the preset's model in its unperturbed world (UR3: on babbling recorded there, or ``dataset``)."""
+    cfg = _model_config(preset, protocol, overrides, quick)
+    if preset == "planar2dof":
+        return World(cfg, train(cfg, progress=progress).model)
+    record = out / "babbling.npz"
+    run = ur3.train_from_camera(cfg, dataset, record, progress=progress)
+    data = ur3.load_dataset(Path(dataset) if dataset is not None else record, cfg)
+    robot = make_robot(cfg["robot"])
+    rotation = ur3.estimate_camera_rotation(data, robot, 1.0 / cfg["training"]["babbling"]["sample_rate_hz"]).rotation
+    return World(cfg, run.model, rotation)
+
+
+def _controllers(world: World, world_cfg: Mapping[str, Any], spatial_dims: int | None) -> dict[str, Controller]:
+    """Frozen, adapting, and the analytic baseline with the unperturbed calibration."""
+    model, robot = world.model, make_robot(world.cfg["robot"])
+    lam = world_cfg["vision"]["filter_lambda"] if spatial_dims is not None else 1.0
+    adapting = AdaptiveDmsnnController(model, OnlineLearningSettings.from_config(world.cfg), filter_lambda=lam)
+    if spatial_dims is None:
+        analytic = PinvController(robot)
+    else:
+        rot = world.rotation
+        analytic = PinvController(robot, jacobian=lambda q: (rot.T @ robot.jacobian(q))[:spatial_dims])
+    return {"frozen": DmsnnController(model), "adapting": adapting, "analytic": analytic}
+
+
+def run_ur3_case(world: World, case: Case, protocol: Protocol, n_targets: int) -> dict[str, TargetRun]:
+    """The case's perturbed UR3 world: seeded targets (the marker seen with the arm placed at random postures), and
+    each controller from seeded random starts, in order."""
+    cfg = load_config(world.cfg, [*case.perturb, f"visual_servo.targets={n_targets}"])
+    robot = make_robot(cfg["robot"])
+    settings = VisualServoSettings.from_config(cfg)
+    scene = ur3.make_scene(cfg)
+    try:
+        pairs = ur3.make_targets(cfg, scene, robot)
+        if protocol.ur3_sensing == "oracle":
+            camera, tracker = OracleCamera(scene), OracleTracker(scene)
+        else:
+            camera, tracker = scene, MarkerTracker.from_config(cfg["vision"])
+        out: dict[str, TargetRun] = {}
+        for name, ctrl in _controllers(world, cfg, settings.dims).items():
+            seq = TargetRun([], [])
+            for start, target in pairs:
+                scene.reset(np.rad2deg(robot.full(start)))
+                trial = visual_servo_trial(scene, camera, tracker, ctrl, robot.active, target, settings)
+                seq.success.append(bool(trial.success))
+                seq.time_s.append(float(trial.time_to_reach_s))
+            out[name] = seq
+    finally:
+        scene.close()
+    return out
+
+
+def run_planar_case(world: World, case: Case, n_targets: int) -> dict[str, TargetRun]:
+    """The case's perturbed planar arm: seeded reachable targets and starts, each controller in order."""
+    cfg = load_config(world.cfg, list(case.perturb))
+    robot = make_robot(cfg["robot"])
+    settings = ServoSettings.from_config(world.cfg)
+    pairs = trial_pairs(robot, n_targets, world.cfg["servo"]["seed"])
+    out: dict[str, TargetRun] = {}
+    for name, ctrl in _controllers(world, cfg, None).items():
+        seq = TargetRun([], [])
+        for k, (q0, xd) in enumerate(pairs):
+            trial = servo_trial(robot, ctrl, q0, xd, settings, k)
+            seq.success.append(bool(trial.success))
+            seq.time_s.append(trial.steps * settings.period_s if trial.success else float("nan"))
+        out[name] = seq
+    return out
+
+
+def drift_check(world: World, n_targets: int) -> dict[str, Any]:
+    """Nothing perturbed, ``n_targets`` planar targets in order: frozen vs adapting success and e_mean (mm)."""
+    robot = make_robot(world.cfg["robot"])
+    settings = ServoSettings.from_config(world.cfg)
+    pairs = trial_pairs(robot, n_targets, world.cfg["servo"]["seed"])
+    out: dict[str, Any] = {"n_targets": n_targets}
+    for name, ctrl in _controllers(world, world.cfg, None).items():
+        if name == "analytic":
+            continue
+        trials = [servo_trial(robot, ctrl, q0, xd, settings, k) for k, (q0, xd) in enumerate(pairs)]
+        s = ServoReport(name, trials).summary()
+        out[name] = {key: s[key] for key in ("success_rate", "e_mean_mm", "sigma_servoing_mm", "median_steps")}
+    return out
+
+
+def case_summary(name: str, seqs: Mapping[str, TargetRun], last: int) -> dict[str, Any]:
+    """The results.json entry of a case (the ``*_last20`` keys hold the last ``last`` targets)."""
+    f, a, b = seqs["frozen"], seqs["adapting"], seqs["analytic"]
+    return {
+        "name": name,
+        "frozen_success_rate": f.rate(),
+        "adapting_success_rate_last20": a.rate(last),
+        "adapting_median_time_s_last20": a.median_time(last),
+        "analytic_success_rate": b.rate(),
+        "frozen_success_rate_last20": f.rate(last),
+        "frozen_median_time_s_last20": f.median_time(last),
+        "adapting_success_rate": a.rate(),
+        "last": last,
+        "trials": {k: {"success": v.success, "time_s": v.time_s} for k, v in seqs.items()},
+    }
+
+
+def report_markdown(results: Mapping[str, Any]) -> str:
+    """The table of results.json."""
+    last = results["protocol"]["last"]
+    rows = [
+        "## Online adaptation (`dmsnn reproduce adaptation`)",
+        "",
+        f"{results['protocol']['targets']} consecutive targets per case; adapting = success over the last {last}.",
+        "",
+        f"| case | frozen | frozen, last {last} | adapting, last {last} | adapting median time (s), last {last} | "
+        "analytic (stale) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for c in results["cases"]:
+        rows.append(
+            f"| {c['name']} | {c['frozen_success_rate']:.0%} | {c['frozen_success_rate_last20']:.0%} | "
+            f"{c['adapting_success_rate_last20']:.0%} | {c['adapting_median_time_s_last20']:.2f} | "
+            f"{c['analytic_success_rate']:.0%} |"
+        )
+    d = results["drift_planar"]
+    rows += [
+        "",
+        f"Drift check, planar arm, {d['n_targets']} targets, nothing perturbed: frozen "
+        f"{d['frozen']['success_rate']:.1%} (e_mean {d['frozen']['e_mean_mm']:.2f} mm), adapting "
+        f"{d['adapting']['success_rate']:.1%} (e_mean {d['adapting']['e_mean_mm']:.2f} mm).",
+    ]
+    return "\n".join(rows) + "\n"
+
+
+def reproduce(
+    out_dir: str | Path,
+    overrides: Sequence[str] = (),
+    quick: bool = False,
+    dataset: str | Path | None = None,
+    progress: bool = True,
+    protocol: Protocol | None = None,
+) -> dict[str, Any]:
+    """Train each preset once, run every case and the drift check; writes results.json, report.md, adaptation.png.
+
+    ``overrides`` (``--set``) apply to the models of both presets; ``dataset``: a recorded UR3 babbling run."""
+    t0 = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    protocol = protocol or load_protocol()
+    n, last, n_drift = (
+        (QUICK["targets"], QUICK["last"], QUICK["drift_targets"])
+        if quick
+        else (protocol.targets, protocol.last, protocol.drift_targets)
+    )
+    worlds: dict[str, World] = {}
+    cases, series = [], {}
+    for case in protocol.cases:
+        if case.preset not in worlds:
+            if progress:
+                print(f"training the {case.preset} model ({protocol.layout} layout) ...")
+            worlds[case.preset] = train_world(case.preset, protocol, overrides, out, quick, dataset, progress)
+        world = worlds[case.preset]
+        if progress:
+            print(f"case {case.name}: {n} targets, frozen / adapting / analytic ...")
+        t1 = time.perf_counter()
+        seqs = (
+            run_ur3_case(world, case, protocol, n) if case.preset == "ur3-planar" else run_planar_case(world, case, n)
+        )
+        entry = case_summary(case.name, seqs, last)
+        entry["wall_s"] = time.perf_counter() - t1
+        cases.append(entry)
+        series[case.name] = seqs
+        if progress:
+            print(
+                f"  frozen {entry['frozen_success_rate']:.0%}, adapting last {last} "
+                f"{entry['adapting_success_rate_last20']:.0%}, analytic {entry['analytic_success_rate']:.0%}"
+            )
+    if "planar2dof" not in worlds:
+        worlds["planar2dof"] = train_world("planar2dof", protocol, overrides, out, quick, None, progress)
+    if progress:
+        print(f"drift check: planar arm, {n_drift} targets, frozen / adapting ...")
+    drift = drift_check(worlds["planar2dof"], n_drift)
+    figures.plot_adaptation(
+        {k: {c: (v.success, v.time_s) for c, v in s.items()} for k, s in series.items()}, out / "adaptation.png"
+    )
+    results = {
+        "experiment": "adaptation",
+        "quick": quick,
+        "protocol": {
+            "targets": n,
+            "last": last,
+            "drift_targets": n_drift,
+            "layout": protocol.layout,
+            "ur3_sensing": protocol.ur3_sensing,
+            "cases": [{"name": c.name, "preset": c.preset, "perturb": list(c.perturb)} for c in protocol.cases],
+        },
+        "online_learning": {p: w.cfg["control"]["online_learning"] for p, w in worlds.items()},
+        "cases": cases,
+        "drift_planar": drift,
+        "timing": {"wall_s": time.perf_counter() - t0},
+    }
+    write_json(out / "results.json", results)
+    write_text(out / "report.md", report_markdown(results))
+    return results

@@ -1,0 +1,204 @@
+"""Online adaptation: sample pairing, the replay buffer, the gates, and learning end to end in a rotated world."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dmsnn.config import load_config
+from dmsnn.control import (
+    AdaptiveDmsnnController,
+    DmsnnController,
+    OnlineLearningSettings,
+    ServoSettings,
+    dmsnn_controller,
+    servo_trial,
+    trial_pairs,
+)
+from dmsnn.control.online_learning import ReplayBuffer, VelocityPairs
+from dmsnn.errors import ConfigError
+from dmsnn.robots import make_robot
+from dmsnn.training.trainer import train
+
+
+def test_settings_defaults_match_the_default_config() -> None:
+    assert OnlineLearningSettings.from_config(load_config()) == OnlineLearningSettings()
+    assert not OnlineLearningSettings().enabled  # off by default
+
+
+@pytest.mark.parametrize(
+    "override", ["control.online_learning.buffer_size=0", "control.online_learning.min_speed_ratio=-1"]
+)
+def test_bad_online_learning_settings_name_the_key(override: str) -> None:
+    key = override.split("=")[0]
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+        load_config(None, [override])
+
+
+@pytest.mark.parametrize("lam", [1.0, 0.5])
+def test_pairs_of_a_linear_motion_satisfy_the_linear_map_exactly(lam: float) -> None:
+    """x = A q: whatever the joint velocity does from period to period, the filtered pair keeps xdot = A thetadot."""
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=(2, 3))
+    pairs = VelocityPairs(0.02, lam)
+    q, out = np.zeros(3), []
+    for k in range(30):
+        got = pairs(q, a @ q, 0.02 * k)
+        if got is not None:
+            out.append(got)
+        q = q + 0.02 * rng.normal(size=3)  # a new velocity every period
+    assert len(out) == 29
+    for _theta, xdot, thetadot in out:
+        np.testing.assert_allclose(xdot, a @ thetadot, atol=1e-12)
+    theta, xdot, thetadot = out[0]
+    np.testing.assert_allclose(theta, np.zeros(3))
+
+
+def test_a_gap_restarts_the_pairing() -> None:
+    pairs = VelocityPairs(0.02)
+    assert pairs(np.zeros(2), np.zeros(2), 0.0) is None
+    assert pairs(np.ones(2), np.ones(2), 0.02) is not None
+    assert pairs(np.ones(2), np.ones(2), 0.10) is None  # a lost frame: 4 periods later
+    np.testing.assert_allclose(pairs(2 * np.ones(2), np.ones(2), 0.12)[2], [50.0, 50.0])
+
+
+def test_replay_buffer_keeps_the_most_recent_and_flips_signs_together() -> None:
+    buf = ReplayBuffer(3, 1, 1)
+    for k in range(5):
+        buf.add(np.array([k]), np.array([k + 1.0]), np.array([2.0 * (k + 1)]))
+    assert len(buf) == 3 and sorted(buf.theta[:, 0]) == [2, 3, 4]
+    theta, xdot, thetadot = buf.draw(np.random.default_rng(0), 200)
+    assert set(theta[:, 0]) <= {2, 3, 4}
+    np.testing.assert_allclose(thetadot, 2 * xdot)  # the pair keeps its relation under the flip
+    assert 0.3 < np.mean(xdot < 0) < 0.7
+
+
+@pytest.fixture(scope="module")
+def planar_model():
+    cfg = load_config("planar2dof", ["training.iterations=600", "training.checkpoint_every=600"])
+    return train(cfg).model
+
+
+def _moving(ctrl: AdaptiveDmsnnController, q: np.ndarray, step: np.ndarray, periods: int = 6) -> None:
+    """Observe + command for ``periods``, the sensor moving by ``step`` (m) per period."""
+    x = np.zeros(2)
+    v = np.array([0.1, 0.0])
+    for k in range(periods):
+        ctrl.observe(q, x, 0.02 * k)
+        ctrl.command(q, v)
+        x = x + step
+
+
+def test_gates_skip_still_slow_and_out_of_range_samples(planar_model) -> None:
+    q_in = np.deg2rad([45.0, 75.0])
+    still = AdaptiveDmsnnController(planar_model)
+    _moving(still, q_in, np.zeros(2))  # the arm does not move (0 m/s)
+    slow = AdaptiveDmsnnController(planar_model)
+    _moving(slow, q_in, np.array([0.0006, 0.0]))  # 0.03 m/s: above the floor, below half the commanded 0.1
+    outside = AdaptiveDmsnnController(planar_model)
+    _moving(outside, np.deg2rad([120.0, 75.0]), np.array([0.002, 0.0]))  # joint 1 beyond its 90 deg
+    moving = AdaptiveDmsnnController(planar_model)
+    _moving(moving, q_in, np.array([0.002, 0.0]))
+    assert still.iterations_learned == slow.iterations_learned == outside.iterations_learned == 0
+    assert moving.iterations_learned == 5 * moving.settings.iterations_per_period
+
+
+def test_learning_changes_the_control_weights_and_survives_reset(planar_model) -> None:
+    frozen_weights = planar_model.weights.exc.copy()
+    ctrl = AdaptiveDmsnnController(planar_model)
+    q = np.deg2rad([45.0, 75.0])
+    ctrl.reset(q)
+    _moving(ctrl, q, np.array([0.0, 0.002]), periods=40)
+    adapted = ctrl.adapted_model()
+    assert not np.array_equal(adapted.weights.exc, frozen_weights)
+    np.testing.assert_array_equal(planar_model.weights.exc, frozen_weights)  # the given model is left as it was
+    np.testing.assert_array_equal(ctrl.sim.weights.exc, adapted.weights.exc)  # separate layout: scale 1
+    ctrl.reset(q)
+    np.testing.assert_array_equal(ctrl.learner.weights.exc, adapted.weights.exc)
+    assert adapted.meta["online_iterations"] == ctrl.iterations_learned > 0
+    w = adapted.weights
+    assert np.all((w.exc >= 0) & (w.exc <= adapted.spec.synapses.c_e))  # STDP's bounds hold online too
+
+
+def test_the_config_switch_chooses_the_controller(planar_model) -> None:
+    assert type(dmsnn_controller(planar_model)) is DmsnnController
+    on = dict(planar_model.config)
+    on["control"] = {**on["control"], "online_learning": {**on["control"]["online_learning"], "enabled": True}}
+    from dataclasses import replace
+
+    assert isinstance(dmsnn_controller(replace(planar_model, config=on)), AdaptiveDmsnnController)
+
+
+class RotatedTask:
+    """The planar arm seen by a sensor rotated by ``angle_deg``: a camera bumped after training."""
+
+    def __init__(self, robot, angle_deg: float) -> None:
+        a = np.deg2rad(angle_deg)
+        self.rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        self.robot = robot
+
+    def __getattr__(self, name: str):
+        return getattr(self.robot, name)
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        return self.rot @ self.robot.fk(q)
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        return self.rot @ self.robot.jacobian(q)
+
+
+def test_adapting_recovers_what_a_rotated_sensor_takes_from_the_frozen_network() -> None:
+    """End to end, fixed seeds (servo seed 300, held out): an 80 deg sensor rotation defeats the frozen network
+    (measured 0/16); learning from its own motion, the same network reaches most later targets (measured 6/8)."""
+    cfg = load_config("planar2dof", ["network.layout=conjunctive", "servo.max_steps=600"])
+    model = train(cfg).model
+    world = RotatedTask(make_robot(cfg["robot"]), 80.0)
+    settings = ServoSettings.from_config(cfg)
+    pairs = trial_pairs(world, 16, 300)
+    results = {}
+    for name, ctrl in [("frozen", DmsnnController(model)), ("adapting", AdaptiveDmsnnController(model))]:
+        results[name] = [servo_trial(world, ctrl, q0, xd, settings, k).success for k, (q0, xd) in enumerate(pairs)]
+    assert np.mean(results["frozen"]) <= 0.2
+    assert np.mean(results["adapting"][8:]) >= 0.6
+
+
+def test_the_shipped_adaptation_protocol_loads_and_bad_ones_name_the_key() -> None:
+    from dmsnn.experiments.adaptation import load_protocol
+
+    p = load_protocol()
+    assert p.targets == 40 and p.last == 20 and "none" in [c.name for c in p.cases]
+    assert {c.name for c in p.cases} >= {"camera-roll-30", "camera-roll-60", "camera-roll-90", "tool-longer-30pct"}
+    base = 'targets = 4\nlast = 2\ndrift_targets = 2\nlayout = "separate"\nur3_sensing = "oracle"\n'
+    with pytest.raises(ConfigError, match="not the model"):
+        load_protocol(base + '[[cases]]\nname = "none"\npreset = "planar2dof"\nperturb = ["network.layout=separate"]\n')
+    with pytest.raises(ConfigError, match="'none'"):
+        load_protocol(base + '[[cases]]\nname = "a"\npreset = "planar2dof"\nperturb = []\n')
+    with pytest.raises(ConfigError, match="last"):
+        load_protocol(base.replace("last = 2", "last = 5"))
+
+
+def test_adaptation_reproduce_on_the_planar_arm_writes_the_contract(tmp_path) -> None:
+    from dmsnn.experiments.adaptation import load_protocol, reproduce
+
+    protocol = load_protocol(
+        'targets = 4\nlast = 2\ndrift_targets = 3\nlayout = "separate"\nur3_sensing = "oracle"\n'
+        '[[cases]]\nname = "tool"\npreset = "planar2dof"\nperturb = ["robot.link_lengths_m=[0.3, 0.39]"]\n'
+        '[[cases]]\nname = "none"\npreset = "planar2dof"\nperturb = []\n'
+    )
+    res = reproduce(
+        tmp_path, ["training.iterations=600", "training.checkpoint_every=600"], protocol=protocol, progress=False
+    )
+    assert [c["name"] for c in res["cases"]] == ["tool", "none"]
+    keys = {
+        "frozen_success_rate",
+        "adapting_success_rate_last20",
+        "adapting_median_time_s_last20",
+        "analytic_success_rate",
+    }
+    for c in res["cases"]:
+        assert keys <= set(c) and 0.0 <= c["adapting_success_rate_last20"] <= 1.0
+        assert len(c["trials"]["adapting"]["success"]) == 4
+    assert res["cases"][1]["analytic_success_rate"] == 1.0  # nothing perturbed: the model-based baseline is exact
+    assert set(res["drift_planar"]) == {"n_targets", "frozen", "adapting"}
+    for name in ("results.json", "report.md", "adaptation.png"):
+        assert (tmp_path / name).is_file()
