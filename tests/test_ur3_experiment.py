@@ -65,7 +65,8 @@ def test_babbling_dataset_round_trip(cfg, scene, tmp_path):
             ur3.load_dataset(tmp_path / f"{name}.npz", cfg)
     # format 1 (dmsnn 0.3): trains, but has no observations for targets or the camera rotation
     old = {k: v for k, v in arrays.items() if k not in ("marker_px", "marker_m", "intrinsics", "meta")}
-    meta = repr((1, cfg["robot"], cfg["camera"], cfg["vision"])).encode()
+    camera = {k: v for k, v in cfg["camera"].items() if k != "roll_deg"}  # as 0.3.0 wrote it: no roll_deg yet
+    meta = repr((1, cfg["robot"], camera, cfg["vision"])).encode()
     np.savez(tmp_path / "v1.npz", meta=np.frombuffer(meta, dtype=np.uint8), **old)
     v1 = ur3.load_dataset(tmp_path / "v1.npz", cfg)
     assert int(v1["format_version"]) == 1 and "marker_m" not in v1
