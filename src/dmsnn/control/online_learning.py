@@ -94,19 +94,19 @@ class VelocityPairs:
         self.reset()
 
     def reset(self) -> None:
-        self._last: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float] | None = None
+        self._last: tuple[np.ndarray, np.ndarray, np.ndarray, float] | None = None  # q, filtered q, filtered x, t
 
     def __call__(self, q: np.ndarray, x: np.ndarray, time_s: float) -> tuple[np.ndarray, ...] | None:
         """The sample that ends at this measurement, or None (the first one, or after a gap)."""
         last = self._last
-        if last is None or not 0 < time_s - last[4] <= 1.5 * self.period_s:
-            self._last = (q.copy(), q.copy(), x.copy(), x.copy(), time_s)
+        if last is None or not 0 < time_s - last[3] <= 1.5 * self.period_s:
+            self._last = (q.copy(), q.copy(), x.copy(), time_s)
             return None
-        q_raw, q_f, _, x_f, t_last = last
+        q_raw, q_f, x_f, t_last = last
         q_new = q_f + self.lam * (q - q_f)
         x_new = x_f + self.lam * (x - x_f)
         dt = time_s - t_last
-        self._last = (q.copy(), q_new, x.copy(), x_new, time_s)
+        self._last = (q.copy(), q_new, x_new, time_s)
         return q_raw, (x_new - x_f) / dt, (q_new - q_f) / dt
 
 

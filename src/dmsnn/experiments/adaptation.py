@@ -23,16 +23,17 @@ from typing import Any
 import numpy as np
 
 from ..config import load_config, parse_override
-from ..control.controllers import Controller, DmsnnController, PinvController
-from ..control.online_learning import AdaptiveDmsnnController, OnlineLearningSettings
-from ..control.servo import ServoReport, ServoSettings, servo_trial, trial_pairs
+from ..control.controllers import Controller, DmsnnController
+from ..control.online_learning import AdaptiveDmsnnController
+from ..control.servo import ServoReport, ServoSettings, Trial, servo_trial, trial_pairs
 from ..control.visual_servo import VisualServoSettings, visual_servo_trial
 from ..errors import ConfigError
 from ..modelio import write_json, write_text
-from ..robots import make_robot
+from ..robots import Kinematics, make_robot
 from ..sensing import MarkerTracker
 from ..training.trainer import TrainedModel, train
 from . import figures, ur3
+from .evaluate import make_controller
 from .ur3_heldout import OracleCamera, OracleTracker
 
 PROTOCOL_FILE = "adaptation.toml"
@@ -154,17 +155,21 @@ def train_world(
     return World(cfg, run.model, rotation)
 
 
-def _controllers(world: World, world_cfg: Mapping[str, Any], spatial_dims: int | None) -> dict[str, Controller]:
-    """Frozen, adapting, and the analytic baseline with the unperturbed calibration."""
-    model, robot = world.model, make_robot(world.cfg["robot"])
-    lam = world_cfg["vision"]["filter_lambda"] if spatial_dims is not None else 1.0
-    adapting = AdaptiveDmsnnController(model, OnlineLearningSettings.from_config(world.cfg), filter_lambda=lam)
-    if spatial_dims is None:
-        analytic = PinvController(robot)
+def _controllers(world: World, visual: bool) -> dict[str, Controller]:
+    """Frozen, adapting (``visual``: filtering as the visual loop does), and the analytic baseline with the
+    unperturbed calibration (:func:`ur3.controllers_for`'s, or :func:`make_controller`'s pinv)."""
+    model = world.model
+    lam = world.cfg["vision"]["filter_lambda"] if visual else 1.0
+    if visual:
+        robot = make_robot(world.cfg["robot"])
+        analytic = ur3.controllers_for(world.cfg, robot, model, world.rotation, ["analytic"])["analytic"]
     else:
-        rot = world.rotation
-        analytic = PinvController(robot, jacobian=lambda q: (rot.T @ robot.jacobian(q))[:spatial_dims])
-    return {"frozen": DmsnnController(model), "adapting": adapting, "analytic": analytic}
+        analytic = make_controller(model, "pinv")
+    return {
+        "frozen": DmsnnController(model),
+        "adapting": AdaptiveDmsnnController(model, filter_lambda=lam),
+        "analytic": analytic,
+    }
 
 
 def run_ur3_case(world: World, case: Case, protocol: Protocol, n_targets: int) -> dict[str, TargetRun]:
@@ -181,7 +186,7 @@ def run_ur3_case(world: World, case: Case, protocol: Protocol, n_targets: int) -
         else:
             camera, tracker = scene, MarkerTracker.from_config(cfg["vision"])
         out: dict[str, TargetRun] = {}
-        for name, ctrl in _controllers(world, cfg, settings.dims).items():
+        for name, ctrl in _controllers(world, visual=True).items():
             seq = TargetRun([], [])
             for start, target in pairs:
                 scene.reset(np.rad2deg(robot.full(start)))
@@ -194,35 +199,36 @@ def run_ur3_case(world: World, case: Case, protocol: Protocol, n_targets: int) -
     return out
 
 
-def run_planar_case(world: World, case: Case, n_targets: int) -> dict[str, TargetRun]:
-    """The case's perturbed planar arm: seeded reachable targets and starts, each controller in order."""
-    cfg = load_config(world.cfg, list(case.perturb))
-    robot = make_robot(cfg["robot"])
+def _planar_trials(world: World, robot: Kinematics, n_targets: int) -> dict[str, list[Trial]]:
+    """Every controller of :func:`_controllers` over ``n_targets`` seeded targets of ``robot``, in order."""
     settings = ServoSettings.from_config(world.cfg)
     pairs = trial_pairs(robot, n_targets, world.cfg["servo"]["seed"])
-    out: dict[str, TargetRun] = {}
-    for name, ctrl in _controllers(world, cfg, None).items():
-        seq = TargetRun([], [])
-        for k, (q0, xd) in enumerate(pairs):
-            trial = servo_trial(robot, ctrl, q0, xd, settings, k)
-            seq.success.append(bool(trial.success))
-            seq.time_s.append(trial.steps * settings.period_s if trial.success else float("nan"))
-        out[name] = seq
-    return out
+    return {
+        name: [servo_trial(robot, ctrl, q0, xd, settings, k) for k, (q0, xd) in enumerate(pairs)]
+        for name, ctrl in _controllers(world, visual=False).items()
+    }
+
+
+def run_planar_case(world: World, case: Case, n_targets: int) -> dict[str, TargetRun]:
+    """The case's perturbed planar arm: seeded reachable targets and starts, each controller in order."""
+    robot = make_robot(load_config(world.cfg, list(case.perturb))["robot"])
+    period_s = ServoSettings.from_config(world.cfg).period_s
+    return {
+        name: TargetRun(
+            [bool(t.success) for t in trials],
+            [t.steps * period_s if t.success else float("nan") for t in trials],
+        )
+        for name, trials in _planar_trials(world, robot, n_targets).items()
+    }
 
 
 def drift_check(world: World, n_targets: int) -> dict[str, Any]:
     """Nothing perturbed, ``n_targets`` planar targets in order: frozen vs adapting success and e_mean (mm)."""
-    robot = make_robot(world.cfg["robot"])
-    settings = ServoSettings.from_config(world.cfg)
-    pairs = trial_pairs(robot, n_targets, world.cfg["servo"]["seed"])
     out: dict[str, Any] = {"n_targets": n_targets}
-    for name, ctrl in _controllers(world, world.cfg, None).items():
-        if name == "analytic":
-            continue
-        trials = [servo_trial(robot, ctrl, q0, xd, settings, k) for k, (q0, xd) in enumerate(pairs)]
-        s = ServoReport(name, trials).summary()
-        out[name] = {key: s[key] for key in ("success_rate", "e_mean_mm", "sigma_servoing_mm", "median_steps")}
+    for name, trials in _planar_trials(world, make_robot(world.cfg["robot"]), n_targets).items():
+        if name != "analytic":
+            s = ServoReport(name, trials).summary()
+            out[name] = {key: s[key] for key in ("success_rate", "e_mean_mm", "sigma_servoing_mm", "median_steps")}
     return out
 
 
