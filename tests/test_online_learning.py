@@ -27,7 +27,12 @@ def test_settings_defaults_match_the_default_config() -> None:
 
 
 @pytest.mark.parametrize(
-    "override", ["control.online_learning.buffer_size=0", "control.online_learning.min_speed_ratio=-1"]
+    "override",
+    [
+        "control.online_learning.buffer_size=0",
+        "control.online_learning.min_speed_ratio=-1",
+        "control.online_learning.min_error_deg=200",
+    ],
 )
 def test_bad_online_learning_settings_name_the_key(override: str) -> None:
     key = override.split("=")[0]
@@ -37,29 +42,34 @@ def test_bad_online_learning_settings_name_the_key(override: str) -> None:
 
 @pytest.mark.parametrize("lam", [1.0, 0.5])
 def test_pairs_of_a_linear_motion_satisfy_the_linear_map_exactly(lam: float) -> None:
-    """x = A q: whatever the joint velocity does from period to period, the filtered pair keeps xdot = A thetadot."""
+    """x = A q: whatever the joint velocity does from period to period, the filtered pair keeps xdot = A thetadot,
+    and the command filtered alike equals xdot when every command was carried out (xdot_cmd = A thetadot)."""
     rng = np.random.default_rng(0)
     a = rng.normal(size=(2, 3))
     pairs = VelocityPairs(0.02, lam)
-    q, out = np.zeros(3), []
+    q, out, cmd = np.zeros(3), [], None
     for k in range(30):
-        got = pairs(q, a @ q, 0.02 * k)
+        got = pairs(q, a @ q, 0.02 * k, cmd)
         if got is not None:
             out.append(got)
-        q = q + 0.02 * rng.normal(size=3)  # a new velocity every period
+        qdot = rng.normal(size=3)  # a new velocity every period
+        cmd = a @ qdot
+        q = q + 0.02 * qdot
     assert len(out) == 29
-    for _theta, xdot, thetadot in out:
+    for _theta, xdot, thetadot, commanded in out:
         np.testing.assert_allclose(xdot, a @ thetadot, atol=1e-12)
-    theta, xdot, thetadot = out[0]
-    np.testing.assert_allclose(theta, np.zeros(3))
+        np.testing.assert_allclose(commanded, xdot, atol=1e-12)
+    np.testing.assert_allclose(out[0][0], np.zeros(3))
 
 
-def test_a_gap_restarts_the_pairing() -> None:
+def test_a_gap_or_a_missing_command_restarts_the_pairing() -> None:
     pairs = VelocityPairs(0.02)
-    assert pairs(np.zeros(2), np.zeros(2), 0.0) is None
-    assert pairs(np.ones(2), np.ones(2), 0.02) is not None
-    assert pairs(np.ones(2), np.ones(2), 0.10) is None  # a lost frame: 4 periods later
-    np.testing.assert_allclose(pairs(2 * np.ones(2), np.ones(2), 0.12)[2], [50.0, 50.0])
+    v = np.ones(2)
+    assert pairs(np.zeros(2), np.zeros(2), 0.0, None) is None
+    assert pairs(np.ones(2), np.ones(2), 0.02, v) is not None
+    assert pairs(np.ones(2), np.ones(2), 0.10, v) is None  # a lost frame: 4 periods later
+    np.testing.assert_allclose(pairs(2 * np.ones(2), np.ones(2), 0.12, v)[2], [50.0, 50.0])
+    assert pairs(np.ones(2), np.ones(2), 0.14, None) is None  # no command was sent over that period
 
 
 def test_replay_buffer_keeps_the_most_recent_and_flips_signs_together() -> None:
@@ -80,7 +90,7 @@ def planar_model():
 
 
 def _moving(ctrl: AdaptiveDmsnnController, q: np.ndarray, step: np.ndarray, periods: int = 6) -> None:
-    """Observe + command for ``periods``, the sensor moving by ``step`` (m) per period."""
+    """Observe + command 0.1 m/s along x for ``periods``, the sensor moving by ``step`` (m) per period."""
     x = np.zeros(2)
     v = np.array([0.1, 0.0])
     for k in range(periods):
@@ -89,18 +99,26 @@ def _moving(ctrl: AdaptiveDmsnnController, q: np.ndarray, step: np.ndarray, peri
         x = x + step
 
 
-def test_gates_skip_still_slow_and_out_of_range_samples(planar_model) -> None:
+def _turned(deg: float, length_m: float = 0.002) -> np.ndarray:
+    a = np.deg2rad(deg)
+    return length_m * np.array([np.cos(a), np.sin(a)])
+
+
+def test_gates_skip_still_slow_obeyed_and_out_of_range_samples(planar_model) -> None:
     q_in = np.deg2rad([45.0, 75.0])
-    still = AdaptiveDmsnnController(planar_model)
-    _moving(still, q_in, np.zeros(2))  # the arm does not move (0 m/s)
-    slow = AdaptiveDmsnnController(planar_model)
-    _moving(slow, q_in, np.array([0.0006, 0.0]))  # 0.03 m/s: above the floor, below half the commanded 0.1
-    outside = AdaptiveDmsnnController(planar_model)
-    _moving(outside, np.deg2rad([120.0, 75.0]), np.array([0.002, 0.0]))  # joint 1 beyond its 90 deg
-    moving = AdaptiveDmsnnController(planar_model)
-    _moving(moving, q_in, np.array([0.002, 0.0]))
-    assert still.iterations_learned == slow.iterations_learned == outside.iterations_learned == 0
-    assert moving.iterations_learned == 5 * moving.settings.iterations_per_period
+    cases = {
+        "still": (q_in, np.zeros(2)),  # the arm does not move (0 m/s)
+        "slow": (q_in, _turned(30.0, 0.0006)),  # 0.03 m/s: above the floor, below half the commanded 0.1
+        "obeyed": (q_in, _turned(10.0)),  # within min_error_deg (15) of the command: nothing to correct
+        "outside": (np.deg2rad([120.0, 75.0]), _turned(30.0)),  # joint 1 beyond its 90 deg
+        "wrong": (q_in, _turned(30.0)),  # 30 deg off the command: learned
+    }
+    learned = {}
+    for name, (q, step) in cases.items():
+        ctrl = AdaptiveDmsnnController(planar_model)
+        _moving(ctrl, q, step)
+        learned[name] = ctrl.iterations_learned
+    assert learned == {"still": 0, "slow": 0, "obeyed": 0, "outside": 0, "wrong": 5}
 
 
 def test_learning_changes_the_control_weights_and_survives_reset(planar_model) -> None:
@@ -108,7 +126,7 @@ def test_learning_changes_the_control_weights_and_survives_reset(planar_model) -
     ctrl = AdaptiveDmsnnController(planar_model)
     q = np.deg2rad([45.0, 75.0])
     ctrl.reset(q)
-    _moving(ctrl, q, np.array([0.0, 0.002]), periods=40)
+    _moving(ctrl, q, _turned(90.0), periods=40)
     adapted = ctrl.adapted_model()
     assert not np.array_equal(adapted.weights.exc, frozen_weights)
     np.testing.assert_array_equal(planar_model.weights.exc, frozen_weights)  # the given model is left as it was
@@ -202,3 +220,21 @@ def test_adaptation_reproduce_on_the_planar_arm_writes_the_contract(tmp_path) ->
     assert set(res["drift_planar"]) == {"n_targets", "frozen", "adapting"}
     for name in ("results.json", "report.md", "adaptation.png"):
         assert (tmp_path / name).is_file()
+
+
+def test_the_control_network_gets_every_learned_change_scaled_by_the_layout() -> None:
+    """The conjunctive layout controls with 3x its learned weights and syncs only the changed rows (no per-output
+    budget): after learning, the control weights are exactly the scaled learner weights."""
+    cfg = load_config(
+        "planar2dof", ["network.layout=conjunctive", "training.iterations=300", "training.checkpoint_every=300"]
+    )
+    model = train(cfg).model
+    ctrl = AdaptiveDmsnnController(model)
+    q = np.deg2rad([45.0, 75.0])
+    ctrl.reset(q)
+    _moving(ctrl, q, _turned(90.0), periods=30)
+    scale = ctrl.layout.control_weight_scale()
+    assert scale == ctrl.weight_scale == 3.0 and ctrl.iterations_learned == 29
+    assert not np.array_equal(ctrl.learner.weights.exc, model.weights.exc)
+    np.testing.assert_array_equal(ctrl.sim.weights.exc, scale * ctrl.learner.weights.exc)
+    np.testing.assert_array_equal(ctrl.sim.weights.inh, scale * ctrl.learner.weights.inh)

@@ -109,7 +109,7 @@ def control_period_ms(
     for k, v in enumerate(commands):
         if learning:
             ctrl.observe(q, x, k * period_s)
-            x = x + v * period_s  # the sensor sees the commanded motion: every period passes the gates
+            x = x - v * period_s  # the sensor sees the opposite of the command: every period passes the gates
         ctrl.command(q, v)
     return 1e3 * (time.perf_counter() - t0) / periods
 

@@ -208,6 +208,7 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "iterations_per_period": _num(0, 1000, integer=True),
         "min_speed_m_s": _num(0.0, 100.0),
         "min_speed_ratio": _num(0.0, 10.0),
+        "min_error_deg": _num(0.0, 180.0),
         "teacher_current": _num(0.0, 1000.0),
         "seed": _num(0, 2**32 - 1, integer=True),
     },

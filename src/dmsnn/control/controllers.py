@@ -112,9 +112,8 @@ class DmsnnController:
         self.period_steps = max(1, int(round(ctrl["period_ms"] / dt)))
         self.warmup_steps = int(round(ctrl["warmup_ms"] / dt))
         self.readout_periods = max(1, int(round(ctrl["readout_ms"] / ctrl["period_ms"])))
-        scale = self.layout.control_weight_scale()
-        weights = model.weights if scale == 1.0 else Weights(scale * model.weights.exc, scale * model.weights.inh)
-        self.sim = simulator_for(model.config["engine"], self.spec, weights)
+        self.weight_scale = self.layout.control_weight_scale()
+        self.sim = simulator_for(model.config["engine"], self.spec, self.control_weights(model.weights))
         self.encoder = self.layout.encoder(self.spec)
         self.decoder = VotingDecoder(self.spec)
         self.bias = self.spec.bias_currents()
@@ -126,6 +125,11 @@ class DmsnnController:
 
     def _external(self, q: np.ndarray, x_in: np.ndarray) -> np.ndarray:
         return np.concatenate([self.encoder(q, x_in), self.bias])
+
+    def control_weights(self, learned: Weights) -> Weights:
+        """Learned weights as the control network uses them: x the layout's control weight scale."""
+        scale = self.weight_scale
+        return learned if scale == 1.0 else Weights(scale * learned.exc, scale * learned.inh)
 
     def reset(self, q: np.ndarray) -> None:
         """Fresh network state; the warm-up (if any) runs at the first command, on this posture."""

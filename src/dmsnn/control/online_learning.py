@@ -14,13 +14,16 @@ the bundles code (the model's ``xdot_transform``), ẋ and θ̇ scaled together 
 reference speed (exact: the map is linear in the velocity), and the sign of ẋ and θ̇
 flipped on a random half of the draws (the map is odd in the velocity; flipping removes
 the posture-dependent mean of servo motions, which always head toward the targets).
-Three gates keep what the network teaches itself honest (each measured, docs/adaptation.md):
+Four gates keep what the network teaches itself honest (each measured, docs/adaptation.md):
 
 - an observed speed below ``min_speed_m_s``: mostly sensor noise;
 - an observed speed below ``min_speed_ratio`` x the commanded one: on a redundant arm
   mostly null-space motion, which rescaling to the reference speed would amplify into a
   self-reinforcing drift;
-- a posture outside the trained joint ranges, where the joint codes saturate.
+- a posture outside the trained joint ranges, where the joint codes saturate;
+- a direction within ``min_error_deg`` of the commanded one: nothing to correct, and learning
+  there anyway shifts each input neuron's weights toward where servo motions happen to go
+  (unperturbed paths became 3x less straight over 300 targets).
 
 The learner's teaching current is ``teacher_current`` (training uses
 ``network.drive.teacher_current``): a trained network's own input drive competes with the
@@ -52,6 +55,7 @@ class OnlineLearningSettings:
     min_speed_m_s: float = 0.02  # observed task speeds below this are not learned (mostly sensor noise)
     min_speed_ratio: float = 0.5  # nor those below this x the commanded speed (mostly null-space motion)
     teacher_current: float = 8.0  # peak teaching current while learning online, x I* of the output neuron
+    min_error_deg: float = 15.0  # nor those whose direction is within this angle of the commanded one (deg)
     seed: int = 0  # replay draws and mirror signs
 
     @classmethod
@@ -64,6 +68,7 @@ class OnlineLearningSettings:
             ol["min_speed_m_s"],
             ol["min_speed_ratio"],
             ol["teacher_current"],
+            ol["min_error_deg"],
             ol["seed"],
         )
 
@@ -77,13 +82,16 @@ class Learner(Protocol):
 
 
 class VelocityPairs:
-    """(θ, ẋ, θ̇) samples from consecutive measurements (q, x, t), one per control period.
+    """(θ, ẋ, θ̇, ẋ_cmd) samples from consecutive measurements (q, x, t), one per control period.
 
     θ is the posture at the start of the interval; ẋ and θ̇ are finite differences of q and x
-    passed through the same first-order filter (``filter_lambda``, 1 = none). The visual loop
-    filters the camera position (the paper's filter); filtering the encoder angles alike keeps
-    ẋ ≈ J θ̇ exact to first order even when θ̇ changes from one period to the next. A gap of more
-    than 1.5 periods (a lost frame, a new trial) restarts the pairing.
+    passed through the same first-order filter (``filter_lambda``, 1 = none), and ẋ_cmd is the
+    commanded task velocity through that filter too. The visual loop filters the camera position
+    (the paper's filter); filtering the encoder angles alike keeps ẋ ≈ J θ̇ exact to first order
+    even when θ̇ changes from one period to the next, and filtering the command alike makes
+    ẋ = ẋ_cmd exactly when every command was carried out (the gates compare the two). A gap of
+    more than 1.5 periods (a lost frame, a new trial) or a missing command restarts the pairing,
+    from rest.
     """
 
     def __init__(self, period_s: float, filter_lambda: float = 1.0) -> None:
@@ -94,20 +102,26 @@ class VelocityPairs:
         self.reset()
 
     def reset(self) -> None:
-        self._last: tuple[np.ndarray, np.ndarray, np.ndarray, float] | None = None  # q, filtered q, filtered x, t
+        # q, filtered q, filtered x, filtered command, t
+        self._last: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float] | None = None
 
-    def __call__(self, q: np.ndarray, x: np.ndarray, time_s: float) -> tuple[np.ndarray, ...] | None:
-        """The sample that ends at this measurement, or None (the first one, or after a gap)."""
+    def __call__(
+        self, q: np.ndarray, x: np.ndarray, time_s: float, commanded: np.ndarray | None
+    ) -> tuple[np.ndarray, ...] | None:
+        """The sample that ends at this measurement, or None (the first one, or after a gap).
+
+        ``commanded``: the task velocity (m/s) commanded over the period that ends here."""
         last = self._last
-        if last is None or not 0 < time_s - last[3] <= 1.5 * self.period_s:
-            self._last = (q.copy(), q.copy(), x.copy(), time_s)
+        if last is None or commanded is None or not 0 < time_s - last[4] <= 1.5 * self.period_s:
+            self._last = (q.copy(), q.copy(), x.copy(), np.zeros_like(x), time_s)
             return None
-        q_raw, q_f, x_f, t_last = last
+        q_raw, q_f, x_f, v_f, t_last = last
         q_new = q_f + self.lam * (q - q_f)
         x_new = x_f + self.lam * (x - x_f)
+        v_new = v_f + self.lam * (commanded - v_f)
         dt = time_s - t_last
-        self._last = (q.copy(), q_new, x_new, time_s)
-        return q_raw, (x_new - x_f) / dt, (q_new - q_f) / dt
+        self._last = (q.copy(), q_new, x_new, v_new, time_s)
+        return q_raw, (x_new - x_f) / dt, (q_new - q_f) / dt, v_new
 
 
 class ReplayBuffer:
@@ -162,19 +176,17 @@ class AdaptiveDmsnnController(DmsnnController):
         self.learner_spec = replace(self.spec, drive=drive)
         self.learner = simulator_for(model.config["engine"], self.learner_spec, model.weights)
         self.learner.compile()
-        self._scale = self.layout.control_weight_scale()
         self._steps = self.spec.timing.steps_per_iteration
         self._rng = np.random.default_rng(self.settings.seed)
         self.iterations_learned = 0
         ranges = np.array([model.ranges[theta_name(k)] for k in range(self.n_joints)])
         self._theta_lo, self._theta_hi = ranges[:, 0], ranges[:, 1]
-        self._commanded: float | None = (
-            None  # task speed (m/s) of the command whose period ends at the next observation
-        )
+        self._commanded: np.ndarray | None = None  # task velocity (m/s) whose period ends at the next observation
+        self._cos_max = np.cos(np.radians(self.settings.min_error_deg))
 
     def command(self, q: np.ndarray, v_desired: np.ndarray) -> np.ndarray:
         out = super().command(q, v_desired)
-        self._commanded = float(np.linalg.norm(v_desired))
+        self._commanded = np.array(v_desired, dtype=float)
         return out
 
     def reset(self, q: np.ndarray) -> None:
@@ -187,14 +199,16 @@ class AdaptiveDmsnnController(DmsnnController):
         """Learn from the period that ends at this measurement of q (rad) and x (m) (see :class:`Learner`)."""
         q = check_reading("q", q, self.n_joints)
         x = check_reading("x", x, self.task_dim)
-        sample = self.pairs(q, x, float(time_s))
+        sample = self.pairs(q, x, float(time_s), self._commanded)
+        self._commanded = None
         if sample is None:
             return
-        theta, xdot, thetadot = sample
-        commanded, self._commanded = self._commanded, None
-        observed = float(np.linalg.norm(xdot))
+        theta, xdot, thetadot, commanded = sample
+        observed, wanted = float(np.linalg.norm(xdot)), float(np.linalg.norm(commanded))
         floor = max(self.settings.min_speed_m_s, 1e-12)
-        if commanded is None or observed < floor or observed < self.settings.min_speed_ratio * commanded:
+        if observed < floor or observed < self.settings.min_speed_ratio * wanted:
+            return
+        if self.settings.min_error_deg > 0 and xdot @ commanded > self._cos_max * observed * wanted:
             return
         if np.any(theta < self._theta_lo) or np.any(theta > self._theta_hi):
             return
@@ -211,12 +225,18 @@ class AdaptiveDmsnnController(DmsnnController):
         values = self.layout.values(theta, z, thetadot)
         spec = self.learner_spec
         ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
-        self.learner.train(ext, self._steps)
+        counts = self.learner.train(ext, self._steps)
         self.iterations_learned += k
+        # STDP changed only the rows of the inputs that spiked and, under a per-output budget, the columns of the
+        # outputs that spiked: the control network gets just those lines
+        spiked = counts.any(axis=0)
+        rows = np.flatnonzero(spiked[: spec.n_inputs])
+        cols = np.flatnonzero(spiked[spec.n_inputs :]) if spec.synapses.incoming_budget else np.empty(0, np.int64)
         learned = self.learner.weights
-        self.sim.set_weights(
-            learned if self._scale == 1.0 else Weights(self._scale * learned.exc, self._scale * learned.inh)
-        )
+        self.sim.set_weight_lines(
+            rows, self.control_weights(Weights(learned.exc[rows], learned.inh[rows])),
+            cols, self.control_weights(Weights(learned.exc[:, cols], learned.inh[:, cols])),
+        )  # fmt: skip
 
     def adapted_model(self) -> TrainedModel:
         """The model with the weights learned so far (unscaled, as training stores them)."""

@@ -142,6 +142,9 @@ class State(NamedTuple):
     pending: np.ndarray
 
 
+Pair = tuple[np.ndarray, np.ndarray]  # (exc, inh) weight arrays
+
+
 class Simulator(ABC):
     """Runs a network: neuron state, plastic weights, and an optional :class:`SpikeMonitor`.
 
@@ -162,14 +165,34 @@ class Simulator(ABC):
 
     def set_weights(self, weights: Weights) -> None:
         """Replace the plastic weights (copied)."""
-        expected = (self.spec.n_inputs, self.spec.n_outputs)
+        self._load_weights(*self._checked(weights, (self.spec.n_inputs, self.spec.n_outputs)))
+
+    def set_weight_lines(self, rows: np.ndarray, row_weights: Weights, cols: np.ndarray, col_weights: Weights) -> None:
+        """Replace the outgoing weights of the inputs ``rows`` by ``row_weights`` (len(rows), n_outputs), then the
+        incoming weights of the outputs ``cols`` by ``col_weights`` (n_inputs, len(cols)), copied; the rest stay.
+        One STDP iteration changes only the rows of inputs that spiked (and, under a per-output budget, the
+        columns of outputs that spiked): syncing those is far cheaper than :meth:`set_weights` (online learning)."""
+        rows, cols = self._indices("rows", rows, self.spec.n_inputs), self._indices("cols", cols, self.spec.n_outputs)
+        row_w = self._checked(row_weights, (len(rows), self.spec.n_outputs))
+        col_w = self._checked(col_weights, (self.spec.n_inputs, len(cols)))
+        self._load_weight_lines(rows, row_w, cols, col_w)
+
+    @staticmethod
+    def _indices(name: str, idx: np.ndarray, n: int) -> np.ndarray:
+        idx = np.asarray(idx, dtype=np.int64)
+        if idx.ndim != 1 or (idx.size and not (0 <= idx.min() and idx.max() < n)):
+            raise ValueError(f"{name} must be neuron indices in [0, {n}), got {idx!r}")
+        return idx
+
+    @staticmethod
+    def _checked(weights: Weights, expected: tuple[int, int]) -> Pair:
         if weights.exc.shape != expected or weights.inh.shape != expected:
             raise ValueError(f"weights must have shape {expected}, got {weights.exc.shape} and {weights.inh.shape}")
         exc = np.array(weights.exc, dtype=float, order="C")
         inh = np.array(weights.inh, dtype=float, order="C")
         if not (np.all(np.isfinite(exc)) and np.all(np.isfinite(inh))):
             raise ValueError("weights contain NaN or inf")
-        self._load_weights(exc, inh)
+        return exc, inh
 
     @property
     def weights(self) -> Weights:
@@ -270,6 +293,14 @@ class Simulator(ABC):
     @abstractmethod
     def _load_weights(self, exc: np.ndarray, inh: np.ndarray) -> None:
         """Take validated (n_inputs, n_outputs) float arrays as the live weights."""
+
+    def _load_weight_lines(self, rows: np.ndarray, row_w: Pair, cols: np.ndarray, col_w: Pair) -> None:
+        """Take validated rows, then columns, of the live weights; a backend with a cheaper way than reloading all
+        overrides it."""
+        exc, inh = (np.array(a, dtype=float) for a in self._weight_arrays())
+        exc[rows], inh[rows] = row_w
+        exc[:, cols], inh[:, cols] = col_w
+        self._load_weights(exc, inh)
 
     @abstractmethod
     def _weight_arrays(self) -> tuple[np.ndarray, np.ndarray]:

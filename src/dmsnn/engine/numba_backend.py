@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.network import NetworkSpec
-from .base import PlasticityRule, Raster, Simulator, SpikeMonitor, Weights, output_bundle_bounds
+from .base import Pair, PlasticityRule, Raster, Simulator, SpikeMonitor, Weights, output_bundle_bounds
 from .kernels import Plasticity, Topology, run_steps, stdp_update, train_batch
 
 
@@ -41,6 +41,16 @@ class NumbaSimulator(Simulator):
         self._exc, self._inh = exc, inh
         self._net = exc + inh
         self._colsum = (exc - inh).sum(axis=0)
+
+    def _load_weight_lines(self, rows: np.ndarray, row_w: Pair, cols: np.ndarray, col_w: Pair) -> None:
+        (exc_r, inh_r), (exc_c, inh_c) = row_w, col_w
+        before = (self._exc[rows] - self._inh[rows]).sum(axis=0)
+        self._exc[rows], self._inh[rows] = exc_r, inh_r
+        self._net[rows] = exc_r + inh_r
+        self._colsum += (exc_r - inh_r).sum(axis=0) - before
+        self._exc[:, cols], self._inh[:, cols] = exc_c, inh_c
+        self._net[:, cols] = exc_c + inh_c
+        self._colsum[cols] = (exc_c - inh_c).sum(axis=0)
 
     def _weight_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         return self._exc, self._inh
