@@ -238,3 +238,23 @@ def test_the_control_network_gets_every_learned_change_scaled_by_the_layout() ->
     assert not np.array_equal(ctrl.learner.weights.exc, model.weights.exc)
     np.testing.assert_array_equal(ctrl.sim.weights.exc, scale * ctrl.learner.weights.exc)
     np.testing.assert_array_equal(ctrl.sim.weights.inh, scale * ctrl.learner.weights.inh)
+
+
+def test_reproduce_adaptation_takes_a_protocol_file_and_names_a_bad_one(tmp_path, capsys) -> None:
+    from dmsnn.cli import main
+    from dmsnn.experiments.adaptation import read_protocol
+
+    good = tmp_path / "mine.toml"
+    good.write_text(
+        'targets = 2\nlast = 1\ndrift_targets = 1\nlayout = "conjunctive"\nur3_sensing = "rendered"\n'
+        '[[cases]]\nname = "none"\npreset = "planar2dof"\nperturb = []\n'
+    )
+    assert read_protocol(good).ur3_sensing == "rendered"
+    bad = tmp_path / "bad.toml"
+    bad.write_text("targets = [")
+    with pytest.raises(ConfigError, match="bad.toml: not valid TOML"):
+        read_protocol(bad)
+    assert main(["reproduce", "adaptation", "--protocol", str(tmp_path / "no.toml"), "--out", str(tmp_path / "o")]) == 2
+    assert "no.toml" in capsys.readouterr().err
+    assert main(["reproduce", "planar2dof", "--protocol", str(good), "--out", str(tmp_path / "p")]) == 2
+    assert "--protocol" in capsys.readouterr().err

@@ -175,11 +175,15 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     check_output_dir(args.out, "--out")
     with _executor(args) as executor:
         if args.experiment == "adaptation":
+            from .experiments.adaptation import read_protocol
             from .experiments.adaptation import reproduce as reproduce_adaptation
 
             if args.config:
                 raise DmsnnError("reproduce adaptation trains its cases' presets; --set applies to both models")
-            reproduce_adaptation(args.out, args.overrides, args.quick, args.dataset)
+            protocol = read_protocol(args.protocol) if args.protocol else None
+            reproduce_adaptation(args.out, args.overrides, args.quick, args.dataset, protocol=protocol)
+        elif args.protocol:
+            raise DmsnnError("--protocol is the adaptation experiment's (reproduce adaptation --protocol FILE)")
         elif args.experiment == "all":
             if args.config or args.overrides or args.dataset:
                 raise DmsnnError(
@@ -408,6 +412,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="reduced run (minutes → seconds)")
     _add_executor_args(p, 2, "planar2dof's training runs and the tuning steps (all)")
     p.add_argument("--dataset", help="ur3-*: reuse a recorded babbling.npz instead of babbling again")
+    p.add_argument(
+        "--protocol", help="adaptation: a protocol TOML in the format of the shipped experiments/adaptation.toml"
+    )
     p.set_defaults(func=cmd_reproduce)
 
     p = sub.add_parser("tune", help="Algorithm 1: tune the output neurons, C_E and S; or analyse one neuron")

@@ -63,10 +63,24 @@ class Protocol:
     cases: tuple[Case, ...]
 
 
-def load_protocol(text: str | None = None) -> Protocol:
-    """The shipped protocol (or ``text``, TOML), validated: ConfigError naming the key otherwise."""
-    raw = tomllib.loads(text if text is not None else resources.files(__package__).joinpath(PROTOCOL_FILE).read_text())
-    where = PROTOCOL_FILE
+def read_protocol(path: str | Path) -> Protocol:
+    """A protocol file in the shipped one's format (``--protocol``); ConfigError naming the file otherwise."""
+    try:
+        text = Path(path).read_bytes().decode("utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"protocol {path!s} cannot be read as UTF-8 TOML text: {exc}") from exc
+    return load_protocol(text, str(path))
+
+
+def load_protocol(text: str | None = None, where: str = PROTOCOL_FILE) -> Protocol:
+    """The shipped protocol (or ``text``, TOML, named ``where`` in errors), validated: ConfigError naming the key
+    otherwise."""
+    try:
+        raw = tomllib.loads(
+            text if text is not None else resources.files(__package__).joinpath(PROTOCOL_FILE).read_text()
+        )
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{where}: not valid TOML: {exc}") from exc
     allowed = {"targets", "last", "drift_targets", "layout", "ur3_sensing", "cases"}
     unknown = sorted(set(raw) - allowed)
     if unknown:
