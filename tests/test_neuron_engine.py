@@ -468,18 +468,18 @@ def test_train_equals_run_with_learning(Simulator):
 
 @pytest.mark.parametrize("budgets", [(10.0, None), (None, 3.0)])
 def test_a_training_iteration_changes_only_the_lines_of_neurons_that_spiked(Simulator, budgets):
-    """What online learning relies on: syncing the rows of inputs that spiked (and, under a per-output budget,
-    the columns of outputs that spiked) with ``set_weight_lines`` reproduces the learner's weights exactly, and
-    the synced simulator then runs and learns as one given the full weights would."""
+    """What online learning relies on: syncing the lines ``lines_changed_by`` names (the rows of inputs that
+    spiked and, under a per-output budget, the columns of outputs that spiked) with ``set_weight_lines``
+    reproduces the learner's weights exactly, and the synced simulator then runs and learns as one given the
+    full weights would."""
     incoming, outgoing = budgets
     spec = tiny_spec(stdp=StdpRule(s=0.05), synapses=SynapseSpec(incoming_budget=incoming, outgoing_budget=outgoing))
     rng = np.random.default_rng(7)
     learner = Simulator(spec)
     synced = Simulator(spec)
     for _ in range(8):
-        spiked = learner.train(training_current(spec, random_values(rng))[None], 80)[0] > 0
-        rows = np.flatnonzero(spiked[: spec.n_inputs])
-        cols = np.flatnonzero(spiked[spec.n_inputs :]) if incoming else np.empty(0, np.int64)
+        rows, cols = learner.lines_changed_by(learner.train(training_current(spec, random_values(rng))[None], 80))
+        assert (len(cols) > 0) == bool(incoming)
         w = learner.weights
         synced.set_weight_lines(rows, Weights(w.exc[rows], w.inh[rows]), cols, Weights(w.exc[:, cols], w.inh[:, cols]))
         np.testing.assert_array_equal(synced.weights.exc, learner.weights.exc)

@@ -227,11 +227,7 @@ class AdaptiveDmsnnController(DmsnnController):
         ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
         counts = self.learner.train(ext, self._steps)
         self.iterations_learned += k
-        # STDP changed only the rows of the inputs that spiked and, under a per-output budget, the columns of the
-        # outputs that spiked: the control network gets just those lines
-        spiked = counts.any(axis=0)
-        rows = np.flatnonzero(spiked[: spec.n_inputs])
-        cols = np.flatnonzero(spiked[spec.n_inputs :]) if spec.synapses.incoming_budget else np.empty(0, np.int64)
+        rows, cols = self.learner.lines_changed_by(counts)  # the control network gets just the changed weights
         learned = self.learner.weights
         self.sim.set_weight_lines(
             rows, self.control_weights(Weights(learned.exc[rows], learned.inh[rows])),

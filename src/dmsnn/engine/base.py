@@ -177,6 +177,17 @@ class Simulator(ABC):
         col_w = self._checked(col_weights, (self.spec.n_inputs, len(cols)))
         self._load_weight_lines(rows, row_w, cols, col_w)
 
+    def lines_changed_by(self, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The input rows and output columns of the weights that training iterations with these spike ``counts``
+        ((k, n_neurons), what :meth:`train` returns) may have changed, for :meth:`set_weight_lines`.
+
+        STDP changes only the outgoing weights of inputs that spiked (and the per-input budget rescales only
+        those rows); the per-output budget, when on, rescales the incoming weights of outputs that spiked."""
+        spiked = np.asarray(counts).reshape(-1, self.spec.n_neurons).any(axis=0)
+        rows = np.flatnonzero(spiked[: self.spec.n_inputs])
+        cols = np.flatnonzero(spiked[self.spec.n_inputs :]) if self.spec.synapses.incoming_budget else rows[:0]
+        return rows, cols
+
     @staticmethod
     def _indices(name: str, idx: np.ndarray, n: int) -> np.ndarray:
         idx = np.asarray(idx, dtype=np.int64)
