@@ -97,7 +97,7 @@ def control_period_ms(
 ) -> float:
     """Wall ms of one control period with trained weights: ``DmsnnController.command`` (encode, run one period,
     decode); with ``learning``, :class:`AdaptiveDmsnnController`'s ``observe`` (pair, replay
-    ``iterations_per_period`` STDP iterations, load the weights) + ``command``, every period learned."""
+    ``iterations_per_period`` STDP iterations, copy the changed weights) + ``command``, every period learned."""
     model = TrainedModel(cfg, ranges, sim.weights.copy(), 0.5, 0, np.zeros((n_joints, task_dim)), np.eye(task_dim))
     ctrl = AdaptiveDmsnnController(model, filter_lambda=0.5) if learning else DmsnnController(model)
     q = rng.uniform(-1, 1, n_joints)

@@ -6,7 +6,7 @@ period, and the joint velocity θ̇ that produced it. :class:`AdaptiveDmsnnContr
 collects these samples (:class:`VelocityPairs`), keeps the most recent ones in a
 :class:`ReplayBuffer`, and after each period runs ``iterations_per_period`` ordinary STDP
 training iterations on samples drawn from the buffer, on a *learner* copy of the network
-whose weights are then loaded into the network that controls. Learner and controller are
+whose changed weights are then copied into the network that controls. Learner and controller are
 separate simulators, so learning never perturbs the neuron state the readout depends on.
 
 Each sample is presented as the controller presents its queries: ẋ in the coordinates
