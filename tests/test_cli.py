@@ -41,6 +41,8 @@ def test_bad_inputs_exit_2_with_message(tmp_path, capsys):
         "--set",
         "network.layout=conjunctive",
         "--set",
+        "network.conjunctive.posture_code=grid",
+        "--set",
         "network.conjunctive.grid=256",
         "--set",
         "network.conjunctive.directions=1024",

@@ -1,6 +1,5 @@
 """Input layouts: the separate (paper) layout unchanged, the conjunctive layout's codes, sizes, limits and learning."""
 
-import hashlib
 import json
 
 import numpy as np
@@ -83,7 +82,7 @@ def test_full_grid_and_subset_groups():
     assert [b.name for b in bundles] == ["theta1_theta2_dir"] and bundles[0].size == 8 * 8 * 16
     pairs = conj(4, 3, joints_per_neuron=1, directions=32)
     assert len(pairs.groups()) == 4
-    settings = {"joints_per_neuron": 1, "grid": 8, "directions": 32}
+    settings = {"joints_per_neuron": 1, "grid": 8, "directions": 32, "posture_code": "auto", "max_input_neurons": 20000}
     assert ConjunctiveLayout.n_input_neurons(settings, pairs.task) == 4 * 8 * 32
     vals = pairs.input_values(np.zeros((5, 4)), np.ones((5, 3)))
     assert set(vals) == {f"theta{k}_dir" for k in range(1, 5)} and vals["theta3_dir"].shape == (5, 4)
@@ -110,8 +109,19 @@ def test_unknown_layout_and_oversized_layout_are_refused_before_allocation():
     with pytest.raises(ConfigError, match=r"network.conjunctive: .* 268435456 input neurons .* GiB"):
         load_config(
             "planar2dof",
-            ["network.layout=conjunctive", "network.conjunctive.grid=256", "network.conjunctive.directions=4096"],
+            [
+                "network.layout=conjunctive",
+                "network.conjunctive.posture_code=grid",
+                "network.conjunctive.grid=256",
+                "network.conjunctive.directions=4096",
+            ],
         )
+    # the same grid with the posture code left to "auto" spends the budget on centres instead
+    cfg = load_config(
+        "planar2dof",
+        ["network.layout=conjunctive", "network.conjunctive.grid=256", "network.conjunctive.directions=4096"],
+    )
+    assert make_layout(cfg["network"], Task.differential_map(2, 2)).posture == ("centres", 19500 // 4096)
     with pytest.raises(ConfigError, match="joints_per_neuron must be in \\[0, 2\\]"):
         load_config("planar2dof", ["network.layout=conjunctive", "network.conjunctive.joints_per_neuron=3"])
 
@@ -140,14 +150,28 @@ def test_separate_layout_needs_no_conditioning():
 # ---------------------------------------------------------------- end to end
 
 
-def test_separate_layout_results_are_pinned():
-    """planar2dof (seed 0, 3000 iterations) as measured before layouts became objects (dmsnn 0.2.0)."""
+def test_separate_layout_training_is_deterministic():
+    """The same config trains to the same bits twice in one process (bit identity holds on one machine and one set
+    of versions; across CPUs NumPy's SIMD kernels round differently, so no hash is pinned)."""
+    cfg = load_config("planar2dof", ["training.iterations=400", "training.checkpoint_every=400"])
+    a, b = train(cfg).model.weights, train(cfg).model.weights
+    assert np.array_equal(a.exc, b.exc) and np.array_equal(a.inh, b.inh)
+    assert a.exc.any()  # it learned something
+
+
+def test_separate_layout_servoes_as_measured_on_any_cpu():
+    """planar2dof (seed 0, 3000 iterations), the paper's layout, within bands that hold across CPUs and seeds.
+
+    Measured (success, e_mean mm, direction error deg): seed 0 gave 100%, 50.26, 27.50 (Intel AVX-512), 50.45,
+    27.64 and 50.78, 27.67 (OpenBLAS forced to Prescott / Haswell kernels), 51.09 mm (AMD EPYC); seeds 3-6 gave
+    35.4-48.2 mm and 24.3-28.7 deg. The bands (30-65 mm, 22-33 deg) hold the seeds' spread with room: a CPU changes
+    rounding, and rounding in a spiking network acts like another seed. The linear map's 53 mm / 20 deg is the
+    ceiling this layout reaches (docs/layouts.md)."""
     model = train(load_config("planar2dof")).model
-    assert hashlib.sha1(model.weights.exc.tobytes()).hexdigest() == "0aa58269b91e52ac1d25fdb374b5f0d5071c7876"
     s = servo_report(model).summary()
     assert s["success_rate"] == 1.0
-    assert s["e_mean_mm"] == pytest.approx(50.25557302652934, rel=1e-9)
-    assert s["direction_error_deg"] == pytest.approx(27.501090442417702, rel=1e-9)
+    assert 30.0 <= s["e_mean_mm"] <= 65.0
+    assert 22.0 <= s["direction_error_deg"] <= 33.0
 
 
 @pytest.fixture(scope="module")

@@ -10,13 +10,16 @@ from dmsnn.training import train
 SERVO = {"targets": 5, "repeats": 1, "seed": 7}
 
 
+CFG_3000 = ["training.iterations=3000", "training.checkpoint_every=1000"]
+
+
 @pytest.fixture(scope="module")
 def run():
-    return train(load_config("planar2dof", ["training.iterations=3000", "training.checkpoint_every=1000"]))
+    return train(load_config("planar2dof", CFG_3000), record_spike_counts=True, keep_checkpoints=True)
 
 
 def test_training_is_bit_for_bit_deterministic(run):
-    again = train(load_config("planar2dof", ["training.iterations=3000", "training.checkpoint_every=1000"]))
+    again = train(load_config("planar2dof", CFG_3000), record_spike_counts=True)
     np.testing.assert_array_equal(run.model.weights.exc, again.model.weights.exc)
     np.testing.assert_array_equal(run.model.weights.inh, again.model.weights.inh)
     np.testing.assert_array_equal(run.spike_counts, again.spike_counts)
@@ -59,11 +62,73 @@ def test_training_monitor_records_the_first_iterations_and_changes_nothing():
     from dmsnn.engine import SpikeMonitor
 
     cfg = load_config("planar2dof", ["training.iterations=50", "training.checkpoint_every=50"])
-    plain = train(cfg)
-    run = train(cfg, monitor=SpikeMonitor(until_step=6 * 80))
+    plain = train(cfg, record_spike_counts=True)
+    run = train(cfg, monitor=SpikeMonitor(until_step=6 * 80), record_spike_counts=True)
     np.testing.assert_array_equal(run.model.weights.exc, plain.model.weights.exc)
     np.testing.assert_array_equal(run.spike_counts, plain.spike_counts)
     steps, neurons = run.raster.steps, run.raster.neurons
     assert steps.max() < 6 * 80 and np.all(np.diff(steps) >= 0)
     counts = np.bincount(neurons, minlength=run.model.spec.n_neurons)
     np.testing.assert_array_equal(counts, plain.spike_counts[:6].sum(axis=0))
+
+
+def test_streamed_currents_give_the_same_weights_however_the_stream_is_cut(monkeypatch):
+    """The external currents are streamed in bounded batches; the engine carries its state across them."""
+    from dmsnn.training import trainer
+
+    cfg = load_config("planar2dof", ["training.iterations=200", "training.checkpoint_every=50"])
+    whole = train(cfg, record_spike_counts=True, keep_checkpoints=True)  # 216 neurons: one batch per checkpoint
+    assert trainer.stream_batch_iterations(216) >= 50
+    monkeypatch.setattr(trainer, "STREAM_BATCH_BYTES", 7 * 8 * 216)  # 7 iterations per batch, across checkpoints
+    assert trainer.stream_batch_iterations(216) == 7
+    cut = train(cfg, record_spike_counts=True, keep_checkpoints=True)
+    np.testing.assert_array_equal(cut.model.weights.exc, whole.model.weights.exc)
+    np.testing.assert_array_equal(cut.model.weights.inh, whole.model.weights.inh)
+    np.testing.assert_array_equal(cut.spike_counts, whole.spike_counts)
+    assert [it for it, _ in cut.checkpoints] == [it for it, _ in whole.checkpoints] == [50, 100, 150, 200]
+    for (_, a), (_, b) in zip(cut.checkpoints, whole.checkpoints):
+        np.testing.assert_array_equal(a.exc, b.exc)
+    robot = whole.model.robot
+    p = trainer.prepare(cfg, robot.joint_ranges_rad, trainer.make_samples(cfg, robot, 200, np.random.default_rng(0)))
+    one = trainer.learn(p.spec, p.values, [200], batch_iterations=1)
+    np.testing.assert_array_equal(one.sim.weights.exc, whole.model.weights.exc)
+
+
+def test_spike_counts_and_checkpoints_are_kept_only_when_asked():
+    cfg = load_config("planar2dof", ["training.iterations=40", "training.checkpoint_every=20"])
+    plain = train(cfg)
+    assert plain.spike_counts is None and plain.checkpoints is None
+    seen = []
+    kept = train(cfg, on_checkpoint=lambda it, m: seen.append(it), record_spike_counts=True, keep_checkpoints=True)
+    assert seen == [20, 40]
+    assert kept.spike_counts.shape == (40, kept.model.spec.n_neurons) and kept.spike_counts.sum() > 0
+    assert [it for it, _ in kept.checkpoints] == [20, 40]
+    np.testing.assert_array_equal(kept.checkpoints[-1][1].exc, plain.model.weights.exc)
+    np.testing.assert_array_equal(kept.model.weights.exc, plain.model.weights.exc)
+
+
+def test_size_guard_counts_what_training_allocates_and_names_what_to_change():
+    from dmsnn.errors import ConfigError
+    from dmsnn.training import trainer
+
+    def est(*overrides, **kw):
+        cfg = load_config("planar2dof", list(overrides))
+        return trainer.check_training_size(cfg, 2, 2, **kw)
+
+    small, long = est("training.iterations=3000"), est("training.iterations=30000")
+    assert (small.n_inputs, small.n_outputs) == (144, 72) and small.base == trainer.BASE_RSS_BYTES
+    assert long.total / small.total < 1.1  # without spike counts and checkpoints: nearly independent of iterations
+    assert long.batch_iterations == 300  # one checkpoint interval (a streamed batch is never longer)
+    counted = est("training.iterations=30000", record_spike_counts=True, keep_checkpoints=True)
+    assert counted.spike_counts == 8 * 30000 * 216 and counted.checkpoints == 2 * 8 * 144 * 72 * 100
+    conj = est("network.layout=conjunctive")
+    assert conj.n_inputs == 1900 and conj.batch_iterations == trainer.stream_batch_iterations(1972) < 300
+    assert conj.network >= 5 * 8 * 1900 * 72 and conj.currents == 3 * 8 * conj.batch_iterations * 1972
+    with pytest.raises(
+        ConfigError, match=r"would need .* GiB at peak \(limit 4 GiB\): network .* network\.neurons_per"
+    ):
+        est("network.neurons_per_bundle=4096")  # 16384 inputs x 8192 outputs
+    with pytest.raises(ConfigError, match=r"samples .* GiB \(lower training\.iterations\)"):
+        est("training.iterations=10000000")  # the config's largest: drawing the samples needs ~4 GB
+    with pytest.raises(ConfigError, match=r"spike counts \d+\.\d GiB \(record_spike_counts=False\)"):
+        est("training.iterations=3000000", record_spike_counts=True)

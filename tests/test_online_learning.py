@@ -168,18 +168,24 @@ class RotatedTask:
 
 
 def test_adapting_recovers_what_a_rotated_sensor_takes_from_the_frozen_network() -> None:
-    """End to end, fixed seeds (servo seed 300, held out): an 80 deg sensor rotation defeats the frozen network
-    (measured 0/16); learning from its own motion, the same network reaches most later targets (measured 6/8)."""
+    """End to end, fixed seeds (servo seed 300, held out): an 80 deg sensor rotation defeats the frozen network;
+    learning from its own motion, the same network reaches most later targets.
+
+    Measured over 48 targets (frozen: all 48; adapting: the 40 after the first 8), training seeds 0 / 1 / 2: frozen
+    2/48, 2/48, 2/48; adapting 28/40, 33/40, 36/40; seed 0 with OpenBLAS forced to its Prescott kernels (another
+    CPU's rounding): 2/48 and 38/40. The thresholds sit several standard errors from the lowest measured rate
+    (adapting 0.45: 3.5 SE below 0.70 with 40 trials; frozen 0.2: 5 SE above 0.04), where 8 trials had left the
+    threshold one trial from failing."""
     cfg = load_config("planar2dof", ["network.layout=conjunctive", "servo.max_steps=600"])
     model = train(cfg).model
     world = RotatedTask(make_robot(cfg["robot"]), 80.0)
     settings = ServoSettings.from_config(cfg)
-    pairs = trial_pairs(world, 16, 300)
+    pairs = trial_pairs(world, 48, 300)
     results = {}
     for name, ctrl in [("frozen", DmsnnController(model)), ("adapting", AdaptiveDmsnnController(model))]:
         results[name] = [servo_trial(world, ctrl, q0, xd, settings, k).success for k, (q0, xd) in enumerate(pairs)]
     assert np.mean(results["frozen"]) <= 0.2
-    assert np.mean(results["adapting"][8:]) >= 0.6
+    assert np.mean(results["adapting"][8:]) >= 0.45
 
 
 def test_the_shipped_adaptation_protocol_loads_and_bad_ones_name_the_key() -> None:

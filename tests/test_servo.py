@@ -3,7 +3,15 @@
 import numpy as np
 import pytest
 
-from dmsnn.control import LinearMapController, PinvController, ServoSettings, run_protocol, servo_trial, trial_pairs
+from dmsnn.control import (
+    LinearMapController,
+    PinvController,
+    ServoReport,
+    ServoSettings,
+    run_protocol,
+    servo_trial,
+    trial_pairs,
+)
 from dmsnn.errors import SensorError, WorkspaceError
 from dmsnn.robots import PlanarArm
 
@@ -14,8 +22,11 @@ def arm():
 
 
 def test_pinv_goes_straight(arm):
-    rep = run_protocol(arm, PinvController(arm), ServoSettings(), n_targets=5, repeats=1, seed=3).summary()
-    assert rep["success_rate"] == 1.0
+    full = run_protocol(arm, PinvController(arm), ServoSettings(), n_targets=5, repeats=1, seed=3)
+    assert full.summary()["success_rate"] == 1.0
+    # straight where the straight line stays in the joint ranges (one of these 5 would leave them: held at a limit)
+    rep = ServoReport("pinv", [t for t in full.trials if not t.touched_limit]).summary()
+    assert rep["n_trials"] == 4
     assert rep["e_mean_mm"] < 1.0  # resolved-rate control with the true Jacobian tracks the line
     assert rep["direction_error_deg"] < 0.5
     assert rep["xi"] < 1e-3

@@ -22,8 +22,18 @@ SIZES: dict[str, tuple[int, int, str | None, tuple[str, ...]]] = {
     "4dof": (4, 3, None, ("network.neurons_per_bundle=136",)),
     "2dof-conjunctive": (2, 2, "planar2dof", ("network.layout=conjunctive",)),
     "4dof-conjunctive": (4, 3, "ur3-spatial", ("network.layout=conjunctive",)),
+    "6dof-conjunctive": (6, 3, "ur5e-kinematic", ()),
+    "7dof-conjunctive": (7, 3, "panda-kinematic", ()),
 }
-TARGET_MS = {"2dof": 0.1, "4dof": 0.5, "2dof-conjunctive": 1.0, "4dof-conjunctive": 5.0}
+# ms per iteration; 6/7 joints: training 6000 iterations within 60 s (the larger-arms goal)
+TARGET_MS = {
+    "2dof": 0.1,
+    "4dof": 0.5,
+    "2dof-conjunctive": 1.0,
+    "4dof-conjunctive": 5.0,
+    "6dof-conjunctive": 10.0,
+    "7dof-conjunctive": 10.0,
+}
 LEARNING_BUDGET_MS = 5.0  # a control period with online learning, at the UR3-spatial size (4dof)
 PAPER_MS = 10.0  # paper Table compare: 80 ms of simulated time took 10 ms on NeMo
 

@@ -291,7 +291,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     runs = {}
     for layout in [main_layout] + [name for name in ("conjunctive",) if name != main_layout]:
         print(f"training the 2-DOF map, {layout} layout: {cfg['training']['iterations']} iterations ...")
-        run = train(validate({**cfg, "network": {**cfg["network"], "layout": layout}}), progress=True)
+        layout_cfg = validate({**cfg, "network": {**cfg["network"], "layout": layout}})
+        run = train(layout_cfg, progress=True, keep_checkpoints=True)
         print(
             f"  {run.model.spec.n_neurons} neurons, {run.wall_s:.1f} s ({run.ms_per_iteration:.3f} ms per 80 "
             f"ms iteration)"

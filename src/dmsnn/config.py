@@ -115,6 +115,22 @@ def _floats(lo: float, hi: float) -> Validator:
     return check
 
 
+def _scales_or_choice(*options: str) -> Validator:
+    """One of ``options``, or a list of scales in [0, 1] with at least one above 0."""
+
+    def check(field: str, value: Any) -> Any:
+        if isinstance(value, str):
+            return _choice(*options)(field, value)
+        if not isinstance(value, list) or not value:
+            raise ConfigError(f"{field} must be one of {list(options)} or a list of numbers in [0, 1], got {value!r}")
+        out = [_num(0.0, 1.0)(f"{field}[{k}]", v) for k, v in enumerate(value)]
+        if max(out) <= 0:
+            raise ConfigError(f"{field} must have a number above 0, got {value!r}")
+        return out
+
+    return check
+
+
 # ranges shared by a general key and the conjunctive layout's key that replaces it
 _INPUT_CURRENT = _num(0.0, 1000.0)
 _STDP_S = _num(0.0, 100.0)
@@ -148,6 +164,11 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "outgoing_budget": _BUDGET,
         "weight_scale": _num(0.0, 100.0, lo_open=True),
         "min_speed_fraction": _num(0.0, 1.0),
+        "posture_code": _choice("auto", "grid", "centres"),
+        "max_input_neurons": _num(2, 1_000_000, integer=True),
+        "centres_width": _num(0.0, 100.0, lo_open=True),
+        "centres_weight_scale": _num(0.0, 100.0, lo_open=True),
+        "joint_scales": _scales_or_choice("data", "equal"),
     },
     "network.timing": {
         "dt_ms": _num(0.01, 10.0),

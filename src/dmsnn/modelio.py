@@ -1,9 +1,11 @@
 """Saving and loading trained models and results: one file per model, written atomically.
 
 A model file is a NumPy ``.npz`` archive holding the weights, the least-squares linear
-map, the transform of the task velocities the xdot bundles code, and a JSON header (format
-version, full config, bundle ranges, provenance). Any file that cannot be read back
-completely raises :class:`~dmsnn.errors.ModelFileError`.
+map, the transform of the task velocities the xdot bundles code, the forward kinematics of
+the training robot at a few training postures when the model records them
+(``posture_theta``, ``posture_x``: what ``attach_robot`` checks a robot against), and a JSON
+header (format version, full config, bundle ranges, provenance). Any file that cannot be
+read back completely raises :class:`~dmsnn.errors.ModelFileError`.
 """
 
 from __future__ import annotations
@@ -22,12 +24,13 @@ import numpy as np
 from .config import validate, with_defaults
 from .engine import Weights
 from .errors import ConfigError, ModelFileError, OutputPathError
-from .training.trainer import TrainedModel
+from .training.trainer import PostureRecord, TrainedModel
 
 FORMAT = "dmsnn-model"
 FORMAT_VERSION = 3
 # version 1 had no xdot_transform (its bundles coded xdot itself: identity); versions 1 and 2 had
-# no network.layout (the paper's separate layout, which the config defaults fill in)
+# no network.layout (the paper's separate layout, which the config defaults fill in). The posture record is optional
+# in version 3 (files written before it existed, or by train_samples, have none: attach_robot then checks sizes only)
 READABLE_VERSIONS = (1, 2, 3)
 # what reading a damaged or foreign .npz can raise (UnicodeDecodeError is a ValueError)
 NPZ_READ_ERRORS = (zipfile.BadZipFile, zlib.error, KeyError, ValueError, OSError, EOFError)
@@ -133,6 +136,9 @@ def save_model(model: TrainedModel, path: str | Path) -> Path:
         "linear_map": model.linear_map,
         "xdot_transform": model.xdot_transform,
     }
+    if model.postures is not None:
+        arrays["posture_theta"] = model.postures.theta
+        arrays["posture_x"] = model.postures.x
     return atomic_write(path, lambda fh: np.savez_compressed(fh, **arrays))
 
 
@@ -148,6 +154,7 @@ def load_model(path: str | Path) -> TrainedModel:
             header = json.loads(bytes(z["header"]).decode())
             w_exc, w_inh, lin = z["w_exc"], z["w_inh"], z["linear_map"]
             transform = z["xdot_transform"] if "xdot_transform" in z.files else np.eye(lin.shape[1])
+            posture = [z[k] for k in ("posture_theta", "posture_x") if k in z.files]
     except NPZ_READ_ERRORS as exc:
         raise ModelFileError(f"model file {path} is corrupt or not a dmsnn model ({_read_error(exc)})") from exc
     if not isinstance(header, dict) or header.get("format") != FORMAT:
@@ -168,6 +175,7 @@ def load_model(path: str | Path) -> TrainedModel:
             lin,
             transform,
             header.get("meta", {}),
+            postures=_postures(path, posture, lin.shape),
         )
         spec = model.spec
     except (ConfigError, KeyError, TypeError, ValueError) as exc:
@@ -185,6 +193,24 @@ def load_model(path: str | Path) -> TrainedModel:
         )
     _check_values(path, model, spec.synapses.c_e, spec.synapses.c_i)
     return model
+
+
+def _postures(path: Path, arrays: list[np.ndarray], linear_shape: tuple[int, ...]) -> PostureRecord | None:
+    """The posture record from its two arrays (none: a file without one), checked against the model's dimensions."""
+    if not arrays:
+        return None
+    n_joints, task_dim = linear_shape
+    if len(arrays) != 2:
+        raise ModelFileError(f"model file {path}: posture_theta and posture_x must both be present or both absent")
+    theta, x = (np.asarray(a, dtype=float) for a in arrays)
+    if theta.ndim != 2 or theta.shape[1] != n_joints or x.shape != (len(theta), task_dim) or not len(theta):
+        raise ModelFileError(
+            f"model file {path}: posture record must be (k, {n_joints}) joint angles and (k, {task_dim}) positions, "
+            f"got shapes {theta.shape} and {x.shape}"
+        )
+    if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(x))):
+        raise ModelFileError(f"model file {path}: posture record contains NaN or inf")
+    return PostureRecord(theta, x)
 
 
 def _read_error(exc: BaseException) -> str:

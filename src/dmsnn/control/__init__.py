@@ -1,6 +1,7 @@
 """Controllers, the servo loop and its metrics."""
 
 from .controllers import Controller, DmsnnController, LinearMapController, PinvController
+from .joint_limits import clip_to_ranges
 from .online_learning import AdaptiveDmsnnController, Learner, OnlineLearningSettings, dmsnn_controller
 from .servo import ServoReport, ServoSettings, Trial, run_protocol, servo_trial, trial_pairs
 
@@ -15,6 +16,7 @@ __all__ = [
     "ServoReport",
     "ServoSettings",
     "Trial",
+    "clip_to_ranges",
     "run_protocol",
     "servo_trial",
     "dmsnn_controller",

@@ -2,8 +2,9 @@
 
 Loop (every control period T): e = x_d - x, v_d = kappa_x e / ||e|| with the gain
 schedule kappa_x = min(max_speed, gain * ||e||) (constant speed far away, exponential
-approach near the target), theta_dot = controller(q, v_d), q += theta_dot T. A trial
-succeeds when ||e|| < success_mm; it stops then, or after max_steps periods.
+approach near the target), theta_dot = controller(q, v_d), q += theta_dot T, a joint that
+would pass its range stopping at the limit (:mod:`.joint_limits`). A trial succeeds when
+||e|| < success_mm with every joint in its range; it stops then, or after max_steps periods.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from ..errors import ConfigError, SensorError, WorkspaceError
 from ..robots import Kinematics
 from .controllers import Controller
 from .gain_schedule import approach_velocity
+from .joint_limits import clip_to_ranges, outside_ranges, require_in_ranges
 from .metrics import algorithm2_max_deviation, direction_error_deg, e_mean_sigma, straight_reference, xi
 from .online_learning import Learner
 
@@ -27,7 +29,11 @@ MAX_TRIAL_BYTES = 4 * 2**30
 
 @dataclass
 class Trial:
-    """One servo run: positions visited (m), desired and achieved task velocities (m/s)."""
+    """One servo run: positions visited (m), desired and achieved task velocities (m/s).
+
+    ``clipped``: per period, whether a joint was stopped at its range (the command would have taken it past);
+    ``ended_outside``: a joint ended outside its range (cannot happen: starts outside are refused and
+    commands are clipped; checked anyway, and such a trial is no success)."""
 
     target_index: int
     start_q: np.ndarray
@@ -38,6 +44,18 @@ class Trial:
     success: bool
     final_error_m: float
     steps: int
+    clipped: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    ended_outside: bool = False
+
+    @property
+    def clipped_steps(self) -> int:
+        """Periods in which a joint was stopped at its range."""
+        return int(np.count_nonzero(self.clipped))
+
+    @property
+    def touched_limit(self) -> bool:
+        """Whether a joint reached and pressed against its range during the trial."""
+        return self.clipped_steps > 0
 
     @property
     def max_deviation_m(self) -> float:
@@ -68,7 +86,11 @@ class ServoSettings:
 
 
 def check_target(robot: Kinematics, x_target: np.ndarray) -> np.ndarray:
-    """Reject NaN/inf targets and targets outside the arm's reach (WorkspaceError names the bound)."""
+    """Reject NaN/inf targets and targets outside the arm's reach (WorkspaceError names the bound).
+
+    The reach check (``robot.workspace_reach_m``, where the robot has one) measures the target's distance from
+    the arm's base, the origin of the robot frame; a target within it may still be out of reach of the joint
+    ranges, which the servo loop then holds (:mod:`.joint_limits`)."""
     x = np.asarray(x_target, dtype=float)
     if x.shape != (robot.task_dim,) or not np.all(np.isfinite(x)):
         raise SensorError(f"target must be {robot.task_dim} finite numbers (m), got {x_target!r}")
@@ -88,12 +110,18 @@ def servo_trial(
 ) -> Trial:
     """Drive from ``q_start`` toward ``x_target`` with ``controller``; never runs past ``max_steps``.
 
-    A :class:`~.online_learning.Learner` observes (q, x) at the start of every period."""
+    Each command is clipped at the joint ranges (:func:`~.joint_limits.clip_to_ranges`): the achieved task
+    velocity is that of the applied command, and the trial counts the clipped periods. A ``q_start`` outside the
+    ranges is refused (WorkspaceError naming the joint, its angle and its range in degrees). A
+    :class:`~.online_learning.Learner` observes (q, x) at the start of every period."""
     x_target = check_target(robot, x_target)
     q = np.array(q_start, dtype=float)
+    ranges = robot.joint_ranges_rad
+    numbers = _joint_numbers(robot)
+    require_in_ranges(q, ranges, "servo start posture", numbers)
     controller.reset(q)
     learner = controller if isinstance(controller, Learner) else None
-    path, vds, vas = [robot.fk(q)], [], []
+    path, vds, vas, clipped = [robot.fk(q)], [], [], []
     steps = 0
     for steps in range(1, settings.max_steps + 1):
         x = path[-1]
@@ -108,11 +136,14 @@ def servo_trial(
         qdot = controller.command(q, v_d)
         if not np.all(np.isfinite(qdot)):
             raise SensorError(f"controller {controller.name} returned a non-finite joint velocity {qdot.tolist()}")
+        q_next, qdot, hit = clip_to_ranges(q, qdot, settings.period_s, ranges)
+        clipped.append(bool(hit.any()))
         vds.append(v_d)
         vas.append(robot.jacobian(q) @ qdot)
-        q = q + qdot * settings.period_s
+        q = q_next
         path.append(robot.fk(q))
     final = float(np.linalg.norm(x_target - path[-1]))
+    outside = bool(outside_ranges(q, ranges, numbers))
     dim = robot.task_dim
     return Trial(
         target_index,
@@ -121,10 +152,18 @@ def servo_trial(
         np.array(path),
         np.array(vds).reshape(-1, dim),
         np.array(vas).reshape(-1, dim),
-        final < settings.success_m,
+        final < settings.success_m and not outside,
         final,
         steps,
+        np.array(clipped, dtype=bool),
+        outside,
     )
+
+
+def _joint_numbers(robot: Kinematics) -> list[int]:
+    """How errors name the joints: the UR numbering of a joint subset (``robot.active`` + 1), else 1, 2, ..."""
+    active = getattr(robot, "active", None)
+    return [int(k) + 1 for k in (active if active is not None else range(robot.n_joints))]
 
 
 def trial_pairs(robot: Kinematics, n_targets: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -143,11 +182,17 @@ class ServoReport:
     trials: list[Trial] = field(repr=False)
 
     def summary(self) -> dict[str, Any]:
-        """success_rate, e_mean/sigma over successful trials (Algorithm 2), xi, direction error, ..."""
+        """success_rate, e_mean/sigma over successful trials (Algorithm 2), xi, direction error, ...,
+        ``clipped_trial_fraction`` (trials in which a joint was stopped at its range).
+
+        xi and the direction error are over the periods in which no joint was held at its range: there the limit,
+        not the controller, sets the direction (``clipped_period_fraction`` says how many periods were left out).
+        """
         ok = [t for t in self.trials if t.success]
         e_mean, sigma = e_mean_sigma([t.max_deviation_m for t in ok])
-        vd = np.concatenate([t.v_desired for t in self.trials])
-        va = np.concatenate([t.v_achieved for t in self.trials])
+        free = np.concatenate([~t.clipped for t in self.trials]) if self.trials else np.zeros(0, dtype=bool)
+        vd = np.concatenate([t.v_desired for t in self.trials])[free]
+        va = np.concatenate([t.v_achieved for t in self.trials])[free]
         ang = direction_error_deg(vd, va)
         per_target: dict[int, list[float]] = {}
         for t in ok:
@@ -163,6 +208,10 @@ class ServoReport:
             "xi": xi(vd, va) if len(vd) else float("nan"),
             "direction_error_deg": float(np.nanmean(ang)) if len(ang) and not np.all(np.isnan(ang)) else float("nan"),
             "median_steps": float(np.median([t.steps for t in self.trials])) if self.trials else float("nan"),
+            "clipped_trial_fraction": (
+                sum(t.touched_limit for t in self.trials) / len(self.trials) if self.trials else float("nan")
+            ),
+            "clipped_period_fraction": float(1.0 - free.mean()) if len(free) else float("nan"),
             "final_error_mm": [1e3 * t.final_error_m for t in self.trials],
             "per_target": {
                 str(k): {

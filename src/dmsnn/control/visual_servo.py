@@ -5,9 +5,13 @@ paper's first-order filter), form the error to the target — given in the image
 and, for spatial tasks, in depth — as a metric camera-frame vector (the target pixel is
 back-projected at the current depth for planar tasks, at the target depth for spatial
 ones), v_d = kappa_x e/||e|| with kappa_x = min(max_speed, gain ||e||), command the
-controller's joint velocities, wait one period. Success: the raw measurement within
-``success_px`` of the target in each image coordinate (and ``success_depth_m`` in depth).
-A marker lost for ``max_lost_frames`` periods stops the arm and ends the trial, flagged.
+controller's joint velocities, wait one period. Given the joint ranges, each command is
+clipped at them first (:mod:`.joint_limits`): a joint the command would take past its range
+is sent the velocity that stops it at the limit, one already beyond it only moves back in.
+Success: the raw measurement within ``success_px`` of the target in each image coordinate
+(and ``success_depth_m`` in depth), with every joint in its range (within
+:data:`RANGE_TOLERANCE_DEG`). A marker lost for ``max_lost_frames`` periods stops the arm
+and ends the trial, flagged.
 This module imports no simulator: a real UR3 driver and a D415 plug in unchanged.
 """
 
@@ -22,7 +26,10 @@ import numpy as np
 from ..sensing import ArmSubset, Camera, FirstOrderFilter, MarkerLost, MarkerTracker, Observation, RobotArm
 from .controllers import Controller
 from .gain_schedule import approach_velocity
+from .joint_limits import clip_to_ranges, outside_ranges
 from .online_learning import Learner
+
+RANGE_TOLERANCE_DEG = 0.5  # a real or simulated velocity servo may carry a joint this far past where it was stopped
 
 
 @dataclass(frozen=True)
@@ -61,7 +68,11 @@ class VisualServoSettings:
 
 @dataclass
 class VisualTrial:
-    """One visual servo run: per-period image error (px), depth error (m), and the outcome."""
+    """One visual servo run: per-period image error (px), depth error (m), and the outcome.
+
+    ``clipped_steps``: the periods whose command was clipped at the joint ranges; ``started_outside`` /
+    ``ended_outside``: a joint read more than :data:`RANGE_TOLERANCE_DEG` outside its range at the start / the
+    end (such a trial is no success). All three stay 0 / False when the loop was given no ranges."""
 
     times_s: np.ndarray
     pixel_error: np.ndarray
@@ -71,6 +82,9 @@ class VisualTrial:
     time_to_reach_s: float
     target_px: tuple[float, float]
     frames: list[np.ndarray] = field(default_factory=list, repr=False)
+    clipped_steps: int = 0
+    started_outside: bool = False
+    ended_outside: bool = False
 
     @property
     def final_error_px(self) -> float:
@@ -95,11 +109,16 @@ def visual_servo_trial(
     target: Observation,
     settings: VisualServoSettings,
     gif_stride: int = 0,
+    joint_ranges_rad: np.ndarray | None = None,
 ) -> VisualTrial:
     """Servo the marker to ``target``.
 
     ``active`` selects the controlled joints (0-based) among the arm's; None when ``arm`` has only
-    the controlled joints (``URArm``, :class:`~dmsnn.sensing.ArmSubset`). A
+    the controlled joints (``URArm``, :class:`~dmsnn.sensing.ArmSubset`). ``joint_ranges_rad``: the
+    controlled joints' ``[lo, hi]`` (rad); each command is clipped at them for one period
+    (:func:`~.joint_limits.clip_to_ranges`) before it is sent. A start outside them is not refused (the arm
+    stands where it stands: a stop's overshoot, an encoder a hair past a limit) but recorded, and a trial
+    that ends outside is no success. None: commands go out unclipped. A
     :class:`~.online_learning.Learner` observes the joints and the marker's camera-frame position at
     every frame the marker is seen.
     """
@@ -107,10 +126,14 @@ def visual_servo_trial(
         arm = ArmSubset(arm, active)
     filt = FirstOrderFilter(settings.filter_lambda)
     dims = settings.dims
-    controller.reset(arm.read_joints())
+    q_start = arm.read_joints()
+    controller.reset(q_start)
     learner = controller if isinstance(controller, Learner) else None
+    tol = np.deg2rad(RANGE_TOLERANCE_DEG)
+    ranges = None if joint_ranges_rad is None else np.asarray(joint_ranges_rad, dtype=float)
+    started_outside = ranges is not None and bool(outside_ranges(q_start, ranges, tolerance_rad=tol))
     times, pix, dep, frames = [], [], [], []
-    lost_run, success, lost = 0, False, False
+    lost_run, success, lost, clipped = 0, False, False, 0
     n_periods = int(round(settings.max_time_s / settings.period_s))
     for k in range(n_periods + 1):
         frame = camera.capture()
@@ -142,9 +165,15 @@ def visual_servo_trial(
         q = arm.read_joints()
         if learner is not None:
             learner.observe(q, obs.position_m[:dims], k * settings.period_s)
-        arm.send_velocity(controller.command(q, v_d))
+        qdot = controller.command(q, v_d)
+        if ranges is not None:
+            _, qdot, hit = clip_to_ranges(q, qdot, settings.period_s, ranges)
+            clipped += bool(hit.any())
+        arm.send_velocity(qdot)
         arm.wait(settings.period_s)
     arm.stop()
+    ended_outside = ranges is not None and bool(outside_ranges(arm.read_joints(), ranges, tolerance_rad=tol))
+    success = success and not ended_outside
     t_reach = times[-1] if success else float("nan")
     return VisualTrial(
         np.array(times),
@@ -155,16 +184,22 @@ def visual_servo_trial(
         t_reach,
         (target.u, target.v),
         frames,
+        clipped,
+        started_outside,
+        ended_outside,
     )
 
 
 def summarize(trials: list[VisualTrial], spatial: bool) -> dict[str, Any]:
-    """The JSON contract of ``reproduce ur3-*``: success rate, median time to reach, final errors."""
+    """The JSON contract of ``reproduce ur3-*``: success rate, median time to reach, final errors, and the
+    trials that touched a joint limit (``clipped_trial_fraction``) or ended outside the ranges."""
     ok = [t for t in trials if t.success]
     out = {
         "success_rate": len(ok) / len(trials) if trials else float("nan"),
         "n_targets": len(trials),
         "n_lost": sum(t.lost for t in trials),
+        "clipped_trial_fraction": sum(t.clipped_steps > 0 for t in trials) / len(trials) if trials else float("nan"),
+        "n_ended_outside": sum(t.ended_outside for t in trials),
         "median_time_to_reach_s": float(np.median([t.time_to_reach_s for t in ok])) if ok else float("nan"),
         "final_error_px": [t.final_error_px for t in trials],
     }

@@ -192,6 +192,7 @@ def run_ur3_case(world: World, case: Case, protocol: Protocol, n_targets: int) -
     cfg = load_config(world.cfg, [*case.perturb, f"visual_servo.targets={n_targets}"])
     robot = make_robot(cfg["robot"])
     settings = VisualServoSettings.from_config(cfg)
+    ranges = robot.joint_ranges_rad
     scene = ur3.make_scene(cfg)
     try:
         pairs = ur3.make_targets(cfg, scene, robot)
@@ -204,7 +205,9 @@ def run_ur3_case(world: World, case: Case, protocol: Protocol, n_targets: int) -
             seq = TargetRun([], [])
             for start, target in pairs:
                 scene.reset(np.rad2deg(robot.full(start)))
-                trial = visual_servo_trial(scene, camera, tracker, ctrl, robot.active, target, settings)
+                trial = visual_servo_trial(
+                    scene, camera, tracker, ctrl, robot.active, target, settings, joint_ranges_rad=ranges
+                )
                 seq.success.append(bool(trial.success))
                 seq.time_s.append(float(trial.time_to_reach_s))
             out[name] = seq

@@ -66,7 +66,7 @@ def _run(task: tuple[dict[str, Any], float, int]) -> dict[str, Any]:
 
     timing = cfg["network"]["timing"]
     monitor = SpikeMonitor(until_step=FIRING_ITERATIONS * round(timing["iteration_ms"] / timing["dt_ms"]))
-    run = train(cfg, on_checkpoint=evaluate, monitor=monitor)
+    run = train(cfg, on_checkpoint=evaluate, monitor=monitor, keep_checkpoints=True)
     return {
         "layout": cfg["network"]["layout"],
         "n_neurons": run.model.spec.n_neurons,

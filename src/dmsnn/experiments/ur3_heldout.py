@@ -65,7 +65,14 @@ def oracle_servo(cfg: Mapping[str, Any], scene: Any, model: TrainedModel) -> dic
         scene.reset(np.rad2deg(robot.full(start)))
         trials.append(
             visual_servo_trial(
-                scene, OracleCamera(scene), OracleTracker(scene), controller, robot.active, target, settings
+                scene,
+                OracleCamera(scene),
+                OracleTracker(scene),
+                controller,
+                robot.active,
+                target,
+                settings,
+                joint_ranges_rad=robot.joint_ranges_rad,
             )
         )
     return summarize(trials, settings.spatial)

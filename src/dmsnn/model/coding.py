@@ -4,8 +4,10 @@ decoding (eq. 5), and a direction code over unit vectors (conjunctive layout).""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 
 @dataclass(frozen=True)
@@ -120,3 +122,103 @@ class DirectionCode:
         norm = np.linalg.norm(x, axis=-1, keepdims=True)
         unit = np.divide(x, norm, out=np.zeros_like(x), where=norm > 0)
         return np.exp((unit @ self.centers.T - 1.0) / self.sigma**2)
+
+
+@lru_cache(maxsize=16)
+def box_centres(extent: tuple[float, ...], size: int, iterations: int = 30, seed: int = 0) -> np.ndarray:
+    """``size`` points spread evenly over the box [0, extent_1] x ... x [0, extent_d]: a centroidal Voronoi
+    tessellation (Lloyd's k-means on a fixed uniform sample of ``40 * size`` points, seeded), shape (size, d),
+    read-only.
+
+    Evenly spread means every point of the box has a centre near it, whatever the dimension, which a product grid
+    achieves only with grid^d centres; an axis of small extent gets few centres along it. Deterministic for given
+    arguments (cached).
+    """
+    rng = np.random.default_rng(seed)
+    pts = rng.random((min(40 * size, 400_000), len(extent))) * np.asarray(extent, dtype=float)
+    centres = pts[rng.choice(len(pts), size, replace=False)].copy()
+    for _ in range(iterations):
+        nearest = cKDTree(centres).query(pts)[1]
+        counts = np.bincount(nearest, minlength=size)
+        sums = np.stack([np.bincount(nearest, weights=pts[:, k], minlength=size) for k in range(len(extent))], axis=1)
+        moved = counts > 0
+        centres[moved] = sums[moved] / counts[moved, None]
+    centres.setflags(write=False)
+    return centres
+
+
+@dataclass(frozen=True)
+class CentresCode:
+    """A code over a box of ``len(lo)`` variables by ``size`` centres spread evenly over it (:func:`box_centres`).
+
+    Variable k is scaled to [0, scales_k] over its [lo_k, hi_k] (scales: how much the variable matters, 1 by
+    default; 0 drops it); a neuron's activation is the Gaussian of the scaled distance to its centre, with
+    ``sigma = width * spacing`` and ``spacing`` the mean distance from a centre to its nearest neighbour. The
+    posture code of the conjunctive layout for arms with many joints: its size is chosen, not ``grid ** joints``
+    (docs/layouts.md).
+    """
+
+    lo: tuple[float, ...]
+    hi: tuple[float, ...]
+    size: int
+    width: float = 1.0
+    scales: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        lo, hi = np.asarray(self.lo, dtype=float), np.asarray(self.hi, dtype=float)
+        if lo.shape != hi.shape or lo.ndim != 1 or lo.size < 1 or not np.all(np.isfinite(lo) & np.isfinite(hi)):
+            raise ValueError(f"a centres code needs finite lo and hi of one length, got {self.lo}, {self.hi}")
+        if not np.all(hi > lo):
+            raise ValueError(f"a centres code needs hi > lo on every axis, got {self.lo}, {self.hi}")
+        if self.size < 2:
+            raise ValueError(f"centres code size must be >= 2, got {self.size}")
+        if not self.width > 0:
+            raise ValueError(f"centres width must be > 0, got {self.width}")
+        sc = self.extent
+        if len(sc) != lo.size or not all(np.isfinite(v) and 0 <= v <= 1 for v in sc) or max(sc) <= 0:
+            raise ValueError(f"centres scales must be {lo.size} numbers in [0, 1], not all 0, got {self.scales}")
+
+    @property
+    def n_values(self) -> int:
+        return len(self.lo)
+
+    @property
+    def extent(self) -> tuple[float, ...]:
+        """The scaled box's side along each variable."""
+        return (1.0,) * len(self.lo) if self.scales is None else tuple(float(v) for v in self.scales)
+
+    @property
+    def unit_centers(self) -> np.ndarray:
+        """Centres in the scaled box, shape (size, n_values)."""
+        return box_centres(self.extent, self.size)
+
+    @property
+    def centers(self) -> np.ndarray:
+        """Centres in value units, shape (size, n_values) (an axis of scale 0 sits at its lo)."""
+        lo, hi, ext = np.asarray(self.lo), np.asarray(self.hi), np.asarray(self.extent)
+        unit = np.divide(self.unit_centers, ext, out=np.zeros_like(self.unit_centers), where=ext > 0)
+        return lo + unit * (hi - lo)
+
+    @property
+    def spacing(self) -> float:
+        """Mean distance (scaled box) from a centre to its nearest neighbour."""
+        return _nearest_spacing(self.extent, self.size)
+
+    @property
+    def sigma(self) -> float:
+        """Tuning width in scaled-box distance."""
+        return self.width * self.spacing
+
+    def encode(self, value: np.ndarray) -> np.ndarray:
+        """Activations for values of shape (n_values,) or (k, n_values), clipped to the box; (size,) or (k, size)."""
+        x = np.asarray(value, dtype=float)
+        lo, hi = np.asarray(self.lo), np.asarray(self.hi)
+        z = np.clip((x - lo) / (hi - lo), 0.0, 1.0) * np.asarray(self.extent)
+        d2 = ((z[..., None, :] - self.unit_centers) ** 2).sum(axis=-1)
+        return np.exp(-d2 / (2.0 * self.sigma**2))
+
+
+@lru_cache(maxsize=16)
+def _nearest_spacing(extent: tuple[float, ...], size: int) -> float:
+    c = box_centres(extent, size)
+    return float(cKDTree(c).query(c, k=2)[0][:, 1].mean())

@@ -14,7 +14,7 @@ from typing import Literal
 
 import numpy as np
 
-from .coding import DirectionCode, PopulationCode
+from .coding import CentresCode, DirectionCode, PopulationCode
 from .inhibition import lateral_inhibition
 from .neuron import IzhikevichParams
 from .stdp import StdpRule
@@ -22,7 +22,7 @@ from .stdp import StdpRule
 Role = Literal["input", "output"]
 
 
-Code = PopulationCode | DirectionCode
+Code = PopulationCode | DirectionCode | CentresCode
 
 
 @dataclass(frozen=True)

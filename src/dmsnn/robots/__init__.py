@@ -9,10 +9,22 @@ from typing import Any
 import numpy as np
 
 from dmsnn.robots.base import Kinematics, regularized_pinv
+from dmsnn.robots.dh import DHArm, DHTable, dh_model, dh_model_names
 from dmsnn.robots.planar import PlanarArm
 from dmsnn.robots.ur3 import UR3, JointSubset
 
-__all__ = ["JointSubset", "Kinematics", "PlanarArm", "UR3", "make_robot", "regularized_pinv"]
+__all__ = [
+    "DHArm",
+    "DHTable",
+    "JointSubset",
+    "Kinematics",
+    "PlanarArm",
+    "UR3",
+    "dh_model",
+    "dh_model_names",
+    "make_robot",
+    "regularized_pinv",
+]
 
 
 def _numbers(params: Mapping[str, Any], *keys: str) -> None:
@@ -59,9 +71,62 @@ def _build_ur3(params: Mapping[str, Any]) -> Kinematics:
     return JointSubset(UR3(tool_offset_m=params["tool_offset_m"]), active, np.deg2rad(home), params["joint_ranges_deg"])
 
 
+def _dh_ranges(params: Mapping[str, Any], home_deg: np.ndarray, limits_deg: np.ndarray) -> np.ndarray:
+    """``joint_ranges_deg`` as given, or ``half_range_deg`` around the home posture cut to the model's limits."""
+    if ("joint_ranges_deg" in params) == ("half_range_deg" in params):
+        raise ValueError("robot.joint_ranges_deg or robot.half_range_deg is required for kind 'dh' (one of them)")
+    if "joint_ranges_deg" in params:
+        _numbers(params, "joint_ranges_deg")
+        return np.asarray(params["joint_ranges_deg"], dtype=float)
+    half = params["half_range_deg"]
+    if isinstance(half, bool) or not isinstance(half, (int, float)) or not 0 < half <= 180:
+        raise ValueError(f"robot.half_range_deg must be a number in (0, 180] deg, got {half!r}")
+    lo = np.maximum(home_deg - half, limits_deg[:, 0])
+    hi = np.minimum(home_deg + half, limits_deg[:, 1])
+    if np.any(lo >= hi):
+        raise ValueError(f"robot.home_deg {home_deg.tolist()} lies outside the model's joint limits")
+    return np.stack([lo, hi], axis=1)
+
+
+def _build_dh(params: Mapping[str, Any]) -> Kinematics:
+    """A shipped DH arm (``model``) or a given table (``dh``), through ``active_joints`` (1-based, default all;
+    the others stay at ``home_deg``, default the model's home), tool point = flange + ``tool_offset_m``."""
+    allowed = ("model", "dh", "active_joints", "home_deg", "joint_ranges_deg", "half_range_deg", "tool_offset_m")
+    unknown = sorted(set(params) - set(allowed))
+    if unknown:
+        raise ValueError(f"robot.{unknown[0]} is not a dh robot setting; allowed: {list(allowed)}")
+    if ("model" in params) == ("dh" in params):
+        raise ValueError(f"robot.model (one of {dh_model_names()}) or a robot.dh table is required (one of them)")
+    if "model" in params:
+        table, info = dh_model(params["model"])
+    else:
+        table, info = DHTable.from_mapping(params["dh"]), {}
+    n = table.n_joints
+    limits = np.asarray(info.get("limits_deg", [[-360.0, 360.0]] * n), dtype=float)
+    for key in ("active_joints", "home_deg", "tool_offset_m"):
+        if key in params:
+            _numbers(params, key)
+    if "home_deg" not in params and "home_deg" not in info:
+        raise ValueError("robot.home_deg is required with a robot.dh table")
+    home = np.asarray(params.get("home_deg", info.get("home_deg")), dtype=float)
+    if home.shape != (n,):
+        raise ValueError(f"robot.home_deg must be {n} angles (one per joint of the arm), got {home.tolist()}")
+    active = [int(j) - 1 for j in params.get("active_joints", range(1, n + 1))]
+    if not active or len(set(active)) != len(active) or not all(0 <= j < n for j in active):
+        raise ValueError(
+            f"robot.active_joints must be distinct joint numbers in [1, {n}]; got {params['active_joints']}"
+        )
+    ranges = _dh_ranges(params, home[active], limits[active])
+    tool = np.asarray(info.get("flange_m", [0.0, 0.0, 0.0]), dtype=float)
+    tool = tool + np.asarray(params.get("tool_offset_m", [0.0, 0.0, 0.0]), dtype=float)
+    if len(active) == n:  # every joint controlled: the arm itself, home only centres the ranges
+        return DHArm(table, ranges.tolist(), tool)
+    return JointSubset(DHArm(table, tool_offset_m=tool), active, np.deg2rad(home), ranges.tolist())
+
+
 # Read-only registry: kind -> builder taking the section without "kind".
 _BUILDERS: Mapping[str, Callable[[Mapping[str, Any]], Kinematics]] = MappingProxyType(
-    {"planar": _build_planar, "ur3": _build_ur3}
+    {"planar": _build_planar, "ur3": _build_ur3, "dh": _build_dh}
 )
 
 

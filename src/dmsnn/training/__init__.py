@@ -1,6 +1,15 @@
 """Training data and STDP training of the differential map."""
 
 from .datasets import Samples, babbling_samples, paper_samples
-from .trainer import TrainedModel, TrainingRun, build_spec, train
+from .trainer import PostureRecord, TrainedModel, TrainingRun, build_spec, train
 
-__all__ = ["Samples", "TrainedModel", "TrainingRun", "babbling_samples", "build_spec", "paper_samples", "train"]
+__all__ = [
+    "PostureRecord",
+    "Samples",
+    "TrainedModel",
+    "TrainingRun",
+    "babbling_samples",
+    "build_spec",
+    "paper_samples",
+    "train",
+]

@@ -17,6 +17,10 @@ from ..model.from_config import build_spec, differential_map_layout
 from ..model.layouts import Layout, Task, data_ranges
 from ..robots import Kinematics, make_robot
 from .datasets import Samples, babbling_samples, paper_samples
+from .posture_metric import resolve_joint_scales
+
+ATTACH_TOLERANCE_M = 1e-3  # attach_robot: largest forward-kinematics difference (m) at the recorded postures
+RECORDED_POSTURES = 5  # training postures at which a model records its robot's forward kinematics
 
 
 def make_samples(
@@ -41,9 +45,45 @@ def bundle_ranges(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples:
     return {name: [float(r[0]), float(r[1])] for name, r in named}
 
 
+@dataclass(frozen=True, eq=False)
+class PostureRecord:
+    """The forward kinematics of the robot a model was trained on, at a few of its training postures.
+
+    :meth:`TrainedModel.attach_robot` compares a robot's ``fk`` at these postures with the
+    record, so that a robot of other geometry (link lengths, joint offsets, tool) is refused
+    instead of servoing badly; saved with the model.
+    """
+
+    theta: np.ndarray  # (k, n_joints) rad: robot joint angles of training samples (before any layout transform)
+    x: np.ndarray  # (k, task_dim) m: the training robot's fk at them
+
+    @classmethod
+    def of(cls, robot: Kinematics, theta: np.ndarray, k: int = RECORDED_POSTURES) -> PostureRecord:
+        """``robot.fk`` at ``k`` postures spread evenly over the sample stream ``theta`` (n, n_joints)."""
+        idx = np.unique(np.linspace(0, len(theta) - 1, min(k, len(theta))).round().astype(int))
+        postures = np.array(theta[idx], dtype=float)
+        return cls(postures, np.array([robot.fk(q) for q in postures], dtype=float))
+
+    def largest_difference_m(self, robot: Kinematics) -> tuple[float, np.ndarray]:
+        """The largest distance (m) between ``robot.fk`` and the record over the postures, and that posture."""
+        x = np.array([robot.fk(q) for q in self.theta], dtype=float)
+        if x.shape != self.x.shape:
+            raise ConfigError(f"robot fk gives positions of shape {x.shape[1:]}, the model recorded {self.x.shape[1:]}")
+        dist = np.linalg.norm(x - self.x, axis=1)
+        dist = np.where(np.isfinite(dist), dist, np.inf)
+        worst = int(np.argmax(dist))
+        return float(dist[worst]), self.theta[worst]
+
+
 @dataclass
 class TrainedModel:
-    """A trained DMSNN: the validated config, bundle ranges, weights and provenance."""
+    """A trained DMSNN: the validated config, bundle ranges, weights and provenance.
+
+    ``postures``: the training robot's forward kinematics at a few training postures, which
+    :meth:`attach_robot` checks a robot against; None when the robot's fk was not the task
+    space the model learned (training on recorded samples, e.g. a camera's image
+    coordinates, :func:`train_samples`) or for model files saved before it was recorded.
+    """
 
     config: dict[str, Any]
     ranges: dict[str, list[float]]
@@ -54,6 +94,7 @@ class TrainedModel:
     xdot_transform: np.ndarray  # the xdot bundles code z = T xdot, shape (task_dim, task_dim); identity unless whitened
     meta: dict[str, Any] = field(default_factory=dict)
     robot_object: Kinematics | None = field(default=None, repr=False)  # a robot given to train(); not saved
+    postures: PostureRecord | None = field(default=None, repr=False)  # fk at training postures (attach_robot)
 
     @property
     def robot(self) -> Kinematics:
@@ -69,12 +110,27 @@ class TrainedModel:
         return make_robot(self.config["robot"])
 
     def attach_robot(self, robot: Kinematics) -> TrainedModel:
-        """Use ``robot`` for servoing (e.g. after loading a model trained on a custom robot); returns self."""
+        """Use ``robot`` for servoing (e.g. after loading a model trained on a custom robot); returns self.
+
+        Refuses (ConfigError) a robot with another joint count or task dimension and, when the
+        model records :attr:`postures`, one whose ``fk`` at those training postures differs from
+        the training robot's by more than :data:`ATTACH_TOLERANCE_M` (another geometry: the
+        learned map would be wrong for it). A model without the record gets the size check only.
+        """
         if (robot.n_joints, robot.task_dim) != (self.n_joints, self.task_dim):
             raise ConfigError(
                 f"robot has {robot.n_joints} joints and task dimension {robot.task_dim}; "
                 f"the model was trained for {self.n_joints} and {self.task_dim}"
             )
+        if self.postures is not None:
+            diff, q = self.postures.largest_difference_m(robot)
+            if not diff <= ATTACH_TOLERANCE_M:
+                raise ConfigError(
+                    f"robot {type(robot).__name__} is not the robot this model was trained on: its forward kinematics "
+                    f"differs by up to {1e3 * diff:.1f} mm at the {len(self.postures.theta)} recorded training "
+                    f"postures (at theta = {np.round(np.rad2deg(q), 1).tolist()} deg; tolerance "
+                    f"{1e3 * ATTACH_TOLERANCE_M:g} mm); attach the arm it was trained on, or train a model for this one"
+                )
         self.robot_object = robot
         return self
 
@@ -98,38 +154,169 @@ class TrainedModel:
 
 @dataclass
 class TrainingRun:
-    """Result of :func:`train`: the final model, checkpoint snapshots and timing."""
+    """Result of :func:`train`: the final model, checkpoint snapshots and timing.
+
+    ``checkpoints`` and ``spike_counts`` grow with the iteration count, so they are kept only
+    when asked (``train(..., keep_checkpoints=True, record_spike_counts=True)``); else None.
+    """
 
     model: TrainedModel
-    checkpoints: list[tuple[int, Weights]]
+    checkpoints: list[tuple[int, Weights]] | None  # (iterations done, weights) at every checkpoint; None: not kept
     ms_per_iteration: float
     wall_s: float
-    spike_counts: np.ndarray  # (iterations, n_neurons) spikes per neuron per iteration
+    spike_counts: np.ndarray | None  # (iterations, n_neurons) spikes per neuron per iteration; None: not recorded
     raster: Raster | None = None  # what the monitor passed to train() recorded (absolute steps)
 
 
+# The peak resident memory (RSS) a training run may need; check_training_size refuses a run predicted above it.
 MAX_TRAINING_BYTES = 4 * 2**30
+# RSS of a fresh interpreter that has imported dmsnn, NumPy and Numba and loaded the compiled engine kernels, with a
+# tiny network (measured: 1 iteration of planar2dof peaks at 218 MiB with Python 3.11, NumPy 2.x, Numba 0.6x on
+# Linux x86-64; benchmarks/training_memory.py measures it again)
+BASE_RSS_BYTES = 218 * 2**20
+# learn() streams the external currents: at most this many bytes of them (iterations x neurons, float64) at a time
+STREAM_BATCH_BYTES = 4 * 2**20
+# The sample stream while the network learns: the drawn samples, the prepared (cycled, mirrored, whitened,
+# conditioned) copy and the per-bundle values, as float64 copies of its 2 n_joints + task_dim columns (measured:
+# 2.9-3.1 on planar2dof, both layouts)
+SAMPLE_COPIES = 3.0
+# Drawing the samples from the robot (train()) makes short-lived Python objects too: bytes per sample besides the
+# arrays (measured on planar2dof and ur3-kinematic: paper 350-375, one small array per sample; babbling 520-550)
+DRAW_BYTES_PER_SAMPLE = {"paper": 380, "babbling": 560}
 
 
-def check_training_size(cfg: Mapping[str, Any], n_joints: int, task_dim: int) -> None:
-    """Refuse, before any sample is drawn, a run whose per-iteration arrays would exceed :data:`MAX_TRAINING_BYTES`.
+def stream_batch_iterations(n_neurons: int, batch_bytes: int | None = None) -> int:
+    """Iterations whose external currents (float64, one row of ``n_neurons`` each) fit in ``batch_bytes``
+    (None: :data:`STREAM_BATCH_BYTES`); at least 1."""
+    limit = STREAM_BATCH_BYTES if batch_bytes is None else batch_bytes
+    return max(1, int(limit) // (8 * int(n_neurons)))
 
-    Training keeps a spike count per neuron and iteration, a few copies of the samples, and the
-    external currents of one checkpoint interval.
+
+@dataclass(frozen=True)
+class MemoryEstimate:
+    """Predicted peak RSS of one training run (bytes), by what holds it; see :func:`training_memory`."""
+
+    n_inputs: int
+    n_outputs: int
+    iterations: int
+    batch_iterations: int
+    base: int  # interpreter, libraries, compiled kernels (BASE_RSS_BYTES)
+    network: int  # weights at their peak (5 arrays of n_inputs x n_outputs float64) and the neuron state
+    currents: int  # one streamed batch: its external currents and the engine's spike counts of it
+    samples: int  # the sample stream and its prepared copies while the network learns
+    drawing: int  # the samples being drawn from the robot (before the network exists); 0 for given samples
+    checkpoints: int  # kept weight snapshots (keep_checkpoints)
+    spike_counts: int  # the (iterations, n_neurons) count matrix (record_spike_counts)
+
+    @property
+    def n_neurons(self) -> int:
+        return self.n_inputs + self.n_outputs
+
+    @property
+    def learning(self) -> int:
+        """What training holds while the network learns, above the base."""
+        return self.samples + self.network + self.currents + self.checkpoints + self.spike_counts
+
+    @property
+    def total(self) -> int:
+        """Predicted peak RSS: the base plus the larger of the drawing and the learning phase."""
+        return self.base + max(self.drawing, self.learning)
+
+
+def training_memory(
+    cfg: Mapping[str, Any],
+    n_joints: int,
+    task_dim: int,
+    *,
+    record_spike_counts: bool = False,
+    keep_checkpoints: bool = False,
+    drawn: bool = True,
+) -> MemoryEstimate:
+    """Predict the peak RSS of training ``cfg`` (numba backend) from what it allocates, before anything is.
+
+    Weights: the engine holds exc, inh and their sum (n_inputs x n_outputs float64 each) and
+    briefly 5 such arrays (building the simulator, a checkpoint snapshot, the final model's
+    copy); each kept checkpoint adds 2. The external currents are streamed in batches of
+    :func:`stream_batch_iterations` (never more than a checkpoint interval): a batch of currents
+    and the engine's two spike-count arrays of it. The samples: ``SAMPLE_COPIES`` float64 copies
+    of the stream while learning; drawing them from the robot (``drawn``, :func:`train`) also
+    makes short-lived Python objects, before the network exists. Not counted: a
+    :class:`~dmsnn.engine.SpikeMonitor` (bounded by its ``until_step``) and whatever an
+    ``on_checkpoint`` callback does (e.g. servo evaluations).
     """
-    tr = cfg["training"]
-    layout = differential_map_layout(cfg, n_joints, task_dim)
-    n_neurons = (
-        type(layout).n_input_neurons(type(layout).settings(cfg["network"]), layout.task)
-        + n_joints * cfg["network"]["neurons_per_bundle"]
+    tr, net = cfg["training"], cfg["network"]
+    layout = type(differential_map_layout(cfg, n_joints, task_dim))
+    n_inputs = layout.n_input_neurons(layout.settings(net), Task.differential_map(n_joints, task_dim))
+    n_outputs = n_joints * net["neurons_per_bundle"]
+    n_neurons = n_inputs + n_outputs
+    n_iter, every = int(tr["iterations"]), int(tr["checkpoint_every"])
+    n_stops = len({*range(every, n_iter + 1, every), n_iter})
+    batch = min(stream_batch_iterations(n_neurons), every, n_iter)
+    weights = 8 * n_inputs * n_outputs
+    row = 8 * (2 * n_joints + task_dim)
+    return MemoryEstimate(
+        n_inputs=n_inputs,
+        n_outputs=n_outputs,
+        iterations=n_iter,
+        batch_iterations=batch,
+        base=BASE_RSS_BYTES,
+        network=5 * weights + 8 * (16 * n_neurons + n_outputs**2),
+        currents=3 * 8 * batch * n_neurons,
+        samples=int(SAMPLE_COPIES * row * n_iter),
+        drawing=(row + DRAW_BYTES_PER_SAMPLE[tr["data"]]) * n_iter if drawn else 0,
+        checkpoints=2 * weights * n_stops if keep_checkpoints else 0,
+        spike_counts=8 * n_iter * n_neurons if record_spike_counts else 0,
     )
-    per_iteration = 8 * (n_neurons + 4 * (2 * n_joints + task_dim))
-    need = tr["iterations"] * per_iteration + min(tr["checkpoint_every"], tr["iterations"]) * 16 * n_neurons
-    if need > MAX_TRAINING_BYTES:
-        raise ConfigError(
-            f"training.iterations = {tr['iterations']} (checkpoint_every {tr['checkpoint_every']}) with {n_neurons} "
-            f"neurons would need {need / 2**30:.1f} GiB (limit {MAX_TRAINING_BYTES / 2**30:.0f} GiB)"
-        )
+
+
+# config keys that size each layout's input layer (the outputs: network.neurons_per_bundle)
+_SIZE_KEYS = {
+    "separate": ["network.neurons_per_bundle"],
+    "conjunctive": ["network.conjunctive.grid", "network.conjunctive.directions", "network.neurons_per_bundle"],
+}
+
+
+def check_training_size(
+    cfg: Mapping[str, Any],
+    n_joints: int,
+    task_dim: int,
+    *,
+    record_spike_counts: bool = False,
+    keep_checkpoints: bool = False,
+    drawn: bool = True,
+) -> MemoryEstimate:
+    """Refuse (ConfigError), before any sample is drawn, a run whose predicted peak RSS exceeds
+    :data:`MAX_TRAINING_BYTES`; returns the prediction (:func:`training_memory`).
+
+    The error names the prediction, the limit and what to change, largest part first (those
+    of at least a tenth of the need above the base): the network size keys (weights and
+    currents), ``training.iterations`` (the sample stream), and ``training.checkpoint_every``
+    or the keep/record flags when checkpoints or spike counts are kept.
+    """
+    est = training_memory(
+        cfg, n_joints, task_dim, record_spike_counts=record_spike_counts, keep_checkpoints=keep_checkpoints,
+        drawn=drawn,
+    )  # fmt: skip
+    if est.total <= MAX_TRAINING_BYTES:
+        return est
+    tr, layout = cfg["training"], cfg["network"]["layout"]
+    gib = 2**30
+    sizes = " / ".join(_SIZE_KEYS.get(layout, [f"the network.{layout} size keys", "network.neurons_per_bundle"]))
+    parts = [
+        (est.network + est.currents, f"network {(est.network + est.currents) / gib:.1f} GiB ({est.n_inputs} inputs x "
+         f"{est.n_outputs} outputs; lower {sizes})"),
+        (max(est.samples, est.drawing), f"samples {max(est.samples, est.drawing) / gib:.1f} GiB (lower "
+         "training.iterations)"),
+        (est.checkpoints, f"kept checkpoints {est.checkpoints / gib:.1f} GiB (raise training.checkpoint_every, or "
+         "keep_checkpoints=False)"),
+        (est.spike_counts, f"spike counts {est.spike_counts / gib:.1f} GiB (record_spike_counts=False)"),
+    ]  # fmt: skip
+    named = [text for size, text in sorted(parts, key=lambda p: -p[0]) if size >= 0.1 * (est.total - est.base)]
+    raise ConfigError(
+        f"training.iterations = {tr['iterations']} (checkpoint_every {tr['checkpoint_every']}) with {est.n_neurons} "
+        f"neurons would need {est.total / gib:.1f} GiB at peak (limit {MAX_TRAINING_BYTES / gib:.0f} GiB): "
+        + "; ".join(named)
+    )
 
 
 def cycled(samples: Samples, n: int) -> Samples:
@@ -194,8 +381,8 @@ class Learned:
     """Result of :func:`learn`: the simulator after training, per-iteration spike counts, snapshots, engine time."""
 
     sim: Simulator
-    spike_counts: np.ndarray  # (iterations, n_neurons)
-    checkpoints: list[tuple[int, Weights]]
+    spike_counts: np.ndarray | None  # (iterations, n_neurons) with record_counts, else None
+    checkpoints: list[tuple[int, Weights]] | None  # (iterations done, weights) at each stop with keep_checkpoints
     engine_s: float
 
 
@@ -207,40 +394,63 @@ def learn(
     progress: bool = False,
     engine: Mapping[str, Any] | None = None,
     monitor: SpikeMonitor | None = None,
+    *,
+    record_counts: bool = False,
+    keep_checkpoints: bool = False,
+    batch_iterations: int | None = None,
 ) -> Learned:
     """STDP training of any network on a stream of bundle values (one row = one iteration).
 
     ``values[name]`` holds the per-iteration values of every input and output bundle
-    (outputs are taught); weights are snapshotted at each iteration count in ``stops``
-    (the last must equal the stream length). ``engine``: a config's ``[engine]`` table
-    (None: the default backend); ``monitor`` records the spikes it wants.
+    (outputs are taught); at each iteration count in ``stops`` (the last must equal the
+    stream length) a snapshot of the weights goes to ``on_stop`` (and is kept with
+    ``keep_checkpoints``). ``engine``: a config's ``[engine]`` table (None: the default
+    backend); ``monitor`` records the spikes it wants.
+
+    The external currents are computed and run ``batch_iterations`` iterations at a time
+    (None: :func:`stream_batch_iterations`, :data:`STREAM_BATCH_BYTES` of currents), so the
+    memory does not grow with the stream; the engine carries its state across batches, so
+    the result is the same bit for bit however the stream is cut. ``record_counts`` keeps
+    the (iterations, n_neurons) spike counts (memory that does grow with the stream).
     """
     n_iter = len(next(iter(values.values())))
     if not stops or stops[-1] != n_iter:
         raise ValueError(f"the last stop must be the number of iterations ({n_iter}), got {stops[-1:]}")
+    batch = stream_batch_iterations(spec.n_neurons) if batch_iterations is None else batch_iterations
+    if isinstance(batch, bool) or int(batch) != batch or batch < 1:
+        raise ValueError(f"batch_iterations must be an integer >= 1 or None, got {batch_iterations!r}")
+    batch = int(batch)
     steps = spec.timing.steps_per_iteration
 
-    def currents(sl: slice) -> np.ndarray:
-        vals = {k: v[sl] for k, v in values.items()}
+    def currents(start: int, stop: int) -> np.ndarray:
+        vals = {k: v[start:stop] for k, v in values.items()}
         return np.concatenate([spec.input_currents(vals), spec.teacher_currents(vals)], axis=1)
 
     sim = simulator_for(engine or {"backend": "numba"}, spec, monitor=monitor)
     sim.compile()  # JIT compile / cache load, kept out of the timing
-    counts = np.zeros((n_iter, spec.n_neurons), dtype=np.int64)
-    checkpoints: list[tuple[int, Weights]] = []
+    counts = np.zeros((n_iter, spec.n_neurons), dtype=np.int64) if record_counts else None
+    checkpoints: list[tuple[int, Weights]] | None = [] if keep_checkpoints else None
     done, engine_s = 0, 0.0
     with tqdm(total=n_iter, desc="training", unit="it", disable=not progress, leave=False) as bar:
         for stop in stops:
-            ext = currents(slice(done, stop))
-            t1 = time.perf_counter()
-            counts[done:stop] = sim.train(ext, steps)
-            engine_s += time.perf_counter() - t1
-            bar.update(stop - done)
-            done = stop
-            snapshot = sim.weights.copy()
-            checkpoints.append((done, snapshot))
-            if on_stop is not None:
-                on_stop(done, snapshot)
+            while done < stop:
+                end = min(stop, done + batch)
+                ext = currents(done, end)
+                t1 = time.perf_counter()
+                batch_counts = sim.train(ext, steps)
+                engine_s += time.perf_counter() - t1
+                if counts is not None:
+                    counts[done:end] = batch_counts
+                del ext, batch_counts  # one batch alive at a time
+                bar.update(end - done)
+                done = end
+            if on_stop is not None or checkpoints is not None:
+                snapshot = sim.weights.copy()
+                if checkpoints is not None:
+                    checkpoints.append((done, snapshot))
+                if on_stop is not None:
+                    on_stop(done, snapshot)
+                del snapshot
     return Learned(sim, counts, checkpoints, engine_s)
 
 
@@ -250,6 +460,9 @@ def train(
     on_checkpoint: Callable[[int, TrainedModel], None] | None = None,
     robot: Kinematics | None = None,
     monitor: SpikeMonitor | None = None,
+    *,
+    record_spike_counts: bool = False,
+    keep_checkpoints: bool = False,
 ) -> TrainingRun:
     """Train a DMSNN as the config says, on samples drawn by ``training.data`` from the config's robot.
 
@@ -259,21 +472,39 @@ def train(
     stream is drawn from ``numpy.random.default_rng(training.seed)``; the engine itself is
     deterministic, so a seed fixes the result bit for bit. ``monitor``: a
     :class:`~dmsnn.engine.SpikeMonitor` for the training spikes (in ``TrainingRun.raster``).
+    ``record_spike_counts`` / ``keep_checkpoints``: keep ``TrainingRun.spike_counts`` /
+    ``TrainingRun.checkpoints`` (else None: both grow with ``training.iterations``). The model
+    records the robot's forward kinematics at a few training postures (:class:`PostureRecord`).
+    Refused (ConfigError) before any sample is drawn if its memory would exceed the limit
+    (:func:`check_training_size`).
     """
     custom = robot is not None
     robot = robot if custom else make_robot(cfg["robot"])
-    check_training_size(cfg, robot.n_joints, robot.task_dim)
+    check_training_size(
+        cfg, robot.n_joints, robot.task_dim, record_spike_counts=record_spike_counts, keep_checkpoints=keep_checkpoints
+    )
     rng = np.random.default_rng(cfg["training"]["seed"])
     samples = make_samples(cfg, robot, cfg["training"]["iterations"], rng, progress)
     return train_samples(
-        cfg, robot.joint_ranges_rad, samples, progress, on_checkpoint, robot if custom else None, monitor
+        cfg,
+        robot.joint_ranges_rad,
+        samples,
+        progress,
+        on_checkpoint,
+        robot if custom else None,
+        monitor,
+        record_spike_counts=record_spike_counts,
+        keep_checkpoints=keep_checkpoints,
+        postures=PostureRecord.of(robot, samples.theta),
     )
 
 
 @dataclass
 class Prepared:
-    """What training presents to the network: the layout, its spec, the samples as coded, and the data's transforms."""
+    """What training presents to the network: the config as resolved from the data, the layout, its spec, the
+    samples as coded, and the data's transforms."""
 
+    config: dict[str, Any]  # the config with the settings the data decides (joint_scales) filled in: the model's
     layout: Layout
     spec: NetworkSpec
     samples: Samples  # as the bundles code them: whitened xdot, conditioned by the layout
@@ -301,6 +532,7 @@ def prepare(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples: Sampl
     if tr["mirror_velocities"]:
         samples = mirrored(samples, np.random.default_rng(tr["seed"] + 1))
     n_joints, task_dim = samples.theta.shape[1], samples.xdot.shape[1]
+    cfg = resolve_joint_scales(cfg, samples, joint_ranges_rad)  # network.conjunctive.joint_scales = "data"
     layout = differential_map_layout(cfg, n_joints, task_dim)
     transform = whitening_transform(samples.xdot) if cfg["network"]["xdot_whitening"] else np.eye(task_dim)
     linear = fit_linear_map(samples)
@@ -309,7 +541,7 @@ def prepare(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples: Sampl
     ranges = bundle_ranges(cfg, joint_ranges_rad, samples)
     spec = build_spec(cfg, ranges, n_joints, task_dim)
     speed = float(np.median(np.linalg.norm(samples.xdot, axis=1)))
-    return Prepared(layout, spec, samples, ranges, transform, linear, speed)
+    return Prepared(dict(cfg), layout, spec, samples, ranges, transform, linear, speed)
 
 
 def train_samples(
@@ -320,14 +552,32 @@ def train_samples(
     on_checkpoint: Callable[[int, TrainedModel], None] | None = None,
     custom_robot: Kinematics | None = None,
     monitor: SpikeMonitor | None = None,
+    *,
+    record_spike_counts: bool = False,
+    keep_checkpoints: bool = False,
+    postures: PostureRecord | None = None,
 ) -> TrainingRun:
     """Train on given samples (e.g. recorded babbling), one per iteration, cycling if there are fewer
     samples than ``training.iterations``; weights are snapshotted every ``training.checkpoint_every``.
-    ``custom_robot``: the robot the samples came from, when the config's ``[robot]`` does not describe it."""
+    ``custom_robot``: the robot the samples came from, when the config's ``[robot]`` does not describe it.
+    ``postures``: the forward kinematics of that robot at some of the samples' postures, which the models
+    record for :meth:`TrainedModel.attach_robot`; None (the default) records nothing, since recorded samples
+    need not come with a kinematic model of their task space (a camera's image coordinates: the samples
+    carry velocities, not positions), and the models then get the size check only.
+    ``record_spike_counts``, ``keep_checkpoints``: as in :func:`train`."""
     t0 = time.perf_counter()
     tr = cfg["training"]
     n_iter = tr["iterations"]
-    check_training_size(cfg, samples.theta.shape[1], samples.xdot.shape[1])
+    n_joints, task_dim = samples.theta.shape[1], samples.xdot.shape[1]
+    check_training_size(
+        cfg, n_joints, task_dim, record_spike_counts=record_spike_counts, keep_checkpoints=keep_checkpoints,
+        drawn=False,
+    )  # fmt: skip
+    if postures is not None and (postures.theta.shape[1:], postures.x.shape[1:]) != ((n_joints,), (task_dim,)):
+        raise ValueError(
+            f"postures must hold (k, {n_joints}) joint angles and (k, {task_dim}) positions, got "
+            f"{postures.theta.shape} and {postures.x.shape}"
+        )
     p = prepare(cfg, joint_ranges_rad, samples)
     every = tr["checkpoint_every"]
     stops = sorted({*range(every, n_iter + 1, every), n_iter})
@@ -336,7 +586,7 @@ def train_samples(
 
     def model(weights: Weights, done: int, meta: dict[str, Any] | None = None) -> TrainedModel:
         return TrainedModel(
-            dict(cfg),
+            p.config,
             p.ranges,
             weights,
             p.reference_speed_m_s,
@@ -345,13 +595,24 @@ def train_samples(
             p.xdot_transform,
             {**(meta or {}), **custom},
             custom_robot,
+            postures,
         )
 
     def snapshot(done: int, weights: Weights) -> None:
         if on_checkpoint is not None:
             on_checkpoint(done, model(weights, done))
 
-    res = learn(p.spec, p.values, stops, snapshot, progress, cfg["engine"], monitor)
+    res = learn(
+        p.spec,
+        p.values,
+        stops,
+        snapshot if on_checkpoint is not None else None,
+        progress,
+        cfg["engine"],
+        monitor,
+        record_counts=record_spike_counts,
+        keep_checkpoints=keep_checkpoints,
+    )
     meta = {"seed": tr["seed"], "n_neurons": p.spec.n_neurons, "data": tr["data"], "layout": p.layout.name}
     final = model(res.sim.weights.copy(), n_iter, meta)
     raster = None if monitor is None else monitor.raster

@@ -127,7 +127,7 @@ def reproduce(
         if progress:
             print(f"camera rotation from the babbling: {error_deg:.2f} deg from MuJoCo's")
         samples = Samples(data["theta"], data["xdot"], data["thetadot"])
-        run = train_samples(cfg, robot.joint_ranges_rad, samples, progress=progress)
+        run = train_samples(cfg, robot.joint_ranges_rad, samples, progress=progress, keep_checkpoints=True)
         model = run.model
         save_model(model, out / "model.npz")
         vs = cfg["visual_servo"]

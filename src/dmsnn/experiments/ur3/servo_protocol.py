@@ -3,7 +3,8 @@
 Targets are what the camera saw during babbling (pixel and depth of the marker), drawn with
 ``visual_servo.seed``: reachable by construction, and no pose is ever placed by hand. Each trial
 first drives the arm to a seeded random start posture inside the joint ranges (a commanded joint
-motion, :func:`~.babbling.move_to`), then servos. A target may also be given in the image
+motion, :func:`~.babbling.move_to`), then servos, every command clipped at the task's joint ranges
+(``robot.joint_ranges_deg``; :mod:`dmsnn.control.joint_limits`). A target may also be given in the image
 (:func:`pixel_target`); that trial starts from wherever the arm stands.
 """
 
@@ -19,7 +20,7 @@ from ...control.controllers import LinearMapController, PinvController
 from ...control.online_learning import dmsnn_controller
 from ...control.visual_servo import VisualServoSettings, VisualTrial, visual_servo_trial
 from ...errors import ConfigError, DmsnnError, ModelFileError
-from ...robots import JointSubset
+from ...robots import JointSubset, make_robot
 from ...sensing import Camera, CameraIntrinsics, MarkerTracker, Observation, RobotArm
 from .babbling import MotionTimeout, MoveSettings, move_to
 from .dataset import consecutive_rows, require_observations
@@ -148,12 +149,14 @@ def run_trials(
 ) -> dict[str, list[VisualTrial]]:
     """Every controller on the same tasks, in order; the first DMSNN trial keeps GIF frames.
 
-    ``arm`` exposes the controlled joints only. A start posture not reached in time raises
-    :class:`MotionTimeout`, or with ``require_start=False`` (a dry run: nothing moves) is logged and skipped.
+    ``arm`` exposes the controlled joints only; the servo loop holds them to ``cfg``'s joint ranges. A start
+    posture not reached in time raises :class:`MotionTimeout`, or with ``require_start=False`` (a dry run: nothing
+    moves) is logged and skipped.
     """
     settings = settings or VisualServoSettings.from_config(cfg)
     move = move or MoveSettings.from_config(cfg)
     tracker = MarkerTracker.from_config(cfg["vision"])
+    ranges = make_robot(cfg["robot"]).joint_ranges_rad
     trials: dict[str, list[VisualTrial]] = {}
     for name, ctrl in controllers.items():
         trials[name] = []
@@ -166,12 +169,16 @@ def run_trials(
                         raise
                     log(f"  {name} target {k}: start posture not reached ({exc})")
             stride = cfg["visual_servo"]["gif_stride"] if (name == "dmsnn" and k == 0) else 0
-            trial = visual_servo_trial(arm, camera, tracker, ctrl, None, task.target, settings, gif_stride=stride)
+            trial = visual_servo_trial(
+                arm, camera, tracker, ctrl, None, task.target, settings, gif_stride=stride, joint_ranges_rad=ranges
+            )
             trials[name].append(trial)
             if progress:
                 log(
                     f"  {name} target {k}: {'reached' if trial.success else 'LOST' if trial.lost else 'not reached'}"
                     f" in {trial.times_s[-1] if len(trial.times_s) else 0:.2f} s, final error "
                     f"{trial.final_error_px:.1f} px"
+                    + (f", held at a joint limit for {trial.clipped_steps} periods" if trial.clipped_steps else "")
+                    + (", ended outside the joint ranges" if trial.ended_outside else "")
                 )
     return trials

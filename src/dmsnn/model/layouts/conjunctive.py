@@ -28,10 +28,12 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..coding import DirectionCode
-from ..network import Bundle, NetworkSpec
+from ..coding import CentresCode, DirectionCode
+from ..network import Bundle, Code, NetworkSpec
 from ..neuron import IzhikevichParams
 from .base import Layout, Ranges, Task, range_code
+
+POSTURE_CODES = ("auto", "grid", "centres")
 
 
 def _order(joints_per_neuron: int, n_scalars: int) -> int:
@@ -41,6 +43,28 @@ def _order(joints_per_neuron: int, n_scalars: int) -> int:
             f"network.conjunctive.joints_per_neuron must be in [0, {n_scalars}] (0 = all), got {joints_per_neuron}"
         )
     return joints_per_neuron or n_scalars
+
+
+def _posture_size(settings: Mapping[str, Any], task: Task) -> tuple[str, int, int]:
+    """(posture code used, posture cells per bundle, bundles): the product grid, or centres sized by the budget."""
+    n = len(task.scalars)
+    k = _order(int(settings["joints_per_neuron"]), n)
+    n_bundles = comb(n, k)
+    per_cell = int(settings["directions"]) if task.velocity_dim else 1
+    grid_cells = int(settings["grid"]) ** k
+    code = settings["posture_code"]
+    if code not in POSTURE_CODES:
+        raise ValueError(f"network.conjunctive.posture_code must be one of {list(POSTURE_CODES)}, got {code!r}")
+    budget = int(settings["max_input_neurons"])
+    if code == "grid" or (code == "auto" and n_bundles * grid_cells * per_cell <= budget):
+        return "grid", grid_cells, n_bundles
+    cells = budget // (n_bundles * per_cell)
+    if cells < 2:
+        raise ValueError(
+            f"network.conjunctive.max_input_neurons = {budget} leaves fewer than 2 posture centres for each of "
+            f"{n_bundles} bundle(s) x {per_cell} directions; raise it to at least {2 * n_bundles * per_cell}"
+        )
+    return "centres", cells, n_bundles
 
 
 @dataclass(frozen=True)
@@ -60,9 +84,37 @@ class ConjunctiveLayout(Layout):
     input_current: float | None = 12.0
     weight_scale: float = 3.0
     min_speed_fraction: float = 0.5
+    posture_code: str = "auto"
+    max_input_neurons: int = 19500
+    centres_width: float = 0.7
+    centres_weight_scale: float = 12.0
+    joint_scales: str | tuple[float, ...] | list[float] = "data"
 
     def __post_init__(self) -> None:
-        _order(self.joints_per_neuron, len(self.task.scalars))
+        _posture_size(self._settings(), self.task)
+        if not isinstance(self.joint_scales, str) and len(self.joint_scales) != len(self.task.scalars):
+            raise ValueError(
+                f"network.conjunctive.joint_scales must hold {len(self.task.scalars)} numbers (one per joint), "
+                f"got {list(self.joint_scales)}"
+            )
+
+    def _scales(self, group: tuple[int, ...]) -> tuple[float, ...] | None:
+        """The centres code's scale of each joint of ``group``: None (equal) unless ``joint_scales`` holds numbers
+        (training resolves ``"data"`` into them: :func:`dmsnn.training.posture_metric.resolve_joint_scales`)."""
+        if isinstance(self.joint_scales, str):
+            return None
+        sub = tuple(float(self.joint_scales[i]) for i in group)
+        return sub if max(sub) > 0 else None
+
+    def _settings(self) -> dict[str, Any]:
+        keys = ("joints_per_neuron", "grid", "directions", "posture_code", "max_input_neurons")
+        return {k: getattr(self, k) for k in keys}
+
+    @property
+    def posture(self) -> tuple[str, int]:
+        """(the posture code in use, ``grid`` or ``centres``; its cells per bundle)."""
+        code, cells, _ = _posture_size(self._settings(), self.task)
+        return code, cells
 
     def groups(self) -> list[tuple[int, ...]]:
         """Indices of the scalars each bundle conjoins."""
@@ -78,9 +130,16 @@ class ConjunctiveLayout(Layout):
             if self.task.velocity_dim
             else ()
         )
+        code, cells = self.posture
         bundles = []
         for group in self.groups():
-            axes = tuple(range_code(ranges, self.task.scalars[i], self.grid, self.width_steps) for i in group)
+            names = [self.task.scalars[i] for i in group]
+            if code == "grid":
+                axes: tuple[Code, ...] = tuple(range_code(ranges, name, self.grid, self.width_steps) for name in names)
+            else:
+                lo = tuple(float(ranges[name][0]) for name in names)
+                hi = tuple(float(ranges[name][1]) for name in names)
+                axes = (CentresCode(lo, hi, cells, self.centres_width, self._scales(group)),)
             bundles.append(Bundle(self._bundle_name(group), "input", axes + direction, neuron))
         return tuple(bundles)
 
@@ -93,9 +152,8 @@ class ConjunctiveLayout(Layout):
 
     @classmethod
     def n_input_neurons(cls, settings: Mapping[str, Any], task: Task) -> int:
-        k = _order(int(settings["joints_per_neuron"]), len(task.scalars))
-        per_bundle = int(settings["grid"]) ** k * (int(settings["directions"]) if task.velocity_dim else 1)
-        return comb(len(task.scalars), k) * per_bundle
+        _, cells, n_bundles = _posture_size(settings, task)
+        return n_bundles * cells * (int(settings["directions"]) if task.velocity_dim else 1)
 
     def speed_gain(self, velocity: np.ndarray) -> np.ndarray:
         """Bring every training pair to the median speed (the outputs scale alike: the map is linear in the velocity).
@@ -122,4 +180,6 @@ class ConjunctiveLayout(Layout):
         return spec
 
     def control_weight_scale(self) -> float:
-        return self.weight_scale
+        """``weight_scale`` with the product grid, ``centres_weight_scale`` with the centres code (its narrower
+        fields drive fewer inputs per stimulus)."""
+        return self.weight_scale if self.posture[0] == "grid" else self.centres_weight_scale
