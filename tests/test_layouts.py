@@ -162,7 +162,8 @@ def test_separate_layout_training_is_deterministic():
 def test_separate_layout_servoes_as_measured_on_any_cpu():
     """planar2dof (seed 0, 3000 iterations), the paper's layout, within bands that hold across CPUs and seeds.
 
-    Measured (success, e_mean mm, direction error deg): seed 0 gave 100%, 50.26, 27.50 (Intel AVX-512), 50.45,
+    Measured (success, e_mean mm, direction error deg), 0.5.1 (joints not held to their ranges; holding them gives
+    49.84 mm and 27.1 deg on the Intel machine): seed 0 gave 100%, 50.26, 27.50 (Intel AVX-512), 50.45,
     27.64 and 50.78, 27.67 (OpenBLAS forced to Prescott / Haswell kernels), 51.09 mm (AMD EPYC); seeds 3-6 gave
     35.4-48.2 mm and 24.3-28.7 deg. The bands (30-65 mm, 22-33 deg) hold the seeds' spread with room: a CPU changes
     rounding, and rounding in a spiking network acts like another seed. The linear map's 53 mm / 20 deg is the

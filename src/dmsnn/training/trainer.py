@@ -272,7 +272,12 @@ def training_memory(
 # config keys that size each layout's input layer (the outputs: network.neurons_per_bundle)
 _SIZE_KEYS = {
     "separate": ["network.neurons_per_bundle"],
-    "conjunctive": ["network.conjunctive.grid", "network.conjunctive.directions", "network.neurons_per_bundle"],
+    "conjunctive": [
+        "network.conjunctive.max_input_neurons",
+        "network.conjunctive.grid",
+        "network.conjunctive.directions",
+        "network.neurons_per_bundle",
+    ],
 }
 
 

@@ -1,0 +1,62 @@
+"""A custom 7-joint arm passed as a Python object, with only ``network.layout=conjunctive`` set.
+
+    python benchmarks/custom_arm.py [--seeds 0 1 2] [--servo-seed 100] [--targets 15]
+
+The arm is a KUKA LBR iiwa 14 R820 from its published DH table (standard convention), every joint over ±30°
+around (0, 30, 0, -60, 0, 60, 0) deg, flange position as the task. For each training seed: train 6000
+iterations (the protocol's count; no other setting), servo 15 targets with the DMSNN, pinv(J) and the linear
+map, and print one JSON line (success, e_mean mm, direction error deg per controller; the joint scales the
+data chose; the training time).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from dmsnn.config import load_config
+from dmsnn.experiments.evaluate import servo_report
+from dmsnn.robots import DHArm, DHTable
+from dmsnn.training import train
+
+IIWA14 = DHTable.from_mapping(
+    {
+        "convention": "standard",
+        "a_m": [0.0] * 7,
+        "d_m": [0.36, 0.0, 0.42, 0.0, 0.4, 0.0, 0.126],
+        "alpha_deg": [-90.0, 90.0, 90.0, -90.0, -90.0, 90.0, 0.0],
+    }
+)
+HOME_DEG = np.array([0.0, 30.0, 0.0, -60.0, 0.0, 60.0, 0.0])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--servo-seed", type=int, default=100)
+    ap.add_argument("--targets", type=int, default=15)
+    args = ap.parse_args()
+    arm = DHArm(IIWA14, np.stack([HOME_DEG - 30.0, HOME_DEG + 30.0], axis=1).tolist())
+    for seed in args.seeds:
+        cfg = load_config(None, ["network.layout=conjunctive", "training.iterations=6000", f"training.seed={seed}"])
+        t0 = time.perf_counter()
+        run = train(cfg, robot=arm)
+        out = {
+            "seed": seed,
+            "servo_seed": args.servo_seed,
+            "n_neurons": run.model.spec.n_neurons,
+            "train_s": round(time.perf_counter() - t0, 1),
+            "joint_scales": run.model.config["network"]["conjunctive"]["joint_scales"],
+        }
+        protocol = {"targets": args.targets, "repeats": 1, "seed": args.servo_seed}
+        for kind in ("dmsnn", "pinv", "linear"):
+            s = servo_report(run.model, kind, protocol).summary()
+            out[kind] = {k: round(s[k], 3) for k in ("success_rate", "e_mean_mm", "direction_error_deg")}
+        print(json.dumps(out), flush=True)
+
+
+if __name__ == "__main__":
+    main()
