@@ -1,9 +1,12 @@
 """A conjunctive input layout: neurons tuned jointly to several joints and the direction of motion.
 
-Each input bundle is a product code over a group of ``joints_per_neuron`` scalar inputs (a
-Gaussian grid of ``grid`` centres per axis) and, when the task has a velocity input, its
-direction (a :class:`~dmsnn.model.coding.DirectionCode` of ``directions`` centres); there is
-one bundle for every such group of joints (all of them by default: one full grid). A neuron
+Each input bundle is a product code over a group of ``joints_per_neuron`` scalar inputs and,
+when the task has a velocity input, its direction (a :class:`~dmsnn.model.coding.DirectionCode`
+of ``directions`` centres); there is one bundle for every such group of joints (all of them by
+default). The joints get a Gaussian grid of ``grid`` centres per axis while the layer fits in
+``max_input_neurons``; beyond it (or with ``posture_code = "centres"``) a
+:class:`~dmsnn.model.coding.CentresCode` of ``max_input_neurons / directions`` centres spread
+evenly over the joint box, each joint scaled by ``joint_scales`` (docs/layouts.md). A neuron
 fires only on the coincidence of its preferred posture and direction, as a cerebellar
 granule cell does on its mossy-fibre inputs (Marr–Albus; Albus's CMAC), so the one plastic
 layer can learn a theta-dependent map, which the separate layout cannot. Everything comes
