@@ -122,9 +122,10 @@ def test_whitening_restores_the_weak_axis_of_ur3_spatial_babbling():
 
     Measured x gains (training seed 0 unless said), without / with whitening: 0.042 / 0.265 (0.5.1), 0.122 / 0.256
     (0.6.0: the UR3 from its DH table rounds its forward kinematics differently, by 5e-15 m/s in the babbled
-    velocities, which a spiking network turns into another run), seed 1 0.022 / 0.279. The unwhitened gain varies
-    with rounding; the whitened one does not, so the assertions hold the effect with margin on both: the whitened
-    x gain above 0.2 and at least 1.8x the unwhitened one, and the weakest axis lifted 1.5x."""
+    velocities, which a spiking network turns into another run), seeds 1 and 2 0.022 / 0.279 and 0.013 / 0.299.
+    The unwhitened gain varies with rounding; the whitened one does not, so the assertions hold the effect with
+    margin on both: the whitened x gain above 0.2 and at least 1.8x the unwhitened one, and the weakest axis lifted
+    1.5x."""
     from dmsnn.training import train
 
     gains = {}
