@@ -18,6 +18,7 @@ from typing import Any
 
 from .errors import ConfigError
 from .model.layouts import LAYOUTS, Task, make_layout
+from .model.layouts.conjunctive import POSTURE_CODES
 
 Validator = Callable[[str, Any], Any]
 
@@ -164,7 +165,7 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "outgoing_budget": _BUDGET,
         "weight_scale": _num(0.0, 100.0, lo_open=True),
         "min_speed_fraction": _num(0.0, 1.0),
-        "posture_code": _choice("auto", "grid", "centres"),
+        "posture_code": _choice(*POSTURE_CODES),
         "max_input_neurons": _num(2, 1_000_000, integer=True),
         "centres_width": _num(0.0, 100.0, lo_open=True),
         "centres_weight_scale": _num(0.0, 100.0, lo_open=True),

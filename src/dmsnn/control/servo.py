@@ -44,7 +44,7 @@ class Trial:
     success: bool
     final_error_m: float
     steps: int
-    clipped: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    clipped: np.ndarray  # (steps,) bool
     ended_outside: bool = False
 
     @property

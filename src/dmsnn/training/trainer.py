@@ -269,18 +269,6 @@ def training_memory(
     )
 
 
-# config keys that size each layout's input layer (the outputs: network.neurons_per_bundle)
-_SIZE_KEYS = {
-    "separate": ["network.neurons_per_bundle"],
-    "conjunctive": [
-        "network.conjunctive.max_input_neurons",
-        "network.conjunctive.grid",
-        "network.conjunctive.directions",
-        "network.neurons_per_bundle",
-    ],
-}
-
-
 def check_training_size(
     cfg: Mapping[str, Any],
     n_joints: int,
@@ -304,9 +292,9 @@ def check_training_size(
     )  # fmt: skip
     if est.total <= MAX_TRAINING_BYTES:
         return est
-    tr, layout = cfg["training"], cfg["network"]["layout"]
+    tr = cfg["training"]
     gib = 2**30
-    sizes = " / ".join(_SIZE_KEYS.get(layout, [f"the network.{layout} size keys", "network.neurons_per_bundle"]))
+    sizes = " / ".join(type(differential_map_layout(cfg, n_joints, task_dim)).size_keys)
     parts = [
         (est.network + est.currents, f"network {(est.network + est.currents) / gib:.1f} GiB ({est.n_inputs} inputs x "
          f"{est.n_outputs} outputs; lower {sizes})"),

@@ -107,6 +107,7 @@ class Layout(ABC):
         """Bundle name → coded values for k samples: ``scalars`` (k, n_scalars), ``velocity`` (k, n) or None."""
 
     settings_key: ClassVar[str]  # the config table (or key) that holds the settings, for messages
+    size_keys: ClassVar[tuple[str, ...]]  # the config keys that size the network (inputs and outputs), for messages
 
     @classmethod
     def settings(cls, net: Mapping[str, Any]) -> dict[str, Any]:

@@ -27,7 +27,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from itertools import combinations
 from math import comb
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
@@ -48,8 +48,22 @@ def _order(joints_per_neuron: int, n_scalars: int) -> int:
     return joints_per_neuron or n_scalars
 
 
-def _posture_size(settings: Mapping[str, Any], task: Task) -> tuple[str, int, int]:
-    """(posture code used, posture cells per bundle, bundles): the product grid, or centres sized by the budget."""
+class PostureSize(NamedTuple):
+    """The posture code in use (``grid`` or ``centres``), its cells per bundle, the bundles, and the direction
+    cells crossed with each posture cell (1 without a velocity input)."""
+
+    code: str
+    cells: int
+    bundles: int
+    per_cell: int
+
+    @property
+    def n_inputs(self) -> int:
+        return self.bundles * self.cells * self.per_cell
+
+
+def _posture_size(settings: Mapping[str, Any], task: Task) -> PostureSize:
+    """The product grid, or centres sized by the budget (``max_input_neurons``)."""
     n = len(task.scalars)
     k = _order(int(settings["joints_per_neuron"]), n)
     n_bundles = comb(n, k)
@@ -60,14 +74,14 @@ def _posture_size(settings: Mapping[str, Any], task: Task) -> tuple[str, int, in
         raise ValueError(f"network.conjunctive.posture_code must be one of {list(POSTURE_CODES)}, got {code!r}")
     budget = int(settings["max_input_neurons"])
     if code == "grid" or (code == "auto" and n_bundles * grid_cells * per_cell <= budget):
-        return "grid", grid_cells, n_bundles
+        return PostureSize("grid", grid_cells, n_bundles, per_cell)
     cells = budget // (n_bundles * per_cell)
     if cells < 2:
         raise ValueError(
             f"network.conjunctive.max_input_neurons = {budget} leaves fewer than 2 posture centres for each of "
             f"{n_bundles} bundle(s) x {per_cell} directions; raise it to at least {2 * n_bundles * per_cell}"
         )
-    return "centres", cells, n_bundles
+    return PostureSize("centres", cells, n_bundles, per_cell)
 
 
 @dataclass(frozen=True)
@@ -76,6 +90,12 @@ class ConjunctiveLayout(Layout):
 
     name: ClassVar[str] = "conjunctive"
     settings_key: ClassVar[str] = "network.conjunctive"
+    size_keys: ClassVar[tuple[str, ...]] = (
+        "network.conjunctive.max_input_neurons",
+        "network.conjunctive.grid",
+        "network.conjunctive.directions",
+        "network.neurons_per_bundle",
+    )
     settles_on_command: ClassVar[bool] = True
     joints_per_neuron: int = 0
     grid: int = 8
@@ -116,8 +136,8 @@ class ConjunctiveLayout(Layout):
     @property
     def posture(self) -> tuple[str, int]:
         """(the posture code in use, ``grid`` or ``centres``; its cells per bundle)."""
-        code, cells, _ = _posture_size(self._settings(), self.task)
-        return code, cells
+        size = _posture_size(self._settings(), self.task)
+        return size.code, size.cells
 
     def groups(self) -> list[tuple[int, ...]]:
         """Indices of the scalars each bundle conjoins."""
@@ -155,8 +175,7 @@ class ConjunctiveLayout(Layout):
 
     @classmethod
     def n_input_neurons(cls, settings: Mapping[str, Any], task: Task) -> int:
-        _, cells, n_bundles = _posture_size(settings, task)
-        return n_bundles * cells * (int(settings["directions"]) if task.velocity_dim else 1)
+        return _posture_size(settings, task).n_inputs
 
     def speed_gain(self, velocity: np.ndarray) -> np.ndarray:
         """Bring every training pair to the median speed (the outputs scale alike: the map is linear in the velocity).

@@ -25,6 +25,7 @@ class SeparateLayout(Layout):
 
     name: ClassVar[str] = "separate"
     settings_key: ClassVar[str] = "network.neurons_per_bundle"
+    size_keys: ClassVar[tuple[str, ...]] = ("network.neurons_per_bundle",)
     neurons_per_bundle: int = 36
     width_steps: float = 1.5
 
