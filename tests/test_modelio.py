@@ -106,6 +106,18 @@ def test_version_1_file_reads_with_identity_transform(model, tmp_path):
     assert back.config["network"]["xdot_whitening"] is False
 
 
+def test_a_file_from_before_the_input_floor_reads_with_no_floor(tmp_path):
+    """A conjunctive model written by dmsnn < 0.7 was trained with every input current kept."""
+    conj = train(load_config("planar2dof", ["network.layout=conjunctive", "training.iterations=20"])).model
+    assert conj.spec.drive.input_floor == 0.05
+    path = save_model(conj, tmp_path / "m.npz")
+    assert load_model(path).spec.drive.input_floor == 0.05
+    _rewrite_header(path, tmp_path / "old.npz", lambda h: h["config"]["network"]["conjunctive"].pop("input_floor"))
+    back = load_model(tmp_path / "old.npz")
+    assert back.spec.drive.input_floor == 0.0
+    assert back.config["network"]["conjunctive"]["input_floor"] == 0.0
+
+
 def test_bad_transform_is_rejected(model, tmp_path):
     path = save_model(model, tmp_path / "m.npz")
     _rewrite_arrays(path, tmp_path / "t.npz", lambda a: a.update(xdot_transform=np.eye(3)))

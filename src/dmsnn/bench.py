@@ -1,5 +1,6 @@
 """Engine benchmark: ms per 80 ms training iteration (exact STDP, one core, after JIT) and per control period;
-with ``peers``, Brian2 and NEST on the same network in the same run (:mod:`dmsnn.peers`)."""
+the dense loop (every neuron every step) beside the default one (settled inputs skipped) in the same run; with
+``peers``, Brian2 and NEST on the same network in the same run (:mod:`dmsnn.peers`)."""
 
 from __future__ import annotations
 
@@ -68,12 +69,9 @@ def bench_network(
     )
     ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
     steps = spec.timing.steps_per_iteration
+    dense_ms, _ = _train_ms(make_simulator(spec, skip_settled=False), ext, steps)
     sim = make_simulator(spec)
-    sim.compile()
-    t0 = time.perf_counter()
-    counts = sim.train(ext, steps)
-    elapsed = time.perf_counter() - t0
-    ms = 1e3 * elapsed / iterations
+    ms, counts = _train_ms(sim, ext, steps)
     control_ms = control_period_ms(cfg, ranges, sim, n_joints, task_dim, rng)
     learning_ms = control_period_ms(cfg, ranges, sim, n_joints, task_dim, rng, learning=True)
     period = cfg["control"]["period_ms"]
@@ -84,6 +82,11 @@ def bench_network(
         "n_synapse_pairs": spec.n_inputs * spec.n_outputs,
         "iterations": iterations,
         "ms_per_iteration": ms,
+        "dense_ms_per_iteration": dense_ms,
+        "speedup_vs_dense": dense_ms / ms,
+        "input_floor": spec.drive.input_floor,
+        "inputs_with_current_per_iteration": float(np.count_nonzero(ext[:, : spec.n_inputs]) / iterations),
+        "spiking_inputs_per_iteration": float(np.count_nonzero(counts[:, : spec.n_inputs]) / iterations),
         "spikes_per_iteration": float(counts.sum() / iterations),
         "realtime_factor": spec.timing.iteration_ms / ms,
         "control_period_ms": period,
@@ -93,6 +96,14 @@ def bench_network(
         "control_learning_budget_ms": LEARNING_BUDGET_MS,
         **peers,
     }
+
+
+def _train_ms(sim: Simulator, ext: np.ndarray, steps: int) -> tuple[float, np.ndarray]:
+    """Wall ms per training iteration of ``sim`` on ``ext`` (after JIT), and the spike counts."""
+    sim.compile()
+    t0 = time.perf_counter()
+    counts = sim.train(ext, steps)
+    return 1e3 * (time.perf_counter() - t0) / len(ext), counts
 
 
 def control_period_ms(

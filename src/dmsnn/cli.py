@@ -236,6 +236,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
             f"learning {r['control_learning_ms_per_period']:.3f} ms per period (budget "
             f"{r['control_learning_budget_ms']:g} ms)"
         )
+        same = " (the same loop: with no input floor nothing settles)" if r["input_floor"] == 0 else ""
+        print(
+            f"  dense loop {r['dense_ms_per_iteration']:.4f} ms ({r['speedup_vs_dense']:.1f}x){same}; input floor "
+            f"{r['input_floor']:g}: {r['inputs_with_current_per_iteration']:.0f} inputs with current, "
+            f"{r['spiking_inputs_per_iteration']:.0f} spiking, {r['spikes_per_iteration']:.0f} spikes per iteration"
+        )
         for peer, ms in r.get("peers", {}).items():
             figure = f"{ms:.3f} ms, dmsnn {ms / r['ms_per_iteration']:.0f}x faster" if isinstance(ms, float) else ms
             print(f"  {peer}: {figure}")

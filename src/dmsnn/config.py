@@ -133,6 +133,7 @@ def _scales_or_choice(*options: str) -> Validator:
 
 
 # ranges shared by a general key and the conjunctive layout's key that replaces it
+_INPUT_FLOOR = _num(0.0, 0.5)  # a fraction of the peak input current (docs/engine.md)
 _INPUT_CURRENT = _num(0.0, 1000.0)
 _STDP_S = _num(0.0, 100.0)
 _BUDGET = _num(0.0, 1e9, lo_open=True)
@@ -140,6 +141,9 @@ _BUDGET = _num(0.0, 1e9, lo_open=True)
 SCHEMA: dict[str, dict[str, Validator]] = {
     "engine": {
         "backend": _choice("numba", "brian2"),
+    },
+    "engine.numba": {
+        "skip_settled": _bool,
     },
     "engine.brian2": {
         "target": _choice("numpy", "cython"),
@@ -161,6 +165,7 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "directions": _num(2, 4096, integer=True),
         "direction_width_steps": _num(0.0, 100.0, lo_open=True),
         "input_current": _INPUT_CURRENT,
+        "input_floor": _INPUT_FLOOR,
         "s": _STDP_S,
         "outgoing_budget": _BUDGET,
         "weight_scale": _num(0.0, 100.0, lo_open=True),
@@ -180,6 +185,7 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "input_current": _INPUT_CURRENT,
         "teacher_current": _num(0.0, 1000.0),
         "output_bias": _num(0.0, 10.0),
+        "input_floor": _INPUT_FLOOR,
     },
     "network.synapses": {
         "c_e": _num(0.0, 1000.0, lo_open=True),

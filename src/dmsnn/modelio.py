@@ -32,6 +32,8 @@ FORMAT_VERSION = 3
 # no network.layout (the paper's separate layout, which the config defaults fill in). The posture record is optional
 # in version 3 (files written before it existed, or by train_samples, have none: attach_robot then checks sizes only)
 READABLE_VERSIONS = (1, 2, 3)
+# dmsnn < 0.7 had no input floor: a file whose config has no network.conjunctive.input_floor was trained with
+# every current kept, and is read with the floor at 0 (not at today's default)
 # what reading a damaged or foreign .npz can raise (UnicodeDecodeError is a ValueError)
 NPZ_READ_ERRORS = (zipfile.BadZipFile, zlib.error, KeyError, ValueError, OSError, EOFError)
 
@@ -165,7 +167,7 @@ def load_model(path: str | Path) -> TrainedModel:
             f"this dmsnn reads versions {', '.join(map(str, READABLE_VERSIONS))}"
         )
     try:
-        config = validate(with_defaults(header["config"]))
+        config = validate(with_defaults(_floor_of_older_files(header["config"])))
         model = TrainedModel(
             config,
             header["ranges"],
@@ -193,6 +195,15 @@ def load_model(path: str | Path) -> TrainedModel:
         )
     _check_values(path, model, spec.synapses.c_e, spec.synapses.c_i)
     return model
+
+
+def _floor_of_older_files(config: Any) -> Any:
+    """``config`` with ``network.conjunctive.input_floor = 0`` where it has none (written by dmsnn < 0.7)."""
+    network = config.get("network") if isinstance(config, dict) else None
+    conj = network.get("conjunctive") if isinstance(network, dict) else None
+    if isinstance(conj, dict) and "input_floor" not in conj:
+        return {**config, "network": {**network, "conjunctive": {**conj, "input_floor": 0.0}}}
+    return config
 
 
 def _postures(path: Path, arrays: list[np.ndarray], linear_shape: tuple[int, ...]) -> PostureRecord | None:

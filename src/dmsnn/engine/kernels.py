@@ -33,6 +33,7 @@ class Topology(NamedTuple):
     out_hi: np.ndarray  # (n_out,) one past its last
     dt: float  # ms per step
     substeps: int  # Euler sub-steps of v per step
+    skip_settled: bool = True  # skip inputs settled in this run (exact: :func:`run_steps`); False: the dense loop
 
 
 class Plasticity(NamedTuple):
@@ -56,19 +57,181 @@ def run_steps(
     w_net: np.ndarray,
     spk_t: np.ndarray,
     spk_i: np.ndarray,
+    settled_at: np.ndarray,
 ) -> int:
     """Advance the network ``n_steps`` steps in place; return the number of spikes written.
 
     ``net`` holds the fixed structure (:class:`Topology`). ``w_net`` (n_in, n_out) is the summed
     excitatory + inhibitory weight of each input→output pair. ``spk_t``/``spk_i`` receive step index and
-    neuron index of each spike, in time order; they must hold at least ``n_steps * n``
-    entries. ``net.out_lo/out_hi[k]`` give, for output neuron k, the output-index
+    neuron index of each spike, in time order (neuron order within a step); they must hold at least
+    ``n_steps * n`` entries. ``net.out_lo/out_hi[k]`` give, for output neuron k, the output-index
     range of its own bundle (lateral targets).
+
+    ``net.skip_settled`` picks :func:`_run_active` (``settled_at``: its record of settled inputs, kept between
+    runs; NaN where an input is not settled) or :func:`_run_dense`; both give the same spikes and states, bit
+    for bit.
+    """
+    if net.skip_settled:
+        return _run_active(net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i, settled_at)
+    return _run_dense(net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i)
+
+
+@njit(cache=True)
+def _run_active(
+    net: Topology,
+    v: np.ndarray,
+    u: np.ndarray,
+    syn: np.ndarray,
+    ext: np.ndarray,
+    n_steps: int,
+    w_net: np.ndarray,
+    spk_t: np.ndarray,
+    spk_i: np.ndarray,
+    settled_at: np.ndarray,
+) -> int:
+    """:func:`run_steps` integrating only the inputs that are not settled.
+
+    No synapse reaches an input neuron, so its current is ``ext[i]`` for a whole run and each of its steps is
+    the same map of its state. Once a step leaves its (v, u) bit-identical without a spike, every later step
+    under that current would too: it is settled, and ``settled_at[i]`` records the current. It is not
+    integrated again until its current differs from that (bit for bit) or its state is set. The moving inputs
+    are kept packed, in index order, so the inner loops stay contiguous.
     """
     params, dt, substeps, n_in = net.params, net.dt, net.substeps, net.n_in
-    lateral, out_bundle_lo, out_bundle_hi = net.lateral, net.out_lo, net.out_hi
     n = v.shape[0]
-    n_out = n - n_in
+    h = dt / substeps
+    pa = params[0]
+    pb = params[1]
+    pc = params[2]
+    pd = params[3]
+    cur = np.empty(n)
+    idx = np.empty(n_in, dtype=np.int64)  # the moving inputs, packed: index, state, current, parameters
+    k = 0
+    for i in range(n_in):
+        if not settled_at[i] == ext[i]:  # NaN: not settled
+            settled_at[i] = np.nan
+            idx[k] = i
+            k += 1
+    vm = np.empty(k)
+    um = np.empty(k)
+    em = np.empty(k)
+    am = np.empty(k)
+    bm = np.empty(k)
+    cm = np.empty(k)
+    dm = np.empty(k)
+    for m in range(k):
+        i = idx[m]
+        vm[m] = v[i]
+        um[m] = u[i]
+        em[m] = ext[i]
+        am[m] = pa[i]
+        bm[m] = pb[i]
+        cm[m] = pc[i]
+        dm[m] = pd[i]
+    v0 = np.empty(k)
+    u0 = np.empty(k)
+    ns = 0
+    for t in range(n_steps):
+        for i in range(n_in, n):
+            cur[i] = ext[i] + syn[i]
+            syn[i] = 0.0
+        for m in range(k):
+            v0[m] = vm[m]
+            u0[m] = um[m]
+        for _ in range(substeps):
+            for m in range(k):
+                vi = vm[m]
+                nv = vi + h * ((0.04 * vi + 5.0) * vi + 140.0 - um[m] + em[m])
+                vm[m] = nv if vi < THRESHOLD else vi
+            for i in range(n_in, n):
+                vi = v[i]
+                nv = vi + h * ((0.04 * vi + 5.0) * vi + 140.0 - u[i] + cur[i])
+                v[i] = nv if vi < THRESHOLD else vi
+        for m in range(k):
+            um[m] += dt * am[m] * (bm[m] * vm[m] - um[m])
+        for i in range(n_in, n):
+            u[i] += dt * pa[i] * (pb[i] * v[i] - u[i])
+        first = ns
+        kept = 0
+        for m in range(k):
+            if vm[m] >= THRESHOLD:
+                vm[m] = cm[m]
+                um[m] += dm[m]
+                spk_t[ns] = t
+                spk_i[ns] = idx[m]
+                ns += 1
+            elif vm[m] == v0[m] and um[m] == u0[m]:  # settled: write back, drop from the packed arrays
+                i = idx[m]
+                v[i] = vm[m]
+                u[i] = um[m]
+                settled_at[i] = em[m]
+                continue
+            if kept < m:
+                idx[kept] = idx[m]
+                vm[kept] = vm[m]
+                um[kept] = um[m]
+                em[kept] = em[m]
+                am[kept] = am[m]
+                bm[kept] = bm[m]
+                cm[kept] = cm[m]
+                dm[kept] = dm[m]
+            kept += 1
+        k = kept
+        for i in range(n_in, n):
+            if v[i] >= THRESHOLD:
+                v[i] = pc[i]
+                u[i] += pd[i]
+                spk_t[ns] = t
+                spk_i[ns] = i
+                ns += 1
+        _propagate(syn, w_net, net.lateral, net.out_lo, net.out_hi, n_in, spk_i, first, ns)
+    for m in range(k):
+        v[idx[m]] = vm[m]
+        u[idx[m]] = um[m]
+    return ns
+
+
+@njit(cache=True, inline="always")  # called every step: a real call would cost more than its loop
+def _propagate(
+    syn: np.ndarray,
+    w_net: np.ndarray,
+    lateral: np.ndarray,
+    out_lo: np.ndarray,
+    out_hi: np.ndarray,
+    n_in: int,
+    spk_i: np.ndarray,
+    first: int,
+    last: int,
+) -> None:
+    """Pulses for the next step from the spikes ``spk_i[first:last]``: an input's row of ``w_net``, an output's
+    lateral row inside its bundle (``out_lo/out_hi``: :class:`Topology`)."""
+    n_out = w_net.shape[1]
+    for f in range(first, last):
+        i = spk_i[f]
+        if i < n_in:
+            for j in range(n_out):
+                syn[n_in + j] += w_net[i, j]
+        else:
+            o = i - n_in
+            for j in range(out_lo[o], out_hi[o]):
+                syn[n_in + j] += lateral[o, j]
+
+
+@njit(cache=True)
+def _run_dense(
+    net: Topology,
+    v: np.ndarray,
+    u: np.ndarray,
+    syn: np.ndarray,
+    ext: np.ndarray,
+    n_steps: int,
+    w_net: np.ndarray,
+    spk_t: np.ndarray,
+    spk_i: np.ndarray,
+) -> int:
+    """:func:`run_steps` integrating every neuron at every step (the loop of dmsnn <= 0.6)."""
+    params, dt, substeps, n_in = net.params, net.dt, net.substeps, net.n_in
+    n = v.shape[0]
     h = dt / substeps
     pa = params[0]
     pb = params[1]
@@ -97,15 +260,7 @@ def run_steps(
                 spk_t[ns] = t
                 spk_i[ns] = i
                 ns += 1
-        for f in range(first, ns):
-            i = spk_i[f]
-            if i < n_in:
-                for j in range(n_out):
-                    syn[n_in + j] += w_net[i, j]
-            else:
-                k = i - n_in
-                for j in range(out_bundle_lo[k], out_bundle_hi[k]):
-                    syn[n_in + j] += lateral[k, j]
+        _propagate(syn, w_net, net.lateral, net.out_lo, net.out_hi, n_in, spk_i, first, ns)
     return ns
 
 
@@ -228,16 +383,18 @@ def train_batch(
     ext_batch: np.ndarray,
     n_steps: int,
     spike_counts: np.ndarray,
+    settled_at: np.ndarray,
 ) -> None:
     """Run one training iteration per row of ``ext_batch`` (run_steps, then stdp_update).
 
-    ``spike_counts[k, i]`` receives the spikes of neuron i during iteration k.
+    ``spike_counts[k, i]`` receives the spikes of neuron i during iteration k; ``settled_at``: as in
+    :func:`run_steps`.
     """
     n = v.shape[0]
     spk_t = np.empty(n_steps * n, dtype=np.int64)
     spk_i = np.empty(n_steps * n, dtype=np.int64)
     for k in range(ext_batch.shape[0]):
-        ns = run_steps(net, v, u, syn, ext_batch[k], n_steps, plast.w_net, spk_t, spk_i)
+        ns = run_steps(net, v, u, syn, ext_batch[k], n_steps, plast.w_net, spk_t, spk_i, settled_at)
         for s in range(ns):
             spike_counts[k, spk_i[s]] += 1
         stdp_update(net, plast, spk_t, spk_i, ns)

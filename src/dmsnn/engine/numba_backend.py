@@ -26,12 +26,28 @@ def topology(spec: NetworkSpec) -> Topology:
 
 
 class NumbaSimulator(Simulator):
-    """Compiled, single-threaded, event-driven: only the weight rows of neurons that spiked are touched."""
+    """Compiled, single-threaded, event-driven: only the weight rows of neurons that spiked are touched, and only
+    the inputs not yet settled are integrated.
+
+    ``skip_settled`` (``[engine.numba]``): skip an input whose last step left its state bit-identical until its
+    current changes (exact: the same spikes and weights as the dense loop, :func:`~.kernels.run_steps`), where
+    the spec has an input floor (``network.drive.input_floor`` > 0; without one nothing settles); False
+    integrates every neuron at every step (the dense loop, for comparison: ``dmsnn bench``)."""
 
     backend = "numba"
 
-    def __init__(self, spec: NetworkSpec, weights: Weights | None = None, monitor: SpikeMonitor | None = None) -> None:
-        self._topology = topology(spec)
+    def __init__(
+        self,
+        spec: NetworkSpec,
+        weights: Weights | None = None,
+        monitor: SpikeMonitor | None = None,
+        skip_settled: bool = True,
+    ) -> None:
+        if not isinstance(skip_settled, bool):
+            raise ValueError(f"engine.numba.skip_settled must be true or false, got {skip_settled!r}")
+        # with no input floor a Gaussian tail changes every input's current each run and nothing settles: the
+        # dense loop is then the faster of the two (they agree bit for bit either way)
+        self._topology = topology(spec)._replace(skip_settled=skip_settled and spec.drive.input_floor > 0)
         self._rule = PlasticityRule.of(spec)
         self._capacity = 0
         self._spk_t = self._spk_i = np.empty(0, dtype=np.int64)
@@ -61,6 +77,7 @@ class NumbaSimulator(Simulator):
     def _reset_state(self, v: np.ndarray, u: np.ndarray) -> None:
         self.v, self.u = v, u
         self.syn = np.zeros(self.spec.n_neurons)
+        self._settled_at = np.full(self.spec.n_inputs, np.nan)  # no input is known to be settled (kernels)
 
     def _buffers(self, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
         need = n_steps * self.spec.n_neurons
@@ -80,12 +97,16 @@ class NumbaSimulator(Simulator):
 
     def _train(self, ext: np.ndarray, n_steps: int) -> np.ndarray:
         counts = np.zeros(ext.shape, dtype=np.int64)
-        train_batch(self._topology, self._plasticity(), self.v, self.u, self.syn, ext, n_steps, counts)
+        train_batch(
+            self._topology, self._plasticity(), self.v, self.u, self.syn, ext, n_steps, counts, self._settled_at
+        )
         return counts
 
     def _run(self, ext: np.ndarray, n_steps: int, learn: bool) -> Raster:
         spk_t, spk_i = self._buffers(n_steps)
-        ns = run_steps(self._topology, self.v, self.u, self.syn, ext, n_steps, self._net, spk_t, spk_i)
+        ns = run_steps(
+            self._topology, self.v, self.u, self.syn, ext, n_steps, self._net, spk_t, spk_i, self._settled_at
+        )
         if learn:
             stdp_update(self._topology, self._plasticity(), spk_t, spk_i, ns)
         return Raster(spk_t[:ns].copy(), spk_i[:ns].copy())

@@ -112,6 +112,11 @@ class InhibitionSpec:
     gain: float = 3.0
 
 
+def floored(currents: np.ndarray, activations: np.ndarray, floor: float) -> np.ndarray:
+    """``currents`` where the tuning ``activations`` (peak 1) reach ``floor``, else exactly 0."""
+    return np.where(activations >= floor, currents, 0.0) if floor > 0 else currents
+
+
 @dataclass(frozen=True)
 class DriveSpec:
     """External currents, each as a multiple of the receiving neuron's I*.
@@ -119,12 +124,15 @@ class DriveSpec:
     ``input_current``: peak current of an input neuron (times alpha_i); ``teacher_current``:
     peak current on output neurons during training; ``output_bias``: tonic current on
     output neurons at control time only (below their bifurcation current, so they fire
-    only when the input synapses push them over).
+    only when the input synapses push them over). ``input_floor``: an input current below this fraction of
+    its peak is 0 (not in the paper: a Gaussian tuning curve is never 0, and an input at rest with no current
+    stays at rest bit for bit, so the engine skips it; docs/engine.md).
     """
 
     input_current: float = 4.0
     teacher_current: float = 4.0
     output_bias: float = 0.75
+    input_floor: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -218,20 +226,22 @@ class NetworkSpec:
 
         ``values[name]`` holds the k values of each input bundle ((k,) or (k, n_codes)).
         """
-        return self._currents(self.inputs, values, self.drive.input_current)
+        return self._currents(self.inputs, values, self.drive.input_current, self.drive.input_floor)
 
     def teacher_currents(self, values: Mapping[str, np.ndarray]) -> np.ndarray:
         """Teaching current of every output neuron (training phase) for k samples, shape (k, n_outputs)."""
         return self._currents(self.outputs, values, self.drive.teacher_current)
 
     @staticmethod
-    def _currents(bundles: tuple[Bundle, ...], values: Mapping[str, np.ndarray], scale: float) -> np.ndarray:
+    def _currents(
+        bundles: tuple[Bundle, ...], values: Mapping[str, np.ndarray], scale: float, floor: float = 0.0
+    ) -> np.ndarray:
         missing = [b.name for b in bundles if b.name not in values]
         if missing:
             raise KeyError(f"no values for bundle(s) {missing}")
-        return np.concatenate(
-            [scale * b.neuron.bifurcation_current * b.encode_batch(values[b.name]) for b in bundles], axis=1
-        )
+        act = np.concatenate([b.encode_batch(values[b.name]) for b in bundles], axis=1)
+        peak = np.concatenate([np.full(b.size, scale * b.neuron.bifurcation_current) for b in bundles])
+        return floored(peak * act, act, floor)
 
     def bias_currents(self) -> np.ndarray:
         """Tonic control-time current of every output neuron, shape (n_outputs,)."""

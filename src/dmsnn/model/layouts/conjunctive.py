@@ -105,12 +105,13 @@ class ConjunctiveLayout(Layout):
     s: float | None = 0.02  # None: keep the network's own STDP amplitude and budgets
     outgoing_budget: float | None = 24.0
     input_current: float | None = 12.0
+    input_floor: float | None = 0.05
     weight_scale: float = 3.0
     min_speed_fraction: float = 0.5
     posture_code: str = "auto"
     max_input_neurons: int = 19500
     centres_width: float = 0.7
-    centres_weight_scale: float = 12.0
+    centres_weight_scale: float = 64.0
     joint_scales: str | tuple[float, ...] | list[float] = "data"
 
     def __post_init__(self) -> None:
@@ -195,6 +196,8 @@ class ConjunctiveLayout(Layout):
             spec = replace(spec, stdp=replace(spec.stdp, s=self.s))
         if self.input_current is not None:
             spec = replace(spec, drive=replace(spec.drive, input_current=self.input_current))
+        if self.input_floor is not None:
+            spec = replace(spec, drive=replace(spec.drive, input_floor=self.input_floor))
         if self.outgoing_budget is not None:
             spec = replace(
                 spec, synapses=replace(spec.synapses, incoming_budget=None, outgoing_budget=self.outgoing_budget)

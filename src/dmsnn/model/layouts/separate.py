@@ -14,7 +14,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..network import Bundle, NetworkSpec
+from ..network import Bundle, NetworkSpec, floored
 from ..neuron import IzhikevichParams
 from .base import Encoder, Layout, Ranges, Task, scalar_bundles
 
@@ -68,7 +68,9 @@ class InputEncoder:
         self._scale = np.repeat([spec.drive.input_current * b.neuron.bifurcation_current for b in spec.inputs], sizes)
         self._lo = np.array([c.lo for c in codes])
         self._hi = np.array([c.hi for c in codes])
+        self._floor = spec.drive.input_floor
 
     def __call__(self, scalars: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         x = np.clip(np.concatenate([scalars, velocity]), self._lo, self._hi)[self._var]
-        return self._scale * np.exp(-((x - self._centers) ** 2) * self._inv2s2)
+        act = np.exp(-((x - self._centers) ** 2) * self._inv2s2)
+        return floored(self._scale * act, act, self._floor)
