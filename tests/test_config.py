@@ -85,3 +85,13 @@ def test_override_syntax_errors():
         load_config("planar2dof", ["training.iterations"])
     with pytest.raises(ConfigError, match="must be dotted"):
         load_config("planar2dof", ["iterations=5"])
+
+
+def test_a_file_named_like_a_preset_does_not_shadow_it(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "planar2dof").mkdir()  # e.g. a run's output directory: the preset is still meant
+    assert load_config("planar2dof")["network"]["conjunctive"]["grid"] == 10
+    (tmp_path / "ur3-kinematic").write_text("[training]\niterations = 7\n")
+    with pytest.raises(ConfigError, match="name of a preset and of a file.*./ur3-kinematic"):
+        load_config("ur3-kinematic")
+    assert load_config("./ur3-kinematic")["training"]["iterations"] == 7

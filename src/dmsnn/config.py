@@ -330,8 +330,15 @@ def preset_names() -> list[str]:
 
 
 def _read(source: str | Path) -> dict[str, Any]:
+    """A preset by its bare name, else a TOML file. A file in the working directory named like a preset is
+    refused rather than read in its place (a directory of that name, e.g. a run's output, cannot be a config)."""
     path = Path(source)
-    if not path.exists() and str(source) in preset_names():
+    if str(source) in preset_names() and path.is_file():
+        raise ConfigError(
+            f"config {source!s} is the name of a preset and of a file in the working directory: write "
+            f"./{source!s} for the file, or run elsewhere for the preset"
+        )
+    if str(source) in preset_names() and (path.is_dir() or not path.exists()):
         text = resources.files("dmsnn.presets").joinpath(f"{source}.toml").read_text()
     elif path.is_dir():
         raise ConfigError(f"config {source!s} is a directory, not a TOML file")
