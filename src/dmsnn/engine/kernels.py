@@ -105,89 +105,136 @@ def _run_active(
     pc = params[2]
     pd = params[3]
     cur = np.empty(n)
-    idx = np.empty(n_in, dtype=np.int64)  # the moving inputs, packed: index, state, current, parameters
+    idx = np.empty(n_in, dtype=np.int64)  # the moving inputs, packed: index, state, current, u parameters
     k = 0
     for i in range(n_in):
         if not settled_at[i] == ext[i]:  # NaN: not settled
             settled_at[i] = np.nan
             idx[k] = i
             k += 1
-    vm = np.empty(k)
-    um = np.empty(k)
-    em = np.empty(k)
-    am = np.empty(k)
-    bm = np.empty(k)
-    cm = np.empty(k)
-    dm = np.empty(k)
-    for m in range(k):
-        i = idx[m]
-        vm[m] = v[i]
-        um[m] = u[i]
-        em[m] = ext[i]
-        am[m] = pa[i]
-        bm[m] = pb[i]
-        cm[m] = pc[i]
-        dm[m] = pd[i]
+    vm, um, em, am, bm = v[idx[:k]], u[idx[:k]], ext[idx[:k]], pa[idx[:k]], pb[idx[:k]]
     v0 = np.empty(k)
     u0 = np.empty(k)
     ns = 0
     for t in range(n_steps):
-        for i in range(n_in, n):
-            cur[i] = ext[i] + syn[i]
-            syn[i] = 0.0
-        for m in range(k):
-            v0[m] = vm[m]
-            u0[m] = um[m]
+        _step_currents(cur, ext, syn, n_in, n)
+        v0[:k] = vm[:k]
+        u0[:k] = um[:k]
         for _ in range(substeps):
-            for m in range(k):
-                vi = vm[m]
-                nv = vi + h * ((0.04 * vi + 5.0) * vi + 140.0 - um[m] + em[m])
-                vm[m] = nv if vi < THRESHOLD else vi
-            for i in range(n_in, n):
-                vi = v[i]
-                nv = vi + h * ((0.04 * vi + 5.0) * vi + 140.0 - u[i] + cur[i])
-                v[i] = nv if vi < THRESHOLD else vi
-        for m in range(k):
-            um[m] += dt * am[m] * (bm[m] * vm[m] - um[m])
-        for i in range(n_in, n):
-            u[i] += dt * pa[i] * (pb[i] * v[i] - u[i])
+            _v_substep(vm, um, em, h, 0, k)
+            _v_substep(v, u, cur, h, n_in, n)
+        _u_step(um, vm, am, bm, dt, 0, k)
+        _u_step(u, v, pa, pb, dt, n_in, n)
         first = ns
         kept = 0
         for m in range(k):
+            i = idx[m]
             if vm[m] >= THRESHOLD:
-                vm[m] = cm[m]
-                um[m] += dm[m]
+                vm[m] = pc[i]
+                um[m] += pd[i]
                 spk_t[ns] = t
-                spk_i[ns] = idx[m]
+                spk_i[ns] = i
                 ns += 1
             elif vm[m] == v0[m] and um[m] == u0[m]:  # settled: write back, drop from the packed arrays
-                i = idx[m]
                 v[i] = vm[m]
                 u[i] = um[m]
                 settled_at[i] = em[m]
                 continue
             if kept < m:
-                idx[kept] = idx[m]
+                idx[kept] = i
                 vm[kept] = vm[m]
                 um[kept] = um[m]
                 em[kept] = em[m]
                 am[kept] = am[m]
                 bm[kept] = bm[m]
-                cm[kept] = cm[m]
-                dm[kept] = dm[m]
             kept += 1
         k = kept
-        for i in range(n_in, n):
-            if v[i] >= THRESHOLD:
-                v[i] = pc[i]
-                u[i] += pd[i]
-                spk_t[ns] = t
-                spk_i[ns] = i
-                ns += 1
+        ns = _spikes(v, u, pc, pd, t, n_in, n, spk_t, spk_i, ns)
         _propagate(syn, w_net, net.lateral, net.out_lo, net.out_hi, n_in, spk_i, first, ns)
     for m in range(k):
         v[idx[m]] = vm[m]
         u[idx[m]] = um[m]
+    return ns
+
+
+@njit(cache=True)
+def _run_dense(
+    net: Topology,
+    v: np.ndarray,
+    u: np.ndarray,
+    syn: np.ndarray,
+    ext: np.ndarray,
+    n_steps: int,
+    w_net: np.ndarray,
+    spk_t: np.ndarray,
+    spk_i: np.ndarray,
+) -> int:
+    """:func:`run_steps` integrating every neuron at every step (the loop of dmsnn <= 0.6)."""
+    params, dt, substeps, n_in = net.params, net.dt, net.substeps, net.n_in
+    n = v.shape[0]
+    h = dt / substeps
+    cur = np.empty(n)
+    ns = 0
+    for t in range(n_steps):
+        _step_currents(cur, ext, syn, 0, n)  # an input's pending pulse is always 0: no synapse reaches it
+        for _ in range(substeps):
+            _v_substep(v, u, cur, h, 0, n)
+        _u_step(u, v, params[0], params[1], dt, 0, n)
+        first = ns
+        ns = _spikes(v, u, params[2], params[3], t, 0, n, spk_t, spk_i, ns)
+        _propagate(syn, w_net, net.lateral, net.out_lo, net.out_hi, n_in, spk_i, first, ns)
+    return ns
+
+
+# The loops both paths run over a contiguous range [lo, hi) of neurons, inlined so that each stays one
+# vectorisable loop: the current of the step, a v sub-step, the u step, threshold and reset.
+
+
+@njit(cache=True, inline="always")
+def _step_currents(cur: np.ndarray, ext: np.ndarray, syn: np.ndarray, lo: int, hi: int) -> None:
+    """This step's current: external + the pulses of last step's spikes, which are then cleared."""
+    for i in range(lo, hi):
+        cur[i] = ext[i] + syn[i]
+        syn[i] = 0.0
+
+
+@njit(cache=True, inline="always")
+def _v_substep(v: np.ndarray, u: np.ndarray, cur: np.ndarray, h: float, lo: int, hi: int) -> None:
+    """One forward-Euler sub-step of v; a neuron that crossed threshold stops integrating (NeMo)."""
+    for i in range(lo, hi):
+        vi = v[i]
+        nv = vi + h * ((0.04 * vi + 5.0) * vi + 140.0 - u[i] + cur[i])
+        v[i] = nv if vi < THRESHOLD else vi
+
+
+@njit(cache=True, inline="always")
+def _u_step(u: np.ndarray, v: np.ndarray, a: np.ndarray, b: np.ndarray, dt: float, lo: int, hi: int) -> None:
+    """One Euler step of u with the new v."""
+    for i in range(lo, hi):
+        u[i] += dt * a[i] * (b[i] * v[i] - u[i])
+
+
+@njit(cache=True, inline="always")
+def _spikes(
+    v: np.ndarray,
+    u: np.ndarray,
+    c: np.ndarray,
+    d: np.ndarray,
+    t: int,
+    lo: int,
+    hi: int,
+    spk_t: np.ndarray,
+    spk_i: np.ndarray,
+    ns: int,
+) -> int:
+    """Reset the neurons at threshold (v <- c, u <- u + d) and record their spikes; returns the new count."""
+    for i in range(lo, hi):
+        if v[i] >= THRESHOLD:
+            v[i] = c[i]
+            u[i] += d[i]
+            spk_t[ns] = t
+            spk_i[ns] = i
+            ns += 1
     return ns
 
 
@@ -215,53 +262,6 @@ def _propagate(
             o = i - n_in
             for j in range(out_lo[o], out_hi[o]):
                 syn[n_in + j] += lateral[o, j]
-
-
-@njit(cache=True)
-def _run_dense(
-    net: Topology,
-    v: np.ndarray,
-    u: np.ndarray,
-    syn: np.ndarray,
-    ext: np.ndarray,
-    n_steps: int,
-    w_net: np.ndarray,
-    spk_t: np.ndarray,
-    spk_i: np.ndarray,
-) -> int:
-    """:func:`run_steps` integrating every neuron at every step (the loop of dmsnn <= 0.6)."""
-    params, dt, substeps, n_in = net.params, net.dt, net.substeps, net.n_in
-    n = v.shape[0]
-    h = dt / substeps
-    pa = params[0]
-    pb = params[1]
-    pc = params[2]
-    pd = params[3]
-    cur = np.empty(n)
-    ns = 0
-    for t in range(n_steps):
-        # currents of this step: external + pulses from last step's spikes (vectorisable)
-        for i in range(n):
-            cur[i] = ext[i] + syn[i]
-            syn[i] = 0.0
-        # v sub-steps; a neuron that crossed threshold stops integrating (NeMo)
-        for _ in range(substeps):
-            for i in range(n):
-                vi = v[i]
-                nv = vi + h * ((0.04 * vi + 5.0) * vi + 140.0 - u[i] + cur[i])
-                v[i] = nv if vi < THRESHOLD else vi
-        for i in range(n):
-            u[i] += dt * pa[i] * (pb[i] * v[i] - u[i])
-        first = ns
-        for i in range(n):
-            if v[i] >= THRESHOLD:
-                v[i] = pc[i]
-                u[i] += pd[i]
-                spk_t[ns] = t
-                spk_i[ns] = i
-                ns += 1
-        _propagate(syn, w_net, net.lateral, net.out_lo, net.out_hi, n_in, spk_i, first, ns)
-    return ns
 
 
 @njit(cache=True)

@@ -239,9 +239,8 @@ class NetworkSpec:
         missing = [b.name for b in bundles if b.name not in values]
         if missing:
             raise KeyError(f"no values for bundle(s) {missing}")
-        act = np.concatenate([b.encode_batch(values[b.name]) for b in bundles], axis=1)
-        peak = np.concatenate([np.full(b.size, scale * b.neuron.bifurcation_current) for b in bundles])
-        return floored(peak * act, act, floor)
+        acts = [(b.encode_batch(values[b.name]), scale * b.neuron.bifurcation_current) for b in bundles]
+        return np.concatenate([floored(peak * act, act, floor) for act, peak in acts], axis=1)
 
     def bias_currents(self) -> np.ndarray:
         """Tonic control-time current of every output neuron, shape (n_outputs,)."""
