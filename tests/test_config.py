@@ -51,7 +51,7 @@ def test_overrides_parse_toml_literals():
         ("network.synapses.c_e=-1", r"network\.synapses\.c_e must be a number in \(0\.0, 1000\.0\]"),
         (
             "network.output_neuron={a=0.02, b=0.15, c=-55}",
-            r"network\.output_neuron must be a table with exactly the keys a, b, c, d",
+            r"network\.output_neuron \(izhikevich\) must have exactly the keys a, b, c, d",
         ),
         ("network.xdot_range=[1, -1]", r"network\.xdot_range must have low < high"),
         ("network.tuning_width_steps=nan", r"network\.tuning_width_steps must be a number"),

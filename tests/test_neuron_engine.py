@@ -19,7 +19,7 @@ from dmsnn.engine import Raster, SpikeMonitor, Weights
 from dmsnn.engine.kernels import Topology, run_steps
 from dmsnn.model import InhibitionSpec, IzhikevichParams, NetworkSpec, StdpRule, SynapseSpec
 from dmsnn.model.layouts import SeparateLayout, Task
-from dmsnn.model.neuron import SPIKE_THRESHOLD_MV
+from dmsnn.model.neurons import SPIKE_THRESHOLD_MV
 
 FAST = IzhikevichParams(0.1, 0.2, -65.0, 2.0)  # sensory (input) neuron
 OUT = IzhikevichParams(0.02, 0.15, -55.0, 6.0)  # motor (output) neuron
@@ -88,7 +88,7 @@ def simulate(p: IzhikevichParams, currents, n_steps: int = 2000, v0=None, u0=Non
     v = np.full(n, rv if v0 is None else v0)
     u = np.full(n, ru if u0 is None else u0)
     syn = np.zeros(n)
-    params = np.ascontiguousarray(np.repeat(np.array([[p.a], [p.b], [p.c], [p.d]]), n, axis=1))
+    params = np.ascontiguousarray(np.repeat(np.array([[p.a], [p.b], [p.c], [p.d], [SPIKE_THRESHOLD_MV]]), n, axis=1))
     spk_t = np.empty(n_steps * n, np.int64)
     spk_i = np.empty(n_steps * n, np.int64)
     empty = np.empty(0, np.int64)

@@ -90,3 +90,27 @@ def test_settings_defaults_are_the_config_defaults():
     cfg = load_config(None)
     assert ServoSettings() == ServoSettings.from_config(cfg)
     assert VisualServoSettings() == VisualServoSettings.from_config(cfg)
+
+
+def test_line_pull_points_back_to_the_segment():
+    from dmsnn.control.gain_schedule import line_pull
+
+    a, b = np.array([0.0, 0.0, 0.0]), np.array([0.2, 0.0, 0.0])
+    assert np.array_equal(line_pull([0.1, 0.0, 0.0], a, b, 10.0), np.zeros(3))  # on the segment: nothing
+    np.testing.assert_allclose(line_pull([0.05, 0.01, -0.02], a, b, 10.0), [0.0, -0.1, 0.2])  # perpendicular
+    np.testing.assert_allclose(line_pull([0.3, 0.01, 0.0], a, b, 2.0), [-0.2, -0.02, 0.0])  # past the goal: to it
+    np.testing.assert_allclose(line_pull([0.1, 0.0, 0.0], a, a, 1.0), [-0.1, 0.0, 0.0])  # a point segment
+
+
+def test_line_pull_straightens_paths_held_at_a_limit():
+    """A redundant arm (3 links, 2-D task): pinv(J) slides along a joint limit and leaves the line; pulling back to
+    the line lets the free joints take over, so the path error falls, and trials untouched by the pull term's
+    absence (zero deviation) stay as they were."""
+    arm = PlanarArm([0.25, 0.2, 0.15], [[0, 60], [30, 90], [20, 80]])
+    plain = run_protocol(arm, PinvController(arm), ServoSettings(), n_targets=15, repeats=1, seed=5)
+    pulled = run_protocol(arm, PinvController(arm), ServoSettings(path_gain_per_s=10.0), n_targets=15, repeats=1, seed=5)
+    held = [k for k, t in enumerate(plain.trials) if t.touched_limit]
+    assert held, "the protocol must hold pinv(J) at a limit somewhere for this test to mean anything"
+    assert pulled.summary()["success_rate"] >= plain.summary()["success_rate"]
+    dev = [(plain.trials[k].max_deviation_m, pulled.trials[k].max_deviation_m) for k in held]
+    assert sum(p for _, p in dev) < 0.5 * sum(d for d, _ in dev)

@@ -161,7 +161,7 @@ def run_rule(
     if impl == "numpy":  # the reference backend's independent implementation
         changed = stdp_step(constants, n_in, exc, inh, t, i)
         return exc, inh, changed
-    topo = Topology(np.zeros((4, n_in + n_out)), n_in, np.zeros((n_out, n_out)), empty, empty, 1.0, 4)
+    topo = Topology(np.zeros((5, n_in + n_out)), n_in, np.zeros((n_out, n_out)), empty, empty, 1.0, 4)
     changed = stdp_update(topo, Plasticity(exc, inh, net, colsum, constants), t, i, len(t))
     np.testing.assert_allclose(net, exc + inh)  # derived state kept in step
     np.testing.assert_allclose(colsum, (exc - inh).sum(axis=0), atol=1e-12)

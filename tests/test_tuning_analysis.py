@@ -17,7 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
-from dmsnn.model.neuron import IzhikevichParams
+from dmsnn.model.neurons import IzhikevichParams
 from dmsnn.tuning import (
     classify,
     describe,

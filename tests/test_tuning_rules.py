@@ -5,7 +5,7 @@ import pytest
 
 from dmsnn.config import dumps_toml, load_config
 from dmsnn.experiments.algorithm1 import TuneSettings, step_config, tune
-from dmsnn.model.neuron import IzhikevichParams
+from dmsnn.model.neurons import IzhikevichParams
 from dmsnn.robots import make_robot
 from dmsnn.training.trainer import make_samples, prepare
 from dmsnn.tuning.analysis import fi_curve

@@ -363,7 +363,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         if ignored or args.overrides:
             what = ", ".join(ignored + (["--set"] if args.overrides else []))
             raise DmsnnError(f"--neuron analyses one neuron and writes nothing; it takes none of: {what}")
-        from .model.neuron import IzhikevichParams
+        from .model.neurons import IzhikevichParams
         from .tuning.analysis import describe
 
         try:

@@ -19,6 +19,7 @@ from typing import Any
 from .errors import ConfigError
 from .model.layouts import LAYOUTS, Task, make_layout
 from .model.layouts.conjunctive import POSTURE_CODES
+from .model.neurons import DEFAULT_MODEL, NEURON_MODELS, neuron_from_table
 
 Validator = Callable[[str, Any], Any]
 # Where trials happen: "kinematic", the robot's own fk and Jacobian (any [robot]); "camera", the MuJoCo UR3 seen by
@@ -96,14 +97,27 @@ def _pair(lo: float, hi: float) -> Validator:
 
 
 def _neuron(field: str, value: Any) -> Any:
-    if not isinstance(value, Mapping) or set(value) != {"a", "b", "c", "d"}:
-        raise ConfigError(f"{field} must be a table with exactly the keys a, b, c, d, got {value!r}")
-    return {
-        "a": _num(0.0, 1.0, lo_open=True)(f"{field}.a", value["a"]),
-        "b": _num(-1.0, 1.0)(f"{field}.b", value["b"]),
-        "c": _num(-100.0, 0.0)(f"{field}.c", value["c"]),
-        "d": _num(-50.0, 50.0)(f"{field}.d", value["d"]),
-    }
+    """A neuron table: ``model`` (default izhikevich) and exactly that model's parameters, each in its range."""
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{field} must be a table of neuron parameters, got {value!r}")
+    name = value.get("model", DEFAULT_MODEL)
+    if name not in NEURON_MODELS:
+        raise ConfigError(f"{field}.model must be one of {list(NEURON_MODELS)}, got {name!r}")
+    model = NEURON_MODELS[name]
+    keys = [p.name for p in model.parameters]
+    if set(value) - {"model"} != set(keys):
+        raise ConfigError(
+            f"{field} ({name}) must have exactly the keys {', '.join(keys)}, got {sorted(value)}; a table that "
+            f'changes the model replaces the old one, so give it whole: {field}={{model = "{name}", ...}}'
+        )
+    out = {"model": name} if "model" in value else {}
+    for p in model.parameters:
+        out[p.name] = _num(p.lo, p.hi, lo_open=p.lo_open)(f"{field}.{p.name}", value[p.name])
+    try:
+        neuron_from_table(out)
+    except ValueError as exc:
+        raise ConfigError(f"{field}: {exc}") from exc
+    return out
 
 
 def _seeds(field: str, value: Any) -> Any:
@@ -259,6 +273,7 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "success_mm": _num(0.0, 1e6, lo_open=True),
         "max_speed_m_s": _num(0.0, 100.0, lo_open=True),
         "gain_per_s": _num(0.0, 1e6, lo_open=True),
+        "path_gain_per_s": _num(0.0, 1e6),
     },
     "summation": {
         "value_range": _pair(-1e6, 1e6),
@@ -409,10 +424,16 @@ def _files_beside(cfg: dict[str, Any], folder: Path) -> dict[str, Any]:
     return cfg
 
 
+def _switches_model(base: Mapping[str, Any], over: Mapping[str, Any]) -> bool:
+    """Whether ``over`` names another neuron model than ``base``: its table then replaces the old one whole, as
+    the two models' parameters have nothing in common."""
+    return "model" in over and over["model"] != base.get("model", DEFAULT_MODEL)
+
+
 def _merge(base: dict[str, Any], over: Mapping[str, Any], prefix: str = "") -> None:
     for key, value in over.items():
         dotted = f"{prefix}{key}"
-        if isinstance(value, Mapping) and isinstance(base.get(key), dict):
+        if isinstance(value, Mapping) and isinstance(base.get(key), dict) and not _switches_model(base[key], value):
             _merge(base[key], value, dotted + ".")
         else:
             base[key] = copy.deepcopy(value)

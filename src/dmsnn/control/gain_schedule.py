@@ -1,4 +1,5 @@
-"""The servo's speed-limited proportional law, shared by the planar and the visual servo loop."""
+"""The servo's speed-limited proportional law, shared by the planar and the visual servo loop, and the optional
+pull back to the straight line."""
 
 from __future__ import annotations
 
@@ -16,3 +17,15 @@ def approach_velocity(error: np.ndarray, max_speed_m_s: float, gain_per_s: float
     if dist == 0.0:
         return np.zeros_like(e)
     return min(max_speed_m_s, gain_per_s * dist) * e / dist
+
+
+def line_pull(position: np.ndarray, start: np.ndarray, goal: np.ndarray, gain_per_s: float) -> np.ndarray:
+    """Velocity back toward the straight segment start -> goal: gain * (p - x), p the point of the segment nearest
+    the position x (m/s; m in, 1/s gain). Zero on the segment. A path-following term: the paper's law heads for
+    the goal from wherever the arm is, so a deviation (a joint held at its range, an error of the map) stays in
+    the path; this term removes it at the rate ``gain_per_s``."""
+    x, a, b = (np.asarray(z, dtype=float) for z in (position, start, goal))
+    d = b - a
+    length_sq = float(d @ d)
+    s = 0.0 if length_sq == 0.0 else min(max(float((x - a) @ d) / length_sq, 0.0), 1.0)
+    return gain_per_s * (a + s * d - x)

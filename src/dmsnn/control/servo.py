@@ -2,7 +2,9 @@
 
 Loop (every control period T): e = x_d - x, v_d = kappa_x e / ||e|| with the gain
 schedule kappa_x = min(max_speed, gain * ||e||) (constant speed far away, exponential
-approach near the target), theta_dot = controller(q, v_d), q += theta_dot T, a joint that
+approach near the target), plus, with ``servo.path_gain_per_s`` > 0 (not in the paper; 0 by default),
+a pull back to the straight line from the start (:func:`~.gain_schedule.line_pull`),
+theta_dot = controller(q, v_d), q += theta_dot T, a joint that
 would pass its range stopping at the limit (:mod:`.joint_limits`). A trial succeeds when
 ||e|| < success_mm with every joint in its range; it stops then, or after max_steps periods.
 """
@@ -19,7 +21,7 @@ from tqdm import tqdm
 from ..errors import ConfigError, SensorError, WorkspaceError
 from ..robots import Kinematics
 from .controllers import Controller
-from .gain_schedule import approach_velocity
+from .gain_schedule import approach_velocity, line_pull
 from .joint_limits import clip_to_ranges, outside_ranges, require_in_ranges
 from .metrics import algorithm2_max_deviation, direction_error_deg, e_mean_sigma, straight_reference, xi
 from .online_learning import Learner
@@ -72,6 +74,7 @@ class ServoSettings:
     success_m: float = 1e-3
     max_speed_m_s: float = 0.1
     gain_per_s: float = 2.0
+    path_gain_per_s: float = 0.0
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> ServoSettings:
@@ -82,6 +85,7 @@ class ServoSettings:
             s["success_mm"] / 1e3,
             s["max_speed_m_s"],
             s["gain_per_s"],
+            s["path_gain_per_s"],
         )
 
 
@@ -133,6 +137,8 @@ def servo_trial(
             steps -= 1
             break
         v_d = approach_velocity(e, settings.max_speed_m_s, settings.gain_per_s)
+        if settings.path_gain_per_s > 0.0:
+            v_d = v_d + line_pull(x, path[0], x_target, settings.path_gain_per_s)
         qdot = controller.command(q, v_d)
         if not np.all(np.isfinite(qdot)):
             raise SensorError(f"controller {controller.name} returned a non-finite joint velocity {qdot.tolist()}")

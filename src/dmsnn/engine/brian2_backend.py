@@ -1,9 +1,10 @@
 """The reference backend: the same network built from Brian2's own objects (``pip install -e ".[reference]"``).
 
-One ``NeuronGroup`` holds every neuron (inputs first); a ``run_regularly`` block integrates
-NeMo's scheme (the module docstring of :mod:`dmsnn.engine.numba_backend`), written one
-binary operation per statement so that Brian2's code generation, which reorders sums and
-products, keeps the IEEE order of the Numba kernel; ``threshold``/``reset`` fire and reset.
+Two ``NeuronGroup`` objects hold the input and the output neurons; a ``run_regularly`` block
+integrates each with NeMo's scheme (the module docstring of :mod:`dmsnn.engine.numba_backend`) in
+its neuron model's statements (:mod:`dmsnn.model.neurons`), written one binary operation per
+statement so that Brian2's code generation, which reorders sums and products, keeps the IEEE
+order of the Numba kernel; ``threshold``/``reset`` fire and reset.
 Two ``Synapses`` objects carry the one-step current pulses: the plastic input→output pairs
 (weights ``w_e`` + ``w_i``) and the lateral inhibition inside each output bundle, run in that
 order (the kernel's order of summation). A ``SpikeMonitor`` records every spike.
@@ -26,40 +27,40 @@ import brian2 as b2
 import numpy as np
 
 from ..model.network import NetworkSpec
-from ..model.neuron import SPIKE_THRESHOLD_MV
 from .base import PlasticityRule, Raster, Simulator, SpikeMonitor, Weights, output_bundle_bounds
 from .stdp_numpy import stdp_step
 
 TARGETS = ("numpy", "cython")
 STRICT_GCC_FLAGS = ["-w", "-O3", "-ffp-contract=off", "-std=c++11"]
 
-_SUBSTEP = """k1 = 0.04 * v
-k2 = k1 + 5.0
-k3 = k2 * v
-k4 = k3 + 140.0
-k5 = k4 - u
-k6 = k5 + cur
-k7 = h * k6
-k8 = v + k7
-v = k8 * int(v < {th}) + v * int(v >= {th})
-"""
-_RECOVERY = """m1 = b * v
-m2 = m1 - u
-m3 = dt_step * a
-m4 = m3 * m2
-u = u + m4
-"""
-_MODEL = """v : 1
+_STATE = """v : 1
 u : 1
 I_ext : 1
 I_syn : 1
-a : 1 (constant)
-b : 1 (constant)
-c : 1 (constant)
-d : 1 (constant)
+v_peak : 1 (constant)
 h : 1 (shared, constant)
 dt_step : 1 (shared, constant)
 """
+
+
+def _population(spec: NetworkSpec, role: str, common: dict) -> tuple[b2.NeuronGroup, object]:
+    """One ``NeuronGroup`` for the input (or output) neurons, integrated by a ``run_regularly`` block of their
+    model's statements (:mod:`dmsnn.model.neurons`), and that block."""
+    bundles = spec.inputs if role == "input" else spec.outputs
+    model = type(bundles[0].neuron)
+    spec.population_model(role)  # one model per population, as in the Numba kernel
+    names = [p.name for p in model.parameters]
+    equations = _STATE + "".join(f"{name} : 1 (constant)\n" for name in names)
+    n = sum(b.size for b in bundles)
+    g = b2.NeuronGroup(n, equations, threshold="v >= v_peak", reset=model.brian2_reset, **common)
+    values = np.vstack([np.tile([[getattr(b.neuron, k) for k in names]], (b.size, 1)) for b in bundles])
+    for k, name in enumerate(names):
+        setattr(g, name, values[:, k])
+    g.v_peak = np.repeat([b.neuron.spike_threshold for b in bundles], [b.size for b in bundles])
+    g.h = spec.timing.dt_ms / spec.timing.substeps
+    g.dt_step = spec.timing.dt_ms
+    code = "cur = I_ext + I_syn\nI_syn = 0\n" + model.brian2_substep * spec.timing.substeps + model.brian2_u_step
+    return g, g.run_regularly(code, when="groups", **common)
 
 
 def _code_object_class(target: str) -> type:
@@ -93,32 +94,25 @@ class Brian2Simulator(Simulator):
         super().__init__(spec, weights, monitor)
 
     def _build(self, spec: NetworkSpec, codeobj: type) -> None:
-        n, n_in = spec.n_neurons, spec.n_inputs
         self._dt = spec.timing.dt_ms * b2.ms
         common = {"dt": self._dt, "codeobj_class": codeobj}
-        th = repr(SPIKE_THRESHOLD_MV)
-        g = b2.NeuronGroup(n, _MODEL, threshold=f"v >= {th}", reset="v = c\nu = u + d", **common)
-        params = spec.neuron_params()
-        g.a, g.b, g.c, g.d = params[:, 0], params[:, 1], params[:, 2], params[:, 3]
-        g.h = spec.timing.dt_ms / spec.timing.substeps
-        g.dt_step = spec.timing.dt_ms
-        code = "cur = I_ext + I_syn\nI_syn = 0\n" + _SUBSTEP.format(th=th) * spec.timing.substeps + _RECOVERY
-        integrate = g.run_regularly(code, when="groups", **common)
-        plastic = b2.Synapses(g[:n_in], g[n_in:], "w_e : 1\nw_i : 1", on_pre="I_syn_post += w_e + w_i", **common)
-        pre, post = np.meshgrid(np.arange(n_in), np.arange(spec.n_outputs), indexing="ij")
+        g_in, integrate_in = _population(spec, "input", common)
+        g_out, integrate_out = _population(spec, "output", common)
+        plastic = b2.Synapses(g_in, g_out, "w_e : 1\nw_i : 1", on_pre="I_syn_post += w_e + w_i", **common)
+        pre, post = np.meshgrid(np.arange(spec.n_inputs), np.arange(spec.n_outputs), indexing="ij")
         plastic.connect(i=pre.ravel(), j=post.ravel())  # synapse k = (k // n_out, k % n_out): weights row-major
         lat = spec.lateral_matrix()
         lo, hi = output_bundle_bounds(spec)  # the kernel's lateral targets: every pair inside a bundle
         src = np.repeat(np.arange(spec.n_outputs), hi - lo)
         dst = np.concatenate([np.arange(a, b) for a, b in zip(lo, hi)])
-        lateral = b2.Synapses(g[n_in:], g[n_in:], "w_lat : 1 (constant)", on_pre="I_syn_post += w_lat", **common)
+        lateral = b2.Synapses(g_out, g_out, "w_lat : 1 (constant)", on_pre="I_syn_post += w_lat", **common)
         lateral.connect(i=src, j=dst)
         lateral.w_lat = lat[src, dst]
         plastic.pre.order, lateral.pre.order = 0, 1  # the inputs' pulses are summed first, as in the kernel
-        self._spikes = b2.SpikeMonitor(g, codeobj_class=codeobj)
-        self._group, self._plastic = g, plastic
-        self._net = b2.Network(g, integrate, plastic, lateral, self._spikes)
-        self._seen = 0  # spikes of the monitor already handed out
+        self._spikes = (b2.SpikeMonitor(g_in, codeobj_class=codeobj), b2.SpikeMonitor(g_out, codeobj_class=codeobj))
+        self._groups, self._plastic = (g_in, g_out), plastic
+        self._net = b2.Network(g_in, g_out, integrate_in, integrate_out, plastic, lateral, *self._spikes)
+        self._seen = [0, 0]  # spikes of each monitor already handed out
 
     def _load_weights(self, exc: np.ndarray, inh: np.ndarray) -> None:
         self._plastic.w_e[:] = exc.ravel()
@@ -129,19 +123,27 @@ class Brian2Simulator(Simulator):
         return np.array(self._plastic.w_e[:]).reshape(shape), np.array(self._plastic.w_i[:]).reshape(shape)
 
     def _state_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return self._group.v[:], self._group.u[:], self._group.I_syn[:]
+        g_in, g_out = self._groups
+        return tuple(np.concatenate([getattr(g_in, k)[:], getattr(g_out, k)[:]]) for k in ("v", "u", "I_syn"))
 
     def _reset_state(self, v: np.ndarray, u: np.ndarray) -> None:
-        self._group.v[:] = v
-        self._group.u[:] = u
-        self._group.I_syn[:] = 0.0
+        n_in = self.spec.n_inputs
+        for g, part in zip(self._groups, (slice(0, n_in), slice(n_in, None))):
+            g.v[:] = v[part]
+            g.u[:] = u[part]
+            g.I_syn[:] = 0.0
 
     def _new_spikes(self, start_step: int) -> Raster:
-        """The spikes recorded since the last call, steps relative to ``start_step`` (absolute Brian2 step)."""
-        t = np.asarray(self._spikes.t_[self._seen :])
-        i = np.asarray(self._spikes.i[self._seen :], dtype=np.int64)
-        self._seen += len(i)
-        return Raster(np.rint(t / float(self._dt)).astype(np.int64) - start_step, i)
+        """The spikes recorded since the last call, steps relative to ``start_step`` (absolute Brian2 step), in the
+        kernel's order: by step, inputs before outputs, by index within each."""
+        steps, neurons = [], []
+        for k, (monitor, offset) in enumerate(zip(self._spikes, (0, self.spec.n_inputs))):
+            steps.append(np.rint(np.asarray(monitor.t_[self._seen[k] :]) / float(self._dt)).astype(np.int64))
+            neurons.append(np.asarray(monitor.i[self._seen[k] :], dtype=np.int64) + offset)
+            self._seen[k] += len(neurons[-1])
+        t, i = np.concatenate(steps), np.concatenate(neurons)
+        order = np.lexsort((i, t))
+        return Raster(t[order] - start_step, i[order])
 
     def _clock_step(self) -> int:
         return int(round(float(self._net.t) / float(self._dt)))
@@ -151,9 +153,14 @@ class Brian2Simulator(Simulator):
         stdp_step(self._rule, self.spec.n_inputs, exc, inh, raster.steps, raster.neurons)
         self._load_weights(exc, inh)
 
+    def _set_input(self, ext: np.ndarray) -> None:
+        g_in, g_out = self._groups
+        g_in.I_ext[:] = ext[: self.spec.n_inputs]
+        g_out.I_ext[:] = ext[self.spec.n_inputs :]
+
     def _run(self, ext: np.ndarray, n_steps: int, learn: bool) -> Raster:
         start = self._clock_step()
-        self._group.I_ext[:] = ext
+        self._set_input(ext)
         self._net.run(n_steps * self._dt, namespace={})
         raster = self._new_spikes(start)
         if learn:
@@ -183,7 +190,7 @@ class Brian2Simulator(Simulator):
                 return
             if step:
                 finish()
-            self._group.I_ext[:] = ext[step // n_steps]
+            self._set_input(ext[step // n_steps])
 
         op = b2.NetworkOperation(boundary, dt=self._dt, when="start")
         self._net.add(op)

@@ -1,10 +1,14 @@
-"""Numba kernels of the default backend: Izhikevich integration with event-driven synapses, STDP from a raster.
+"""Numba kernels of the default backend: neuron integration with event-driven synapses, STDP from a raster.
 
 Integration scheme (per time step ``dt``): the total current I = external + synaptic
 pulses received from spikes of the previous step; v advances by ``substeps`` forward-Euler
-sub-steps of dt/substeps (stopping early once v >= 30 mV), then u advances by one Euler
-step of dt, then a neuron with v >= 30 mV spikes and is reset (v <- c, u <- u + d). This
+sub-steps of dt/substeps (stopping early once v reaches threshold), then u advances by one Euler
+step of dt, then a neuron at threshold spikes and is reset (v <- c, u <- u + d). This
 is NeMo's scheme (the simulator the paper used) with 4 sub-steps of 0.25 ms.
+
+Neuron models (:mod:`dmsnn.model.neurons`): each has its v sub-step and u step here, picked per population by
+its code in :data:`KERNELS`; the threshold and reset are shared (per-neuron threshold, v <- p2, u <- u + p3).
+A new model adds its two loops to :func:`_v_substep` and :func:`_u_step` and its name to :data:`KERNELS`.
 
 Synapse model: a spike of neuron i at step t adds W[i, j] to the current of neuron j at
 step t + 1 only (a one-step current pulse). Only rows of neurons that spiked are touched.
@@ -17,16 +21,17 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ..model.neuron import SPIKE_THRESHOLD_MV
 from .base import PlasticityRule
 
-THRESHOLD = SPIKE_THRESHOLD_MV  # a compile-time constant of the kernels
+IZHIKEVICH = 0  # dv/dt = 0.04 v^2 + 5 v + 140 - u + I; du/dt = a (b v - u); rows a, b, c, d
+LIF = 1  # dv/dt = (v_rest - v) / tau_m + I, held while u (refractory ms left) > 0; rows tau_m, v_rest, v_reset, t_ref
+KERNELS = {"izhikevich": IZHIKEVICH, "lif": LIF}  # neuron model name -> kernel code
 
 
 class Topology(NamedTuple):
     """The fixed structure of a built network, as the kernels take it."""
 
-    params: np.ndarray  # (4, n): rows a, b, c, d of every neuron
+    params: np.ndarray  # (5, n): the model's four numbers (a, b, c, d for Izhikevich), then the threshold (mV)
     n_in: int  # neurons 0..n_in-1 are inputs, the rest outputs
     lateral: np.ndarray  # (n_out, n_out) lateral weights inside output bundles
     out_lo: np.ndarray  # (n_out,) first output index of each output neuron's bundle
@@ -34,6 +39,8 @@ class Topology(NamedTuple):
     dt: float  # ms per step
     substeps: int  # Euler sub-steps of v per step
     skip_settled: bool = True  # skip inputs settled in this run (exact: :func:`run_steps`); False: the dense loop
+    in_model: int = IZHIKEVICH  # kernel code (:data:`KERNELS`) of the input neurons
+    out_model: int = IZHIKEVICH  # and of the output neurons
 
 
 class Plasticity(NamedTuple):
@@ -104,15 +111,17 @@ def _run_active(
     pb = params[1]
     pc = params[2]
     pd = params[3]
+    pk = params[4]
+    mi, mo = net.in_model, net.out_model
     cur = np.empty(n)
-    idx = np.empty(n_in, dtype=np.int64)  # the moving inputs, packed: index, state, current, u parameters
+    idx = np.empty(n_in, dtype=np.int64)  # the moving inputs, packed: index, state, current, update parameters
     k = 0
     for i in range(n_in):
         if not settled_at[i] == ext[i]:  # NaN: not settled
             settled_at[i] = np.nan
             idx[k] = i
             k += 1
-    vm, um, em, am, bm = v[idx[:k]], u[idx[:k]], ext[idx[:k]], pa[idx[:k]], pb[idx[:k]]
+    vm, um, em, am, bm, km = v[idx[:k]], u[idx[:k]], ext[idx[:k]], pa[idx[:k]], pb[idx[:k]], pk[idx[:k]]
     v0 = np.empty(k)
     u0 = np.empty(k)
     ns = 0
@@ -121,15 +130,15 @@ def _run_active(
         v0[:k] = vm[:k]
         u0[:k] = um[:k]
         for _ in range(substeps):
-            _v_substep(vm, um, em, h, 0, k)
-            _v_substep(v, u, cur, h, n_in, n)
-        _u_step(um, vm, am, bm, dt, 0, k)
-        _u_step(u, v, pa, pb, dt, n_in, n)
+            _v_substep(mi, vm, um, em, am, bm, km, h, 0, k)
+            _v_substep(mo, v, u, cur, pa, pb, pk, h, n_in, n)
+        _u_step(mi, um, vm, am, bm, dt, 0, k)
+        _u_step(mo, u, v, pa, pb, dt, n_in, n)
         first = ns
         kept = 0
         for m in range(k):
             i = idx[m]
-            if vm[m] >= THRESHOLD:
+            if vm[m] >= km[m]:
                 vm[m] = pc[i]
                 um[m] += pd[i]
                 spk_t[ns] = t
@@ -147,9 +156,10 @@ def _run_active(
                 em[kept] = em[m]
                 am[kept] = am[m]
                 bm[kept] = bm[m]
+                km[kept] = km[m]
             kept += 1
         k = kept
-        ns = _spikes(v, u, pc, pd, t, n_in, n, spk_t, spk_i, ns)
+        ns = _spikes(v, u, pc, pd, pk, t, n_in, n, spk_t, spk_i, ns)
         _propagate(syn, w_net, net.lateral, net.out_lo, net.out_hi, n_in, spk_i, first, ns)
     for m in range(k):
         v[idx[m]] = vm[m]
@@ -173,15 +183,19 @@ def _run_dense(
     params, dt, substeps, n_in = net.params, net.dt, net.substeps, net.n_in
     n = v.shape[0]
     h = dt / substeps
+    pa, pb, pk = params[0], params[1], params[4]
+    mi, mo = net.in_model, net.out_model
     cur = np.empty(n)
     ns = 0
     for t in range(n_steps):
         _step_currents(cur, ext, syn, 0, n)  # an input's pending pulse is always 0: no synapse reaches it
         for _ in range(substeps):
-            _v_substep(v, u, cur, h, 0, n)
-        _u_step(u, v, params[0], params[1], dt, 0, n)
+            _v_substep(mi, v, u, cur, pa, pb, pk, h, 0, n_in)
+            _v_substep(mo, v, u, cur, pa, pb, pk, h, n_in, n)
+        _u_step(mi, u, v, pa, pb, dt, 0, n_in)
+        _u_step(mo, u, v, pa, pb, dt, n_in, n)
         first = ns
-        ns = _spikes(v, u, params[2], params[3], t, 0, n, spk_t, spk_i, ns)
+        ns = _spikes(v, u, params[2], params[3], pk, t, 0, n, spk_t, spk_i, ns)
         _propagate(syn, w_net, net.lateral, net.out_lo, net.out_hi, n_in, spk_i, first, ns)
     return ns
 
@@ -199,19 +213,44 @@ def _step_currents(cur: np.ndarray, ext: np.ndarray, syn: np.ndarray, lo: int, h
 
 
 @njit(cache=True, inline="always")
-def _v_substep(v: np.ndarray, u: np.ndarray, cur: np.ndarray, h: float, lo: int, hi: int) -> None:
-    """One forward-Euler sub-step of v; a neuron that crossed threshold stops integrating (NeMo)."""
-    for i in range(lo, hi):
-        vi = v[i]
-        nv = vi + h * ((0.04 * vi + 5.0) * vi + 140.0 - u[i] + cur[i])
-        v[i] = nv if vi < THRESHOLD else vi
+def _v_substep(
+    model: int,
+    v: np.ndarray,
+    u: np.ndarray,
+    cur: np.ndarray,
+    p0: np.ndarray,
+    p1: np.ndarray,
+    peak: np.ndarray,
+    h: float,
+    lo: int,
+    hi: int,
+) -> None:
+    """One forward-Euler sub-step of v; a neuron that reached threshold stops integrating (NeMo). The order of
+    operations is the one the model's Brian2 statements spell out."""
+    if model == LIF:
+        for i in range(lo, hi):
+            vi = v[i]
+            nv = vi + h * ((p1[i] - vi) / p0[i] + cur[i])
+            v[i] = nv if vi < peak[i] and u[i] <= 0.0 else vi
+    else:
+        for i in range(lo, hi):
+            vi = v[i]
+            nv = vi + h * ((0.04 * vi + 5.0) * vi + 140.0 - u[i] + cur[i])
+            v[i] = nv if vi < peak[i] else vi
 
 
 @njit(cache=True, inline="always")
-def _u_step(u: np.ndarray, v: np.ndarray, a: np.ndarray, b: np.ndarray, dt: float, lo: int, hi: int) -> None:
-    """One Euler step of u with the new v."""
-    for i in range(lo, hi):
-        u[i] += dt * a[i] * (b[i] * v[i] - u[i])
+def _u_step(
+    model: int, u: np.ndarray, v: np.ndarray, p0: np.ndarray, p1: np.ndarray, dt: float, lo: int, hi: int
+) -> None:
+    """One Euler step of u with the new v (LIF: the refractory time left falls by dt, not below 0)."""
+    if model == LIF:
+        for i in range(lo, hi):
+            w = u[i] - dt
+            u[i] = w * (1.0 if w > 0.0 else 0.0)
+    else:
+        for i in range(lo, hi):
+            u[i] += dt * p0[i] * (p1[i] * v[i] - u[i])
 
 
 @njit(cache=True, inline="always")
@@ -220,6 +259,7 @@ def _spikes(
     u: np.ndarray,
     c: np.ndarray,
     d: np.ndarray,
+    peak: np.ndarray,
     t: int,
     lo: int,
     hi: int,
@@ -227,9 +267,10 @@ def _spikes(
     spk_i: np.ndarray,
     ns: int,
 ) -> int:
-    """Reset the neurons at threshold (v <- c, u <- u + d) and record their spikes; returns the new count."""
+    """Reset the neurons at threshold ``peak`` (v <- c, u <- u + d) and record their spikes; returns the new
+    count."""
     for i in range(lo, hi):
-        if v[i] >= THRESHOLD:
+        if v[i] >= peak[i]:
             v[i] = c[i]
             u[i] += d[i]
             spk_t[ns] = t

@@ -2,10 +2,11 @@
 
 Integration scheme (per time step ``dt``), the one every backend follows: the total current
 I = external + synaptic pulses received from spikes of the previous step; v advances by
-``substeps`` forward-Euler sub-steps of dt/substeps (stopping early once v >= 30 mV), then
-u advances by one Euler step of dt, then a neuron with v >= 30 mV spikes and is reset
-(v <- c, u <- u + d). This is NeMo's scheme (the simulator the paper used). A spike of
-neuron i at step t adds W[i, j] to the current of neuron j at step t + 1 only.
+``substeps`` forward-Euler sub-steps of dt/substeps (stopping early once v reaches threshold, 30 mV for
+the Izhikevich neuron), then u advances by one Euler step of dt, then a neuron at threshold spikes and is
+reset (v <- c, u <- u + d; :mod:`dmsnn.model.neurons` for each model's update). This is NeMo's scheme
+(the simulator the paper used). A spike of neuron i at step t adds W[i, j] to the current of neuron j at
+step t + 1 only.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import numpy as np
 
 from ..model.network import NetworkSpec
 from .base import Pair, PlasticityRule, Raster, Simulator, SpikeMonitor, Weights, output_bundle_bounds
-from .kernels import Plasticity, Topology, run_steps, stdp_update, train_batch
+from .kernels import KERNELS, Plasticity, Topology, run_steps, stdp_update, train_batch
 
 
 def topology(spec: NetworkSpec) -> Topology:
@@ -22,7 +23,9 @@ def topology(spec: NetworkSpec) -> Topology:
     lo, hi = output_bundle_bounds(spec)
     params = np.ascontiguousarray(spec.neuron_params().T)
     lateral = np.ascontiguousarray(spec.lateral_matrix())
-    return Topology(params, spec.n_inputs, lateral, lo, hi, float(spec.timing.dt_ms), int(spec.timing.substeps))
+    dt, substeps = float(spec.timing.dt_ms), int(spec.timing.substeps)
+    models = [KERNELS[spec.population_model(role)] for role in ("input", "output")]
+    return Topology(params, spec.n_inputs, lateral, lo, hi, dt, substeps, True, *models)
 
 
 class NumbaSimulator(Simulator):

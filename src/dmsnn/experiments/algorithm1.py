@@ -22,10 +22,9 @@ import numpy as np
 
 from ..config import validate
 from ..execution import Executor, using
-from ..model.neuron import IzhikevichParams
 from ..robots import make_robot
 from ..training.trainer import TrainedModel, make_samples, prepare, train
-from ..tuning.analysis import describe
+from ..tuning.analysis import describe, izhikevich_neuron
 from ..tuning.rules import excitatory_bound, learning_rate
 from .evaluate import servo_report
 
@@ -65,7 +64,7 @@ def step_config(cfg: Mapping[str, Any], b: float, settings: TuneSettings) -> tup
     samples = make_samples(new, robot, itr, np.random.default_rng(new["training"]["seed"]))
     prepared = prepare(new, robot.joint_ranges_rad, samples)
     spec = prepared.spec
-    out = IzhikevichParams(**new["network"]["output_neuron"])
+    out = izhikevich_neuron(new["network"]["output_neuron"], "network.output_neuron")
     analysis = describe(out, new["network"]["drive"]["output_bias"] * out.bifurcation_current)
     ce = excitatory_bound(spec, settings.target_rate_hz, settings.rho)
     c_e = float(np.clip(ce["c_e"], 0.5, 50.0))

@@ -8,9 +8,10 @@ from typing import Any
 
 from ..config import dumps_toml
 from ..execution import Executor, using
-from ..model.neuron import IzhikevichParams
+from ..model.neurons import IzhikevichParams
 from ..modelio import write_json, write_text
 from ..training.trainer import train
+from ..tuning.analysis import izhikevich_neuron
 from ..tuning.plots import plot_fi_curves, plot_four_pre, plot_phase_portrait, plot_tuning_trace
 from . import figures
 from .algorithm1 import TuneSettings, tune
@@ -22,7 +23,8 @@ COMPARED = ("success_rate", "e_mean_mm", "sigma_servoing_mm", "direction_error_d
 def neuron_figures(cfg: Mapping[str, Any], out: Path) -> list[Path]:
     """Figs. phase_portrait, four_pre, f–I curves and stdp for the neurons and rule of ``cfg``."""
     net = cfg["network"]
-    inp, outp = IzhikevichParams(**net["input_neuron"]), IzhikevichParams(**net["output_neuron"])
+    inp = izhikevich_neuron(net["input_neuron"], "network.input_neuron")
+    outp = izhikevich_neuron(net["output_neuron"], "network.output_neuron")
     bias = net["drive"]["output_bias"] * outp.bifurcation_current
     return [
         plot_phase_portrait(outp, bias, out / "phase_portrait.png"),

@@ -3,7 +3,7 @@
 from .coding import DirectionCode, PopulationCode
 from .inhibition import lateral_inhibition
 from .network import Bundle, DriveSpec, InhibitionSpec, NetworkSpec, SynapseSpec, TimingSpec
-from .neuron import IzhikevichParams
+from .neurons import IzhikevichParams, LifParams, NeuronModel
 from .stdp import StdpRule
 
 __all__ = [
@@ -12,7 +12,9 @@ __all__ = [
     "DriveSpec",
     "InhibitionSpec",
     "IzhikevichParams",
+    "LifParams",
     "NetworkSpec",
+    "NeuronModel",
     "PopulationCode",
     "StdpRule",
     "SynapseSpec",

@@ -8,7 +8,7 @@ from typing import Any
 from .layouts import Layout, Task, make_layout
 from .layouts.base import Ranges
 from .network import Bundle, DriveSpec, InhibitionSpec, NetworkSpec, SynapseSpec, TimingSpec
-from .neuron import IzhikevichParams
+from .neurons import neuron_from_table
 from .stdp import StdpRule
 
 
@@ -28,7 +28,7 @@ def spec_from_config(cfg: Mapping[str, Any], bundles: tuple[Bundle, ...]) -> Net
 def layout_spec(cfg: Mapping[str, Any], layout: Layout, ranges: Ranges) -> NetworkSpec:
     """The network of ``layout`` over ``ranges``, with the settings the layout owns applied."""
     net = cfg["network"]
-    bundles = layout.bundles(ranges, IzhikevichParams(**net["input_neuron"]), IzhikevichParams(**net["output_neuron"]))
+    bundles = layout.bundles(ranges, neuron_from_table(net["input_neuron"]), neuron_from_table(net["output_neuron"]))
     return layout.adjust(spec_from_config(cfg, bundles))
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from .coding import CentresCode, DirectionCode, PopulationCode
 from .inhibition import lateral_inhibition
-from .neuron import IzhikevichParams
+from .neurons import NeuronModel
 from .stdp import StdpRule
 
 Role = Literal["input", "output"]
@@ -38,7 +38,7 @@ class Bundle:
     name: str
     role: Role
     codes: tuple[Code, ...]
-    neuron: IzhikevichParams
+    neuron: NeuronModel
 
     @cached_property
     def size(self) -> int:
@@ -204,11 +204,20 @@ class NetworkSpec:
         raise KeyError(f"no bundle named {name!r}; have {[b.name for b in self.bundles]}")
 
     def neuron_params(self) -> np.ndarray:
-        """Per-neuron (a, b, c, d), shape (n_neurons, 4)."""
-        rows = [
-            np.tile([b.neuron.a, b.neuron.b, b.neuron.c, b.neuron.d], (b.size, 1)) for b in self.inputs + self.outputs
-        ]
+        """Per-neuron kernel numbers: the model's four (:meth:`NeuronModel.kernel_params`; (a, b, c, d) for
+        Izhikevich) and its spike threshold (mV), shape (n_neurons, 5)."""
+        bundles = self.inputs + self.outputs
+        rows = [np.tile([*b.neuron.kernel_params(), b.neuron.spike_threshold], (b.size, 1)) for b in bundles]
         return np.vstack(rows)
+
+    def population_model(self, role: str) -> str:
+        """The one neuron model of the inputs (``role`` "input") or of the outputs ("output"); the engines
+        integrate each population with one model."""
+        bundles = self.inputs if role == "input" else self.outputs
+        models = {b.neuron.model for b in bundles}
+        if len(models) != 1:
+            raise ValueError(f"the {role} bundles must share one neuron model, got {sorted(models)}")
+        return models.pop()
 
     def lateral_matrix(self) -> np.ndarray:
         """Block-diagonal lateral inhibition over the output neurons, shape (n_outputs, n_outputs)."""

@@ -34,9 +34,10 @@ from typing import Any
 import numpy as np
 
 from dmsnn.engine import Simulator, make_simulator
+from dmsnn.errors import ConfigError
 from dmsnn.model.coding import PopulationCode
 from dmsnn.model.network import Bundle, InhibitionSpec, NetworkSpec, SynapseSpec, TimingSpec
-from dmsnn.model.neuron import IzhikevichParams
+from dmsnn.model.neurons import IzhikevichParams, NeuronModel, neuron_from_table
 
 __all__ = [
     "Equilibrium",
@@ -68,6 +69,18 @@ FOUR_PRE_ONSET_MS = 10.0
 
 
 # ---------------------------------------------------------------- nullclines, equilibria
+
+
+def izhikevich_neuron(table: Any, field: str) -> IzhikevichParams:
+    """The Izhikevich neuron of a validated config table (``field`` names it in the error): the nullcline analysis
+    and Algorithm 1, which steps its ``b``, are the paper's, written for this model."""
+    neuron = neuron_from_table(table)
+    if not isinstance(neuron, IzhikevichParams):
+        raise ConfigError(
+            f"{field}.model is {neuron.model!r}: the nullcline analysis and Algorithm 1 (dmsnn tune) are written "
+            "for the izhikevich neuron; the simulated f-I curve and rheobase take any model"
+        )
+    return neuron
 
 
 def v_nullcline(v: np.ndarray | float, current: float) -> np.ndarray | float:
@@ -202,7 +215,7 @@ def hopf_current(params: IzhikevichParams) -> float | None:
 # ---------------------------------------------------------------- simulation through the engine
 
 
-def _isolated(params: IzhikevichParams, n: int, dt_ms: float, substeps: int) -> Simulator:
+def _isolated(params: NeuronModel, n: int, dt_ms: float, substeps: int) -> Simulator:
     """A simulator of ``n`` unconnected neurons (inputs 0..n-1; at least two, and a silent pair of outputs that no
     weight reaches), every neuron at the engine's clock."""
     n_probe = max(n, 2)
@@ -216,15 +229,14 @@ def _isolated(params: IzhikevichParams, n: int, dt_ms: float, substeps: int) -> 
     return make_simulator(spec)
 
 
-def _start(
-    params: IzhikevichParams, n: int, dt_ms: float, substeps: int, v0: float | None, u0: float | None
-) -> Simulator:
-    """The isolated simulator with every neuron at (v0, u0) (default: the I = 0 rest state; u0 = b v0 when only v0
-    is given)."""
+def _start(params: NeuronModel, n: int, dt_ms: float, substeps: int, v0: float | None, u0: float | None) -> Simulator:
+    """The isolated simulator with every neuron at (v0, u0) (default: the I = 0 rest state; when only v0 is given,
+    u0 = b v0 for an Izhikevich neuron, on its u-nullcline, else the rest state's u)."""
     sim = _isolated(params, n, dt_ms, substeps)
     rv, ru = params.resting_state
     v = rv if v0 is None else float(v0)
-    u = (ru if v0 is None else params.b * float(v0)) if u0 is None else float(u0)
+    on_nullcline = params.b * float(v0) if isinstance(params, IzhikevichParams) and v0 is not None else ru
+    u = on_nullcline if u0 is None else float(u0)
     sim.set_state(np.full(sim.spec.n_neurons, v), np.full(sim.spec.n_neurons, u))
     return sim
 
@@ -237,7 +249,7 @@ def _drive(sim: Simulator, currents: np.ndarray) -> np.ndarray:
 
 
 def _run_constant(
-    params: IzhikevichParams,
+    params: NeuronModel,
     currents: np.ndarray,
     n_steps: int,
     dt_ms: float,
@@ -254,7 +266,7 @@ def _run_constant(
 
 
 def _run_traced(
-    params: IzhikevichParams,
+    params: NeuronModel,
     ext: np.ndarray,
     dt_ms: float,
     substeps: int,
@@ -290,7 +302,7 @@ def _n_steps(duration_ms: float, dt_ms: float) -> int:
 
 
 def simulate_neuron(
-    params: IzhikevichParams,
+    params: NeuronModel,
     current: float,
     duration_ms: float = 1000.0,
     dt_ms: float = DEFAULT_DT_MS,
@@ -319,7 +331,7 @@ def simulate_neuron(
 
 
 def fi_curve(
-    params: IzhikevichParams,
+    params: NeuronModel,
     currents: Sequence[float] | np.ndarray,
     duration_ms: float = 2000.0,
     transient_ms: float = 500.0,
@@ -346,7 +358,7 @@ def fi_curve(
 
 
 def firing_rate(
-    params: IzhikevichParams,
+    params: NeuronModel,
     current: float,
     duration_ms: float = 2000.0,
     transient_ms: float = 500.0,
@@ -360,7 +372,7 @@ def firing_rate(
 
 
 def rheobase(
-    params: IzhikevichParams,
+    params: NeuronModel,
     lo: float | None = None,
     hi: float | None = None,
     duration_ms: float = 2000.0,

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.axes import Axes
 
-from dmsnn.model.neuron import SPIKE_THRESHOLD_MV, IzhikevichParams
+from dmsnn.model.neurons import SPIKE_THRESHOLD_MV, IzhikevichParams
 from dmsnn.plotting import new_figure, save_figure
 
 from .analysis import (

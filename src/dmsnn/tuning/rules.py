@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from ..model import NetworkSpec
-from ..model.neuron import IzhikevichParams
+from ..model.neurons import NeuronModel
 from ..training.trainer import learn
 from .analysis import fi_curve
 
@@ -52,7 +52,7 @@ def input_spike_rate(spec: NetworkSpec, n_positions: int = 9) -> float:
     return float(total)
 
 
-def current_for_rate(params: IzhikevichParams, rate_hz: float, i_max: float | None = None, n: int = 400) -> float:
+def current_for_rate(params: NeuronModel, rate_hz: float, i_max: float | None = None, n: int = 400) -> float:
     """Smallest constant current at which the neuron fires at least ``rate_hz`` (from its simulated f–I curve)."""
     i_star = params.bifurcation_current
     currents = np.linspace(0.0, i_max if i_max is not None else 10 * max(i_star, 1.0), n)

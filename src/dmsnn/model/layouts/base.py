@@ -20,7 +20,7 @@ import numpy as np
 
 from ..coding import PopulationCode
 from ..network import Bundle, NetworkSpec, Role
-from ..neuron import IzhikevichParams
+from ..neurons import NeuronModel
 
 # The config keys a layout may replace (Layout.config_overrides), and the NetworkSpec part and field each sets.
 SPEC_FIELDS: dict[str, tuple[str, str]] = {
@@ -66,7 +66,7 @@ def range_code(ranges: Ranges, name: str, size: int, width_steps: float) -> Popu
 
 
 def scalar_bundles(
-    names: tuple[str, ...], role: Role, ranges: Ranges, size: int, width_steps: float, neuron: IzhikevichParams
+    names: tuple[str, ...], role: Role, ranges: Ranges, size: int, width_steps: float, neuron: NeuronModel
 ) -> tuple[Bundle, ...]:
     """One 1-D bundle per named variable, each coding its range."""
     return tuple(Bundle(name, role, (range_code(ranges, name, size, width_steps),), neuron) for name in names)
@@ -108,7 +108,7 @@ class Layout(ABC):
 
     # -- inputs: what each layout defines --------------------------------------------
     @abstractmethod
-    def input_bundles(self, ranges: Ranges, neuron: IzhikevichParams) -> tuple[Bundle, ...]:
+    def input_bundles(self, ranges: Ranges, neuron: NeuronModel) -> tuple[Bundle, ...]:
         """The input bundles, given the value range of every scalar (and velocity component)."""
 
     @abstractmethod
@@ -165,13 +165,11 @@ class Layout(ABC):
         return encode
 
     # -- outputs: shared --------------------------------------------------------------
-    def output_bundles(self, ranges: Ranges, neuron: IzhikevichParams) -> tuple[Bundle, ...]:
+    def output_bundles(self, ranges: Ranges, neuron: NeuronModel) -> tuple[Bundle, ...]:
         """One 1-D Gaussian bundle per output variable over its range."""
         return scalar_bundles(self.task.outputs, "output", ranges, self.output_size, self.output_width_steps, neuron)
 
-    def bundles(
-        self, ranges: Ranges, input_neuron: IzhikevichParams, output_neuron: IzhikevichParams
-    ) -> tuple[Bundle, ...]:
+    def bundles(self, ranges: Ranges, input_neuron: NeuronModel, output_neuron: NeuronModel) -> tuple[Bundle, ...]:
         """Input bundles, then output bundles."""
         return self.input_bundles(ranges, input_neuron) + self.output_bundles(ranges, output_neuron)
 

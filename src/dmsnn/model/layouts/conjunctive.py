@@ -33,7 +33,7 @@ import numpy as np
 
 from ..coding import CentresCode, DirectionCode
 from ..network import Bundle, Code
-from ..neuron import IzhikevichParams
+from ..neurons import NeuronModel
 from .base import Layout, Ranges, Task, range_code
 
 POSTURE_CODES = ("auto", "grid", "centres")
@@ -148,7 +148,7 @@ class ConjunctiveLayout(Layout):
     def _bundle_name(self, group: tuple[int, ...]) -> str:
         return "_".join([self.task.scalars[i] for i in group] + (["dir"] if self.task.velocity_dim else []))
 
-    def input_bundles(self, ranges: Ranges, neuron: IzhikevichParams) -> tuple[Bundle, ...]:
+    def input_bundles(self, ranges: Ranges, neuron: NeuronModel) -> tuple[Bundle, ...]:
         direction = (
             (DirectionCode(self.task.velocity_dim, self.directions, self.direction_width_steps),)
             if self.task.velocity_dim

@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..network import Bundle, NetworkSpec, floored
-from ..neuron import IzhikevichParams
+from ..neurons import NeuronModel
 from .base import Encoder, Layout, Ranges, Task, scalar_bundles
 
 
@@ -37,7 +37,7 @@ class SeparateLayout(Layout):
     def _names(self) -> tuple[str, ...]:
         return self.task.scalars + self.task.velocity_names
 
-    def input_bundles(self, ranges: Ranges, neuron: IzhikevichParams) -> tuple[Bundle, ...]:
+    def input_bundles(self, ranges: Ranges, neuron: NeuronModel) -> tuple[Bundle, ...]:
         return scalar_bundles(self._names(), "input", ranges, self.neurons_per_bundle, self.width_steps, neuron)
 
     def input_values(self, scalars: np.ndarray, velocity: np.ndarray | None) -> dict[str, np.ndarray]:
