@@ -107,8 +107,10 @@ def test_line_pull_straightens_paths_held_at_a_limit():
     the line lets the free joints take over, so the path error falls, and trials untouched by the pull term's
     absence (zero deviation) stay as they were."""
     arm = PlanarArm([0.25, 0.2, 0.15], [[0, 60], [30, 90], [20, 80]])
-    plain = run_protocol(arm, PinvController(arm), ServoSettings(), n_targets=15, repeats=1, seed=5)
-    pulled = run_protocol(arm, PinvController(arm), ServoSettings(path_gain_per_s=10.0), n_targets=15, repeats=1, seed=5)
+    plain, pulled = (
+        run_protocol(arm, PinvController(arm), ServoSettings(path_gain_per_s=k), n_targets=15, repeats=1, seed=5)
+        for k in (0.0, 10.0)
+    )
     held = [k for k, t in enumerate(plain.trials) if t.touched_limit]
     assert held, "the protocol must hold pinv(J) at a limit somewhere for this test to mean anything"
     assert pulled.summary()["success_rate"] >= plain.summary()["success_rate"]

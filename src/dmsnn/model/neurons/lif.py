@@ -2,7 +2,8 @@
 
 dv/dt = (v_rest - v) / tau_m + I, with I in mV/ms as in the Izhikevich model (the current divided by the
 membrane capacitance), so that a synaptic pulse of weight w for one step raises v by about w dt, as it does
-there, and the weight bounds carry over; at v >= v_th the neuron spikes, v is set to v_reset and held there for t_ref ms. The second state variable ``u`` is
+there, and the weight bounds carry over. At v >= v_th the neuron spikes, v is set to v_reset and held there
+for t_ref ms. The second state variable ``u`` is
 the refractory time left (ms): the reset adds t_ref to it, each step takes dt off (not below 0), and v is not
 integrated while it is positive. Synaptic input arrives as the engine's one-step current pulses, as for the
 Izhikevich neuron, so the network is the same and only the neuron differs.
