@@ -1,12 +1,13 @@
 """A custom 7-joint arm passed as a Python object, with only ``network.layout=conjunctive`` set.
 
-    python benchmarks/custom_arm.py [--seeds 0 1 2] [--servo-seed 100] [--targets 15]
+    python benchmarks/custom_arm.py [--seeds 0 1 2] [--servo-seed 100] [--targets 15] [--path-gains 0 10]
 
 The arm is a KUKA LBR iiwa 14 R820 from its published DH table (standard convention), every joint over ±30°
 around (0, 30, 0, -60, 0, 60, 0) deg, flange position as the task. For each training seed: train 6000
 iterations (the protocol's count; no other setting), servo 15 targets with the DMSNN, pinv(J) and the linear
 map, and print one JSON line (success, e_mean mm, direction error deg per controller; the joint scales the
-data chose; the training time).
+data chose; the training time). ``--path-gains`` servoes the same network with each ``servo.path_gain_per_s``
+(0, the default loop, unless given; the key ``k=...`` of each controller's figures).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--servo-seed", type=int, default=100)
     ap.add_argument("--targets", type=int, default=15)
+    ap.add_argument("--path-gains", type=float, nargs="+", default=[0.0])
     args = ap.parse_args()
     arm = DHArm(IIWA14, np.stack([HOME_DEG - 30.0, HOME_DEG + 30.0], axis=1).tolist())
     for seed in args.seeds:
@@ -51,10 +53,12 @@ def main() -> None:
             "train_s": round(time.perf_counter() - t0, 1),
             "joint_scales": run.model.config["network"]["conjunctive"]["joint_scales"],
         }
-        protocol = {"targets": args.targets, "repeats": 1, "seed": args.servo_seed}
-        for kind in ("dmsnn", "pinv", "linear"):
-            s = servo_report(run.model, kind, protocol).summary()
-            out[kind] = {k: round(s[k], 3) for k in ("success_rate", "e_mean_mm", "direction_error_deg")}
+        for gain in args.path_gains:
+            protocol = {"targets": args.targets, "repeats": 1, "seed": args.servo_seed, "path_gain_per_s": gain}
+            for kind in ("dmsnn", "pinv", "linear"):
+                s = servo_report(run.model, kind, protocol).summary()
+                figures = {k: round(s[k], 3) for k in ("success_rate", "e_mean_mm", "direction_error_deg")}
+                out[kind if len(args.path_gains) == 1 else f"{kind} k={gain:g}"] = figures
         print(json.dumps(out), flush=True)
 
 

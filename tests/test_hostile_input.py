@@ -305,6 +305,28 @@ def test_a_truncated_or_malformed_row_is_run_again(tmp_path: Path) -> None:
         open_results(out, sweep)
 
 
+@pytest.mark.parametrize(
+    "text,message",
+    [
+        ("network.output_neuron.b,seed,status,error,wall_s,worker\n0.1,x,ok,,1.0,h:1\n", r"line 2: seed 'x' is not"),
+        ("network.output_neuron.b,seed,status,error,wall_s,worker\n0.1,1_0,ok,,1.0,h:1\n", r"seed '1_0' is not"),
+        ("network.output_neuron.b,seed,status,error,wall_s,worker\n0.1,99999999999,ok,,1,h\n", r"seed must be an"),
+        ("network.output_neuron.b,SEED,status,error,wall_s,worker\n0.1,0,ok,,1.0,h:1\n", r"lacks the column\(s\) seed"),
+    ],
+)
+def test_a_hand_edited_results_csv_is_refused_before_any_run(tmp_path: Path, text: str, message: str) -> None:
+    """Not exit 1 after the runs, and again on every resume: refused with the file, line and value first."""
+    from dmsnn.experiments.sweep import open_results
+
+    sweep = Sweep.plan(load_config("planar2dof", ["training.iterations=10"]), {"network.output_neuron.b": [0.1]}, [0])
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "sweep.json").write_text(json.dumps({**sweep.identity(), "seeds": [0]}))
+    (out / "results.csv").write_text(text)
+    with pytest.raises(OutputPathError, match=message):
+        open_results(out, sweep)
+
+
 # --- faults -----------------------------------------------------------------------------------------------------
 
 

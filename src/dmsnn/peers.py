@@ -62,6 +62,8 @@ def brian2_ms(spec: NetworkSpec, ext: np.ndarray, style: str, warmup: int = 2) -
 
 def nest_ms(spec: NetworkSpec, ext: np.ndarray, warmup: int = 2) -> float:
     """NEST ms per iteration (one ``Simulate`` each, one thread) of the approximate network (module docstring)."""
+    if {spec.population_model(role) for role in ("input", "output")} != {"izhikevich"}:
+        raise ValueError("the NEST peer runs NEST's izhikevich neuron; this network has other neuron models")
     _require("nest", "peers")
     os.environ.setdefault("PYNEST_QUIET", "1")
     import nest

@@ -46,9 +46,9 @@ from . import figures
 from .evaluate import train_and_servo
 
 FIXED = ("seed", "status", "error", "wall_s", "worker")
+"""Columns of every row after the grid keys; the servo metrics follow."""
 MAX_RUNS = 100_000  # runs of one sweep (grid points x seeds): each is a training run, so more is a typo
 EXTRA_CELLS = "\0extra"  # DictReader's key for the cells of a row beyond the header
-"""Columns of every row after the grid keys; the servo metrics follow."""
 
 Key = tuple[str, ...]
 """A row's identity: the CSV cells of its grid values, then of its seed."""
@@ -228,15 +228,33 @@ def _babbling(
 # ---------------------------------------------------------------- the output directory
 
 
-def _read_rows(path: Path) -> list[dict[str, str]]:
+def _read_rows(path: Path, sweep: Sweep) -> list[dict[str, str]]:
     """The rows of a results.csv that are whole: a row with fewer or more cells than the header (a write cut
-    short, a hand edit) is left out, so its run is done again rather than kept as it stands."""
+    short, a hand edit) is left out, so its run is done again rather than kept as it stands. A header without the
+    sweep's columns, or a whole row whose seed is not a seed, is refused (OutputPathError naming the file, line
+    and value) before any run: such a file was edited by hand, and guessing what it meant could lose rows."""
     try:
         with path.open(newline="") as fh:
-            rows = list(csv.DictReader(fh, restkey=EXTRA_CELLS))
+            reader = csv.DictReader(fh, restkey=EXTRA_CELLS)
+            rows = [(reader.line_num, r) for r in reader]
+            header = reader.fieldnames or []
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise OutputPathError(f"{path} cannot be read as a sweep's results.csv: {exc}") from exc
-    return [r for r in rows if EXTRA_CELLS not in r and None not in r.values()]
+    missing = [c for c in (*sweep.grid, *FIXED) if c not in header]
+    if rows and missing:
+        raise OutputPathError(
+            f"{path} lacks the column(s) {', '.join(missing)} of this sweep: fix its header or give a new --out"
+        )
+    whole = [(line, r) for line, r in rows if EXTRA_CELLS not in r and None not in r.values()]
+    for line, r in whole:
+        seed = r["seed"]
+        if re.fullmatch(r"[0-9]+", seed) is None:
+            raise OutputPathError(f"{path} line {line}: seed {seed!r} is not an integer; fix or delete the row")
+        try:
+            SCHEMA["training"]["seed"](f"{path} line {line}: seed", int(seed))
+        except ConfigError as exc:
+            raise OutputPathError(f"{exc}; fix or delete the row") from None
+    return [r for _, r in whole]
 
 
 def _write_rows(path: Path, sweep: Sweep, rows: Mapping[Key, Mapping[str, Any]]) -> None:
@@ -284,7 +302,7 @@ def open_results(out: Path, sweep: Sweep) -> tuple[dict[Key, dict[str, str]], li
             f"--out {out} holds another sweep: it differs at {_first_difference(here, there)}; resume with the "
             "same CONFIG, --set and --grid (--seeds may add seeds), or give a new --out"
         )
-    rows = {sweep.row_key(r): r for r in _read_rows(csv_path)} if csv_path.exists() else {}
+    rows = {sweep.row_key(r): r for r in _read_rows(csv_path, sweep)} if csv_path.exists() else {}
     return rows, [*sweep.seeds, *(s for s in seeds if s not in sweep.seeds)]
 
 
