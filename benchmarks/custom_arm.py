@@ -1,13 +1,13 @@
 """A custom 7-joint arm passed as a Python object, with only ``network.layout=conjunctive`` set.
 
-    python benchmarks/custom_arm.py [--seeds 0 1 2] [--servo-seed 100] [--targets 15] [--path-gains 0 10]
+    python benchmarks/custom_arm.py [--seeds 0 1 2] [--servo-seed 100] [--targets 15] [--presets-loop]
 
 The arm is a KUKA LBR iiwa 14 R820 from its published DH table (standard convention), every joint over ±30°
 around (0, 30, 0, -60, 0, 60, 0) deg, flange position as the task. For each training seed: train 6000
 iterations (the protocol's count; no other setting), servo 15 targets with the DMSNN, pinv(J) and the linear
 map, and print one JSON line (success, e_mean mm, direction error deg per controller; the joint scales the
-data chose; the training time). ``--path-gains`` servoes the same network with each ``servo.path_gain_per_s``
-(0, the default loop, unless given; the key ``k=...`` of each controller's figures).
+data chose; the training time). ``--presets-loop`` also servoes the same network with the loop of the 6- and
+7-joint presets (their ``servo.path_gain_per_s`` and ``servo.integral_gain_per_s``; keys ``... presets loop``).
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ IIWA14 = DHTable.from_mapping(
     }
 )
 HOME_DEG = np.array([0.0, 30.0, 0.0, -60.0, 0.0, 60.0, 0.0])
+LOOP_KEYS = ("path_gain_per_s", "integral_gain_per_s")  # what the 6- and 7-joint presets add to the paper's loop
 
 
 def main() -> None:
@@ -39,7 +40,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--servo-seed", type=int, default=100)
     ap.add_argument("--targets", type=int, default=15)
-    ap.add_argument("--path-gains", type=float, nargs="+", default=[0.0])
+    ap.add_argument("--presets-loop", action="store_true")
     args = ap.parse_args()
     arm = DHArm(IIWA14, np.stack([HOME_DEG - 30.0, HOME_DEG + 30.0], axis=1).tolist())
     for seed in args.seeds:
@@ -53,12 +54,15 @@ def main() -> None:
             "train_s": round(time.perf_counter() - t0, 1),
             "joint_scales": run.model.config["network"]["conjunctive"]["joint_scales"],
         }
-        for gain in args.path_gains:
-            protocol = {"targets": args.targets, "repeats": 1, "seed": args.servo_seed, "path_gain_per_s": gain}
+        protocol = {"targets": args.targets, "repeats": 1, "seed": args.servo_seed}
+        loops = {"": protocol}
+        if args.presets_loop:
+            preset = load_config("panda-kinematic")["servo"]
+            loops[" presets loop"] = {**protocol, **{k: preset[k] for k in LOOP_KEYS}}
+        for suffix, servo in loops.items():
             for kind in ("dmsnn", "pinv", "linear"):
-                s = servo_report(run.model, kind, protocol).summary()
-                figures = {k: round(s[k], 3) for k in ("success_rate", "e_mean_mm", "direction_error_deg")}
-                out[kind if len(args.path_gains) == 1 else f"{kind} k={gain:g}"] = figures
+                s = servo_report(run.model, kind, servo).summary()
+                out[kind + suffix] = {k: round(s[k], 3) for k in ("success_rate", "e_mean_mm", "direction_error_deg")}
         print(json.dumps(out), flush=True)
 
 

@@ -38,8 +38,7 @@ def test_compare_rasters_counts_shared_pairs_and_finds_the_first_difference():
     [
         ("planar2dof", []),
         ("planar2dof", ["network.layout=conjunctive"]),
-        ("planar2dof-lif", []),
-        ("planar2dof-lif", ["network.layout=conjunctive"]),
+        ("planar2dof-lif", ["network.layout=conjunctive"]),  # the LIF kernels (its separate layout: docs/engine.md)
         pytest.param("ur3-spatial", [], marks=pytest.mark.slow),
     ],
 )

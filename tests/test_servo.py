@@ -116,3 +116,43 @@ def test_line_pull_straightens_paths_held_at_a_limit():
     assert pulled.summary()["success_rate"] >= plain.summary()["success_rate"]
     dev = [(plain.trials[k].max_deviation_m, pulled.trials[k].max_deviation_m) for k in held]
     assert sum(p for _, p in dev) < 0.5 * sum(d for d, _ in dev)
+
+
+def test_shortfall_integral_raises_the_command_until_the_sensed_velocity_is_the_one_asked_for():
+    from dmsnn.control.gain_schedule import ShortfallIntegral
+
+    v_d = np.array([0.0, 0.0, -0.003])  # 3 mm/s asked; the plant delivers a tenth of each command
+    s = ShortfallIntegral(2.0, 0.1, 3)
+    for _ in range(4000):  # time constant 1 / (2/s * 0.1) = 5 s = 250 periods
+        command = v_d + s.correction
+        s.add(command, 0.1 * command, 0.02)
+    np.testing.assert_allclose(0.1 * (v_d + s.correction), v_d, rtol=1e-6)  # sensed = asked
+    stuck = ShortfallIntegral(2.0, 0.1, 3)
+    for _ in range(5000):  # the arm cannot move at all: the correction stops at the cap, no wind-up
+        stuck.add(v_d + stuck.correction, np.zeros(3), 0.02)
+    assert np.linalg.norm(stuck.correction) == pytest.approx(0.1)
+
+
+class Weak:
+    """pinv(J) delivering a third of each command (a map whose gain is too low)."""
+
+    name = "weak"
+
+    def __init__(self, arm):
+        self.inner = PinvController(arm)
+
+    def reset(self, q):
+        self.inner.reset(q)
+
+    def command(self, q, v):
+        return 0.3 * self.inner.command(q, v)
+
+
+def test_the_shortfall_integral_speeds_up_a_weak_map(arm):
+    pairs = trial_pairs(arm, 5, 1)
+    plain = [servo_trial(arm, Weak(arm), q, x, ServoSettings()) for q, x in pairs]
+    fixed = [servo_trial(arm, Weak(arm), q, x, ServoSettings(integral_gain_per_s=2.0)) for q, x in pairs]
+    assert all(t.success for t in plain + fixed)
+    assert sum(t.steps for t in fixed) < 0.7 * sum(t.steps for t in plain), [
+        (a.steps, b.steps) for a, b in zip(plain, fixed)
+    ]

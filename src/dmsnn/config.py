@@ -274,6 +274,7 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "max_speed_m_s": _num(0.0, 100.0, lo_open=True),
         "gain_per_s": _num(0.0, 1e6, lo_open=True),
         "path_gain_per_s": _num(0.0, 1e6),
+        "integral_gain_per_s": _num(0.0, 1e6),
     },
     "summation": {
         "value_range": _pair(-1e6, 1e6),

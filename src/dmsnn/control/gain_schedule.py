@@ -29,3 +29,22 @@ def line_pull(position: np.ndarray, start: np.ndarray, goal: np.ndarray, gain_pe
     length_sq = float(d @ d)
     s = 0.0 if length_sq == 0.0 else min(max(float((x - a) @ d) / length_sq, 0.0), 1.0)
     return gain_per_s * (a + s * d - x)
+
+
+class ShortfallIntegral:
+    """The integral of what the sensed task velocity fell short of the command: gain * sum (v_d - v_sensed) T
+    (m/s), added to the next command, its norm held to ``cap`` (m/s: no wind-up where the arm cannot move).
+
+    A joint held at its range takes its share of every command with it; the map does not know, and near the
+    target, where commands are small, the free joints' share can be too small to finish. The integral raises the
+    command until the sensed velocity is the one asked for."""
+
+    def __init__(self, gain_per_s: float, cap_m_s: float, dim: int) -> None:
+        self.gain_per_s, self.cap_m_s = gain_per_s, cap_m_s
+        self.correction = np.zeros(dim)
+
+    def add(self, commanded: np.ndarray, sensed: np.ndarray, period_s: float) -> None:
+        """One period: the command v_d + correction that was sent and the velocity sensed over that period (m/s)."""
+        z = self.correction + self.gain_per_s * period_s * (commanded - self.correction - sensed)
+        norm = float(np.linalg.norm(z))
+        self.correction = z if norm <= self.cap_m_s else z * (self.cap_m_s / norm)

@@ -3,8 +3,9 @@
 Loop (every control period T): e = x_d - x, v_d = kappa_x e / ||e|| with the gain
 schedule kappa_x = min(max_speed, gain * ||e||) (constant speed far away, exponential
 approach near the target), plus, with ``servo.path_gain_per_s`` > 0 (not in the paper; 0 by default),
-a pull back to the straight line from the start (:func:`~.gain_schedule.line_pull`),
-theta_dot = controller(q, v_d), q += theta_dot T, a joint that
+a pull back to the straight line from the start (:func:`~.gain_schedule.line_pull`), and, with
+``servo.integral_gain_per_s`` > 0, the integral of what the sensed velocity fell short of v_d
+(:class:`~.gain_schedule.ShortfallIntegral`), theta_dot = controller(q, v_d), q += theta_dot T, a joint that
 would pass its range stopping at the limit (:mod:`.joint_limits`). A trial succeeds when
 ||e|| < success_mm with every joint in its range; it stops then, or after max_steps periods.
 """
@@ -21,7 +22,7 @@ from tqdm import tqdm
 from ..errors import ConfigError, SensorError, WorkspaceError
 from ..robots import Kinematics
 from .controllers import Controller
-from .gain_schedule import approach_velocity, line_pull
+from .gain_schedule import ShortfallIntegral, approach_velocity, line_pull
 from .joint_limits import clip_to_ranges, outside_ranges, require_in_ranges
 from .metrics import algorithm2_max_deviation, direction_error_deg, e_mean_sigma, straight_reference, xi
 from .online_learning import Learner
@@ -75,6 +76,7 @@ class ServoSettings:
     max_speed_m_s: float = 0.1
     gain_per_s: float = 2.0
     path_gain_per_s: float = 0.0
+    integral_gain_per_s: float = 0.0
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> ServoSettings:
@@ -86,6 +88,7 @@ class ServoSettings:
             s["max_speed_m_s"],
             s["gain_per_s"],
             s["path_gain_per_s"],
+            s["integral_gain_per_s"],
         )
 
 
@@ -126,6 +129,7 @@ def servo_trial(
     controller.reset(q)
     learner = controller if isinstance(controller, Learner) else None
     path, vds, vas, clipped = [robot.fk(q)], [], [], []
+    shortfall = ShortfallIntegral(settings.integral_gain_per_s, settings.max_speed_m_s, robot.task_dim)
     steps = 0
     for steps in range(1, settings.max_steps + 1):
         x = path[-1]
@@ -139,6 +143,10 @@ def servo_trial(
         v_d = approach_velocity(e, settings.max_speed_m_s, settings.gain_per_s)
         if settings.path_gain_per_s > 0.0:
             v_d = v_d + line_pull(x, path[0], x_target, settings.path_gain_per_s)
+        if settings.integral_gain_per_s > 0.0:
+            if len(path) > 1:
+                shortfall.add(vds[-1], (path[-1] - path[-2]) / settings.period_s, settings.period_s)
+            v_d = v_d + shortfall.correction
         qdot = controller.command(q, v_d)
         if not np.all(np.isfinite(qdot)):
             raise SensorError(f"controller {controller.name} returned a non-finite joint velocity {qdot.tolist()}")
