@@ -21,11 +21,13 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from ..model.neurons import SPIKE_THRESHOLD_MV
 from .base import PlasticityRule
 
 IZHIKEVICH = 0  # dv/dt = 0.04 v^2 + 5 v + 140 - u + I; du/dt = a (b v - u); rows a, b, c, d
 LIF = 1  # dv/dt = (v_rest - v) / tau_m + I, held while u (refractory ms left) > 0; rows tau_m, v_rest, v_reset, t_ref
 KERNELS = {"izhikevich": IZHIKEVICH, "lif": LIF}  # neuron model name -> kernel code
+IZHIKEVICH_PEAK = SPIKE_THRESHOLD_MV  # a compile-time constant of the Izhikevich loop
 
 
 class Topology(NamedTuple):
@@ -96,7 +98,30 @@ def _run_active(
     spk_i: np.ndarray,
     settled_at: np.ndarray,
 ) -> int:
-    """:func:`run_steps` integrating only the inputs that are not settled.
+    """:func:`_active_steps` with the neuron models as constants where both populations are Izhikevich (the
+    compiler then drops the other models' branches: a quarter faster on small networks)."""
+    if net.in_model == IZHIKEVICH and net.out_model == IZHIKEVICH:
+        return _active_steps(IZHIKEVICH, IZHIKEVICH, net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i, settled_at)
+    return _active_steps(net.in_model, net.out_model, net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i, settled_at)
+
+
+@njit(cache=True, inline="always")
+def _active_steps(
+    mi: int,
+    mo: int,
+    net: Topology,
+    v: np.ndarray,
+    u: np.ndarray,
+    syn: np.ndarray,
+    ext: np.ndarray,
+    n_steps: int,
+    w_net: np.ndarray,
+    spk_t: np.ndarray,
+    spk_i: np.ndarray,
+    settled_at: np.ndarray,
+) -> int:
+    """:func:`run_steps` integrating only the inputs that are not settled (``mi``/``mo``: the kernel codes of the
+    inputs' and the outputs' neuron model).
 
     No synapse reaches an input neuron, so its current is ``ext[i]`` for a whole run and each of its steps is
     the same map of its state. Once a step leaves its (v, u) bit-identical without a spike, every later step
@@ -112,7 +137,6 @@ def _run_active(
     pc = params[2]
     pd = params[3]
     pk = params[4]
-    mi, mo = net.in_model, net.out_model
     cur = np.empty(n)
     idx = np.empty(n_in, dtype=np.int64)  # the moving inputs, packed: index, state, current, update parameters
     k = 0
@@ -189,11 +213,16 @@ def _run_dense(
     ns = 0
     for t in range(n_steps):
         _step_currents(cur, ext, syn, 0, n)  # an input's pending pulse is always 0: no synapse reaches it
-        for _ in range(substeps):
-            _v_substep(mi, v, u, cur, pa, pb, pk, h, 0, n_in)
-            _v_substep(mo, v, u, cur, pa, pb, pk, h, n_in, n)
-        _u_step(mi, u, v, pa, pb, dt, 0, n_in)
-        _u_step(mo, u, v, pa, pb, dt, n_in, n)
+        if mi == mo:  # one loop over all neurons: two short loops cost twice as much (dmsnn bench)
+            for _ in range(substeps):
+                _v_substep(mi, v, u, cur, pa, pb, pk, h, 0, n)
+            _u_step(mi, u, v, pa, pb, dt, 0, n)
+        else:
+            for _ in range(substeps):
+                _v_substep(mi, v, u, cur, pa, pb, pk, h, 0, n_in)
+                _v_substep(mo, v, u, cur, pa, pb, pk, h, n_in, n)
+            _u_step(mi, u, v, pa, pb, dt, 0, n_in)
+            _u_step(mo, u, v, pa, pb, dt, n_in, n)
         first = ns
         ns = _spikes(v, u, params[2], params[3], pk, t, 0, n, spk_t, spk_i, ns)
         _propagate(syn, w_net, net.lateral, net.out_lo, net.out_hi, n_in, spk_i, first, ns)
@@ -232,11 +261,11 @@ def _v_substep(
             vi = v[i]
             nv = vi + h * ((p1[i] - vi) / p0[i] + cur[i])
             v[i] = nv if vi < peak[i] and u[i] <= 0.0 else vi
-    else:
+    else:  # the Izhikevich threshold is fixed: a constant keeps this loop as fast as it was before models
         for i in range(lo, hi):
             vi = v[i]
             nv = vi + h * ((0.04 * vi + 5.0) * vi + 140.0 - u[i] + cur[i])
-            v[i] = nv if vi < peak[i] else vi
+            v[i] = nv if vi < IZHIKEVICH_PEAK else vi
 
 
 @njit(cache=True, inline="always")
