@@ -80,3 +80,11 @@ def test_config_validation() -> None:
         load_config("planar2dof", ['network.input_neuron={model="hh", a=1}'])
     with pytest.raises(ConfigError, match="written for the izhikevich neuron"):
         izhikevich_neuron(cfg["network"]["output_neuron"], "network.output_neuron")
+
+
+def test_tune_refuses_lif_before_any_work(tmp_path, capsys) -> None:
+    from dmsnn.cli import main
+
+    assert main(["tune", "planar2dof-lif", "--out", str(tmp_path / "t")]) == 2
+    assert "written for the izhikevich neuron" in capsys.readouterr().err
+    assert not (tmp_path / "t").exists()

@@ -380,8 +380,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from .experiments.algorithm1 import TuneSettings
     from .experiments.tuning import run_tune
     from .modelio import check_output_dir
+    from .tuning.analysis import izhikevich_neuron
 
     cfg = load_config(args.config or DEFAULT_CONFIG, args.overrides)
+    izhikevich_neuron(cfg["network"]["output_neuron"], "network.output_neuron")  # before the executor starts
     check_output_dir(args.out, "--out")
     settings = TuneSettings(
         max_steps=_flag("--max-steps", _given(args.max_steps, TuneSettings.max_steps), "cli", "tune_max_steps"),

@@ -116,6 +116,7 @@ def tune(
     has workers: the next steps train while one is judged, and those past the stopping step are
     cancelled, so the log is the sequential algorithm's.
     """
+    izhikevich_neuron(cfg["network"]["output_neuron"], "network.output_neuron")  # Algorithm 1 steps its b
     t0 = time.perf_counter()
     held_out = {
         "seed": cfg["servo"]["seed"] + HELD_OUT_SEED_OFFSET,
