@@ -308,50 +308,12 @@ def cmd_config(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from .config import validate
-    from .experiments import figures
-    from .experiments.evaluate import servo_2d_figure, servo_report
-    from .modelio import check_output_dir, save_model, write_json
-    from .training import train
+    from .experiments.demo import run_demo
+    from .modelio import check_output_dir
 
     cfg = load_config("planar2dof", args.overrides)
     out = check_output_dir(args.out, "--out")
-    main_layout = cfg["network"]["layout"]
-    runs = {}
-    for layout in [main_layout] + [name for name in ("conjunctive",) if name != main_layout]:
-        print(f"training the 2-DOF map, {layout} layout: {cfg['training']['iterations']} iterations ...")
-        layout_cfg = validate({**cfg, "network": {**cfg["network"], "layout": layout}})
-        run = train(layout_cfg, progress=True, keep_checkpoints=True)
-        print(
-            f"  {run.model.spec.n_neurons} neurons, {run.wall_s:.1f} s ({run.ms_per_iteration:.3f} ms per 80 "
-            f"ms iteration)"
-        )
-        runs[layout] = run
-        save_model(run.model, out / ("model.npz" if layout == main_layout else f"model-{layout}.npz"))
-    model = runs[main_layout].model
-    print(f"servoing to {cfg['servo']['targets']} targets x {cfg['servo']['repeats']} repeats ...")
-    rows = [
-        {**servo_report(r.model, progress=True).summary(), "controller": f"dmsnn {layout}"}
-        for layout, r in runs.items()
-    ]
-    rows += [servo_report(model, k, progress=True).summary() for k in ("pinv", "linear")]
-    _print_table(rows)
-    write_json(out / "results.json", {r["controller"]: r for r in rows})
-    spec = model.spec
-    ins = [(b.name, spec.slices[b.name].start, spec.slices[b.name].stop) for b in spec.inputs]
-    outs = [
-        (b.name, spec.slices[b.name].start - spec.n_inputs, spec.slices[b.name].stop - spec.n_inputs)
-        for b in spec.outputs
-    ]
-    first = runs[main_layout].checkpoints[0]
-    figures.plot_weights(
-        [(first[0], first[1].exc), (model.iterations, model.weights.exc)],
-        ins,
-        outs,
-        out / "weights.png",
-        vmax=spec.synapses.c_e,
-    )
-    servo_2d_figure([(f"{layout} layout", r.model) for layout, r in runs.items()], out / "servo_2d.png")
+    _print_table(run_demo(cfg, out))
     print(f"models, results.json, weights.png and servo_2d.png written to {out}/")
     return 0
 
