@@ -27,6 +27,7 @@ import brian2 as b2
 import numpy as np
 
 from ..model.network import NetworkSpec
+from ..model.neurons import NEURON_MODELS
 from .base import PlasticityRule, Raster, Simulator, SpikeMonitor, Weights, output_bundle_bounds
 from .stdp_numpy import stdp_step
 
@@ -47,8 +48,7 @@ def _population(spec: NetworkSpec, role: str, common: dict) -> tuple[b2.NeuronGr
     """One ``NeuronGroup`` for the input (or output) neurons, integrated by a ``run_regularly`` block of their
     model's statements (:mod:`dmsnn.model.neurons`), and that block."""
     bundles = spec.inputs if role == "input" else spec.outputs
-    model = type(bundles[0].neuron)
-    spec.population_model(role)  # one model per population, as in the Numba kernel
+    model = NEURON_MODELS[spec.population_model(role)]  # one model per population, as in the Numba kernel
     names = [p.name for p in model.parameters]
     equations = _STATE + "".join(f"{name} : 1 (constant)\n" for name in names)
     n = sum(b.size for b in bundles)

@@ -80,33 +80,16 @@ def run_steps(
     runs; NaN where an input is not settled) or :func:`_run_dense`; both give the same spikes and states, bit
     for bit.
     """
-    if net.skip_settled:
-        return _run_active(net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i, settled_at)
-    return _run_dense(net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i)
-
-
-@njit(cache=True)
-def _run_active(
-    net: Topology,
-    v: np.ndarray,
-    u: np.ndarray,
-    syn: np.ndarray,
-    ext: np.ndarray,
-    n_steps: int,
-    w_net: np.ndarray,
-    spk_t: np.ndarray,
-    spk_i: np.ndarray,
-    settled_at: np.ndarray,
-) -> int:
-    """:func:`_active_steps` with the neuron models as constants where both populations are Izhikevich (the
-    compiler then drops the other models' branches: a quarter faster on small networks)."""
-    if net.in_model == IZHIKEVICH and net.out_model == IZHIKEVICH:
-        return _active_steps(IZHIKEVICH, IZHIKEVICH, net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i, settled_at)
-    return _active_steps(net.in_model, net.out_model, net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i, settled_at)
+    if not net.skip_settled:
+        return _run_dense(net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i)
+    if net.in_model == IZHIKEVICH and net.out_model == IZHIKEVICH:  # the models as constants: the compiler drops
+        # the other models' branches of the inlined loops (a quarter faster on small networks)
+        return _run_active(IZHIKEVICH, IZHIKEVICH, net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i, settled_at)
+    return _run_active(net.in_model, net.out_model, net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i, settled_at)
 
 
 @njit(cache=True, inline="always")
-def _active_steps(
+def _run_active(
     mi: int,
     mo: int,
     net: Topology,

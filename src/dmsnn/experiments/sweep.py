@@ -108,12 +108,17 @@ def parse_grid(specs: Sequence[str]) -> dict[str, list[Any]]:
     return grid
 
 
+def _decimal(text: str) -> int | None:
+    """``text`` as an integer when it is written in decimal digits (an optional minus sign), else None: int()
+    would read "1_0" as 10 and "٣" as 3."""
+    return int(text) if re.fullmatch(r"-?[0-9]+", text) else None
+
+
 def parse_seeds(text: str) -> list[int]:
     """``--seeds 0,1,2`` → training seeds, each checked as ``training.seed``; none repeated."""
-    items = [s.strip() for s in text.split(",")]
-    if not all(re.fullmatch(r"-?[0-9]+", s) for s in items):  # int() would read "1_0" as 10 and "٣" as 3
+    seeds = [_decimal(s.strip()) for s in text.split(",")]
+    if None in seeds:
         raise ConfigError(f"--seeds must be comma-separated integers, e.g. 0,1,2, got {text!r}")
-    seeds = [int(s) for s in items]
     seeds = [SCHEMA["training"]["seed"]("--seeds", s) for s in seeds]
     if len(set(seeds)) < len(seeds):
         raise ConfigError(f"--seeds {text} repeats a seed")
@@ -247,11 +252,11 @@ def _read_rows(path: Path, sweep: Sweep) -> list[dict[str, str]]:
         )
     whole = [(line, r) for line, r in rows if EXTRA_CELLS not in r and None not in r.values()]
     for line, r in whole:
-        seed = r["seed"]
-        if re.fullmatch(r"[0-9]+", seed) is None:
-            raise OutputPathError(f"{path} line {line}: seed {seed!r} is not an integer; fix or delete the row")
+        seed = _decimal(r["seed"])
+        if seed is None:
+            raise OutputPathError(f"{path} line {line}: seed {r['seed']!r} is not an integer; fix or delete the row")
         try:
-            SCHEMA["training"]["seed"](f"{path} line {line}: seed", int(seed))
+            SCHEMA["training"]["seed"](f"{path} line {line}: seed", seed)
         except ConfigError as exc:
             raise OutputPathError(f"{exc}; fix or delete the row") from None
     return [r for _, r in whole]

@@ -11,8 +11,8 @@ u <- u + jump); the Numba kernel of each model lives in :mod:`dmsnn.engine.kerne
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, fields
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import ClassVar
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,3 @@ class NeuronModel(ABC):
     def kernel_params(self) -> tuple[float, float, float, float]:
         """The four per-neuron numbers of the kernels: two the v and u updates read, then the reset value of v and
         the jump of u at a spike (the threshold is :attr:`spike_threshold`)."""
-
-    def values(self) -> dict[str, Any]:
-        """The parameters as a config table (``model`` and every field)."""
-        return {"model": self.model, **{f.name: getattr(self, f.name) for f in fields(self)}}  # type: ignore[arg-type]
