@@ -1,6 +1,6 @@
 """A custom 7-joint arm passed as a Python object, with only ``network.layout=conjunctive`` set.
 
-    python benchmarks/custom_arm.py [--seeds 0 1 2] [--servo-seed 100] [--targets 15] [--presets-loop]
+    python benchmarks/custom_arm.py [--seeds 0 1 2] [--servo-seed 100] [--targets 15] [--presets-loop] [--set k=v]
 
 The arm is a KUKA LBR iiwa 14 R820 from its published DH table (standard convention), every joint over ±30°
 around (0, 30, 0, -60, 0, 60, 0) deg, flange position as the task. For each training seed: train 6000
@@ -8,6 +8,7 @@ iterations (the protocol's count; no other setting), servo 15 targets with the D
 map, and print one JSON line (success, e_mean mm, direction error deg per controller; the joint scales the
 data chose; the training time). ``--presets-loop`` also servoes the same network with the loop of the 6- and
 7-joint presets (their ``servo.path_gain_per_s`` and ``servo.integral_gain_per_s``; keys ``... presets loop``).
+``--set``: config overrides after those (an older release's settings, to reproduce its figures).
 """
 
 from __future__ import annotations
@@ -41,10 +42,13 @@ def main() -> None:
     ap.add_argument("--servo-seed", type=int, default=100)
     ap.add_argument("--targets", type=int, default=15)
     ap.add_argument("--presets-loop", action="store_true")
+    ap.add_argument("--set", dest="overrides", action="append", default=[])
     args = ap.parse_args()
     arm = DHArm(IIWA14, np.stack([HOME_DEG - 30.0, HOME_DEG + 30.0], axis=1).tolist())
     for seed in args.seeds:
-        cfg = load_config(None, ["network.layout=conjunctive", "training.iterations=6000", f"training.seed={seed}"])
+        cfg = load_config(
+            None, ["network.layout=conjunctive", "training.iterations=6000", f"training.seed={seed}", *args.overrides]
+        )
         t0 = time.perf_counter()
         run = train(cfg, robot=arm)
         out = {

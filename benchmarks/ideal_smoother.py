@@ -5,12 +5,13 @@
 Each input neuron's weights settle on the mean of the taught joint velocities over the samples that drive it,
 weighted by its activation; at control time the outputs read the activation-weighted mixture of those means.
 This script computes that double-kernel smoother exactly, with the preset's own input code (posture centres
-or grid × directions, its widths, joint scales and floor) and exact targets theta_dot = pinv(J) xdot: for
-``--samples`` training pairs drawn as the paper's scheme draws them (joints uniform in their ranges, unit
-directions uniform on the sphere), est_i = sum_s a_i(s) theta_dot_s / sum_s a_i(s) and
-theta_dot(q, d) = sum_i a_i(q, d) est_i / sum_i a_i(q, d). It prints the angle between J(q) theta_dot and d
-over 2000 random (q, d), and the gain |J theta_dot| / |d|. The network cannot do better than its code:
-if this bound is above a goal, no STDP or control setting will reach the goal (docs/layouts.md).
+or grid × directions, its widths, margins, joint scales and floor) and exact targets theta_dot = pinv(J) xdot:
+for ``--samples`` training pairs drawn as training draws them (joints as the layout asks,
+``network.conjunctive.edge_margin``; unit directions uniform on the sphere),
+est_i = sum_s a_i(s) theta_dot_s / sum_s a_i(s) and theta_dot(q, d) = sum_i a_i(q, d) est_i / sum_i a_i(q, d).
+It prints the angle between J(q) theta_dot and d over 2000 random (q, d) (q uniform in the ranges), and the
+gain |J theta_dot| / |d|. The network cannot do better than its code: if this bound is above a goal, no STDP or
+control setting will reach the goal (docs/layouts.md).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import numpy as np
 
 from dmsnn.config import load_config
 from dmsnn.training import train
-from dmsnn.training.datasets import random_directions
+from dmsnn.training.datasets import draw_postures, random_directions
 
 
 def main() -> None:
@@ -37,14 +38,14 @@ def main() -> None:
     spec, layout, robot = model.spec, model.layout, model.robot
     rng = np.random.default_rng(args.seed)
 
-    def draw(n: int) -> tuple[np.ndarray, np.ndarray]:
-        return robot.sample_joints(rng, n), random_directions(rng, n, robot.task_dim)
+    def draw(n: int, edge_margin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        return draw_postures(robot, rng, n, edge_margin), random_directions(rng, n, robot.task_dim)
 
     def activations(q: np.ndarray, d: np.ndarray) -> np.ndarray:
         a = spec.input_currents(layout.input_values(q, d * model.reference_speed_m_s))
         return (a / a.max()).astype(np.float32)
 
-    q, d = draw(args.samples)
+    q, d = draw(args.samples, layout.training_edge_margin())
     taught = np.stack([np.linalg.pinv(robot.jacobian(qk)) @ dk for qk, dk in zip(q, d)])
     a = activations(q, d)
     est = (a.T @ taught) / np.maximum(a.sum(axis=0), 1e-30)[:, None]

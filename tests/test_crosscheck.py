@@ -34,19 +34,19 @@ def test_compare_rasters_counts_shared_pairs_and_finds_the_first_difference():
 
 @needs_brian2
 @pytest.mark.parametrize(
-    "preset,overrides",
+    "preset,overrides,seconds,targets",
     [
-        ("planar2dof", []),
-        ("planar2dof", ["network.layout=conjunctive"]),
-        ("planar2dof-lif", ["network.layout=conjunctive"]),  # the LIF kernels (its separate layout: docs/engine.md)
-        pytest.param("ur3-spatial", [], marks=pytest.mark.slow),
+        ("planar2dof", [], 10.0, 2),
+        ("planar2dof", ["network.layout=conjunctive"], 10.0, 2),
+        ("planar2dof-lif", ["network.layout=conjunctive"], 10.0, 2),  # LIF kernels (separate layout: docs/engine.md)
+        pytest.param("ur3-spatial", [], 3.0, 2, marks=pytest.mark.slow),  # 3 s: Brian2 runs 8736 neurons slowly
     ],
 )
-def test_brian2_matches_the_engine_spike_for_spike(preset, overrides):
-    """The issue's bar: >= 0.999 of spikes shared over 10 s of control-like input with trained weights, and
-    weights within 1e-6 after 200 training iterations. Measured: identical (the schemes are written in the same
-    IEEE order), so the test asks for that and the bar both."""
-    r = crosscheck(load_config(preset, overrides), seconds=10.0, iterations=200, targets=2)
+def test_brian2_matches_the_engine_spike_for_spike(preset, overrides, seconds, targets):
+    """The issue's bar: >= 0.999 of spikes shared over ``seconds`` of control-like input with trained weights (10 s
+    in the issue; `dmsnn crosscheck` runs that), and weights within 1e-6 after 200 training iterations. Measured:
+    identical (the schemes are written in the same IEEE order), so the test asks for that and the bar both."""
+    r = crosscheck(load_config(preset, overrides), seconds=seconds, iterations=200, targets=targets)
     c, t = r["control"], r["training"]
     assert c["spikes"]["numba"] > 1000  # a busy network, not a silent one
     assert c["spike_match_fraction"] >= 0.999

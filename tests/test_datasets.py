@@ -5,7 +5,7 @@ import pytest
 
 from dmsnn.robots import PlanarArm
 from dmsnn.training import babbling_samples, paper_samples
-from dmsnn.training.datasets import Samples
+from dmsnn.training.datasets import Samples, draw_postures
 
 
 @pytest.fixture
@@ -64,3 +64,47 @@ def test_sample_generation_shows_progress_when_asked(capsys):
     assert capsys.readouterr().err == ""
     babbling_samples(arm, 30, np.random.default_rng(0), progress=True)
     assert "babbling" in capsys.readouterr().err
+
+
+def test_an_edge_margin_puts_a_share_of_each_joint_on_its_limits(arm):
+    """Drawn over the range widened by m at both ends and clipped: every angle in range, a share 2m / (1 + 2m) of
+    each joint's draws exactly on a limit, the rest uniform inside; m = 0 is the robot's own uniform draws."""
+    lo, hi = arm.joint_ranges_rad[:, 0], arm.joint_ranges_rad[:, 1]
+    np.testing.assert_array_equal(
+        draw_postures(arm, np.random.default_rng(3), 50), arm.sample_joints(np.random.default_rng(3), 50)
+    )
+    q = draw_postures(arm, np.random.default_rng(3), 20000, edge_margin=0.2)
+    assert np.all((q >= lo) & (q <= hi))
+    on_limit = (q == lo) | (q == hi)
+    np.testing.assert_allclose(on_limit.mean(axis=0), 0.4 / 1.4, atol=0.01)
+    inside = (q[:, 0][~on_limit[:, 0]] - lo[0]) / (hi[0] - lo[0])
+    assert np.histogram(inside, bins=5, range=(0, 1))[0].min() > 0.18 * inside.size
+    with pytest.raises(ValueError, match="edge_margin"):
+        draw_postures(arm, np.random.default_rng(3), 5, edge_margin=1.5)
+
+
+def test_paper_samples_and_babbling_take_the_edge_margin(arm):
+    s = paper_samples(arm, 2000, np.random.default_rng(0), edge_margin=0.2)
+    lo, hi = arm.joint_ranges_rad[:, 0], arm.joint_ranges_rad[:, 1]
+    assert ((s.theta == lo) | (s.theta == hi)).mean() > 0.2
+    for q, x, qd in zip(s.theta[:50], s.xdot[:50], s.thetadot[:50]):  # theta_dot = J# xdot, as without a margin
+        smin2 = np.linalg.svd(arm.jacobian(q), compute_uv=False).min() ** 2
+        assert np.linalg.norm(arm.jacobian(q) @ qd - x) <= 1e-5 / (smin2 + 1e-5) + 1e-12
+    b = babbling_samples(arm, 3000, np.random.default_rng(1), edge_margin=0.3)
+    assert all(arm.in_joint_range(q) for q in b.theta)
+    assert ((b.theta == lo) | (b.theta == hi)).any(axis=1).mean() > 0.05  # targets on a limit are reached
+
+
+def test_the_training_data_follows_the_layouts_edge_margin():
+    """make_samples draws the postures as the configured layout asks: the centres code of a 6-joint arm puts some on
+    the limits, the paper's layout on the paper's arm none."""
+    from dmsnn.config import load_config
+    from dmsnn.robots import make_robot
+    from dmsnn.training.trainer import make_samples
+
+    for preset, wanted in (("ur5e-kinematic", True), ("planar2dof", False)):
+        cfg = load_config(preset)
+        robot = make_robot(cfg["robot"])
+        s = make_samples(cfg, robot, 300, np.random.default_rng(0))
+        lo, hi = robot.joint_ranges_rad[:, 0], robot.joint_ranges_rad[:, 1]
+        assert ((s.theta == lo) | (s.theta == hi)).any() == wanted, preset

@@ -118,6 +118,27 @@ def test_a_file_from_before_the_input_floor_reads_with_no_floor(tmp_path):
     assert back.config["network"]["conjunctive"]["input_floor"] == 0.0
 
 
+def test_a_file_from_before_the_centres_margin_reads_with_the_centres_on_the_box(tmp_path):
+    """A centres-code model written by dmsnn < 0.10 spread its centres over the joint box itself and drew its
+    postures uniformly: read with both margins 0, so that it rebuilds the code it was trained with."""
+    cfg = load_config("ur5e-kinematic", ["training.iterations=20", "network.conjunctive.max_input_neurons=640"])
+    model = train(cfg).model
+    assert model.spec.inputs[0].codes[0].margin == 0.15
+    path = save_model(model, tmp_path / "m.npz")
+
+    def as_older(header):
+        for key in ("centres_margin", "edge_margin"):
+            header["config"]["network"]["conjunctive"].pop(key)
+
+    _rewrite_header(path, tmp_path / "old.npz", as_older)
+    back = load_model(tmp_path / "old.npz")
+    assert back.spec.inputs[0].codes[0].margin == 0.0
+    assert {k: back.config["network"]["conjunctive"][k] for k in ("centres_margin", "edge_margin")} == {
+        "centres_margin": 0.0,
+        "edge_margin": 0.0,
+    }
+
+
 def test_bad_transform_is_rejected(model, tmp_path):
     path = save_model(model, tmp_path / "m.npz")
     _rewrite_arrays(path, tmp_path / "t.npz", lambda a: a.update(xdot_transform=np.eye(3)))

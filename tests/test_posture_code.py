@@ -11,6 +11,7 @@ from dmsnn.config import load_config
 from dmsnn.errors import ConfigError
 from dmsnn.model.coding import CentresCode, box_centres
 from dmsnn.model.layouts import Task, make_layout
+from dmsnn.model.neurons import neuron_from_table
 from dmsnn.robots import PlanarArm
 from dmsnn.training.datasets import Samples
 from dmsnn.training.posture_metric import joint_relevance
@@ -110,3 +111,29 @@ def test_a_trained_model_records_the_scales_it_used(tmp_path):
     again = load_model(tmp_path / "m.npz")
     assert again.config["network"]["conjunctive"]["joint_scales"] == scales
     np.testing.assert_array_equal(again.spec.inputs[0].codes[0].centers, model.spec.inputs[0].codes[0].centers)
+
+
+def test_a_centres_margin_spreads_the_centres_past_the_box_and_still_clips_values():
+    """With margin m the centres cover [-m, 1 + m] on each scaled axis (some lie outside the box), margin 0 is the
+    box's own centres, and a value beyond the box is coded as the box's face."""
+    plain = CentresCode((0.0, 0.0), (1.0, 2.0), 60, 0.7)
+    wide = CentresCode((0.0, 0.0), (1.0, 2.0), 60, 0.7, margin=0.1)
+    np.testing.assert_array_equal(plain.unit_centers, box_centres((1.0, 1.0), 60))
+    u = wide.unit_centers
+    assert u.min() < 0 and u.max() > 1 and u.min() >= -0.1 and u.max() <= 1.1
+    assert wide.spacing > plain.spacing  # the same number of centres over a larger box
+    np.testing.assert_allclose(wide.centers[:, 1], u[:, 1] * 2.0)  # value units: the scaled box stretched back
+    np.testing.assert_array_equal(wide.encode(np.array([1.5, -3.0])), wide.encode(np.array([1.0, 0.0])))
+    with pytest.raises(ValueError, match="margin"):
+        CentresCode((0.0,), (1.0,), 10, margin=-0.1)
+
+
+def test_the_centres_code_asks_for_postures_on_the_limits_and_the_grid_does_not():
+    """The layout's training edge margin: ``edge_margin`` with the centres code, 0 with the product grid."""
+    assert _conjunctive(6).training_edge_margin() == 0.2
+    assert _conjunctive(6, "network.conjunctive.edge_margin=0.3").training_edge_margin() == 0.3
+    assert _conjunctive(3).training_edge_margin() == 0.0  # the grid: it has centres on the range's ends
+    neuron = neuron_from_table(load_config(None)["network"]["input_neuron"])
+    ranges = {f"theta{k}": (0.0, 1.0) for k in range(1, 7)}
+    bundle = _conjunctive(6, "network.conjunctive.centres_margin=0.25").input_bundles(ranges, neuron)[0]
+    assert bundle.codes[0].margin == 0.25

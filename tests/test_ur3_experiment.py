@@ -137,8 +137,11 @@ def test_lost_marker_stops_the_trial(cfg, scene):
 
 
 @pytest.mark.slow
-def test_reproduce_quick_contract(cfg, tmp_path):
-    res = ur3.reproduce(cfg, tmp_path, progress=False)
+def test_reproduce_quick_contract(tmp_path):
+    one_target = load_config(
+        "ur3-planar", ["training.iterations=200", "visual_servo.targets=1", "visual_servo.max_time_s=6"]
+    )
+    res = ur3.reproduce(one_target, tmp_path, progress=False)
     data = json.loads((tmp_path / "results.json").read_text())
     for name in ("dmsnn", "analytic", "linear"):
         for key in ("success_rate", "n_targets", "median_time_to_reach_s", "final_error_px"):

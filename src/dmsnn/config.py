@@ -200,6 +200,8 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "centres_width": _num(0.0, 100.0, lo_open=True),
         "centres_weight_scale": _num(0.0, 100.0, lo_open=True),
         "joint_scales": _scales_or_choice("data", "equal"),
+        "centres_margin": _num(0.0, 1.0),
+        "edge_margin": _num(0.0, 1.0),
     },
     "network.timing": {
         "dt_ms": _num(0.01, 10.0),

@@ -37,8 +37,10 @@ FORMAT_VERSION = 3
 # no network.layout (the paper's separate layout, which the config defaults fill in). The posture record is optional
 # in version 3 (files written before it existed, or by train_samples, have none: attach_robot then checks sizes only)
 READABLE_VERSIONS = (1, 2, 3)
-# dmsnn < 0.7 had no input floor: a file whose config has no network.conjunctive.input_floor was trained with
-# every current kept, and is read with the floor at 0 (not at today's default)
+# Conjunctive settings added since 0.6, each with the value that reproduces a file written before it existed (not
+# today's default): dmsnn < 0.7 kept every input current (input_floor 0); dmsnn < 0.10 spread the centres over the
+# joint box itself and drew training postures uniformly over it (centres_margin and edge_margin 0)
+OLDER_CONJUNCTIVE = {"input_floor": 0.0, "centres_margin": 0.0, "edge_margin": 0.0}
 # what reading a damaged or foreign .npz can raise (UnicodeDecodeError is a ValueError)
 NPZ_READ_ERRORS = (zipfile.BadZipFile, zlib.error, KeyError, ValueError, OSError, EOFError)
 
@@ -312,7 +314,7 @@ def load_model(path: str | Path) -> TrainedModel:
         _declared_ok(path, members)
         with np.load(path, allow_pickle=False) as z:
             header = _header(path, z["header"])
-            older = _world_of_older_files(_floor_of_older_files(header["config"]), "posture_theta" in members)
+            older = _world_of_older_files(_conjunctive_of_older_files(header["config"]), "posture_theta" in members)
             config = validate(with_defaults(older))
             spec_shape = _network_shape(path, config, header, members)
             w_exc, w_inh, lin = z["w_exc"], z["w_inh"], z["linear_map"]
@@ -380,12 +382,12 @@ def _world_of_older_files(config: Any, has_postures: bool) -> Any:
     return {**config, "world": {"kind": "camera" if camera else "kinematic"}}
 
 
-def _floor_of_older_files(config: Any) -> Any:
-    """``config`` with ``network.conjunctive.input_floor = 0`` where it has none (written by dmsnn < 0.7)."""
+def _conjunctive_of_older_files(config: Any) -> Any:
+    """``config`` with each :data:`OLDER_CONJUNCTIVE` setting it has none of set to its older value."""
     network = config.get("network") if isinstance(config, dict) else None
     conj = network.get("conjunctive") if isinstance(network, dict) else None
-    if isinstance(conj, dict) and "input_floor" not in conj:
-        return {**config, "network": {**network, "conjunctive": {**conj, "input_floor": 0.0}}}
+    if isinstance(conj, dict) and not OLDER_CONJUNCTIVE.keys() <= conj.keys():
+        return {**config, "network": {**network, "conjunctive": {**OLDER_CONJUNCTIVE, **conj}}}
     return config
 
 

@@ -154,7 +154,9 @@ class CentresCode:
     Variable k is scaled to [0, scales_k] over its [lo_k, hi_k] (scales: how much the variable matters, 1 by
     default; 0 drops it); a neuron's activation is the Gaussian of the scaled distance to its centre, with
     ``sigma = width * spacing`` and ``spacing`` the mean distance from a centre to its nearest neighbour. The
-    posture code of the conjunctive layout for arms with many joints: its size is chosen, not ``grid ** joints``
+    centres are spread over the box widened by ``margin`` of each side's length at both ends (values are still
+    clipped to the box itself), so that a value on the box's face has centres on both sides of it. The posture
+    code of the conjunctive layout for arms with many joints: its size is chosen, not ``grid ** joints``
     (docs/layouts.md).
     """
 
@@ -163,6 +165,7 @@ class CentresCode:
     size: int
     width: float = 1.0
     scales: tuple[float, ...] | None = None
+    margin: float = 0.0
 
     def __post_init__(self) -> None:
         lo, hi = np.asarray(self.lo, dtype=float), np.asarray(self.hi, dtype=float)
@@ -177,6 +180,8 @@ class CentresCode:
         sc = self.extent
         if len(sc) != lo.size or not all(np.isfinite(v) and 0 <= v <= 1 for v in sc) or max(sc) <= 0:
             raise ValueError(f"centres scales must be {lo.size} numbers in [0, 1], not all 0, got {self.scales}")
+        if not (np.isfinite(self.margin) and 0 <= self.margin <= 1):
+            raise ValueError(f"centres margin must be in [0, 1], got {self.margin}")
 
     @property
     def n_values(self) -> int:
@@ -189,8 +194,8 @@ class CentresCode:
 
     @property
     def unit_centers(self) -> np.ndarray:
-        """Centres in the scaled box, shape (size, n_values)."""
-        return box_centres(self.extent, self.size)
+        """Centres in the scaled box (widened by ``margin``), shape (size, n_values)."""
+        return _widened_centres(self.extent, self.size, self.margin)
 
     @property
     def centers(self) -> np.ndarray:
@@ -202,7 +207,7 @@ class CentresCode:
     @property
     def spacing(self) -> float:
         """Mean distance (scaled box) from a centre to its nearest neighbour."""
-        return _nearest_spacing(self.extent, self.size)
+        return _nearest_spacing(self.extent, self.size, self.margin)
 
     @property
     def sigma(self) -> float:
@@ -219,6 +224,17 @@ class CentresCode:
 
 
 @lru_cache(maxsize=16)
-def _nearest_spacing(extent: tuple[float, ...], size: int) -> float:
-    c = box_centres(extent, size)
+def _widened_centres(extent: tuple[float, ...], size: int, margin: float) -> np.ndarray:
+    """:func:`box_centres` over [-margin * e, (1 + margin) * e] on each axis of extent e (read-only)."""
+    if margin == 0:
+        return box_centres(extent, size)
+    ext = np.asarray(extent, dtype=float)
+    centres = box_centres(tuple(float(e) for e in ext * (1 + 2 * margin)), size) - margin * ext
+    centres.setflags(write=False)
+    return centres
+
+
+@lru_cache(maxsize=16)
+def _nearest_spacing(extent: tuple[float, ...], size: int, margin: float) -> float:
+    c = _widened_centres(extent, size, margin)
     return float(cKDTree(c).query(c, k=2)[0][:, 1].mean())

@@ -48,14 +48,36 @@ def random_directions(rng: np.random.Generator, n: int, dim: int) -> np.ndarray:
     return g / np.linalg.norm(g, axis=1, keepdims=True)
 
 
+def draw_postures(robot: Kinematics, rng: np.random.Generator, n: int, edge_margin: float = 0.0) -> np.ndarray:
+    """``n`` joint vectors (rad), shape (n, n_joints): uniform over each range widened by ``edge_margin`` of its
+    length at both ends, then clipped to the range, so that a share ``2 m / (1 + 2 m)`` of each joint's draws lies
+    on a limit. 0 is the paper's scheme (uniform over the range: ``robot.sample_joints``, the same draws).
+
+    Why: a kernel code averages the samples around each centre, and next to a limit they all lie on one side, which
+    biases the learned map there (docs/layouts.md measures it); samples on the limit itself balance it.
+    """
+    if not (np.isfinite(edge_margin) and 0 <= edge_margin <= 1):
+        raise ValueError(f"edge_margin must be in [0, 1], got {edge_margin}")
+    if edge_margin == 0:
+        return robot.sample_joints(rng, n)
+    lo, hi = robot.joint_ranges_rad[:, 0], robot.joint_ranges_rad[:, 1]
+    pad = edge_margin * (hi - lo)
+    return np.clip(rng.uniform(lo - pad, hi + pad, size=(n, robot.n_joints)), lo, hi)
+
+
 def paper_samples(
-    robot: Kinematics, n: int, rng: np.random.Generator, speed_m_s: float = 1.0, progress: bool = False
+    robot: Kinematics,
+    n: int,
+    rng: np.random.Generator,
+    speed_m_s: float = 1.0,
+    progress: bool = False,
+    edge_margin: float = 0.0,
 ) -> Samples:
     """The paper's 2-DOF scheme: random theta, random xdot of norm ``speed_m_s``, theta_dot = J# xdot.
 
-    ``progress``: a bar on stderr (millions of samples take minutes).
+    ``progress``: a bar on stderr (millions of samples take minutes). ``edge_margin``: :func:`draw_postures`.
     """
-    theta = robot.sample_joints(rng, n)
+    theta = draw_postures(robot, rng, n, edge_margin)
     xdot = speed_m_s * random_directions(rng, n, robot.task_dim)
     pairs = tqdm(zip(theta, xdot), total=n, desc="samples", unit="sample", disable=not progress, leave=False)
     thetadot = np.stack([regularized_pinv(robot.jacobian(q)) @ x for q, x in pairs])
@@ -70,12 +92,16 @@ def babbling_samples(
     sample_rate_hz: float = 25.0,
     target_tolerance_rad: float = 1e-3,
     progress: bool = False,
+    edge_margin: float = 0.0,
 ) -> Samples:
-    """Joint-space motor babbling sampled at ``sample_rate_hz``; xdot from observed positions (``progress``: a bar)."""
+    """Joint-space motor babbling sampled at ``sample_rate_hz``; xdot from observed positions (``progress``: a bar).
+
+    ``edge_margin``: the start and the targets are drawn by :func:`draw_postures` (some on the limits).
+    """
     dt = 1.0 / sample_rate_hz
     lo, hi = robot.joint_ranges_rad[:, 0], robot.joint_ranges_rad[:, 1]
-    q = robot.sample_joints(rng, 1)[0]
-    target = robot.sample_joints(rng, 1)[0]
+    q = draw_postures(robot, rng, 1, edge_margin)[0]
+    target = draw_postures(robot, rng, 1, edge_margin)[0]
     kappa = rng.uniform(*kappa_range_rad_s)
     theta, xdot, thetadot = [], [], []
     x = robot.fk(q)
@@ -84,7 +110,7 @@ def babbling_samples(
         err = target - q
         dist = np.linalg.norm(err)
         if dist < target_tolerance_rad:
-            target = robot.sample_joints(rng, 1)[0]
+            target = draw_postures(robot, rng, 1, edge_margin)[0]
             kappa = rng.uniform(*kappa_range_rad_s)
             continue
         omega = kappa * err / dist

@@ -23,15 +23,24 @@ ATTACH_TOLERANCE_M = 1e-3  # attach_robot: largest forward-kinematics difference
 RECORDED_POSTURES = 5  # training postures at which a model records its robot's forward kinematics
 
 
+def edge_margin(cfg: Mapping[str, Any], n_joints: int, task_dim: int) -> float:
+    """How the configured layout asks training postures to be drawn (:meth:`Layout.training_edge_margin`)."""
+    return differential_map_layout(cfg, n_joints, task_dim).training_edge_margin()
+
+
 def make_samples(
     cfg: Mapping[str, Any], robot: Kinematics, n: int, rng: np.random.Generator, progress: bool = False
 ) -> Samples:
-    """Draw ``n`` training samples with the scheme named by ``training.data`` (``progress``: a bar on stderr)."""
+    """Draw ``n`` training samples with the scheme named by ``training.data`` (``progress``: a bar on stderr), the
+    postures as the layout asks (:meth:`Layout.training_edge_margin`)."""
     tr = cfg["training"]
+    margin = edge_margin(cfg, robot.n_joints, robot.task_dim)
     if tr["data"] == "paper":
-        return paper_samples(robot, n, rng, tr["speed_m_s"], progress)
+        return paper_samples(robot, n, rng, tr["speed_m_s"], progress, edge_margin=margin)
     bab = tr["babbling"]
-    return babbling_samples(robot, n, rng, tuple(bab["kappa_range_rad_s"]), bab["sample_rate_hz"], progress=progress)
+    return babbling_samples(
+        robot, n, rng, tuple(bab["kappa_range_rad_s"]), bab["sample_rate_hz"], progress=progress, edge_margin=margin
+    )
 
 
 def bundle_ranges(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples: Samples) -> dict[str, list[float]]:

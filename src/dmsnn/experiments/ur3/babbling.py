@@ -16,6 +16,8 @@ from ...control.visual_servo import VisualServoSettings
 from ...errors import DmsnnError
 from ...robots import JointSubset
 from ...sensing import Camera, FirstOrderFilter, MarkerLost, MarkerTracker, RobotArm
+from ...training.datasets import draw_postures
+from ...training.trainer import edge_margin
 
 
 class MotionTimeout(DmsnnError, RuntimeError):
@@ -123,7 +125,8 @@ def record_babbling(
     tracker = MarkerTracker.from_config(cfg["vision"])
     filt = FirstOrderFilter(cfg["vision"]["filter_lambda"])
     lo, hi = robot.joint_ranges_rad[:, 0], robot.joint_ranges_rad[:, 1]
-    target, kappa = robot.sample_joints(rng, 1)[0], rng.uniform(*bab["kappa_range_rad_s"])
+    margin = edge_margin(cfg, robot.n_joints, dims)  # targets on the limits, where the layout asks for them
+    target, kappa = draw_postures(robot, rng, 1, margin)[0], rng.uniform(*bab["kappa_range_rad_s"])
     keys = ["theta", "xdot", "thetadot", "raw", "filtered", "time", "marker_px", "marker_m"]
     rows: dict[str, list] = {k: [] for k in keys + (["enc_xdot"] if camera_rotation is not None else [])}
     lost = 0
@@ -132,7 +135,7 @@ def record_babbling(
         err = target - q_now
         dist = float(np.linalg.norm(err))
         if dist < 1e-2:
-            target, kappa = robot.sample_joints(rng, 1)[0], rng.uniform(*bab["kappa_range_rad_s"])
+            target, kappa = draw_postures(robot, rng, 1, margin)[0], rng.uniform(*bab["kappa_range_rad_s"])
             continue
         arm.send_velocity(kappa * err / dist if kappa * dt < dist else err / dt)
         arm.wait(dt)

@@ -133,6 +133,11 @@ class Layout(ABC):
         recorded."""
         return None
 
+    def training_edge_margin(self) -> float:
+        """How far past each end of its range (a fraction of the range) a training posture's joint is drawn before
+        it is clipped to the range; 0: uniform over the range, the paper's scheme."""
+        return 0.0
+
     # Before a trial the network settles on the start posture and zero velocity (False), or on the
     # first command itself (True: a direction code has no zero-velocity input); in that case the
     # settling spikes are a readout of that command and enter the decoding window.

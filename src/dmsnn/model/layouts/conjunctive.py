@@ -113,6 +113,8 @@ class ConjunctiveLayout(Layout):
     centres_width: float = 0.7
     centres_weight_scale: float = 64.0
     joint_scales: str | tuple[float, ...] | list[float] = "data"
+    centres_margin: float = 0.15
+    edge_margin: float = 0.2
 
     def __post_init__(self) -> None:
         _posture_size(self._settings(), self.task)
@@ -163,7 +165,7 @@ class ConjunctiveLayout(Layout):
             else:
                 lo = tuple(float(ranges[name][0]) for name in names)
                 hi = tuple(float(ranges[name][1]) for name in names)
-                axes = (CentresCode(lo, hi, cells, self.centres_width, self._scales(group)),)
+                axes = (CentresCode(lo, hi, cells, self.centres_width, self._scales(group), self.centres_margin),)
             bundles.append(Bundle(self._bundle_name(group), "input", axes + direction, neuron))
         return tuple(bundles)
 
@@ -205,6 +207,10 @@ class ConjunctiveLayout(Layout):
             out["network.synapses.incoming_budget"] = None
             out["network.synapses.outgoing_budget"] = self.outgoing_budget
         return out
+
+    def training_edge_margin(self) -> float:
+        """``edge_margin`` with the centres code, else 0 (the product grid has centres on the range's ends)."""
+        return self.edge_margin if self.posture[0] == "centres" else 0.0
 
     def control_weight_scale(self) -> float:
         """``weight_scale`` with the product grid, ``centres_weight_scale`` with the centres code (its narrower
