@@ -1,13 +1,14 @@
 """A custom 7-joint arm passed as a Python object, with only ``network.layout=conjunctive`` set.
 
-    python benchmarks/custom_arm.py [--seeds 0 1 2] [--servo-seed 100] [--targets 15] [--presets-loop] [--set k=v]
+    python benchmarks/custom_arm.py [--seeds 0 1 2] [--servo-seed 100] [--targets 15] [--paper-loop] [--set k=v]
 
 The arm is a KUKA LBR iiwa 14 R820 from its published DH table (standard convention), every joint over ±30°
 around (0, 30, 0, -60, 0, 60, 0) deg, flange position as the task. For each training seed: train 6000
 iterations (the protocol's count; no other setting), servo 15 targets with the DMSNN, pinv(J) and the linear
 map, and print one JSON line (success, e_mean mm, direction error deg per controller; the joint scales the
-data chose; the training time). ``--presets-loop`` also servoes the same network with the loop of the 6- and
-7-joint presets (their ``servo.path_gain_per_s`` and ``servo.integral_gain_per_s``; keys ``... presets loop``).
+data chose; the training time). The servo loop is the package's default for this arm ("auto": with 7 joints for
+a 3-D task, the line pull and the shortfall integral). ``--paper-loop`` also servoes the same network with the
+paper's loop (``servo.path_gain_per_s`` and ``servo.integral_gain_per_s`` 0; keys ``... paper loop``).
 ``--set``: config overrides after those (an older release's settings, to reproduce its figures).
 """
 
@@ -33,7 +34,7 @@ IIWA14 = DHTable.from_mapping(
     }
 )
 HOME_DEG = np.array([0.0, 30.0, 0.0, -60.0, 0.0, 60.0, 0.0])
-LOOP_KEYS = ("path_gain_per_s", "integral_gain_per_s")  # what the 6- and 7-joint presets add to the paper's loop
+PAPER_LOOP = {"path_gain_per_s": 0.0, "integral_gain_per_s": 0.0}  # the two terms the paper's loop does not have
 
 
 def main() -> None:
@@ -41,7 +42,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--servo-seed", type=int, default=100)
     ap.add_argument("--targets", type=int, default=15)
-    ap.add_argument("--presets-loop", action="store_true")
+    ap.add_argument("--paper-loop", action="store_true")
     ap.add_argument("--set", dest="overrides", action="append", default=[])
     args = ap.parse_args()
     arm = DHArm(IIWA14, np.stack([HOME_DEG - 30.0, HOME_DEG + 30.0], axis=1).tolist())
@@ -60,9 +61,8 @@ def main() -> None:
         }
         protocol = {"targets": args.targets, "repeats": 1, "seed": args.servo_seed}
         loops = {"": protocol}
-        if args.presets_loop:
-            preset = load_config("panda-kinematic")["servo"]
-            loops[" presets loop"] = {**protocol, **{k: preset[k] for k in LOOP_KEYS}}
+        if args.paper_loop:
+            loops[" paper loop"] = {**protocol, **PAPER_LOOP}
         for suffix, servo in loops.items():
             for kind in ("dmsnn", "pinv", "linear"):
                 s = servo_report(run.model, kind, servo).summary()

@@ -70,13 +70,13 @@ def _conjunctive(n_joints: int, *sets: str):
 
 
 def test_auto_keeps_the_grid_while_it_fits_and_spends_the_budget_otherwise():
-    assert _conjunctive(3).posture == ("grid", 8**3)  # 8^3 x 16 = 8192 inputs: the product grid, as before
-    code, cells = _conjunctive(6).posture  # 8^6 x 16 = 4.2 M: centres within 19500
-    assert code == "centres" and cells == 19500 // 16
-    assert type(_conjunctive(6)).n_input_neurons(_conjunctive(6)._settings(), _conjunctive(6).task) == cells * 16
+    assert _conjunctive(3).posture == ("grid", 8**3)  # 8^3 x 32 = 16384 inputs: the product grid, as before
+    code, cells = _conjunctive(6).posture  # 8^6 x 32 = 8.4 M: centres within 19500
+    assert code == "centres" and cells == 19500 // 32
+    assert type(_conjunctive(6)).n_input_neurons(_conjunctive(6)._settings(), _conjunctive(6).task) == cells * 32
     assert _conjunctive(
         3, "network.conjunctive.posture_code=centres", "network.conjunctive.max_input_neurons=800"
-    ).posture == ("centres", 50)
+    ).posture == ("centres", 25)  # 800 // 32
     with pytest.raises(ConfigError, match="max_input_neurons"):
         _conjunctive(6, "network.conjunctive.max_input_neurons=20")
 
@@ -137,3 +137,14 @@ def test_the_centres_code_asks_for_postures_on_the_limits_and_the_grid_does_not(
     ranges = {f"theta{k}": (0.0, 1.0) for k in range(1, 7)}
     bundle = _conjunctive(6, "network.conjunctive.centres_margin=0.25").input_bundles(ranges, neuron)[0]
     assert bundle.codes[0].margin == 0.25
+
+
+def test_auto_directions_follow_the_velocitys_dimension():
+    """``directions = "auto"``: 16 on the circle, 32 on the sphere; a number is taken as given."""
+    cfg = load_config(None, ["network.layout=conjunctive"])
+    assert cfg["network"]["conjunctive"]["directions"] == "auto"
+    assert make_layout(cfg["network"], Task.differential_map(2, 2)).n_directions == 16
+    assert _conjunctive(6).n_directions == 32
+    assert _conjunctive(6, "network.conjunctive.directions=24").n_directions == 24
+    with pytest.raises(ConfigError, match=r"directions must be one of \['auto'\] or an integer in \[2, 4096\]"):
+        load_config(None, ["network.conjunctive.directions=1.5"])

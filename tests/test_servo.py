@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from dmsnn.config import load_config
 from dmsnn.control import (
     LinearMapController,
     PinvController,
@@ -12,7 +13,7 @@ from dmsnn.control import (
     servo_trial,
     trial_pairs,
 )
-from dmsnn.errors import SensorError, WorkspaceError
+from dmsnn.errors import ConfigError, SensorError, WorkspaceError
 from dmsnn.robots import PlanarArm
 
 
@@ -84,7 +85,6 @@ def test_unreachable_target(arm):
 
 def test_settings_defaults_are_the_config_defaults():
     """One definition per default: the dataclass defaults may not drift from presets/defaults.toml."""
-    from dmsnn.config import load_config
     from dmsnn.control.visual_servo import VisualServoSettings
 
     cfg = load_config(None)
@@ -108,7 +108,7 @@ def test_line_pull_straightens_paths_held_at_a_limit():
     absence (zero deviation) stay as they were."""
     arm = PlanarArm([0.25, 0.2, 0.15], [[0, 60], [30, 90], [20, 80]])
     plain, pulled = (
-        run_protocol(arm, PinvController(arm), ServoSettings(path_gain_per_s=k), n_targets=15, repeats=1, seed=5)
+        run_protocol(arm, PinvController(arm), ServoSettings(path_gain_per_s=k, integral_gain_per_s=0.0), 15, 1, seed=5)
         for k in (0.0, 10.0)
     )
     held = [k for k, t in enumerate(plain.trials) if t.touched_limit]
@@ -116,6 +116,28 @@ def test_line_pull_straightens_paths_held_at_a_limit():
     assert pulled.summary()["success_rate"] >= plain.summary()["success_rate"]
     dev = [(plain.trials[k].max_deviation_m, pulled.trials[k].max_deviation_m) for k in held]
     assert sum(p for _, p in dev) < 0.5 * sum(d for d, _ in dev)
+
+
+def test_auto_loop_gains_pull_only_an_arm_with_spare_joints():
+    """ "auto" (the default): the line pull and shortfall integral for an arm with more joints than task dimensions,
+    the paper's loop (0, 0) for the others; numbers are taken as given. The auto loop on a redundant arm is the
+    loop with those gains, trial for trial."""
+    from dmsnn.control.servo import AUTO_LOOP_GAINS_PER_S
+
+    paper_arm = PlanarArm([0.3, 0.3], [[0, 90], [30, 120]])
+    redundant = PlanarArm([0.25, 0.2, 0.15], [[0, 60], [30, 90], [20, 80]])
+    assert ServoSettings().loop_gains(paper_arm) == (0.0, 0.0)
+    assert ServoSettings().loop_gains(redundant) == AUTO_LOOP_GAINS_PER_S == (10.0, 2.0)
+    assert ServoSettings(path_gain_per_s=3.0).loop_gains(paper_arm) == (3.0, 0.0)
+    assert ServoSettings(integral_gain_per_s=0.0).loop_gains(redundant) == (10.0, 0.0)
+    auto, given = (
+        run_protocol(redundant, PinvController(redundant), settings, 4, 1, seed=5)
+        for settings in (ServoSettings(), ServoSettings(path_gain_per_s=10.0, integral_gain_per_s=2.0))
+    )
+    for a, g in zip(auto.trials, given.trials):
+        np.testing.assert_array_equal(a.path, g.path)
+    with pytest.raises(ConfigError, match=r"servo.path_gain_per_s must be one of \['auto'\] or a number"):
+        load_config(None, ["servo.path_gain_per_s=-1"])
 
 
 def test_shortfall_integral_raises_the_command_until_the_sensed_velocity_is_the_one_asked_for():

@@ -141,6 +141,23 @@ def _floats(lo: float, hi: float) -> Validator:
     return check
 
 
+def _num_or_choice(lo: float, hi: float, *options: str, integer: bool = False) -> Validator:
+    """One of ``options``, or a number (``integer``: an integer) in [lo, hi]."""
+    kind = "an integer" if integer else "a number"
+
+    def check(field: str, value: Any) -> Any:
+        if isinstance(value, str):
+            return _choice(*options)(field, value)
+        try:
+            return _num(lo, hi, integer=integer)(field, value)
+        except ConfigError:
+            raise ConfigError(
+                f"{field} must be one of {list(options)} or {kind} in [{lo}, {hi}], got {value!r}"
+            ) from None
+
+    return check
+
+
 def _scales_or_choice(*options: str) -> Validator:
     """One of ``options``, or a list of scales in [0, 1] with at least one above 0."""
 
@@ -187,7 +204,7 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "joints_per_neuron": _num(0, 64, integer=True),
         "grid": _num(2, 256, integer=True),
         "width_steps": _num(0.0, 100.0, lo_open=True),
-        "directions": _num(2, 4096, integer=True),
+        "directions": _num_or_choice(2, 4096, "auto", integer=True),
         "direction_width_steps": _num(0.0, 100.0, lo_open=True),
         "input_current": _INPUT_CURRENT,
         "input_floor": _INPUT_FLOOR,
@@ -275,8 +292,8 @@ SCHEMA: dict[str, dict[str, Validator]] = {
         "success_mm": _num(0.0, 1e6, lo_open=True),
         "max_speed_m_s": _num(0.0, 100.0, lo_open=True),
         "gain_per_s": _num(0.0, 1e6, lo_open=True),
-        "path_gain_per_s": _num(0.0, 1e6),
-        "integral_gain_per_s": _num(0.0, 1e6),
+        "path_gain_per_s": _num_or_choice(0.0, 1e6, "auto"),
+        "integral_gain_per_s": _num_or_choice(0.0, 1e6, "auto"),
     },
     "summation": {
         "value_range": _pair(-1e6, 1e6),

@@ -2,10 +2,11 @@
 
 Loop (every control period T): e = x_d - x, v_d = kappa_x e / ||e|| with the gain
 schedule kappa_x = min(max_speed, gain * ||e||) (constant speed far away, exponential
-approach near the target), plus, with ``servo.path_gain_per_s`` > 0 (not in the paper; 0 by default),
-a pull back to the straight line from the start (:func:`~.gain_schedule.line_pull`), and, with
-``servo.integral_gain_per_s`` > 0, the integral of what the sensed velocity fell short of v_d
-(:class:`~.gain_schedule.ShortfallIntegral`), theta_dot = controller(q, v_d), q += theta_dot T, a joint that
+approach near the target), plus, with ``servo.path_gain_per_s`` > 0 (not in the paper), a pull back to the
+straight line from the start (:func:`~.gain_schedule.line_pull`), and, with ``servo.integral_gain_per_s`` > 0,
+the integral of what the sensed velocity fell short of v_d (:class:`~.gain_schedule.ShortfallIntegral`); both
+"auto" by default: on for an arm with more joints than task dimensions, off (the paper's loop) for the others
+(:meth:`ServoSettings.loop_gains`), theta_dot = controller(q, v_d), q += theta_dot T, a joint that
 would pass its range stopping at the limit (:mod:`.joint_limits`). A trial succeeds when
 ||e|| < success_mm with every joint in its range; it stops then, or after max_steps periods.
 """
@@ -66,6 +67,11 @@ class Trial:
         return algorithm2_max_deviation(self.path, straight_reference(self.path[0], self.target_x))
 
 
+# servo.path_gain_per_s and servo.integral_gain_per_s = "auto" on an arm with spare joints (1/s): chosen on the
+# UR5e's and the Panda's held-out servo seeds 300-700 (docs/layouts.md)
+AUTO_LOOP_GAINS_PER_S = (10.0, 2.0)
+
+
 @dataclass(frozen=True)
 class ServoSettings:
     """The planar servo protocol; the defaults equal ``from_config`` of the default config (tested)."""
@@ -75,8 +81,17 @@ class ServoSettings:
     success_m: float = 1e-3
     max_speed_m_s: float = 0.1
     gain_per_s: float = 2.0
-    path_gain_per_s: float = 0.0
-    integral_gain_per_s: float = 0.0
+    path_gain_per_s: float | str = "auto"
+    integral_gain_per_s: float | str = "auto"
+
+    def loop_gains(self, robot: Kinematics) -> tuple[float, float]:
+        """(path gain, integral gain) in 1/s for ``robot``, "auto" resolved: :data:`AUTO_LOOP_GAINS_PER_S` for an arm
+        with spare joints (more joints than task dimensions: with one held at its range the others can bring the
+        end effector back to the line, docs/layouts.md), 0 for the others (the paper's loop)."""
+        spare = robot.n_joints > robot.task_dim
+        auto = AUTO_LOOP_GAINS_PER_S if spare else (0.0, 0.0)
+        given = (self.path_gain_per_s, self.integral_gain_per_s)
+        return tuple(a if g == "auto" else float(g) for g, a in zip(given, auto))  # type: ignore[return-value]
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> ServoSettings:
@@ -129,7 +144,8 @@ def servo_trial(
     controller.reset(q)
     learner = controller if isinstance(controller, Learner) else None
     path, vds, vas, clipped = [robot.fk(q)], [], [], []
-    shortfall = ShortfallIntegral(settings.integral_gain_per_s, settings.max_speed_m_s, robot.task_dim)
+    path_gain, integral_gain = settings.loop_gains(robot)
+    shortfall = ShortfallIntegral(integral_gain, settings.max_speed_m_s, robot.task_dim)
     steps = 0
     for steps in range(1, settings.max_steps + 1):
         x = path[-1]
@@ -141,9 +157,9 @@ def servo_trial(
             steps -= 1
             break
         v_d = approach_velocity(e, settings.max_speed_m_s, settings.gain_per_s)
-        if settings.path_gain_per_s > 0.0:
-            v_d = v_d + line_pull(x, path[0], x_target, settings.path_gain_per_s)
-        if settings.integral_gain_per_s > 0.0:
+        if path_gain > 0.0:
+            v_d = v_d + line_pull(x, path[0], x_target, path_gain)
+        if integral_gain > 0.0:
             if len(path) > 1:
                 shortfall.add(vds[-1], (path[-1] - path[-2]) / settings.period_s, settings.period_s)
             v_d = v_d + shortfall.correction

@@ -37,6 +37,21 @@ from ..neurons import NeuronModel
 from .base import Layout, Ranges, Task, range_code
 
 POSTURE_CODES = ("auto", "grid", "centres")
+# directions = "auto": preferred directions by the velocity's dimension. 16 on the circle (the 2-D tasks' figures);
+# 32 on the sphere, where 16 leave 0.89 rad between neighbours (docs/layouts.md: 32 is what the 3-D arms measured)
+AUTO_DIRECTIONS = {1: 2, 2: 16, 3: 32}
+
+
+def n_directions(directions: int | str, velocity_dim: int) -> int:
+    """The direction cells of ``network.conjunctive.directions`` for a velocity of ``velocity_dim``."""
+    if directions != "auto":
+        return int(directions)
+    if velocity_dim not in AUTO_DIRECTIONS:
+        raise ValueError(
+            f"network.conjunctive.directions = 'auto' covers velocities of {sorted(AUTO_DIRECTIONS)} dimensions, "
+            f"not {velocity_dim}: give a number"
+        )
+    return AUTO_DIRECTIONS[velocity_dim]
 
 
 def _order(joints_per_neuron: int, n_scalars: int) -> int:
@@ -67,7 +82,7 @@ def _posture_size(settings: Mapping[str, Any], task: Task) -> PostureSize:
     n = len(task.scalars)
     k = _order(int(settings["joints_per_neuron"]), n)
     n_bundles = comb(n, k)
-    per_cell = int(settings["directions"]) if task.velocity_dim else 1
+    per_cell = n_directions(settings["directions"], task.velocity_dim) if task.velocity_dim else 1
     grid_cells = int(settings["grid"]) ** k
     code = settings["posture_code"]
     if code not in POSTURE_CODES:
@@ -100,7 +115,7 @@ class ConjunctiveLayout(Layout):
     joints_per_neuron: int = 0
     grid: int = 8
     width_steps: float = 0.75
-    directions: int = 16
+    directions: int | str = "auto"
     direction_width_steps: float = 0.75
     s: float | None = 0.02  # None: keep the network's own STDP amplitude and budgets
     outgoing_budget: float | None = 24.0
@@ -137,6 +152,11 @@ class ConjunctiveLayout(Layout):
         return {k: getattr(self, k) for k in keys}
 
     @property
+    def n_directions(self) -> int:
+        """The direction cells crossed with each posture cell (``directions``, "auto" resolved)."""
+        return n_directions(self.directions, self.task.velocity_dim)
+
+    @property
     def posture(self) -> tuple[str, int]:
         """(the posture code in use, ``grid`` or ``centres``; its cells per bundle)."""
         size = _posture_size(self._settings(), self.task)
@@ -152,7 +172,7 @@ class ConjunctiveLayout(Layout):
 
     def input_bundles(self, ranges: Ranges, neuron: NeuronModel) -> tuple[Bundle, ...]:
         direction = (
-            (DirectionCode(self.task.velocity_dim, self.directions, self.direction_width_steps),)
+            (DirectionCode(self.task.velocity_dim, self.n_directions, self.direction_width_steps),)
             if self.task.velocity_dim
             else ()
         )
