@@ -59,3 +59,16 @@ def test_the_command_prints_one_line_a_setting(capsys: pytest.CaptureFixture) ->
     assert line.split("#")[1].strip() == "layout conjunctive [config: 0.005, default]"
     assert len(lines) == len(effective_settings("planar2dof", ["network.layout=conjunctive"]))
     assert main(["config", "planar2dof", "--set", "network.stdp.s=-1"]) == 2
+
+
+def test_an_auto_setting_shows_what_it_stands_for_on_the_configs_arm() -> None:
+    """ "auto" is shown as its value on the config's robot, with the reason and the config's own value: the 6-joint
+    UR5e for a 3-D task gets the line pull and 32 directions, the paper's 2-joint arm the paper's loop."""
+    sets = ['servo.path_gain_per_s="auto"', 'servo.integral_gain_per_s="auto"', 'network.conjunctive.directions="auto"']
+    rows = _by_key(effective_settings("ur5e-kinematic", sets))
+    assert rows["servo.path_gain_per_s"] == (10.0, 'auto: 6 joints for a 3-D task [config: "auto", --set]')
+    assert rows["servo.integral_gain_per_s"] == (2.0, 'auto: 6 joints for a 3-D task [config: "auto", --set]')
+    assert rows["network.conjunctive.directions"] == (32, 'auto: a 3-D task [config: "auto", --set]')
+    paper = _by_key(effective_settings("planar2dof"))
+    assert paper["servo.path_gain_per_s"] == (0.0, 'auto: 2 joints for a 2-D task [config: "auto", default]')
+    assert paper["network.conjunctive.directions"] == (19, "preset planar2dof")  # a number is shown as given

@@ -122,7 +122,7 @@ def test_auto_loop_gains_pull_only_an_arm_with_spare_joints():
     """ "auto" (the default): the line pull and shortfall integral for an arm with more joints than task dimensions,
     the paper's loop (0, 0) for the others; numbers are taken as given. The auto loop on a redundant arm is the
     loop with those gains, trial for trial."""
-    from dmsnn.control.servo import AUTO_LOOP_GAINS_PER_S
+    from dmsnn.config import AUTO_LOOP_GAINS_PER_S
 
     paper_arm = PlanarArm([0.3, 0.3], [[0, 90], [30, 120]])
     redundant = PlanarArm([0.25, 0.2, 0.15], [[0, 60], [30, 90], [20, 80]])

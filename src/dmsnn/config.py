@@ -595,12 +595,37 @@ def _leaves(node: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+# servo.path_gain_per_s and servo.integral_gain_per_s = "auto" on an arm with spare joints (1/s): chosen on the
+# UR5e's and the Panda's held-out servo seeds 300-700 (docs/layouts.md)
+AUTO_LOOP_GAINS_PER_S = (10.0, 2.0)
+
+
+def auto_loop_gains(n_joints: int, task_dim: int) -> tuple[float, float]:
+    """The servo loop's (path gain, integral gain) in 1/s that "auto" stands for: :data:`AUTO_LOOP_GAINS_PER_S` for
+    an arm with spare joints (more joints than task dimensions: with one held at its range the others can bring
+    the end effector back to the line), 0 for the others (the paper's loop)."""
+    return AUTO_LOOP_GAINS_PER_S if n_joints > task_dim else (0.0, 0.0)
+
+
+def _auto_resolved(cfg: Mapping[str, Any], layout: Any, n_joints: int, task_dim: int) -> dict[str, tuple[Any, str]]:
+    """What each "auto" setting of ``cfg`` stands for on this arm and layout: key → (value, why)."""
+    out: dict[str, tuple[Any, str]] = {}
+    if cfg["network"]["layout"] == "conjunctive" and cfg["network"]["conjunctive"]["directions"] == "auto":
+        out["network.conjunctive.directions"] = (layout.n_directions, f"auto: a {task_dim}-D task")
+    arm = f"auto: {n_joints} joints for a {task_dim}-D task"
+    for key, value in zip(("path_gain_per_s", "integral_gain_per_s"), auto_loop_gains(n_joints, task_dim)):
+        if cfg["servo"][key] == "auto":
+            out[f"servo.{key}"] = (value, arm)
+    return out
+
+
 def effective_settings(source: str | Path | None = None, overrides: Iterable[str] = ()) -> list[tuple[str, Any, str]]:
     """Every setting of the validated config as (dotted key, value, where it came from), in the defaults' order.
 
     Where: ``default``, ``preset NAME`` or ``file PATH`` (the config given), ``--set``, or ``layout NAME`` for the
     keys the network layout replaces (the engine gets that value, not the config's: :meth:`Layout.config_overrides`;
-    the config's value and origin follow in brackets)."""
+    the config's value and origin follow in brackets), or ``auto: ...`` for an "auto" setting, shown as the value
+    it stands for on the config's robot."""
     from .robots import make_robot
 
     overrides = list(overrides)
@@ -617,10 +642,13 @@ def effective_settings(source: str | Path | None = None, overrides: Iterable[str
     robot = make_robot(cfg["robot"])
     layout = make_layout(cfg["network"], Task.differential_map(robot.n_joints, robot.task_dim))
     replaced = layout.config_overrides()
+    auto = _auto_resolved(cfg, layout, robot.n_joints, robot.task_dim)
     rows = []
     for key, value in _leaves(cfg).items():
         if key in replaced:
             rows.append((key, replaced[key], f"layout {layout.name} [config: {shown(value)}, {origin[key]}]"))
+        elif key in auto:
+            rows.append((key, auto[key][0], f"{auto[key][1]} [config: {shown(value)}, {origin.get(key, 'default')}]"))
         else:
             rows.append((key, value, origin.get(key, "default")))
     return rows

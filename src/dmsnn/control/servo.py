@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from ..config import auto_loop_gains
 from ..errors import ConfigError, SensorError, WorkspaceError
 from ..robots import Kinematics
 from .controllers import Controller
@@ -67,11 +68,6 @@ class Trial:
         return algorithm2_max_deviation(self.path, straight_reference(self.path[0], self.target_x))
 
 
-# servo.path_gain_per_s and servo.integral_gain_per_s = "auto" on an arm with spare joints (1/s): chosen on the
-# UR5e's and the Panda's held-out servo seeds 300-700 (docs/layouts.md)
-AUTO_LOOP_GAINS_PER_S = (10.0, 2.0)
-
-
 @dataclass(frozen=True)
 class ServoSettings:
     """The planar servo protocol; the defaults equal ``from_config`` of the default config (tested)."""
@@ -85,11 +81,8 @@ class ServoSettings:
     integral_gain_per_s: float | str = "auto"
 
     def loop_gains(self, robot: Kinematics) -> tuple[float, float]:
-        """(path gain, integral gain) in 1/s for ``robot``, "auto" resolved: :data:`AUTO_LOOP_GAINS_PER_S` for an arm
-        with spare joints (more joints than task dimensions: with one held at its range the others can bring the
-        end effector back to the line, docs/layouts.md), 0 for the others (the paper's loop)."""
-        spare = robot.n_joints > robot.task_dim
-        auto = AUTO_LOOP_GAINS_PER_S if spare else (0.0, 0.0)
+        """(path gain, integral gain) in 1/s for ``robot``, "auto" resolved by :func:`~dmsnn.config.auto_loop_gains`."""
+        auto = auto_loop_gains(robot.n_joints, robot.task_dim)
         given = (self.path_gain_per_s, self.integral_gain_per_s)
         return tuple(a if g == "auto" else float(g) for g, a in zip(given, auto))  # type: ignore[return-value]
 
