@@ -35,8 +35,8 @@ class PopulationCode:
 
     @property
     def centers(self) -> np.ndarray:
-        """Preferred values psi_c of the neurons, shape (size,)."""
-        return np.linspace(self.lo, self.hi, self.size)
+        """Preferred values psi_c of the neurons, shape (size,), read-only (computed once per code)."""
+        return _even_centres(self.lo, self.hi, self.size)
 
     @property
     def sigma(self) -> float:
@@ -90,17 +90,9 @@ class DirectionCode:
 
     @property
     def centers(self) -> np.ndarray:
-        """Preferred unit vectors, shape (size, dim)."""
-        if self.dim == 1:
-            return np.array([[-1.0], [1.0]])
-        k = np.arange(self.size)
-        if self.dim == 2:
-            phi = 2 * np.pi * k / self.size
-            return np.stack([np.cos(phi), np.sin(phi)], axis=1)
-        z = 1.0 - (2 * k + 1) / self.size
-        r = np.sqrt(1.0 - z**2)
-        phi = np.pi * (3.0 - np.sqrt(5.0)) * k
-        return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+        """Preferred unit vectors, shape (size, dim), read-only (computed once per code: the encoder runs every
+        control period)."""
+        return _direction_centres(self.dim, self.size)
 
     @property
     def spacing_rad(self) -> float:
@@ -122,6 +114,33 @@ class DirectionCode:
         norm = np.linalg.norm(x, axis=-1, keepdims=True)
         unit = np.divide(x, norm, out=np.zeros_like(x), where=norm > 0)
         return np.exp((unit @ self.centers.T - 1.0) / self.sigma**2)
+
+
+@lru_cache(maxsize=256)
+def _even_centres(lo: float, hi: float, size: int) -> np.ndarray:
+    """:attr:`PopulationCode.centers`: ``size`` values evenly spaced over [lo, hi], read-only."""
+    out = np.linspace(lo, hi, size)
+    out.setflags(write=False)
+    return out
+
+
+@lru_cache(maxsize=64)
+def _direction_centres(dim: int, size: int) -> np.ndarray:
+    """:attr:`DirectionCode.centers`: +-1 (dim 1), evenly spaced on the circle (dim 2), a Fibonacci lattice on the
+    sphere (dim 3); read-only."""
+    if dim == 1:
+        out = np.array([[-1.0], [1.0]])
+    elif dim == 2:
+        phi = 2 * np.pi * np.arange(size) / size
+        out = np.stack([np.cos(phi), np.sin(phi)], axis=1)
+    else:
+        k = np.arange(size)
+        z = 1.0 - (2 * k + 1) / size
+        r = np.sqrt(1.0 - z**2)
+        phi = np.pi * (3.0 - np.sqrt(5.0)) * k
+        out = np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+    out.setflags(write=False)
+    return out
 
 
 @lru_cache(maxsize=16)
