@@ -14,7 +14,8 @@ from dmsnn.model.layouts import ConjunctiveLayout, SeparateLayout, Task, make_la
 from dmsnn.modelio import load_model, save_model
 from dmsnn.training import train
 from dmsnn.training.datasets import Samples
-from dmsnn.training.trainer import conditioned, prepare
+from dmsnn.training.presentation import conditioned
+from dmsnn.training.trainer import prepare
 
 FAST = IzhikevichParams(0.1, 0.2, -65.0, 2.0)
 

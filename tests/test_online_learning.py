@@ -242,7 +242,7 @@ def test_the_control_network_gets_every_learned_change_scaled_by_the_layout() ->
     ctrl.reset(q)
     _moving(ctrl, q, _turned(90.0), periods=30)
     scale = ctrl.layout.control_weight_scale()
-    assert scale == ctrl.weight_scale == 3.0 and ctrl.iterations_learned == 29
+    assert scale == ctrl.presentation.weight_scale == 3.0 and ctrl.iterations_learned == 29
     assert not np.array_equal(ctrl.learner.weights.exc, model.weights.exc)
     np.testing.assert_array_equal(ctrl.sim.weights.exc, scale * ctrl.learner.weights.exc)
     np.testing.assert_array_equal(ctrl.sim.weights.inh, scale * ctrl.learner.weights.inh)

@@ -9,7 +9,8 @@ from dmsnn.config import load_config
 from dmsnn.control.controllers import DmsnnController
 from dmsnn.robots import make_robot
 from dmsnn.training.datasets import Samples
-from dmsnn.training.trainer import mirrored, train_samples, whitening_transform
+from dmsnn.training.presentation import whitening_transform
+from dmsnn.training.trainer import mirrored, train_samples
 
 
 def correlated(n: int, seed: int = 0) -> np.ndarray:

@@ -12,7 +12,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..engine import Weights, simulator_for
+from ..engine import simulator_for
 from ..errors import SensorError
 from ..model.layouts import VotingDecoder
 from ..robots import Kinematics, regularized_pinv
@@ -91,10 +91,10 @@ class LinearMapController:
 class DmsnnController:
     """The trained spiking network in the loop.
 
-    Each control period the input bundles receive q and the desired velocity, in the
-    coordinates the model's xdot bundles code (``model.xdot_transform``), rescaled to
-    the training speed (the map is linear in xdot, so the decoded theta_dot is scaled
-    back by ||v_d|| / reference speed), coded as the model's layout says; output neurons
+    Each control period the input bundles receive q and the desired velocity as the model presents
+    it (``model.presentation``: in the coordinates the xdot bundles code, rescaled to the training
+    speed; the map is linear in xdot, so the decoded theta_dot is scaled back), coded as the model's
+    layout says; output neurons
     get their tonic bias; the network runs ``control.period_ms`` and theta_dot is decoded
     (central-neuron voting) from the output spikes of the last ``control.readout_ms``. A
     silent output bundle gives 0. Before the first command of a trial the network settles
@@ -112,8 +112,8 @@ class DmsnnController:
         self.period_steps = max(1, int(round(ctrl["period_ms"] / dt)))
         self.warmup_steps = int(round(ctrl["warmup_ms"] / dt))
         self.readout_periods = max(1, int(round(ctrl["readout_ms"] / ctrl["period_ms"])))
-        self.weight_scale = self.layout.control_weight_scale()
-        self.sim = simulator_for(model.config["engine"], self.spec, self.control_weights(model.weights))
+        self.presentation = model.presentation
+        self.sim = simulator_for(model.config["engine"], self.spec, self.presentation.control_weights(model.weights))
         self.encoder = self.layout.encoder(self.spec)
         self.decoder = VotingDecoder(self.spec)
         self.bias = self.spec.bias_currents()
@@ -125,11 +125,6 @@ class DmsnnController:
 
     def _external(self, q: np.ndarray, x_in: np.ndarray) -> np.ndarray:
         return np.concatenate([self.encoder(q, x_in), self.bias])
-
-    def control_weights(self, learned: Weights) -> Weights:
-        """Learned weights as the control network uses them: x the layout's control weight scale."""
-        scale = self.weight_scale
-        return learned if scale == 1.0 else Weights(scale * learned.exc, scale * learned.inh)
 
     def reset(self, q: np.ndarray) -> None:
         """Fresh network state; the warm-up (if any) runs at the first command, on this posture."""
@@ -152,14 +147,11 @@ class DmsnnController:
 
     def command(self, q: np.ndarray, v_desired: np.ndarray) -> np.ndarray:
         q = check_reading("q", q, self.n_joints)
-        v = self.model.xdot_transform @ check_reading("v_desired", v_desired, self.task_dim)
-        speed = float(np.linalg.norm(v))
-        ref = self.model.reference_speed_m_s
-        x_in = v * (ref / speed) if speed > 0 else v
+        x_in, back = self.presentation.command(check_reading("v_desired", v_desired, self.task_dim))
         if self._warmup_q is not None:
             self._settle(self._warmup_q, x_in)
         raster = self.sim.run(self._external(q, x_in), self.period_steps)
         self._window.append(raster.counts(self.spec.n_neurons)[self._out])
         out, silent = self.decoder(np.sum(self._window, axis=0))
         self.silent_steps += int(silent.sum())
-        return out * (speed / ref)
+        return out * back

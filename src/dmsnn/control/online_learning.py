@@ -9,9 +9,9 @@ training iterations on samples drawn from the buffer, on a *learner* copy of the
 whose changed weights are then copied into the network that controls. Learner and controller are
 separate simulators, so learning never perturbs the neuron state the readout depends on.
 
-Each sample is presented as the controller presents its queries: ẋ in the coordinates
-the bundles code (the model's ``xdot_transform``), ẋ and θ̇ scaled together to the model's
-reference speed (exact: the map is linear in the velocity), and the sign of ẋ and θ̇
+Each sample is presented as the controller presents its queries (the model's presentation,
+:mod:`dmsnn.training.presentation`): ẋ in the coordinates the bundles code, ẋ and θ̇ scaled together
+to the model's reference speed (exact: the map is linear in the velocity), and the sign of ẋ and θ̇
 flipped on a random half of the draws (the map is odd in the velocity; flipping removes
 the posture-dependent mean of servo motions, which always head toward the targets).
 Four gates keep what the network teaches itself honest (each measured, docs/adaptation.md):
@@ -212,10 +212,7 @@ class AdaptiveDmsnnController(DmsnnController):
             return
         if np.any(theta < self._theta_lo) or np.any(theta > self._theta_hi):
             return
-        z = self.model.xdot_transform @ xdot
-        speed = float(np.linalg.norm(z))
-        ref = self.model.reference_speed_m_s
-        self.buffer.add(theta, z * (ref / speed), thetadot * (ref / speed))
+        self.buffer.add(theta, *self.presentation.taught(xdot, thetadot))
         self._learn(self.settings.iterations_per_period)
 
     def _learn(self, k: int) -> None:
@@ -230,8 +227,8 @@ class AdaptiveDmsnnController(DmsnnController):
         rows, cols = self.learner.lines_changed_by(counts)  # the control network gets just the changed weights
         learned = self.learner.weights
         self.sim.set_weight_lines(
-            rows, self.control_weights(Weights(learned.exc[rows], learned.inh[rows])),
-            cols, self.control_weights(Weights(learned.exc[:, cols], learned.inh[:, cols])),
+            rows, self.presentation.control_weights(Weights(learned.exc[rows], learned.inh[rows])),
+            cols, self.presentation.control_weights(Weights(learned.exc[:, cols], learned.inh[:, cols])),
         )  # fmt: skip
 
     def adapted_model(self) -> TrainedModel:

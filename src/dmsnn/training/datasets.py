@@ -42,6 +42,12 @@ class Samples:
                 raise ValueError(f"training samples: {name} contains NaN or inf")
 
 
+def cycled(samples: Samples, n: int) -> Samples:
+    """Exactly ``n`` samples: the first ``n``, repeating the stream from the start if it is shorter."""
+    idx = np.arange(n) % len(samples)
+    return Samples(samples.theta[idx], samples.xdot[idx], samples.thetadot[idx])
+
+
 def random_directions(rng: np.random.Generator, n: int, dim: int) -> np.ndarray:
     """Unit vectors uniform on the (dim-1)-sphere, shape (n, dim)."""
     g = rng.standard_normal((n, dim))

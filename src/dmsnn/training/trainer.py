@@ -16,8 +16,9 @@ from ..model import NetworkSpec
 from ..model.from_config import build_spec, differential_map_layout
 from ..model.layouts import Layout, Task, data_ranges
 from ..robots import Kinematics, make_robot
-from .datasets import Samples, babbling_samples, paper_samples
+from .datasets import Samples, babbling_samples, cycled, paper_samples
 from .posture_metric import resolve_joint_scales
+from .presentation import Presentation, fit_presentation
 
 ATTACH_TOLERANCE_M = 1e-3  # attach_robot: largest forward-kinematics difference (m) at the recorded postures
 RECORDED_POSTURES = 5  # training postures at which a model records its robot's forward kinematics
@@ -176,6 +177,11 @@ class TrainedModel:
     @property
     def spec(self) -> NetworkSpec:
         return build_spec(self.config, self.ranges, self.n_joints, self.task_dim)
+
+    @property
+    def presentation(self) -> Presentation:
+        """How a command or an observed pair is presented to this network (:mod:`.presentation`)."""
+        return Presentation(self.xdot_transform, self.reference_speed_m_s, self.layout.control_weight_scale())
 
 
 @dataclass
@@ -345,23 +351,6 @@ def check_training_size(
     )
 
 
-def cycled(samples: Samples, n: int) -> Samples:
-    """Exactly ``n`` samples: the first ``n``, repeating the stream from the start if it is shorter."""
-    idx = np.arange(n) % len(samples)
-    return Samples(samples.theta[idx], samples.xdot[idx], samples.thetadot[idx])
-
-
-def conditioned(layout: Layout, samples: Samples, n: int) -> Samples:
-    """``samples`` scaled as ``layout`` presents them (:meth:`Layout.speed_gain`), cycled back to ``n`` if any
-    were dropped."""
-    gain = layout.speed_gain(samples.xdot)
-    if gain is None:
-        return samples
-    keep = gain > 0
-    g = gain[keep, None]
-    return cycled(Samples(samples.theta[keep], samples.xdot[keep] * g, samples.thetadot[keep] * g), n)
-
-
 def mirrored(samples: Samples, rng: np.random.Generator) -> Samples:
     """Flip the sign of xdot and theta_dot on a random half of the samples.
 
@@ -372,28 +361,6 @@ def mirrored(samples: Samples, rng: np.random.Generator) -> Samples:
     """
     sign = np.where(rng.random(len(samples)) < 0.5, -1.0, 1.0)[:, None]
     return Samples(samples.theta, samples.xdot * sign, samples.thetadot * sign)
-
-
-def whitening_transform(xdot: np.ndarray) -> np.ndarray:
-    """Symmetric (ZCA) whitening T of the task velocities, scaled to keep their RMS speed.
-
-    Each xdot bundle can only learn its marginal relation E[theta_dot | xdot_k]; the network
-    adds these over bundles, which equals the joint relation only when the xdot components
-    are uncorrelated. Joint-space babbling makes them correlated (on the UR3 the image-x and
-    depth velocities, corr ≈ 0.4). T = s M^(-1/2), M = E[xdot xdot^T] (the second moment: the
-    map has no offset), makes T M T^T = s^2 I; the symmetric root is the decorrelating
-    transform closest to the identity, so bundle k still codes mostly axis k; s^2 = trace(M)/n
-    keeps the coded values in m/s at the data's RMS scale. Computed from the babbling data
-    only: no kinematic model enters.
-    """
-    moment = xdot.T @ xdot / len(xdot)
-    ev, vec = np.linalg.eigh(moment)
-    if not ev[0] > 1e-12 * ev[-1]:
-        raise ValueError(
-            f"network.xdot_whitening needs task velocities along every axis; the data's second moment has "
-            f"eigenvalues {ev.tolist()} (m/s)^2 (an axis the babbling never moves)"
-        )
-    return np.sqrt(ev.mean()) * (vec / np.sqrt(ev)) @ vec.T
 
 
 def fit_linear_map(samples: Samples) -> np.ndarray:
@@ -552,9 +519,8 @@ class Prepared:
     spec: NetworkSpec
     samples: Samples  # as the bundles code them: whitened xdot, conditioned by the layout
     ranges: dict[str, list[float]]
-    xdot_transform: np.ndarray
+    presentation: Presentation
     linear_map: np.ndarray
-    reference_speed_m_s: float
 
     @property
     def values(self) -> dict[str, np.ndarray]:
@@ -566,8 +532,9 @@ def prepare(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples: Sampl
     """Samples → the stream of ``training.iterations`` stimuli and the network that learns from it.
 
     Cycles the samples to the iteration count, mirrors them (``training.mirror_velocities``),
-    fits the linear reference map, whitens xdot (``network.xdot_whitening``), lets the layout
-    condition them, and builds the spec over the resulting value ranges.
+    fits the linear reference map and the presentation (:func:`~.presentation.fit_presentation`: xdot whitened
+    with ``network.xdot_whitening``, conditioned by the layout), and builds the spec over the resulting value
+    ranges.
     """
     tr = cfg["training"]
     n_iter = tr["iterations"]
@@ -577,14 +544,11 @@ def prepare(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples: Sampl
     n_joints, task_dim = samples.theta.shape[1], samples.xdot.shape[1]
     cfg = resolve_joint_scales(cfg, samples, joint_ranges_rad)  # network.conjunctive.joint_scales = "data"
     layout = differential_map_layout(cfg, n_joints, task_dim)
-    transform = whitening_transform(samples.xdot) if cfg["network"]["xdot_whitening"] else np.eye(task_dim)
     linear = fit_linear_map(samples)
-    samples = Samples(samples.theta, samples.xdot @ transform.T, samples.thetadot)  # as the xdot bundles code it
-    samples = conditioned(layout, samples, n_iter)
+    presentation, samples = fit_presentation(layout, samples, n_iter, cfg["network"]["xdot_whitening"])
     ranges = bundle_ranges(cfg, joint_ranges_rad, samples)
     spec = build_spec(cfg, ranges, n_joints, task_dim)
-    speed = float(np.median(np.linalg.norm(samples.xdot, axis=1)))
-    return Prepared(dict(cfg), layout, spec, samples, ranges, transform, linear, speed)
+    return Prepared(dict(cfg), layout, spec, samples, ranges, presentation, linear)
 
 
 def train_samples(
@@ -634,10 +598,10 @@ def train_samples(
             p.config,
             p.ranges,
             weights,
-            p.reference_speed_m_s,
+            p.presentation.reference_speed_m_s,
             done,
             p.linear_map,
-            p.xdot_transform,
+            p.presentation.xdot_transform,
             {**(meta or {}), **custom},
             custom_robot,
             postures,
