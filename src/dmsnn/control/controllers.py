@@ -94,10 +94,9 @@ class DmsnnController:
     Each control period the input bundles receive q and the desired velocity as the model presents
     it (``model.presentation``: in the coordinates the xdot bundles code, rescaled to the training
     speed; the map is linear in xdot, so the decoded theta_dot is scaled back), coded as the model's
-    layout says; output neurons
-    get their tonic bias; the network runs ``control.period_ms`` and theta_dot is decoded
-    (central-neuron voting) from the output spikes of the last ``control.readout_ms``. A
-    silent output bundle gives 0. Before the first command of a trial the network settles
+    layout says; output neurons get their tonic bias; the network runs ``control.period_ms`` and
+    theta_dot is decoded (central-neuron voting) from the output spikes of the last
+    ``control.readout_ms``. A silent output bundle gives 0. Before the first command of a trial the network settles
     ``control.warmup_ms`` on the reset posture (see :attr:`Layout.settles_on_command`).
     """
 
