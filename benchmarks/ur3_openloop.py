@@ -15,16 +15,16 @@ import sys
 import numpy as np
 
 from dmsnn.control.controllers import DmsnnController, LinearMapController
+from dmsnn.experiments.ur3 import make_scene
 from dmsnn.modelio import load_model
 from dmsnn.robots import make_robot
-from dmsnn.sim.mujoco_ur3 import MujocoUR3
 
 
 def main(out_dir: str, postures: int = 30, speed: float = 0.05) -> None:
     model = load_model(f"{out_dir}/model.npz")
     cfg = model.config
     robot = make_robot(cfg["robot"])
-    scene = MujocoUR3(cfg["camera"], cfg["robot"]["home_deg"], cfg["robot"]["tool_offset_m"])
+    scene = make_scene(cfg)
     rot = scene.camera_rotation_cv
     scene.close()
     dims = model.task_dim

@@ -22,11 +22,13 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from dmsnn.config import load_config  # noqa: E402
 from dmsnn.errors import ConfigError, SensorError  # noqa: E402
+from dmsnn.experiments.ur3 import make_scene  # noqa: E402
 from dmsnn.hardware import DeviceNotFound, HardwareNotInstalled, RealSenseCamera  # noqa: E402
 from dmsnn.hardware.errors import import_extra  # noqa: E402
 from dmsnn.hardware.realsense import select_device  # noqa: E402
+from dmsnn.robots import make_robot  # noqa: E402
 from dmsnn.sensing import Camera, CameraIntrinsics, MarkerTracker  # noqa: E402
-from dmsnn.sim.mujoco_ur3 import MujocoUR3  # noqa: E402
+from dmsnn.sim.camera_arm import MujocoCameraArm  # noqa: E402
 
 DEPTH_UNITS_M = 1e-4  # not the D415's 1 mm default, so that a scale assumed instead of read would show
 SERIAL = "sim-d415"
@@ -115,18 +117,14 @@ class SoftwareD415:
         self._thread.join()
 
 
-def _sim(preset: str) -> tuple[MujocoUR3, dict]:
+def _sim(preset: str) -> tuple[MujocoCameraArm, dict]:
     cfg = load_config(preset)
-    return MujocoUR3(cfg["camera"], cfg["robot"]["home_deg"], cfg["robot"]["tool_offset_m"]), cfg
+    return make_scene(cfg), cfg
 
 
 def _pose(cfg: dict, rng: np.random.Generator) -> np.ndarray:
-    """A random joint configuration (deg) of the preset: active joints uniform in their ranges."""
-    robot = cfg["robot"]
-    q = np.asarray(robot["home_deg"], float)
-    lo, hi = np.asarray(robot["joint_ranges_deg"], float).T
-    q[np.asarray(robot["active_joints"]) - 1] = rng.uniform(lo, hi)
-    return q
+    """A random posture of the preset's controlled joints (rad), uniform in their ranges."""
+    return make_robot(cfg["robot"]).sample_joints(rng, 1)[0]
 
 
 @pytest.mark.parametrize("preset", ["ur3-planar", "ur3-spatial"])
@@ -143,7 +141,7 @@ def test_mujoco_frames_through_librealsense_match_the_rendered_ones(rs, preset):
             assert cam.depth_scale_m == pytest.approx(DEPTH_UNITS_M, rel=1e-6)
             rng = np.random.default_rng(3)
             for _ in range(3):
-                sim.reset(_pose(cfg, rng))
+                sim.place(_pose(cfg, rng))
                 direct = sim.capture()
                 soft.show(direct.rgb, direct.depth)
                 first_push = len(soft.timestamps_ms)

@@ -30,6 +30,7 @@ from dmsnn.experiments.ur3 import (
     MoveSettings,
     babbled_targets,
     estimate_camera_rotation,
+    make_scene,
     move_to,
     record_babbling,
     rotation_angle_deg,
@@ -50,7 +51,6 @@ from dmsnn.hardware import ur_arm as ur_arm_module
 from dmsnn.hardware.ur_arm import RTDEControl, RTDEReceive
 from dmsnn.robots import make_robot
 from dmsnn.sensing import MarkerTracker, RobotArm
-from dmsnn.sim.mujoco_ur3 import MujocoUR3
 
 # The paper's planar task (ur3-planar preset): joints 2, 3, 4 = 0-based 1, 2, 3.
 JOINTS = [1, 2, 3]
@@ -623,13 +623,14 @@ class KinematicUR3(FakeControl, FakeReceive):
 
 
 class RenderedCamera:
-    """The simulated D415 looking at the double's current pose, time-stamped by the double's clock."""
+    """The simulated D415 looking at the double's current pose (the task's ``active`` joints; the others stay at
+    home, as URArm commands them 0 rad/s), time-stamped by the double's clock."""
 
-    def __init__(self, sim, robot: KinematicUR3) -> None:
-        self.sim, self.robot, self.intrinsics = sim, robot, sim.intrinsics
+    def __init__(self, sim, robot: KinematicUR3, active: np.ndarray) -> None:
+        self.sim, self.robot, self.active, self.intrinsics = sim, robot, active, sim.intrinsics
 
     def capture(self):
-        self.sim.reset(np.rad2deg(self.robot.q))
+        self.sim.place(self.robot.q[self.active])
         frame = self.sim.capture()
         return type(frame)(frame.rgb, frame.depth, frame.intrinsics, self.robot.t)
 
@@ -640,8 +641,8 @@ def test_urarm_drives_the_babbling_recorder_the_start_motion_and_a_visual_servo_
     cfg = load_config("ur3-planar")
     robot = make_robot(cfg["robot"])
     double = KinematicUR3(np.deg2rad(cfg["robot"]["home_deg"]))
-    sim = MujocoUR3(cfg["camera"], cfg["robot"]["home_deg"], cfg["robot"]["tool_offset_m"])
-    camera = RenderedCamera(sim, double)
+    sim = make_scene(cfg)
+    camera = RenderedCamera(sim, double, robot.active)
     try:
         opts = {"control": double, "receive": double, "clock": double.clock, "sleep": double.sleep}
         ranges = cfg["robot"]["joint_ranges_deg"]
@@ -662,7 +663,6 @@ def test_urarm_drives_the_babbling_recorder_the_start_motion_and_a_visual_servo_
                 camera,
                 MarkerTracker.from_config(cfg["vision"]),
                 ctrl,
-                None,
                 target.target,
                 VisualServoSettings.from_config(cfg),
             )
@@ -691,12 +691,12 @@ def ur_bench(monkeypatch):
     _patch_rtde(monkeypatch, connect, connect)
     monkeypatch.setitem(ur_arm_module.URARM_DEFAULTS, "clock", double.clock)
     monkeypatch.setitem(ur_arm_module.URARM_DEFAULTS, "sleep", double.sleep)
-    sim = MujocoUR3(cfg["camera"], cfg["robot"]["home_deg"], cfg["robot"]["tool_offset_m"])
+    sim = make_scene(cfg)
     cameras: list[tuple] = []
 
     class FakeRealSense(RenderedCamera):
         def __init__(self, serial: str | None = None, *, width: int, height: int) -> None:
-            super().__init__(sim, double)
+            super().__init__(sim, double, make_robot(cfg["robot"]).active)
             cameras.append((serial, width, height))
 
         def __enter__(self):

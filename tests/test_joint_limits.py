@@ -274,7 +274,7 @@ def _visual(robot, q0, q_target, ranges, max_time_s=10.0):
     cam = PlaneCamera(robot, arm)
     settings_ = VisualServoSettings(max_time_s=max_time_s, filter_lambda=1.0)
     trial = visual_servo_trial(
-        arm, cam, cam, PinvController(robot), None, cam.observe(q_target), settings_, joint_ranges_rad=ranges
+        arm, cam, cam, PinvController(robot), cam.observe(q_target), settings_, joint_ranges_rad=ranges
     )
     return trial, arm
 

@@ -247,9 +247,8 @@ def test_ur3_sweep_runs_the_held_out_protocol_on_a_recorded_babbling_run(tmp_pat
     cfg = load_config("ur3-planar", overrides)
     robot, scene = make_robot(cfg["robot"]), ur3.make_scene(cfg)
     try:
-        scene.reset(np.rad2deg(robot.full(robot.sample_joints(np.random.default_rng(0), 1)[0])))
-        arm, camera = ur3.sim_devices(scene, robot)
-        data = ur3.record_babbling(cfg, arm, camera, robot, 150, np.random.default_rng(0), scene.camera_rotation_cv)
+        scene.place(robot.sample_joints(np.random.default_rng(0), 1)[0])
+        data = ur3.record_babbling(cfg, scene, scene, robot, 150, np.random.default_rng(0), scene.camera_rotation_cv)
     finally:
         scene.close()
     dataset = ur3.save_dataset(tmp_path / "babbling.npz", data, cfg)

@@ -159,13 +159,12 @@ def test_mjcf_sites_match_fk():
     model = mujoco.MjModel.from_xml_path(str(path))
     data = mujoco.MjData(model)
     assert model.nq == 6
-    flange_fk, marker_fk = UR3(), UR3(tool_offset_m=MARKER_OFFSET)
+    flange_fk = UR3()  # the marker the camera world adds at flange + tool offset: test_vision.py
     rng = np.random.default_rng(5)
     for q in random_q(rng, 100):
         data.qpos[:] = q
         mujoco.mj_kinematics(model, data)
         np.testing.assert_allclose(data.site("flange").xpos, flange_fk.fk(q), atol=1e-9, rtol=0)
-        np.testing.assert_allclose(data.site("marker_center").xpos, marker_fk.fk(q), atol=1e-9, rtol=0)
         # flange orientation too: MuJoCo's site frame is DH frame 6
         np.testing.assert_allclose(
             data.site("flange").xmat.reshape(3, 3), flange_fk.frames(q)[6][:3, :3], atol=1e-9, rtol=0
@@ -280,19 +279,20 @@ def test_joint_subset_direct_validation():
 # ----------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def sim():
-    from dmsnn.sim.mujoco_ur3 import MujocoUR3
+    """The camera world's UR3 with all six joints controlled (the scene's velocity servos on the shipped MJCF)."""
+    from dmsnn.sim.camera_arm import MujocoCameraArm
 
     cfg = load_config("ur3-planar")
-    s = MujocoUR3(cfg["camera"], cfg["robot"]["home_deg"], cfg["robot"]["tool_offset_m"])
-    yield s, cfg["robot"]["home_deg"]
+    s = MujocoCameraArm(UR3(tool_offset_m=MARKER_OFFSET).arm_file(), cfg["camera"])
+    yield s, np.deg2rad(cfg["robot"]["home_deg"])
     s.close()
 
 
 def test_sim_holds_still_under_gravity(sim):
     s, home = sim
-    s.reset(home)
+    s.place(home)
     q0 = s.read_joints()
-    np.testing.assert_allclose(q0, np.deg2rad(home), atol=1e-12)
+    np.testing.assert_allclose(q0, home, atol=1e-12)
     s.send_velocity(np.zeros(6))
     s.wait(1.0)
     assert np.max(np.abs(s.read_joints() - q0)) < 1e-4
@@ -300,7 +300,7 @@ def test_sim_holds_still_under_gravity(sim):
 
 
 def _servo_one_joint(s, home, joint, duration_s=0.5, speed=0.3):
-    s.reset(home)
+    s.place(home)
     q0 = s.read_joints()
     qdot = np.zeros(6)
     qdot[joint] = speed

@@ -10,7 +10,7 @@ import pytest
 from dmsnn.cli import main
 from dmsnn.config import load_config
 from dmsnn.experiments import ur3
-from dmsnn.sim.mujoco_ur3 import MujocoUR3
+from dmsnn.sim.camera_arm import MujocoCameraArm
 
 SIM = ["--robot", "sim", "--camera", "sim"]
 
@@ -19,13 +19,13 @@ SIM = ["--robot", "sim", "--camera", "sim"]
 def sent(monkeypatch):
     """Every velocity command that reached a MuJoCo arm (what a dry run must not send)."""
     calls: list[np.ndarray] = []
-    original = MujocoUR3.send_velocity
+    original = MujocoCameraArm.send_velocity
 
     def record(self, qdot):
         calls.append(np.array(qdot))
         original(self, qdot)
 
-    monkeypatch.setattr(MujocoUR3, "send_velocity", record)
+    monkeypatch.setattr(MujocoCameraArm, "send_velocity", record)
     return calls
 
 

@@ -29,9 +29,8 @@ def scene(cfg):
 def test_babbling_dataset_round_trip(cfg, scene, tmp_path):
     robot = make_robot(cfg["robot"])
     rng = np.random.default_rng(0)
-    scene.reset(np.rad2deg(robot.full(robot.sample_joints(rng, 1)[0])))
-    arm, camera = ur3.sim_devices(scene, robot)  # the arm of the controlled joints, as URArm is
-    data = ur3.record_babbling(cfg, arm, camera, robot, 150, rng, scene.camera_rotation_cv)
+    scene.place(robot.sample_joints(rng, 1)[0])  # the scene is an arm of the controlled joints, as URArm is
+    data = ur3.record_babbling(cfg, scene, scene, robot, 150, rng, scene.camera_rotation_cv)
     assert data["theta"].shape == (150, 3) and data["xdot"].shape == (150, 2) and data["thetadot"].shape == (150, 3)
     assert data["marker_px"].shape == (150, 2) and data["marker_m"].shape == (150, 3)
     np.testing.assert_array_equal(data["intrinsics"], [640, 480, 615.0, 615.0, 319.5, 239.5])
@@ -79,16 +78,15 @@ def test_babbling_dataset_round_trip(cfg, scene, tmp_path):
 
 
 def test_analytic_baseline_reaches_a_target(cfg, scene):
-    """The loop still takes a whole arm with ``active`` (benchmarks/ur3_heldout.py drives the scene so)."""
+    """A whole arm in :class:`ArmSubset` of the task's joints is an arm of the controlled joints too."""
     robot = make_robot(cfg["robot"])
     settings = VisualServoSettings.from_config(cfg)
     rot = scene.camera_rotation_cv
     ctrl = PinvController(robot, jacobian=lambda q: (rot.T @ robot.jacobian(q))[:2])
     start, target = ur3.make_targets(cfg, scene, robot)[0]
-    scene.reset(np.rad2deg(robot.full(start)))
-    trial = visual_servo_trial(
-        scene, scene, MarkerTracker.from_config(cfg["vision"]), ctrl, robot.active, target, settings
-    )
+    scene.place(start)
+    whole = ArmSubset(scene, range(robot.n_joints))
+    trial = visual_servo_trial(whole, scene, MarkerTracker.from_config(cfg["vision"]), ctrl, target, settings)
     assert trial.success and not trial.lost
     assert trial.final_error_px < 3.0
     assert np.all(np.diff(np.linalg.norm(trial.pixel_error, axis=1))[5:] < 1.0)  # converges without overshooting
@@ -98,8 +96,8 @@ def test_the_protocol_moves_to_each_start_then_servos_to_a_babbled_target(cfg, s
     """Babbling, the rotation estimate, the motion to the start and the servo trial, through RobotArm + Camera
     alone; MuJoCo's truth only checks the outcome."""
     robot = make_robot(cfg["robot"])
-    scene.reset(cfg["robot"]["home_deg"])
-    arm, camera = ur3.sim_devices(scene, robot)
+    scene.place(np.deg2rad(cfg["robot"]["home_deg"])[robot.active])
+    arm, camera = scene, scene
     data = ur3.babble(cfg, arm, camera, robot, 150)
     cal = ur3.estimate_camera_rotation(data, robot, 0.04)
     assert ur3.rotation_angle_deg(cal.rotation, scene.camera_rotation_cv) < 0.5
@@ -110,7 +108,7 @@ def test_the_protocol_moves_to_each_start_then_servos_to_a_babbled_target(cfg, s
     # the uncontrolled joints held their home angles throughout
     home = np.deg2rad(cfg["robot"]["home_deg"])
     others = [0, 4, 5]
-    np.testing.assert_allclose(scene.read_joints()[others], home[others], atol=1e-3)
+    np.testing.assert_allclose(scene.data.qpos[others], home[others], atol=1e-3)
 
 
 def test_lost_marker_stops_the_trial(cfg, scene):
@@ -128,7 +126,6 @@ def test_lost_marker_stops_the_trial(cfg, scene):
         Blind(),
         MarkerTracker.from_config(cfg["vision"]),
         LinearMapController(np.zeros((3, 2))),
-        robot.active,
         target,
         VisualServoSettings.from_config(cfg),
     )

@@ -16,9 +16,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import cv2  # noqa: E402
 
 from dmsnn.config import load_config  # noqa: E402
+from dmsnn.robots import arm_file_of, make_robot  # noqa: E402
 from dmsnn.sensing.camera import CameraIntrinsics, Frame  # noqa: E402
 from dmsnn.sensing.tracker import FirstOrderFilter, MarkerLost, MarkerTracker, Observation  # noqa: E402
-from dmsnn.sim.mujoco_ur3 import MujocoUR3  # noqa: E402
+from dmsnn.sim.camera_arm import MujocoCameraArm  # noqa: E402
 
 PRESETS = ["ur3-planar", "ur3-spatial"]
 MARKER_RGB = (13, 217, 26)  # the MJCF marker colour 0.05 0.85 0.1, in 0..255
@@ -26,10 +27,10 @@ RADIUS = 0.02
 FRAME_DT = 0.04  # 25 Hz, the babbling sample rate
 
 
-def _sim(preset: str, depth_noise_m: float = 0.0, seed: int = 0, **camera_changes) -> tuple[MujocoUR3, dict]:
+def _sim(preset: str, depth_noise_m: float = 0.0, seed: int = 0, **camera_changes) -> tuple[MujocoCameraArm, dict]:
     cfg = load_config(preset)
     cam = dict(cfg["camera"], depth_noise_m=depth_noise_m, **camera_changes)
-    return MujocoUR3(cam, cfg["robot"]["home_deg"], cfg["robot"]["tool_offset_m"], rng=np.random.default_rng(seed)), cfg
+    return MujocoCameraArm(arm_file_of(make_robot(cfg["robot"])), cam, rng=np.random.default_rng(seed)), cfg
 
 
 @pytest.fixture(scope="module", params=PRESETS)
@@ -39,30 +40,24 @@ def sim(request):
     s.close()
 
 
-def _truth(s: MujocoUR3) -> tuple[np.ndarray, np.ndarray]:
+def _truth(s: MujocoCameraArm) -> tuple[np.ndarray, np.ndarray]:
     p_cam = s.world_to_camera(s.marker_world())
     return p_cam, s.intrinsics.project(p_cam)
 
 
-def babble(s: MujocoUR3, cfg: dict, rng: np.random.Generator, n_frames: int = 100):
-    """Babbling-like motion of the preset's active joints; yields (frame, true p_cam, true uv) every 40 ms."""
-    robot = cfg["robot"]
-    active = np.asarray(robot["active_joints"]) - 1
-    lo, hi = np.deg2rad(np.asarray(robot["joint_ranges_deg"], float)).T
+def babble(s: MujocoCameraArm, cfg: dict, rng: np.random.Generator, n_frames: int = 100):
+    """Babbling-like motion of the preset's controlled joints; yields (frame, true p_cam, true uv) every 40 ms."""
+    lo, hi = np.deg2rad(np.asarray(cfg["robot"]["joint_ranges_deg"], float)).T
     kappa_range = cfg["training"]["babbling"]["kappa_range_rad_s"]
-    start = np.asarray(robot["home_deg"], float)
-    start[active] = np.rad2deg(rng.uniform(lo, hi))
-    s.reset(start)
+    s.place(rng.uniform(lo, hi))
     target, kappa = rng.uniform(lo, hi), rng.uniform(*kappa_range)
     for _ in range(n_frames):
-        qa = s.read_joints()[active]
+        qa = s.read_joints()
         if np.linalg.norm(target - qa) < 0.05:
             target, kappa = rng.uniform(lo, hi), rng.uniform(*kappa_range)
-        qdot = np.zeros(6)
-        qdot[active] = kappa * (target - qa) / np.linalg.norm(target - qa)
-        s.send_velocity(qdot)
+        s.send_velocity(kappa * (target - qa) / np.linalg.norm(target - qa))
         s.wait(FRAME_DT)
-        qa = s.read_joints()[active]
+        qa = s.read_joints()
         assert np.all((qa >= lo - 0.01) & (qa <= hi + 0.01)), "babbling left the preset's joint ranges"
         p_cam, uv = _truth(s)
         yield s.capture(), p_cam, uv
@@ -338,17 +333,13 @@ def test_filter_lambda_out_of_range_raises(lam):
 @pytest.mark.parametrize("offset", [[0.0, 0.0, 0.02], [0.01, -0.005, 0.06]])
 def test_marker_sits_at_the_kinematic_tool_point(offset):
     """robot.tool_offset_m moves the rendered marker exactly where the kinematic model puts the tool point."""
-    from dmsnn.robots import make_robot
-
     cfg = load_config("ur3-spatial", [f"robot.tool_offset_m={offset}"])
-    s = MujocoUR3(cfg["camera"], cfg["robot"]["home_deg"], offset)
+    robot = make_robot(cfg["robot"])
+    s = MujocoCameraArm(arm_file_of(robot), cfg["camera"])
     try:
-        robot = make_robot(cfg["robot"])
         rng = np.random.default_rng(4)
         for q in robot.sample_joints(rng, 5):
-            full = np.asarray(cfg["robot"]["home_deg"], float)
-            full[np.asarray(cfg["robot"]["active_joints"]) - 1] = np.rad2deg(q)
-            s.reset(full)
+            s.place(q)
             np.testing.assert_allclose(s.marker_world(), robot.fk(q), atol=1e-9)
     finally:
         s.close()

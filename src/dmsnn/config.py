@@ -494,7 +494,7 @@ def apply_overrides(cfg: dict[str, Any], overrides: Iterable[str]) -> None:
 
 def validate(cfg: Mapping[str, Any]) -> dict[str, Any]:
     """Return a validated deep copy of ``cfg``; unknown sections or keys are errors."""
-    from .robots import make_robot
+    from .robots import arm_file_of, make_robot
 
     out: dict[str, Any] = copy.deepcopy(dict(cfg))
     known_top = {name.split(".")[0] for name in SCHEMA} | {"robot", "experiment"}
@@ -526,9 +526,9 @@ def validate(cfg: Mapping[str, Any]) -> dict[str, Any]:
     except ValueError as exc:
         msg = str(exc)
         raise ConfigError(msg if msg.startswith("robot.") else f"robot.{msg}") from exc
-    if out["world"]["kind"] == "camera" and out["robot"].get("kind") != "ur3":
+    if out["world"]["kind"] == "camera" and arm_file_of(robot) is None:
         raise ConfigError(
-            f'world.kind = "camera" needs robot.kind = "ur3" (the camera world is the MuJoCo UR3 scene); got '
+            f'world.kind = "camera" renders the robot from its model file: it needs robot.kind "ur3" or "mjcf"; got '
             f'robot.kind {out["robot"].get("kind")!r}: use world.kind = "kinematic"'
         )
     # the layout's size, refused here before anything is allocated (robot.task_dim bounds the sensed task's)

@@ -22,7 +22,7 @@ from tqdm import tqdm
 
 from ..config import auto_loop_gains
 from ..errors import ConfigError, SensorError, WorkspaceError
-from ..robots import Kinematics
+from ..robots import Kinematics, joint_numbers
 from .controllers import Controller
 from .gain_schedule import ShortfallIntegral, approach_velocity, line_pull
 from .joint_limits import clip_to_ranges, outside_ranges, require_in_ranges
@@ -132,7 +132,7 @@ def servo_trial(
     x_target = check_target(robot, x_target)
     q = np.array(q_start, dtype=float)
     ranges = robot.joint_ranges_rad
-    numbers = _joint_numbers(robot)
+    numbers = joint_numbers(robot)
     require_in_ranges(q, ranges, "servo start posture", numbers)
     controller.reset(q)
     learner = controller if isinstance(controller, Learner) else None
@@ -181,12 +181,6 @@ def servo_trial(
         np.array(clipped, dtype=bool),
         outside,
     )
-
-
-def _joint_numbers(robot: Kinematics) -> list[int]:
-    """How errors name the joints: the UR numbering of a joint subset (``robot.active`` + 1), else 1, 2, ..."""
-    active = getattr(robot, "active", None)
-    return [int(k) + 1 for k in (active if active is not None else range(robot.n_joints))]
 
 
 def trial_pairs(robot: Kinematics, n_targets: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:

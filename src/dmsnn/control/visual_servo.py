@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..sensing import ArmSubset, Camera, FirstOrderFilter, MarkerLost, MarkerTracker, Observation, RobotArm
+from ..sensing import Camera, FirstOrderFilter, MarkerLost, MarkerTracker, Observation, RobotArm
 from .controllers import Controller
 from .gain_schedule import approach_velocity
 from .joint_limits import clip_to_ranges, outside_ranges
@@ -105,7 +105,6 @@ def visual_servo_trial(
     camera: Camera,
     tracker: MarkerTracker,
     controller: Controller,
-    active: np.ndarray | None,
     target: Observation,
     settings: VisualServoSettings,
     gif_stride: int = 0,
@@ -113,8 +112,8 @@ def visual_servo_trial(
 ) -> VisualTrial:
     """Servo the marker to ``target``.
 
-    ``active`` selects the controlled joints (0-based) among the arm's; None when ``arm`` has only
-    the controlled joints (``URArm``, :class:`~dmsnn.sensing.ArmSubset`). ``joint_ranges_rad``: the
+    ``arm`` exposes the controlled joints only (``URArm``, the simulated camera world; a whole arm is wrapped in
+    :class:`~dmsnn.sensing.ArmSubset`). ``joint_ranges_rad``: the
     controlled joints' ``[lo, hi]`` (rad); each command is clipped at them for one period
     (:func:`~.joint_limits.clip_to_ranges`) before it is sent. A start outside them is not refused (the arm
     stands where it stands: a stop's overshoot, an encoder a hair past a limit) but recorded, and a trial
@@ -122,8 +121,6 @@ def visual_servo_trial(
     :class:`~.online_learning.Learner` observes the joints and the marker's camera-frame position at
     every frame the marker is seen.
     """
-    if active is not None:
-        arm = ArmSubset(arm, active)
     filt = FirstOrderFilter(settings.filter_lambda)
     dims = settings.dims
     q_start = arm.read_joints()

@@ -205,10 +205,8 @@ def run_ur3_case(world: World, case: Case, protocol: Protocol, n_targets: int) -
         for name, ctrl in _controllers(world, visual=True).items():
             seq = TargetRun([], [])
             for start, target in pairs:
-                scene.reset(np.rad2deg(robot.full(start)))
-                trial = visual_servo_trial(
-                    scene, camera, tracker, ctrl, robot.active, target, settings, joint_ranges_rad=ranges
-                )
+                scene.place(start)
+                trial = visual_servo_trial(scene, camera, tracker, ctrl, target, settings, joint_ranges_rad=ranges)
                 seq.success.append(bool(trial.success))
                 seq.time_s.append(float(trial.time_to_reach_s))
             out[name] = seq

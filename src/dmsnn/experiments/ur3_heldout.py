@@ -62,14 +62,13 @@ def oracle_servo(cfg: Mapping[str, Any], scene: Any, model: TrainedModel) -> dic
     controller = DmsnnController(model)
     trials = []
     for start, target in ur3.make_targets(cfg, scene, robot):
-        scene.reset(np.rad2deg(robot.full(start)))
+        scene.place(start)
         trials.append(
             visual_servo_trial(
                 scene,
                 OracleCamera(scene),
                 OracleTracker(scene),
                 controller,
-                robot.active,
                 target,
                 settings,
                 joint_ranges_rad=robot.joint_ranges_rad,

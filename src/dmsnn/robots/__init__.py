@@ -9,20 +9,24 @@ from typing import Any
 
 import numpy as np
 
-from dmsnn.robots.base import Kinematics, box_around, regularized_pinv
+from dmsnn.robots.arm_file import ArmFile, arm_file_of
+from dmsnn.robots.base import Kinematics, box_around, joint_numbers, regularized_pinv
 from dmsnn.robots.dh import DHArm, DHTable, dh_model, dh_model_names
 from dmsnn.robots.planar import PlanarArm
 from dmsnn.robots.ur3 import UR3, JointSubset
 
 __all__ = [
+    "ArmFile",
     "DHArm",
     "DHTable",
     "JointSubset",
     "Kinematics",
     "PlanarArm",
     "UR3",
+    "arm_file_of",
     "dh_model",
     "dh_model_names",
+    "joint_numbers",
     "make_robot",
     "regularized_pinv",
 ]

@@ -7,7 +7,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Kinematics", "regularized_pinv"]
+__all__ = ["Kinematics", "joint_numbers", "regularized_pinv"]
 
 
 @runtime_checkable
@@ -50,6 +50,13 @@ class Kinematics(Protocol):
     def in_joint_range(self, q: np.ndarray) -> bool:
         """Whether every joint angle lies within its (closed) range."""
         ...
+
+
+def joint_numbers(robot: Kinematics) -> list[int]:
+    """How messages number the controlled joints: a joint subset's numbers in the whole arm (``robot.active`` + 1,
+    the UR numbering), else 1, 2, ... in the robot's joint order."""
+    active = getattr(robot, "active", None)
+    return [int(k) + 1 for k in (active if active is not None else range(robot.n_joints))]
 
 
 def regularized_pinv(jac: np.ndarray, eps: float = 1e-5) -> np.ndarray:

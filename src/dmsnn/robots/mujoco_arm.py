@@ -11,15 +11,21 @@ keyframe. Hinge joints only: the method maps joint *angles* (rad).
 from __future__ import annotations
 
 import hashlib
+import os
 from collections.abc import Sequence
 from functools import cached_property
 from pathlib import Path
 from typing import Any
 
-import mujoco
 import numpy as np
 
-from .base import JointRanges, box_around, check_joint_ranges
+# MuJoCo picks its OpenGL backend when first imported; this module can be the first, and the camera world renders
+# later in the same process: headless EGL unless the user chose (as dmsnn.sim.camera_arm sets it)
+os.environ.setdefault("MUJOCO_GL", "egl")
+import mujoco  # noqa: E402
+
+from .arm_file import ArmFile  # noqa: E402
+from .base import JointRanges, box_around, check_joint_ranges  # noqa: E402
 
 __all__ = ["MujocoArm"]
 
@@ -182,6 +188,11 @@ class MujocoArm(JointRanges):
         depth = [_depth(m, int(m.jnt_bodyid[i])) for i in self._joint_ids]
         chain = np.vstack([anchors[np.argsort(depth, kind="stable")], self._point()])
         return float(np.linalg.norm(chain[0]) + np.linalg.norm(np.diff(chain, axis=0), axis=1).sum())
+
+    def arm_file(self) -> ArmFile:
+        """This file, the controlled joints and the end effector, the other joints at the keyframe."""
+        _, _, site, body = self._args[:4]
+        return ArmFile(self.file, self.joints, site=site, body=body, keyframe_qpos=tuple(self._home.tolist()))
 
     def record(self) -> dict[str, Any]:
         """What a saved model records of this robot: its file, the file's SHA-256 and the controlled joints."""

@@ -8,9 +8,13 @@ d5 = 0.08535, d6 = 0.0819 m; alpha = (90, 0, 0, 90, -90, 0) deg. The shipped MJC
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
+from importlib import resources
+from pathlib import Path
 
 import numpy as np
 
+from .arm_file import ArmFile, arm_file_of
 from .base import JointRanges, Kinematics, check_joint_ranges
 from .dh import DHArm, dh_model
 
@@ -27,6 +31,12 @@ class UR3(DHArm):
         tool_offset_m: Sequence[float] = (0.0, 0.0, 0.0),
     ) -> None:
         super().__init__(dh_model("ur3")[0], joint_ranges_deg, tool_offset_m)
+
+    def arm_file(self) -> ArmFile:
+        """The shipped MJCF (``assets/ur3.xml``, joints j1..j6, the flange site), the marker at the tool point."""
+        path = Path(str(resources.files("dmsnn.robots").joinpath("assets/ur3.xml")))
+        x, y, z = (float(v) for v in self.tool_offset_m)
+        return ArmFile(path, tuple(f"j{k}" for k in range(1, 7)), site="flange", tool_offset_m=(x, y, z))
 
     def __repr__(self) -> str:
         return f"UR3(tool_offset_m={self.tool_offset_m.tolist()})"
@@ -76,6 +86,18 @@ class JointSubset(JointRanges):
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         return self.robot.jacobian(self.full(q))[:, self.active]
+
+    def arm_file(self) -> ArmFile | None:
+        """The whole arm's model file with the active joints controlled and every joint's home set (None when the
+        arm has no model file)."""
+        whole = arm_file_of(self.robot)
+        if whole is None:
+            return None
+        return replace(
+            whole,
+            joints=tuple(whole.joints[k] for k in self.active),
+            joint_home=(*whole.joint_home, *zip(whole.joints, self.home.tolist())),
+        )
 
     def __repr__(self) -> str:
         return f"JointSubset({self.robot!r}, active={(self.active + 1).tolist()})"

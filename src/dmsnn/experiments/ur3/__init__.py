@@ -1,4 +1,5 @@
-"""Paper §IV on a UR3 seen by an RGB-D camera: in MuJoCo, or on the real UR3 + RealSense (docs/ur3.md).
+"""Paper §IV on an arm seen by an RGB-D camera (the paper's UR3, or any arm of a model file): in MuJoCo, or on the
+real UR3 + RealSense (docs/ur3.md).
 
 One module per job: :mod:`.scene` (the MuJoCo scene, the only one that knows the simulator),
 :mod:`.babbling` (recording and commanded motions through ``RobotArm`` + ``Camera``), :mod:`.dataset`
@@ -13,7 +14,7 @@ from .dataset import DATASET_VERSION, load_dataset, save_dataset
 from .devices import DeviceChoice, open_devices, parse_devices
 from .pipeline import babble, babble_command, quick_config, reproduce, servo_command, train_from_camera
 from .report import report_markdown
-from .scene import make_scene, make_targets, sim_devices
+from .scene import make_scene, make_targets
 from .servo_protocol import ServoTask, babbled_targets, controllers_for, pixel_target, run_trials
 
 __all__ = [
@@ -46,6 +47,5 @@ __all__ = [
     "run_trials",
     "save_dataset",
     "servo_command",
-    "sim_devices",
     "train_from_camera",
 ]

@@ -14,7 +14,7 @@ import numpy as np
 
 from ...control.visual_servo import VisualServoSettings
 from ...errors import DmsnnError
-from ...robots import JointSubset
+from ...robots import Kinematics, joint_numbers
 from ...sensing import Camera, FirstOrderFilter, MarkerLost, MarkerTracker, RobotArm
 from ...training.datasets import draw_postures
 from ...training.trainer import edge_margin
@@ -24,26 +24,26 @@ class MotionTimeout(DmsnnError, RuntimeError):
     """A commanded joint motion did not reach its posture in time; the arm was stopped."""
 
 
-def check_arm(arm: RobotArm, robot: JointSubset) -> None:
+def check_arm(arm: RobotArm, robot: Kinematics) -> None:
     """ValueError unless ``arm`` exposes exactly the ``robot``'s controlled joints."""
     if arm.n_joints != robot.n_joints:
         raise ValueError(
             f"the arm exposes {arm.n_joints} joints, the task controls {robot.n_joints} "
-            f"(joints {(robot.active + 1).tolist()}): give URArm those joints, or wrap a whole arm in "
-            "dmsnn.sensing.ArmSubset(arm, robot.active)"
+            f"(joints {joint_numbers(robot)}): give URArm those joints, or wrap a whole arm in "
+            "dmsnn.sensing.ArmSubset(arm, joints)"
         )
 
 
 RANGE_SLACK_DEG = 5.0  # a joint this close outside its range (a stop's overshoot) is moved back in, not refused
 
 
-def check_in_ranges(q: np.ndarray, robot: JointSubset, slack_deg: float = RANGE_SLACK_DEG) -> None:
+def check_in_ranges(q: np.ndarray, robot: Kinematics, slack_deg: float = RANGE_SLACK_DEG) -> None:
     """DmsnnError naming each controlled joint (UR numbering, deg) more than ``slack_deg`` outside its task range:
     the arm is not in the task's configuration (e.g. a joint one turn away), and nothing should move it."""
     slack = np.deg2rad(slack_deg)
     bad = [
-        f"joint {j + 1} at {np.rad2deg(a):.1f} deg is outside [{np.rad2deg(lo):.4g}, {np.rad2deg(hi):.4g}]"
-        for j, a, (lo, hi) in zip(robot.active, np.asarray(q, float), robot.joint_ranges_rad)
+        f"joint {j} at {np.rad2deg(a):.1f} deg is outside [{np.rad2deg(lo):.4g}, {np.rad2deg(hi):.4g}]"
+        for j, a, (lo, hi) in zip(joint_numbers(robot), np.asarray(q, float), robot.joint_ranges_rad)
         if not lo - slack <= a <= hi + slack
     ]
     if bad:
@@ -103,7 +103,7 @@ def record_babbling(
     cfg: Mapping[str, Any],
     arm: RobotArm,
     camera: Camera,
-    robot: JointSubset,
+    robot: Kinematics,
     n: int,
     rng: np.random.Generator,
     camera_rotation: np.ndarray | None = None,

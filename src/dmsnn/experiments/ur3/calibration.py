@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import DmsnnError
-from ...robots import JointSubset
+from ...robots import Kinematics
 from .dataset import consecutive_rows, require_observations
 
 MIN_PAIRS = 10
@@ -64,9 +64,7 @@ def rotation_angle_deg(r1: np.ndarray, r2: np.ndarray) -> float:
     return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
 
 
-def velocity_pairs(
-    data: Mapping[str, np.ndarray], robot: JointSubset, period_s: float
-) -> tuple[np.ndarray, np.ndarray]:
+def velocity_pairs(data: Mapping[str, np.ndarray], robot: Kinematics, period_s: float) -> tuple[np.ndarray, np.ndarray]:
     """(a, b), each (n, 3) m/s: base-frame velocity J θ̇ from the encoders and camera-frame velocity from
     consecutive frames (0.5 to 2 sample periods apart; a lost frame breaks the chain)."""
     require_observations(data, "estimating the camera rotation")
@@ -77,7 +75,7 @@ def velocity_pairs(
     return a, b
 
 
-def estimate_camera_rotation(data: Mapping[str, np.ndarray], robot: JointSubset, period_s: float) -> CameraCalibration:
+def estimate_camera_rotation(data: Mapping[str, np.ndarray], robot: Kinematics, period_s: float) -> CameraCalibration:
     """The base→camera rotation fitted to a babbling dataset (``period_s``: its sample period, s)."""
     a, b = velocity_pairs(data, robot, period_s)
     moving = np.linalg.norm(b, axis=1) >= MIN_SPEED_M_S
@@ -100,7 +98,7 @@ def estimate_camera_rotation(data: Mapping[str, np.ndarray], robot: JointSubset,
 
 
 def encoder_camera_velocity(
-    data: Mapping[str, np.ndarray], robot: JointSubset, rotation: np.ndarray, dims: int
+    data: Mapping[str, np.ndarray], robot: Kinematics, rotation: np.ndarray, dims: int
 ) -> np.ndarray:
     """(n, dims) m/s: each sample's encoder velocity seen through ``rotation``, (Rᵀ J(θ) θ̇)[:dims] (Fig. filter)."""
     rot = np.asarray(rotation, float)

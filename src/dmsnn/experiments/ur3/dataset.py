@@ -21,6 +21,7 @@ import numpy as np
 from ...control.visual_servo import VisualServoSettings
 from ...errors import ModelFileError
 from ...modelio import NPZ_READ_ERRORS, Member, atomic_write, check_members, npz_members
+from ...robots import make_robot
 
 DATASET_VERSION = 2
 READABLE_VERSIONS = (1, 2)
@@ -38,7 +39,7 @@ def _meta(cfg: Mapping[str, Any], version: int) -> str:
 
 def _columns(cfg: Mapping[str, Any], version: int) -> dict[str, tuple[int, ...] | None]:
     """Per-sample trailing shape of each key (None: one value per sample)."""
-    n_joints = len(cfg["robot"]["active_joints"])
+    n_joints = make_robot(cfg["robot"]).n_joints
     dims = VisualServoSettings.from_config(cfg).dims
     columns: dict[str, tuple[int, ...] | None] = {
         "theta": (n_joints,),

@@ -18,9 +18,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from ...errors import ConfigError
-from ...robots import JointSubset
+from ...robots import Kinematics
 from ...sensing import Camera, DryRunArm, RobotArm
-from .scene import make_scene, sim_devices
+from .scene import make_scene
 
 _LABEL = re.compile(r"^(?!-)[A-Za-z0-9-]{1,63}(?<!-)$")
 _SERIAL = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
@@ -53,7 +53,7 @@ class DeviceChoice:
         return self.robot == "sim"
 
     def describe(self) -> str:
-        arm = "the MuJoCo UR3" if self.simulated else f"the UR at {self.host}"
+        arm = "the MuJoCo arm" if self.simulated else f"the UR at {self.host}"
         cam = "its rendered camera" if self.camera == "sim" else f"RealSense {self.serial or '(the only one)'}"
         return f"{arm}, {cam}"
 
@@ -92,7 +92,7 @@ class Devices:
 def open_devices(
     cfg: Mapping[str, Any],
     choice: DeviceChoice,
-    robot: JointSubset,
+    robot: Kinematics,
     dry_run: bool = False,
     log: Callable[[str], None] = print,
 ) -> Iterator[Devices]:
@@ -101,9 +101,13 @@ def open_devices(
         if choice.simulated:
             scene = make_scene(cfg)
             stack.callback(scene.close)
-            arm, camera = sim_devices(scene, robot)
-            yield Devices(DryRunArm(arm, log) if dry_run else arm, camera, scene)
+            yield Devices(DryRunArm(scene, log) if dry_run else scene, scene, scene)
             return
+        if getattr(robot, "active", None) is None:
+            raise ConfigError(
+                '--robot ur:HOST drives a UR by its joint numbers: it needs robot.kind = "ur3" '
+                f"(robot.active_joints), not {cfg['robot']['kind']!r}"
+            )
         from ...hardware import DryRunControl, RealSenseCamera, URArm
 
         ur = stack.enter_context(

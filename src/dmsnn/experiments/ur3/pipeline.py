@@ -22,7 +22,7 @@ from ...config import validate
 from ...control.visual_servo import VisualServoSettings, summarize
 from ...errors import DmsnnError
 from ...modelio import save_model, write_json, write_text
-from ...robots import JointSubset, make_robot
+from ...robots import Kinematics, make_robot
 from ...sensing import Camera, RobotArm
 from ...sensing.camera import CameraIntrinsics
 from ...training.datasets import Samples
@@ -32,7 +32,7 @@ from .calibration import encoder_camera_velocity, estimate_camera_rotation, rota
 from .dataset import load_dataset, save_dataset
 from .devices import open_devices, parse_devices
 from .report import report_markdown, write_figures
-from .scene import make_scene, sim_devices, true_camera_rotation
+from .scene import make_scene, true_camera_rotation
 from .servo_protocol import (
     ServoTask,
     babbled_targets,
@@ -52,7 +52,7 @@ def sample_period_s(cfg: Mapping[str, Any]) -> float:
 
 
 def babble(
-    cfg: Mapping[str, Any], arm: RobotArm, camera: Camera, robot: JointSubset, n: int | None = None
+    cfg: Mapping[str, Any], arm: RobotArm, camera: Camera, robot: Kinematics, n: int | None = None
 ) -> dict[str, np.ndarray]:
     """``n`` (default ``training.iterations``) babbling samples from the arm's current pose, seeded by
     ``training.seed``."""
@@ -75,10 +75,10 @@ def train_from_camera(
         data = load_dataset(Path(dataset), cfg)
     else:
         if progress:
-            print(_babbling_note(cfg, cfg["training"]["iterations"], "the MuJoCo UR3 (rendered)"))
+            print(_babbling_note(cfg, cfg["training"]["iterations"], "the MuJoCo arm (rendered)"))
         scene = make_scene(cfg)
         try:
-            data = babble(cfg, *sim_devices(scene, robot), robot)
+            data = babble(cfg, scene, scene, robot)
         finally:
             scene.close()
         save_dataset(record_to, data, cfg)
@@ -113,12 +113,12 @@ def reproduce(
     period = sample_period_s(cfg)
     scene = make_scene(cfg)
     try:
-        arm, camera = sim_devices(scene, robot)
+        arm, camera = scene, scene
         if dataset is not None:
             data = load_dataset(Path(dataset), cfg)
         else:
             if progress:
-                print(_babbling_note(cfg, cfg["training"]["iterations"], "the MuJoCo UR3 (rendered)"))
+                print(_babbling_note(cfg, cfg["training"]["iterations"], "the MuJoCo arm (rendered)"))
             data = babble(cfg, arm, camera, robot)
             save_dataset(out / "babbling.npz", data, cfg)
         t_babble = time.perf_counter() - t0

@@ -68,7 +68,7 @@ def report_markdown(results: Mapping[str, Any], spatial: bool) -> str:
         f" and {cfg['visual_servo']['success_depth_mm']:g} mm in depth" if spatial else ""
     )
     lines = [
-        f"# {results['experiment']} (paper §IV), MuJoCo + rendered RGB-D camera",
+        f"# {results['experiment']}: the protocol of paper §IV, in MuJoCo with a rendered RGB-D camera",
         "",
         f"{cfg['visual_servo']['targets']} targets drawn from the babbling observations (seed "
         f"{cfg['visual_servo']['seed']}), each from a random start posture reached by a commanded joint motion; "

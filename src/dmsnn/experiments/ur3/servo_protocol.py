@@ -20,7 +20,7 @@ from ...control.controllers import LinearMapController, PinvController
 from ...control.online_learning import dmsnn_controller
 from ...control.visual_servo import VisualServoSettings, VisualTrial, visual_servo_trial
 from ...errors import ConfigError, DmsnnError, ModelFileError
-from ...robots import JointSubset, make_robot
+from ...robots import Kinematics, make_robot
 from ...sensing import Camera, CameraIntrinsics, MarkerTracker, Observation, RobotArm
 from .babbling import MotionTimeout, MoveSettings, move_to
 from .dataset import consecutive_rows, require_observations
@@ -44,7 +44,7 @@ def _same_intrinsics(recorded: np.ndarray, live: CameraIntrinsics) -> bool:
 
 def babbled_targets(
     data: Mapping[str, np.ndarray],
-    robot: JointSubset,
+    robot: Kinematics,
     n: int,
     seed: int,
     period_s: float,
@@ -110,7 +110,7 @@ def pixel_target(
 
 def controllers_for(
     cfg: Mapping[str, Any],
-    robot: JointSubset,
+    robot: Kinematics,
     model: Any,
     rotation: np.ndarray | None,
     names: Sequence[str] = CONTROLLERS,
@@ -170,7 +170,7 @@ def run_trials(
                     log(f"  {name} target {k}: start posture not reached ({exc})")
             stride = cfg["visual_servo"]["gif_stride"] if (name == "dmsnn" and k == 0) else 0
             trial = visual_servo_trial(
-                arm, camera, tracker, ctrl, None, task.target, settings, gif_stride=stride, joint_ranges_rad=ranges
+                arm, camera, tracker, ctrl, task.target, settings, gif_stride=stride, joint_ranges_rad=ranges
             )
             trials[name].append(trial)
             if progress:

@@ -2,7 +2,8 @@
      body link{i} sits at frame {i-1} and turns about its z axis (joint j{i});
      link{i+1} is placed at (a_i, 0, d_i) and rotated by Rx(alpha_i).
      Joints are driven by velocity servos; gravity is compensated on every link (the
-     real UR3 controller tracks joint-velocity commands), contacts are off. -->
+     real UR3 controller tracks joint-velocity commands), contacts are off. The camera world
+     (dmsnn/sim/camera_arm.py) adds the tracked marker at the tool point, flange + robot.tool_offset_m. -->
 <mujoco model="ur3">
   <compiler angle="radian"/>
   <option timestep="0.002" integrator="implicitfast"/>
@@ -46,8 +47,6 @@
                 <inertial pos="0 0 0.06" mass="0.35" diaginertia="0.0002 0.0002 0.0002"/>
                 <geom type="cylinder" fromto="0 0 0 0 0 0.07" size="0.03"/>
                 <site name="flange" pos="0 0 0.0819" size="0.005"/>
-                <geom name="marker" type="sphere" pos="0 0 0.1019" size="0.02" rgba="0.05 0.85 0.1 1"/>
-                <site name="marker_center" pos="0 0 0.1019" size="0.002"/>
               </body>
             </body>
           </body>
