@@ -149,5 +149,5 @@ def test_the_ur5e_camera_preset_babbles_trains_and_servos_from_the_cli(tmp_path,
     assert (tmp_path / "m.babbling.npz").is_file()
     assert main(["servo", str(model), "--targets", "1", "--seed", "0", "--controller", "pinv", "--json", str(out)]) == 0
     res = json.loads(out.read_text())
-    assert res["controller"] == "analytic" and res["n_targets"] == 1 and res["success_rate"] == 1.0
+    assert res["controller"] == "pinv" and res["n_targets"] == 1 and res["success_rate"] == 1.0
     assert "the MuJoCo arm, its rendered camera" in capsys.readouterr().out

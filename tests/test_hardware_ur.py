@@ -735,7 +735,7 @@ def test_cli_babbles_trains_and_servos_on_a_ur_and_a_realsense(ur_bench, tmp_pat
     import json
 
     res = json.loads(out.read_text())
-    assert res["controller"] == "analytic" and res["success_rate"] == 1.0 and not res["dry_run"]
+    assert res["controller"] == "pinv" and res["success_rate"] == 1.0 and not res["dry_run"]
 
 
 def test_cli_dry_run_on_a_ur_reads_the_robot_and_sends_nothing(ur_bench, capsys):

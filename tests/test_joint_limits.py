@@ -313,6 +313,7 @@ def test_a_visual_start_outside_is_recorded_and_only_a_trial_ending_inside_succe
 
 def test_the_ur3_protocol_gives_the_loop_the_tasks_joint_ranges(monkeypatch):
     """``run_trials`` (``dmsnn servo`` / ``reproduce ur3-*`` on any arm) servos with the config's joint ranges."""
+    from dmsnn.control import camera_world
     from dmsnn.experiments.ur3 import servo_protocol
 
     cfg = load_config("ur3-planar")
@@ -322,7 +323,7 @@ def test_the_ur3_protocol_gives_the_loop_the_tasks_joint_ranges(monkeypatch):
         given.append(joint_ranges_rad)
         return servo_protocol.VisualTrial(np.zeros(1), np.zeros((1, 2)), np.zeros(1), True, False, 0.0, (0.0, 0.0))
 
-    monkeypatch.setattr(servo_protocol, "visual_servo_trial", fake_trial)
+    monkeypatch.setattr(camera_world, "visual_servo_trial", fake_trial)
     tasks = [servo_protocol.ServoTask(None, Observation(1.0, 2.0, 0.5, np.zeros(3), 0.0))] * 2
     servo_protocol.run_trials(cfg, KinematicArm(np.zeros(3)), None, {"a": None}, tasks, progress=False)
     assert len(given) == 2

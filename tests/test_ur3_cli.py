@@ -64,7 +64,7 @@ def test_servo_draws_targets_from_the_babbling_run(recorded, tmp_path, capsys):
     args = ["servo", str(model), "--targets", "1", "--controller", "pinv", "--dataset", str(data)]
     assert main([*args, *SIM, "--json", str(out)]) == 0
     res = json.loads(out.read_text())
-    assert res["controller"] == "analytic" and res["n_targets"] == 1 and res["dry_run"] is False
+    assert res["controller"] == "pinv" and res["n_targets"] == 1 and res["dry_run"] is False
     assert "start posture" not in capsys.readouterr().out  # the commanded motion reached it
 
 

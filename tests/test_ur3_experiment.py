@@ -102,8 +102,8 @@ def test_the_protocol_moves_to_each_start_then_servos_to_a_babbled_target(cfg, s
     cal = ur3.estimate_camera_rotation(data, robot, 0.04)
     assert ur3.rotation_angle_deg(cal.rotation, scene.camera_rotation_cv) < 0.5
     tasks = ur3.babbled_targets(data, robot, 2, 11, 0.04, camera.intrinsics)
-    ctrl = ur3.controllers_for(cfg, robot, None, cal.rotation, ["analytic"])
-    trials = ur3.run_trials(cfg, arm, camera, ctrl, tasks, progress=False)["analytic"]
+    ctrl = ur3.controllers_for(cfg, robot, None, cal.rotation, ["pinv"])
+    trials = ur3.run_trials(cfg, arm, camera, ctrl, tasks, progress=False)["pinv"]
     assert all(t.success for t in trials)
     # the uncontrolled joints held their home angles throughout
     home = np.deg2rad(cfg["robot"]["home_deg"])
@@ -140,10 +140,10 @@ def test_reproduce_quick_contract(tmp_path):
     )
     res = ur3.reproduce(one_target, tmp_path, progress=False)
     data = json.loads((tmp_path / "results.json").read_text())
-    for name in ("dmsnn", "analytic", "linear"):
+    for name in ("dmsnn", "pinv", "linear"):
         for key in ("success_rate", "n_targets", "median_time_to_reach_s", "final_error_px"):
             assert key in data[name]
-    assert data["analytic"]["success_rate"] == 1.0
+    assert data["pinv"]["success_rate"] == 1.0
     assert data["camera_calibration"]["error_deg"] < 2.0
     assert np.linalg.det(np.array(data["camera_calibration"]["rotation"])) == pytest.approx(1.0)
     for f in (
@@ -180,7 +180,7 @@ def test_cli_trains_a_ur3_model_on_the_camera_then_servos_it(tmp_path):
     assert 0.0 <= res["success_rate"] <= 1.0
     assert main(["servo", str(path), "--targets", "1", "--seed", "5", "--controller", "pinv", "--json", str(out)]) == 0
     res = json.loads(out.read_text())
-    assert res["controller"] == "analytic" and res["success_rate"] == 1.0  # the known-model baseline reaches it
+    assert res["controller"] == "pinv" and res["success_rate"] == 1.0  # the known-model baseline reaches it
 
 
 def test_cli_train_rejects_a_dataset_for_a_kinematic_robot(tmp_path, capsys):

@@ -12,6 +12,7 @@ from typing import Any
 
 from . import __version__
 from .config import load_config, preset_names
+from .control.controllers import CONTROLLERS
 from .errors import DmsnnError
 
 DEFAULT_CONFIG = "planar2dof"  # of the commands whose CONFIG may be left out (None until resolved: given or not)
@@ -391,7 +392,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--repeats", type=int, help="runs per target, planar models (default: the model's servo protocol)")
     p.add_argument("--seed", type=int, help="seed of the targets (default: the model's servo protocol)")
-    p.add_argument("--controller", default="dmsnn", choices=["dmsnn", "pinv", "linear"])
+    p.add_argument("--controller", default="dmsnn", choices=list(CONTROLLERS))
     p.add_argument("--json", help="write the metrics as JSON here")
     p.add_argument(
         "--dataset", help="UR3: the babbling run (targets, camera rotation; default: the one saved beside MODEL)"

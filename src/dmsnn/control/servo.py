@@ -18,18 +18,15 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from ..config import auto_loop_gains
-from ..errors import ConfigError, SensorError, WorkspaceError
+from ..errors import SensorError, WorkspaceError
 from ..robots import Kinematics, joint_numbers
 from .controllers import Controller
 from .gain_schedule import ShortfallIntegral, approach_velocity, line_pull
 from .joint_limits import clip_to_ranges, outside_ranges, require_in_ranges
 from .metrics import algorithm2_max_deviation, direction_error_deg, e_mean_sigma, straight_reference, xi
 from .online_learning import Learner
-
-MAX_TRIAL_BYTES = 4 * 2**30
 
 
 @dataclass
@@ -239,32 +236,3 @@ class ServoReport:
                 for k, v in sorted(per_target.items())
             },
         }
-
-
-def run_protocol(
-    robot: Kinematics,
-    controller: Controller,
-    settings: ServoSettings,
-    n_targets: int,
-    repeats: int,
-    seed: int,
-    progress: bool = False,
-) -> ServoReport:
-    """The paper's protocol: ``repeats`` servo runs to each of ``n_targets`` seeded random targets.
-
-    Refused (ConfigError) before it starts when the trials could hold more than
-    :data:`MAX_TRIAL_BYTES` (each keeps its path and velocities, up to ``max_steps`` rows).
-    """
-    need = n_targets * repeats * (settings.max_steps + 1) * 3 * robot.task_dim * 8
-    if need > MAX_TRIAL_BYTES:
-        raise ConfigError(
-            f"servo.targets x servo.repeats (--targets x --repeats) = {n_targets} x {repeats} trials of up to "
-            f"{settings.max_steps} steps could need {need / 2**30:.1f} GiB (limit {MAX_TRIAL_BYTES / 2**30:.0f} GiB)"
-        )
-    pairs = list(enumerate(trial_pairs(robot, n_targets, seed)))
-    runs = [pair for _ in range(repeats) for pair in pairs]
-    trials = [
-        servo_trial(robot, controller, q0, xd, settings, target_index=k)
-        for k, (q0, xd) in tqdm(runs, desc=f"servo {controller.name}", unit="trial", disable=not progress, leave=False)
-    ]
-    return ServoReport(controller.name, trials)

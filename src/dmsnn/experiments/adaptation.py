@@ -22,10 +22,13 @@ from typing import Any
 import numpy as np
 
 from ..config import load_config, parse_override, parse_toml, read_text_file
+from ..control.camera_world import CameraWorld, ServoTask
 from ..control.controllers import Controller, DmsnnController
+from ..control.kinematic_world import KinematicWorld
 from ..control.online_learning import AdaptiveDmsnnController
-from ..control.servo import ServoReport, ServoSettings, Trial, servo_trial, trial_pairs
-from ..control.visual_servo import VisualServoSettings, visual_servo_trial
+from ..control.protocol import run_targets
+from ..control.servo import ServoReport, ServoSettings, Trial, trial_pairs
+from ..control.visual_servo import VisualServoSettings
 from ..errors import ConfigError
 from ..modelio import write_json, write_text
 from ..robots import Kinematics, make_robot
@@ -171,19 +174,20 @@ def train_world(
 
 
 def _controllers(world: World, visual: bool) -> dict[str, Controller]:
-    """Frozen, adapting (``visual``: filtering as the visual loop does), and the analytic baseline with the
+    """The DMSNN frozen (learning off) and adapting (learning online; ``visual``: filtering as the visual loop
+    does), the experiment's two conditions of the ``dmsnn`` controller, and the analytic baseline ``pinv`` with the
     unperturbed calibration (:func:`ur3.controllers_for`'s, or :func:`make_controller`'s pinv)."""
     model = world.model
     lam = world.cfg["vision"]["filter_lambda"] if visual else 1.0
     if visual:
         robot = make_robot(world.cfg["robot"])
-        analytic = ur3.controllers_for(world.cfg, robot, model, world.rotation, ["analytic"])["analytic"]
+        analytic = ur3.controllers_for(world.cfg, robot, model, world.rotation, ["pinv"])["pinv"]
     else:
         analytic = make_controller(model, "pinv")
     return {
         "frozen": DmsnnController(model),
         "adapting": AdaptiveDmsnnController(model, filter_lambda=lam),
-        "analytic": analytic,
+        "pinv": analytic,
     }
 
 
@@ -201,28 +205,21 @@ def run_ur3_case(world: World, case: Case, protocol: Protocol, n_targets: int) -
             camera, tracker = OracleCamera(scene), OracleTracker(scene)
         else:
             camera, tracker = scene, MarkerTracker.from_config(cfg["vision"])
-        out: dict[str, TargetRun] = {}
-        for name, ctrl in _controllers(world, visual=True).items():
-            seq = TargetRun([], [])
-            for start, target in pairs:
-                scene.place(start)
-                trial = visual_servo_trial(scene, camera, tracker, ctrl, target, settings, joint_ranges_rad=ranges)
-                seq.success.append(bool(trial.success))
-                seq.time_s.append(float(trial.time_to_reach_s))
-            out[name] = seq
+        camera_world = CameraWorld(scene, camera, tracker, settings, ranges, scene.place)
+        tasks = [ServoTask(start, target) for start, target in pairs]
+        trials = run_targets(camera_world, _controllers(world, visual=True), tasks)
     finally:
         scene.close()
-    return out
+    return {
+        name: TargetRun([bool(t.success) for t in ts], [float(t.time_to_reach_s) for t in ts])
+        for name, ts in trials.items()
+    }
 
 
 def _planar_trials(world: World, robot: Kinematics, n_targets: int) -> dict[str, list[Trial]]:
     """Every controller of :func:`_controllers` over ``n_targets`` seeded targets of ``robot``, in order."""
-    settings = ServoSettings.from_config(world.cfg)
     pairs = trial_pairs(robot, n_targets, world.cfg["servo"]["seed"])
-    return {
-        name: [servo_trial(robot, ctrl, q0, xd, settings, k) for k, (q0, xd) in enumerate(pairs)]
-        for name, ctrl in _controllers(world, visual=False).items()
-    }
+    return run_targets(KinematicWorld(robot, ServoSettings.from_config(world.cfg)), _controllers(world, False), pairs)
 
 
 def run_planar_case(world: World, case: Case, n_targets: int) -> dict[str, TargetRun]:
@@ -242,7 +239,7 @@ def drift_check(world: World, n_targets: int) -> dict[str, Any]:
     """Nothing perturbed, ``n_targets`` planar targets in order: frozen vs adapting success and e_mean (mm)."""
     out: dict[str, Any] = {"n_targets": n_targets}
     for name, trials in _planar_trials(world, make_robot(world.cfg["robot"]), n_targets).items():
-        if name != "analytic":
+        if name != "pinv":
             s = ServoReport(name, trials).summary()
             out[name] = {key: s[key] for key in ("success_rate", "e_mean_mm", "sigma_servoing_mm", "median_steps")}
     return out
@@ -250,13 +247,13 @@ def drift_check(world: World, n_targets: int) -> dict[str, Any]:
 
 def case_summary(name: str, seqs: Mapping[str, TargetRun], last: int) -> dict[str, Any]:
     """The results.json entry of a case (the ``*_last20`` keys hold the last ``last`` targets)."""
-    f, a, b = seqs["frozen"], seqs["adapting"], seqs["analytic"]
+    f, a, b = seqs["frozen"], seqs["adapting"], seqs["pinv"]
     return {
         "name": name,
         "frozen_success_rate": f.rate(),
         "adapting_success_rate_last20": a.rate(last),
         "adapting_median_time_s_last20": a.median_time(last),
-        "analytic_success_rate": b.rate(),
+        "pinv_success_rate": b.rate(),
         "frozen_success_rate_last20": f.rate(last),
         "frozen_median_time_s_last20": f.median_time(last),
         "adapting_success_rate": a.rate(),
@@ -274,14 +271,14 @@ def report_markdown(results: Mapping[str, Any]) -> str:
         f"{results['protocol']['targets']} consecutive targets per case; adapting = success over the last {last}.",
         "",
         f"| case | frozen | frozen, last {last} | adapting, last {last} | adapting median time (s), last {last} | "
-        "analytic (stale) |",
+        "pinv (stale) |",
         "|---|---|---|---|---|---|",
     ]
     for c in results["cases"]:
         rows.append(
             f"| {c['name']} | {c['frozen_success_rate']:.0%} | {c['frozen_success_rate_last20']:.0%} | "
             f"{c['adapting_success_rate_last20']:.0%} | {c['adapting_median_time_s_last20']:.2f} | "
-            f"{c['analytic_success_rate']:.0%} |"
+            f"{c['pinv_success_rate']:.0%} |"
         )
     d = results["drift_planar"]
     rows += [
@@ -322,7 +319,7 @@ def reproduce(
             worlds[case.preset] = train_world(case.preset, protocol, overrides, out, quick, dataset, progress)
         world = worlds[case.preset]
         if progress:
-            print(f"case {case.name}: {n} targets, frozen / adapting / analytic ...")
+            print(f"case {case.name}: {n} targets, frozen / adapting / pinv ...")
         t1 = time.perf_counter()
         seqs = (
             run_ur3_case(world, case, protocol, n) if case.preset == "ur3-planar" else run_planar_case(world, case, n)
@@ -334,7 +331,7 @@ def reproduce(
         if progress:
             print(
                 f"  frozen {entry['frozen_success_rate']:.0%}, adapting last {last} "
-                f"{entry['adapting_success_rate_last20']:.0%}, analytic {entry['analytic_success_rate']:.0%}"
+                f"{entry['adapting_success_rate_last20']:.0%}, pinv {entry['pinv_success_rate']:.0%}"
             )
     if "planar2dof" not in worlds:
         worlds["planar2dof"] = train_world("planar2dof", protocol, overrides, out, quick, None, progress)

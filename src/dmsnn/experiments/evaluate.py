@@ -15,12 +15,10 @@ from ..control import (
     servo_trial,
     trial_pairs,
 )
-from ..control.controllers import Controller
+from ..control.controllers import CONTROLLERS, Controller
 from ..control.online_learning import dmsnn_controller
 from ..training.trainer import TrainedModel, train
 from . import figures
-
-CONTROLLERS = ("dmsnn", "pinv", "linear")
 
 
 def make_controller(model: TrainedModel, kind: str = "dmsnn") -> Controller:

@@ -637,9 +637,9 @@ def plot_adaptation(
     cases: Mapping[str, Mapping[str, tuple[Sequence[bool], Sequence[float]]]], out: Path, window: int = 5
 ) -> Path:
     """Fig. adaptation: per case (row), success (running mean over ``window`` targets) and time to target (s)
-    against the target index, for each controller (frozen, adapting, analytic)."""
+    against the target index, for each controller (frozen, adapting, pinv)."""
     fig = new_figure(9.0, 1.8 * len(cases) + 0.6)
-    styles = {"frozen": ("tab:blue", "o"), "adapting": ("tab:red", "s"), "analytic": ("tab:gray", "^")}
+    styles = {"frozen": ("tab:blue", "o"), "adapting": ("tab:red", "s"), "pinv": ("tab:gray", "^")}
     for row, (name, runs) in enumerate(cases.items()):
         left: Axes = fig.add_subplot(len(cases), 2, 2 * row + 1)
         right: Axes = fig.add_subplot(len(cases), 2, 2 * row + 2)

@@ -13,8 +13,10 @@ from typing import Any
 
 import numpy as np
 
+from ..control.camera_world import CameraWorld, ServoTask
 from ..control.controllers import DmsnnController
-from ..control.visual_servo import VisualServoSettings, summarize, visual_servo_trial
+from ..control.protocol import run_targets
+from ..control.visual_servo import VisualServoSettings, summarize
 from ..robots import make_robot
 from ..sensing import Frame, Observation
 from ..training.datasets import Samples
@@ -59,21 +61,9 @@ def oracle_servo(cfg: Mapping[str, Any], scene: Any, model: TrainedModel) -> dic
     """
     robot = make_robot(cfg["robot"])
     settings = VisualServoSettings.from_config(cfg)
-    controller = DmsnnController(model)
-    trials = []
-    for start, target in ur3.make_targets(cfg, scene, robot):
-        scene.place(start)
-        trials.append(
-            visual_servo_trial(
-                scene,
-                OracleCamera(scene),
-                OracleTracker(scene),
-                controller,
-                target,
-                settings,
-                joint_ranges_rad=robot.joint_ranges_rad,
-            )
-        )
+    world = CameraWorld(scene, OracleCamera(scene), OracleTracker(scene), settings, robot.joint_ranges_rad, scene.place)
+    tasks = [ServoTask(start, target) for start, target in ur3.make_targets(cfg, scene, robot)]
+    trials = run_targets(world, {"dmsnn": DmsnnController(model)}, tasks)["dmsnn"]
     return summarize(trials, settings.spatial)
 
 

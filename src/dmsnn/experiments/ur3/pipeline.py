@@ -254,10 +254,9 @@ def servo_command(
     """``dmsnn servo`` for a UR3 model on the chosen arm + camera: ``targets`` trials drawn (``seed``) from the
     babbling run, or one trial to ``target_px`` ("U,V[,DEPTH_MM]") from where the arm stands.
 
-    ``controller``: "dmsnn", "analytic" (alias "pinv": the camera rotation estimated from the babbling run ×
-    the UR3 Jacobian) or "linear". A dry run gives each motion and trial a few control periods and sends nothing.
+    ``controller``: "dmsnn", "pinv" (the analytic baseline: the camera rotation estimated from the babbling run ×
+    the arm's Jacobian) or "linear". A dry run gives each motion and trial a few control periods and sends nothing.
     """
-    name = "analytic" if controller == "pinv" else controller
     choice = parse_devices(robot, camera)
     px = None if target_px is None else parse_target_px(target_px)
     cfg = validate({**model.config, "visual_servo": {**model.config["visual_servo"], "targets": targets, "seed": seed}})
@@ -267,11 +266,11 @@ def servo_command(
         pixel_target(*px, CameraIntrinsics.configured(cfg["camera"]), spatial)
     period = sample_period_s(cfg)
     data = None
-    if px is None or name == "analytic":
+    if px is None or controller == "pinv":
         why = "the analytic baseline (camera rotation)" if px is not None else "--targets (the babbled workspace)"
         data = load_dataset(find_dataset(dataset, model_path, why), cfg)
-    rotation = estimate_camera_rotation(data, kin, period).rotation if name == "analytic" else None
-    controllers = controllers_for(cfg, kin, model, rotation, [name])
+    rotation = estimate_camera_rotation(data, kin, period).rotation if controller == "pinv" else None
+    controllers = controllers_for(cfg, kin, model, rotation, [controller])
     settings, move = VisualServoSettings.from_config(cfg), MoveSettings.from_config(cfg)
     if dry_run:
         settings = replace(settings, max_time_s=DRY_RUN_PERIODS * settings.period_s)
@@ -282,7 +281,8 @@ def servo_command(
             tasks = [ServoTask(None, pixel_target(*px, dev.camera.intrinsics, spatial))]
         else:
             tasks = babbled_targets(data, kin, targets, seed, period, dev.camera.intrinsics)
-        log(f"servoing on {choice.describe()}: {len(tasks)} target(s), {name}" + (" (dry run)" if dry_run else ""))
+        dry = " (dry run)" if dry_run else ""
+        log(f"servoing on {choice.describe()}: {len(tasks)} target(s), {controller}{dry}")
         trials = run_trials(
             cfg,
             dev.arm,
@@ -295,4 +295,4 @@ def servo_command(
             progress=progress,
             log=log,
         )
-    return {"controller": name, **summarize(trials[name], spatial), "dry_run": dry_run}
+    return {"controller": controller, **summarize(trials[controller], spatial), "dry_run": dry_run}

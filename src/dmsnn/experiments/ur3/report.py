@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from ...control.controllers import CONTROLLERS
 from .. import figures
 
 
@@ -79,7 +80,7 @@ def report_markdown(results: Mapping[str, Any], spatial: bool) -> str:
         "| controller | success | median time to reach (s) | median final error (px) | lost |",
         "|---|---|---|---|---|",
     ]
-    for name in ("dmsnn", "analytic", "linear"):
+    for name in CONTROLLERS:
         s = results[name]
         lines.append(
             f"| {name} | {s['success_rate']:.0%} | {s['median_time_to_reach_s']:.2f} | "

@@ -11,30 +11,20 @@ motion, :func:`~.babbling.move_to`), then servos, every command clipped at the t
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ...control.controllers import LinearMapController, PinvController
+from ...control.camera_world import CameraWorld, ServoTask
+from ...control.controllers import CONTROLLERS, LinearMapController, PinvController
 from ...control.online_learning import dmsnn_controller
-from ...control.visual_servo import VisualServoSettings, VisualTrial, visual_servo_trial
+from ...control.protocol import run_targets
+from ...control.visual_servo import VisualServoSettings, VisualTrial
 from ...errors import ConfigError, DmsnnError, ModelFileError
 from ...robots import Kinematics, make_robot
 from ...sensing import Camera, CameraIntrinsics, MarkerTracker, Observation, RobotArm
 from .babbling import MotionTimeout, MoveSettings, move_to
 from .dataset import consecutive_rows, require_observations
-
-CONTROLLERS = ("dmsnn", "analytic", "linear")
-
-
-@dataclass(frozen=True)
-class ServoTask:
-    """One trial: drive to ``start`` (rad, the controlled joints; None: from where the arm stands), servo to
-    ``target``."""
-
-    start: np.ndarray | None
-    target: Observation
 
 
 def _same_intrinsics(recorded: np.ndarray, live: CameraIntrinsics) -> bool:
@@ -115,22 +105,22 @@ def controllers_for(
     rotation: np.ndarray | None,
     names: Sequence[str] = CONTROLLERS,
 ) -> dict[str, Any]:
-    """The DMSNN, the analytic baseline (pinv of Rᵀ J, ``rotation`` R estimated from babbling) and the linear
-    reference map, those of ``names``; the analytic one needs ``rotation``."""
+    """The DMSNN, the analytic baseline ``pinv`` (of Rᵀ J, ``rotation`` R estimated from babbling) and the linear
+    reference map, those of ``names``; ``pinv`` needs ``rotation``."""
     dims = VisualServoSettings.from_config(cfg).dims
     rot = None if rotation is None else np.asarray(rotation, float)
     out: dict[str, Any] = {}
     for name in names:
         if name == "dmsnn":
             out[name] = dmsnn_controller(model, cfg["vision"]["filter_lambda"])
-        elif name == "analytic":
+        elif name == "pinv":
             if rot is None:
-                raise ValueError("the analytic baseline needs the camera rotation")
+                raise ValueError("the pinv baseline needs the camera rotation")
             out[name] = PinvController(robot, jacobian=lambda q: (rot.T @ robot.jacobian(q))[:dims])
         elif name == "linear":
             out[name] = LinearMapController(model.linear_map)
         else:
-            raise ValueError(f"controller must be one of {list(CONTROLLERS)} or 'pinv', got {name!r}")
+            raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {name!r}")
     return out
 
 
@@ -155,30 +145,24 @@ def run_trials(
     """
     settings = settings or VisualServoSettings.from_config(cfg)
     move = move or MoveSettings.from_config(cfg)
-    tracker = MarkerTracker.from_config(cfg["vision"])
+
+    def go_to(q: np.ndarray) -> None:
+        try:
+            move_to(arm, q, move)
+        except MotionTimeout as exc:
+            if require_start:
+                raise
+            log(f"  start posture not reached ({exc})")
+
+    def report(name: str, k: int, trial: VisualTrial) -> None:
+        log(
+            f"  {name} target {k}: {'reached' if trial.success else 'LOST' if trial.lost else 'not reached'}"
+            f" in {trial.times_s[-1] if len(trial.times_s) else 0:.2f} s, final error {trial.final_error_px:.1f} px"
+            + (f", held at a joint limit for {trial.clipped_steps} periods" if trial.clipped_steps else "")
+            + (", ended outside the joint ranges" if trial.ended_outside else "")
+        )
+
     ranges = make_robot(cfg["robot"]).joint_ranges_rad
-    trials: dict[str, list[VisualTrial]] = {}
-    for name, ctrl in controllers.items():
-        trials[name] = []
-        for k, task in enumerate(tasks):
-            if task.start is not None:
-                try:
-                    move_to(arm, task.start, move)
-                except MotionTimeout as exc:
-                    if require_start:
-                        raise
-                    log(f"  {name} target {k}: start posture not reached ({exc})")
-            stride = cfg["visual_servo"]["gif_stride"] if (name == "dmsnn" and k == 0) else 0
-            trial = visual_servo_trial(
-                arm, camera, tracker, ctrl, task.target, settings, gif_stride=stride, joint_ranges_rad=ranges
-            )
-            trials[name].append(trial)
-            if progress:
-                log(
-                    f"  {name} target {k}: {'reached' if trial.success else 'LOST' if trial.lost else 'not reached'}"
-                    f" in {trial.times_s[-1] if len(trial.times_s) else 0:.2f} s, final error "
-                    f"{trial.final_error_px:.1f} px"
-                    + (f", held at a joint limit for {trial.clipped_steps} periods" if trial.clipped_steps else "")
-                    + (", ended outside the joint ranges" if trial.ended_outside else "")
-                )
-    return trials
+    tracker = MarkerTracker.from_config(cfg["vision"])
+    world = CameraWorld(arm, camera, tracker, settings, ranges, go_to, "dmsnn", cfg["visual_servo"]["gif_stride"])
+    return run_targets(world, controllers, tasks, on_trial=report if progress else None)

@@ -1,0 +1,56 @@
+"""The camera world: an arm of the controlled joints and a camera, simulated or real, servoed in the image
+(:func:`~.visual_servo.visual_servo_trial`)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..sensing import Camera, MarkerTracker, Observation, RobotArm
+from .controllers import Controller
+from .visual_servo import VisualServoSettings, VisualTrial, visual_servo_trial
+
+
+@dataclass(frozen=True)
+class ServoTask:
+    """One trial: go to ``start`` (rad, the controlled joints; None: from where the arm stands), servo to
+    ``target``."""
+
+    start: np.ndarray | None
+    target: Observation
+
+
+@dataclass
+class CameraWorld:
+    """``arm`` seen by ``camera`` through ``tracker``, servoed with ``settings``, every command clipped at
+    ``joint_ranges_rad`` (None: unclipped).
+
+    ``go_to(q)`` brings the arm to a task's start: a simulator's placement (``scene.place``) or a commanded motion
+    (:func:`~dmsnn.experiments.ur3.babbling.move_to`). ``gif_of``/``gif_stride``: the first trial of that controller
+    keeps every ``gif_stride``-th frame (for the GIF of a reproduction)."""
+
+    arm: RobotArm
+    camera: Camera
+    tracker: MarkerTracker
+    settings: VisualServoSettings
+    joint_ranges_rad: np.ndarray | None
+    go_to: Callable[[np.ndarray], None]
+    gif_of: str | None = None
+    gif_stride: int = 0
+
+    def trial(self, name: str, controller: Controller, task: ServoTask, index: int) -> VisualTrial:
+        if task.start is not None:
+            self.go_to(task.start)
+        stride = self.gif_stride if (name == self.gif_of and index == 0) else 0
+        return visual_servo_trial(
+            self.arm,
+            self.camera,
+            self.tracker,
+            controller,
+            task.target,
+            self.settings,
+            gif_stride=stride,
+            joint_ranges_rad=self.joint_ranges_rad,
+        )
