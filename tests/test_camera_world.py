@@ -18,7 +18,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from dmsnn.cli import main  # noqa: E402
 from dmsnn.config import load_config  # noqa: E402
-from dmsnn.errors import ConfigError  # noqa: E402
+from dmsnn.errors import ConfigError, ModelFileError  # noqa: E402
 from dmsnn.experiments import ur3  # noqa: E402
 from dmsnn.robots import arm_file_of, make_robot  # noqa: E402
 from dmsnn.sensing import MarkerTracker  # noqa: E402
@@ -151,3 +151,33 @@ def test_the_ur5e_camera_preset_babbles_trains_and_servos_from_the_cli(tmp_path,
     res = json.loads(out.read_text())
     assert res["controller"] == "pinv" and res["n_targets"] == 1 and res["success_rate"] == 1.0
     assert "the MuJoCo arm, its rendered camera" in capsys.readouterr().out
+
+
+def test_a_dataset_names_the_model_file_by_its_content_not_its_path(tmp_path):
+    """A babbling run of an mjcf arm loads from another copy of the same file (another checkout), and is refused
+    once the file's content changed."""
+    cfg = load_config("ur5e-camera")
+    data = {
+        "theta": np.zeros((3, 4)),
+        "thetadot": np.zeros((3, 4)),
+        "xdot": np.zeros((3, 3)),
+        "raw": np.zeros((3, 3)),
+        "filtered": np.zeros((3, 3)),
+        "time": np.arange(3) * 0.04,
+        "marker_px": np.zeros((3, 2)),
+        "marker_m": np.ones((3, 3)),
+        "intrinsics": np.array([640.0, 480.0, 615.0, 615.0, 319.5, 239.5]),
+        "lost_frames": np.array(0),
+    }
+    path = ur3.save_dataset(tmp_path / "b.npz", data, cfg)
+    copy = tmp_path / "elsewhere" / "ur5e.xml"
+    copy.parent.mkdir()
+    text = Path(cfg["robot"]["file"]).read_text()
+    copy.write_text(text)
+    moved = load_config("ur5e-camera", [f'robot.file="{copy}"'])
+    np.testing.assert_array_equal(ur3.load_dataset(path, moved)["theta"], data["theta"])
+    edited = text.replace('model="ur5e"', 'model="ur5e-edited"')
+    assert edited != text
+    copy.write_text(edited)
+    with pytest.raises(ModelFileError, match="another robot, camera or vision setup"):
+        ur3.load_dataset(path, moved)

@@ -41,10 +41,10 @@ def run_experiment(
     kwargs: dict[str, Any] = {"progress": progress}
     if name == "planar2dof":
         kwargs["executor"] = executor
-    if name.startswith("ur3"):
+    if cfg["world"]["kind"] == "camera":
         kwargs["dataset"] = dataset
     elif dataset is not None:
-        raise DmsnnError(f"--dataset (a recorded UR3 babbling run) does not apply to {name}")
+        raise DmsnnError(f"--dataset (a recorded camera babbling run) does not apply to {name}")
     return EXPERIMENTS[name](cfg, out_dir, quick=quick, **kwargs)
 
 

@@ -1,8 +1,8 @@
 """The camera's rotation from the babbling data: what the analytic baseline needs, without a camera model.
 
-The marker's camera-frame velocity is ẋ_cam = Rᵀ J(θ) θ̇, with J the UR3's positional Jacobian in the
+The marker's camera-frame velocity is ẋ_cam = Rᵀ J(θ) θ̇, with J the arm's positional Jacobian in the
 base frame (m/rad) and R the base→camera rotation (columns: the OpenCV camera axes in the base frame,
-as ``MujocoUR3.camera_rotation_cv``). The camera's position drops out of velocities: p_cam =
+as ``MujocoCameraArm.camera_rotation_cv``). The camera's position drops out of velocities: p_cam =
 Rᵀ (p_base − c) with c constant gives ṗ_cam = Rᵀ ṗ_base. The servo loop measures depth and
 back-projects through the camera's own intrinsics, so R is all the analytic baseline needs.
 

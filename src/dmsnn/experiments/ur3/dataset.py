@@ -12,6 +12,7 @@ trains, but targets and the camera rotation need format 2 (:func:`require_observ
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -33,8 +34,13 @@ LATER_CAMERA_KEYS = {"roll_deg": 0.0}  # camera keys added after format 2: left 
 
 
 def _meta(cfg: Mapping[str, Any], version: int) -> str:
+    """The setup a dataset was recorded with. A robot's model file is named by its content (SHA-256), not its path,
+    so that a recording still loads from another checkout or folder, and not once the file has changed."""
     camera = {k: v for k, v in cfg["camera"].items() if LATER_CAMERA_KEYS.get(k, object()) != v}
-    return repr((version, cfg["robot"], camera, cfg["vision"]))
+    robot = dict(cfg["robot"])
+    if "file" in robot:
+        robot["file"] = "sha256:" + hashlib.sha256(Path(robot["file"]).read_bytes()).hexdigest()
+    return repr((version, robot, camera, cfg["vision"]))
 
 
 def _columns(cfg: Mapping[str, Any], version: int) -> dict[str, tuple[int, ...] | None]:
