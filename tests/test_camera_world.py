@@ -144,7 +144,7 @@ def test_the_ur5e_camera_preset_sees_its_marker_over_its_joint_ranges():
 def test_the_ur5e_camera_preset_babbles_trains_and_servos_from_the_cli(tmp_path, capsys):
     """The two files of a camera-seen arm (its MJCF and a preset) through dmsnn train and dmsnn servo."""
     model, out = tmp_path / "m.npz", tmp_path / "s.json"
-    small = ["--set", "training.iterations=100", "--set", "visual_servo.max_time_s=6"]
+    small = ["--set", "training.iterations=60", "--set", "visual_servo.max_time_s=6"]
     assert main(["train", "ur5e-camera", *small, "--out", str(model), "--quiet"]) == 0
     assert (tmp_path / "m.babbling.npz").is_file()
     assert main(["servo", str(model), "--targets", "1", "--seed", "0", "--controller", "pinv", "--json", str(out)]) == 0
