@@ -167,7 +167,7 @@ def test_cli_trains_a_ur3_model_on_the_camera_then_servos_it(tmp_path):
     from dmsnn.modelio import load_model
 
     path, again = tmp_path / "ur3.npz", tmp_path / "again.npz"
-    args = ["train", "ur3-planar", "--set", "training.iterations=100", "--quiet"]
+    args = ["train", "ur3-planar", "--set", "training.iterations=100", "--set", "visual_servo.max_time_s=6", "--quiet"]
     assert main([*args, "--out", str(path)]) == 0
     model = load_model(path)
     assert sorted(k for k in model.ranges if k.startswith("xdot")) == ["xdot1", "xdot2"]  # image velocities
