@@ -1,10 +1,12 @@
 """The one protocol runner (control/protocol.py) and its two worlds: the order trials run in, the kinematic world
-equal to the servo loop itself, and the camera world's start motion and GIF frames (on doubles, no simulator)."""
+equal to the servo loop itself, and the camera world's start motion and GIF frames (on the doubles of
+tests/doubles.py, no simulator)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from doubles import KinematicArm, PlaneCamera
 
 from dmsnn.control import (
     CameraWorld,
@@ -21,10 +23,6 @@ from dmsnn.control import (
 )
 from dmsnn.control.visual_servo import VisualServoSettings
 from dmsnn.robots import PlanarArm
-from dmsnn.sensing import CameraIntrinsics, Frame, Observation
-
-INTRINSICS = CameraIntrinsics(64, 48, 60.0, 60.0, 31.5, 23.5)
-DEPTH_M = 1.0
 
 
 class Recorder:
@@ -69,52 +67,9 @@ def test_the_kinematic_world_is_the_servo_loop(arm):
     np.testing.assert_array_equal(report.trials[4].path, trials[1].path)
 
 
-class Arm:
-    """A RobotArm whose joints follow the commanded velocity exactly."""
-
-    def __init__(self, q) -> None:
-        self.q = np.array(q, dtype=float)
-        self.n_joints = len(self.q)
-        self.cmd = np.zeros(self.n_joints)
-        self.t = 0.0
-
-    def read_joints(self):
-        return self.q.copy()
-
-    def send_velocity(self, qdot) -> None:
-        self.cmd = np.array(qdot, dtype=float)
-
-    def wait(self, duration_s: float) -> None:
-        self.q = self.q + self.cmd * duration_s
-        self.t += duration_s
-
-    def stop(self) -> None:
-        self.cmd = np.zeros(self.n_joints)
-
-
-class Camera:
-    """The planar arm's end effector seen from ``DEPTH_M`` above its plane; also the tracker (the true marker)."""
-
-    intrinsics = INTRINSICS
-
-    def __init__(self, robot: PlanarArm, arm: Arm) -> None:
-        self.robot, self.arm = robot, arm
-
-    def capture(self) -> Frame:
-        return Frame(np.full((2, 2, 3), int(self.arm.t * 50) % 255, np.uint8), None, INTRINSICS, self.arm.t)
-
-    def observe(self, q) -> Observation:
-        p = np.array([*self.robot.fk(q), DEPTH_M])
-        u, v = INTRINSICS.project(p)
-        return Observation(float(u), float(v), DEPTH_M, p, 0.0)
-
-    def detect(self, frame: Frame) -> Observation:
-        return self.observe(self.arm.q)
-
-
 def test_the_camera_world_goes_to_each_start_and_films_one_trial(arm):
-    body = Arm(np.deg2rad([40.0, 60.0]))
-    cam = Camera(arm, body)
+    body = KinematicArm(np.deg2rad([40.0, 60.0]))
+    cam = PlaneCamera(arm, body)
     starts: list[np.ndarray] = []
 
     def go_to(q):
