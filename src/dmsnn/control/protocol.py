@@ -38,8 +38,8 @@ def run_targets(
 
     ``progress``: a bar per controller on stderr; ``on_trial(name, index, trial)`` after each trial (a log line)."""
     out: dict[str, list[Any]] = {}
+    runs = [(k, task) for _ in range(repeats) for k, task in enumerate(tasks)]
     for name, controller in controllers.items():
-        runs = [(k, task) for _ in range(repeats) for k, task in enumerate(tasks)]
         trials = out.setdefault(name, [])
         for k, task in tqdm(runs, desc=f"servo {name}", unit="trial", disable=not progress, leave=False):
             trial = world.trial(name, controller, task, k)

@@ -33,14 +33,20 @@ LATER_CAMERA_KEYS = {"roll_deg": 0.0}  # camera keys added after format 2: left 
 # so that recordings made before them still match a config that keeps them there
 
 
-def _meta(cfg: Mapping[str, Any], version: int) -> str:
-    """The setup a dataset was recorded with. A robot's model file is named by its content (SHA-256), not its path,
-    so that a recording still loads from another checkout or folder, and not once the file has changed."""
+def _setup(cfg: Mapping[str, Any]) -> tuple[Any, ...]:
+    """The setup a dataset was recorded with: robot, camera, vision. A robot's model file is named by its content
+    (SHA-256), not its path, so that a recording still loads from another checkout or folder, and not once the file
+    has changed."""
     camera = {k: v for k, v in cfg["camera"].items() if LATER_CAMERA_KEYS.get(k, object()) != v}
     robot = dict(cfg["robot"])
     if "file" in robot:
         robot["file"] = "sha256:" + hashlib.sha256(Path(robot["file"]).read_bytes()).hexdigest()
-    return repr((version, robot, camera, cfg["vision"]))
+    return robot, camera, cfg["vision"]
+
+
+def _meta(setup: tuple[Any, ...], version: int) -> str:
+    """A dataset's ``meta``: its format version and :func:`_setup`."""
+    return repr((version, *setup))
 
 
 def _columns(cfg: Mapping[str, Any], version: int) -> dict[str, tuple[int, ...] | None]:
@@ -86,7 +92,7 @@ def save_dataset(path: str | Path, data: Mapping[str, np.ndarray], cfg: Mapping[
     """Write a format-2 dataset recorded with ``cfg``'s robot, camera and vision settings (atomically)."""
     arrays = {k: np.asarray(v) for k, v in data.items() if k != "format_version"}
     check_dataset(arrays, cfg, f"babbling dataset for {path}", DATASET_VERSION)
-    meta = np.frombuffer(_meta(cfg, DATASET_VERSION).encode(), dtype=np.uint8)
+    meta = np.frombuffer(_meta(_setup(cfg), DATASET_VERSION).encode(), dtype=np.uint8)
     return atomic_write(path, lambda fh: np.savez_compressed(fh, meta=meta, **arrays))
 
 
@@ -109,7 +115,8 @@ def load_dataset(path: str | Path, cfg: Mapping[str, Any]) -> dict[str, np.ndarr
     except NPZ_READ_ERRORS as exc:
         raise ModelFileError(f"babbling dataset {path} is corrupt ({type(exc).__name__}: {exc})") from exc
     meta = bytes(data.pop("meta", b"")).decode(errors="replace")
-    version = next((v for v in READABLE_VERSIONS if meta == _meta(cfg, v)), None)
+    setup = _setup(cfg)  # once: it may hash a model file
+    version = next((v for v in READABLE_VERSIONS if meta == _meta(setup, v)), None)
     if version is None:
         if meta.startswith("(") and not any(meta.startswith(f"({v},") for v in READABLE_VERSIONS):
             raise ModelFileError(
