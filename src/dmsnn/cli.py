@@ -11,8 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
-from .config import load_config, preset_names
-from .control.controllers import CONTROLLERS
+from .config import CONTROLLERS, load_config, preset_names
 from .errors import DmsnnError
 
 DEFAULT_CONFIG = "planar2dof"  # of the commands whose CONFIG may be left out (None until resolved: given or not)

@@ -1,7 +1,8 @@
 """Controllers, the servo loops and their metrics, the worlds they run in, and the one protocol runner."""
 
+from ..config import CONTROLLERS
 from .camera_world import CameraWorld, ServoTask
-from .controllers import CONTROLLERS, Controller, DmsnnController, LinearMapController, PinvController
+from .controllers import Controller, DmsnnController, LinearMapController, PinvController
 from .joint_limits import clip_to_ranges
 from .kinematic_world import KinematicWorld, run_protocol
 from .online_learning import AdaptiveDmsnnController, Learner, OnlineLearningSettings, dmsnn_controller

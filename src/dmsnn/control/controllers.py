@@ -29,11 +29,6 @@ def check_reading(name: str, value: np.ndarray, dim: int) -> np.ndarray:
     return arr
 
 
-CONTROLLERS = ("dmsnn", "pinv", "linear")  # the names every experiment, command and results file uses: the trained
-# network (learning online where control.online_learning is on), the analytic resolved-rate baseline pinv(J) (in the
-# camera world pinv(R^T J), R the camera rotation estimated from babbling), the reference linear map
-
-
 @runtime_checkable
 class Controller(Protocol):
     """Maps (joint angles q [rad], desired task velocity v_d [m/s]) to joint velocity [rad/s]."""

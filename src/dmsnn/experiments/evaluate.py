@@ -6,6 +6,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..config import CONTROLLERS
 from ..control import (
     LinearMapController,
     PinvController,
@@ -15,7 +16,7 @@ from ..control import (
     servo_trial,
     trial_pairs,
 )
-from ..control.controllers import CONTROLLERS, Controller
+from ..control.controllers import Controller
 from ..control.online_learning import dmsnn_controller
 from ..training.trainer import TrainedModel, train
 from . import figures

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ...control.controllers import CONTROLLERS
+from ...config import CONTROLLERS
 from .. import figures
 
 

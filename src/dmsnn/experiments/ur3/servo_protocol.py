@@ -15,8 +15,9 @@ from typing import Any
 
 import numpy as np
 
+from ...config import CONTROLLERS
 from ...control.camera_world import CameraWorld, ServoTask
-from ...control.controllers import CONTROLLERS, LinearMapController, PinvController
+from ...control.controllers import LinearMapController, PinvController
 from ...control.online_learning import dmsnn_controller
 from ...control.protocol import run_targets
 from ...control.visual_servo import VisualServoSettings, VisualTrial
