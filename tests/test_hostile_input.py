@@ -396,11 +396,28 @@ def test_a_scheduler_address_that_accepts_and_never_answers(tmp_path: Path, caps
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (("camera.roll_deg=30", "camera.rol_deg=30"), r"cases\[0\].perturb: unknown key camera.rol_deg"),
-        (("camera.roll_deg=60", "camera.roll_deg=1e999"), r"cases\[1\].perturb: camera.roll_deg must be a number"),
-        (("camera.roll_deg=90", f"camera.roll_deg={HUGE}"), r"cases\[2\].perturb: camera.roll_deg must be a number"),
+        (("roll_deg = 30", "rol_deg = 30"), r"cases\[0\].perturb\[0\]: wrapper 'camera_roll' takes exactly the fields"),
+        (("roll_deg = 60", "roll_deg = 1e999"), r"cases\[1\].perturb\[0\]: camera_roll.roll_deg must be a finite"),
+        (("roll_deg = 90", f"roll_deg = {HUGE}"), r"cases\[2\].perturb\[0\]: camera_roll.roll_deg must be a finite"),
+        (
+            ('wrapper = "camera_roll", roll_deg = 30', 'wrapper = "camera_rol", roll_deg = 30'),
+            r"cases\[0\].perturb\[0\]: .*wrapper = one of",
+        ),
+        (
+            ("pos_m = [0.54, -1.35, 0.29]", "pos_m = [0.54, -1.35]"),
+            r"cases\[3\].perturb\[0\]: camera_move.pos_m must be 3",
+        ),
+        (("look_at_m = [0.54, -0.112, 0.29]", "look_at_m = [0.54, -1.35, 9.0]"), r"must not be vertical"),
+        (("extra_m = 0.09", "extra_m = -0.3"), r"cases\[4\].perturb\[0\]: longer_tool.extra_m = -0.3 leaves"),
+        (
+            ('preset = "planar2dof"', 'preset = "ur3-planar"'),
+            r"cases\[4\].perturb\[0\]: wrapper 'longer_tool' needs a planar",
+        ),
         (("targets = 40", "targets = 400000000000"), r"targets must be an integer in \[1, 100000\]"),
-        (('perturb = ["camera.roll_deg=30"]', 'perturb = "camera.roll_deg=30"'), r"cases\[0\].perturb must be a list"),
+        (
+            ('perturb = [{ wrapper = "camera_roll", roll_deg = 30 }]', 'perturb = "camera.roll_deg=30"'),
+            r"cases\[0\].perturb must be a list",
+        ),
     ],
 )
 def test_adaptation_protocol_errors_are_refused_before_any_work(tmp_path: Path, edit, message: str) -> None:

@@ -195,8 +195,12 @@ def test_the_shipped_adaptation_protocol_loads_and_bad_ones_name_the_key() -> No
     assert p.targets == 40 and p.last == 20 and "none" in [c.name for c in p.cases]
     assert {c.name for c in p.cases} >= {"camera-roll-30", "camera-roll-60", "camera-roll-90", "tool-longer-30pct"}
     base = 'targets = 4\nlast = 2\ndrift_targets = 2\nlayout = "separate"\nur3_sensing = "oracle"\n'
-    with pytest.raises(ConfigError, match="not the model"):
+    with pytest.raises(ConfigError, match="a perturbation is a table with wrapper"):
         load_protocol(base + '[[cases]]\nname = "none"\npreset = "planar2dof"\nperturb = ["network.layout=separate"]\n')
+    with pytest.raises(ConfigError, match="wrapper 'camera_roll' needs a camera world"):
+        load_protocol(
+            base + '[[cases]]\nname = "none"\npreset = "planar2dof"\nperturb = [{wrapper="camera_roll", roll_deg=5}]\n'
+        )
     with pytest.raises(ConfigError, match="'none'"):
         load_protocol(base + '[[cases]]\nname = "a"\npreset = "planar2dof"\nperturb = []\n')
     with pytest.raises(ConfigError, match="last"):
@@ -208,7 +212,7 @@ def test_adaptation_reproduce_on_the_planar_arm_writes_the_contract(tmp_path) ->
 
     protocol = load_protocol(
         'targets = 4\nlast = 2\ndrift_targets = 3\nlayout = "separate"\nur3_sensing = "oracle"\n'
-        '[[cases]]\nname = "tool"\npreset = "planar2dof"\nperturb = ["robot.link_lengths_m=[0.3, 0.39]"]\n'
+        '[[cases]]\nname = "tool"\npreset = "planar2dof"\nperturb = [{ wrapper = "longer_tool", extra_m = 0.09 }]\n'
         '[[cases]]\nname = "none"\npreset = "planar2dof"\nperturb = []\n'
     )
     res = reproduce(

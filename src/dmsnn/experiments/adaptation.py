@@ -1,9 +1,10 @@
 """``dmsnn reproduce adaptation``: frozen vs online-learning DMSNN when the world changes after training.
 
 The protocol is data (``adaptation.toml`` beside this module): each case names a preset and the
-config overrides that perturb the *world* (the camera's roll or position, a link's length) while
-the model keeps what it learned in the unperturbed one. Per case, ``targets`` consecutive targets
-are servoed three times: by the frozen network, by the same network learning online
+world wrappers (:mod:`dmsnn.control.wrappers`) that perturb its *world* (the camera's roll or
+position, a link's length) while the model keeps what it learned in the unperturbed one. Per case,
+``targets`` consecutive targets are servoed three times: by the frozen network, by the same network
+learning online
 (:class:`~dmsnn.control.online_learning.AdaptiveDmsnnController`, weights carried from target to
 target) and by the analytic baseline with its now-stale calibration (the camera rotation estimated
 from the unperturbed babbling, or the unperturbed arm's Jacobian). The planar arm also runs the
@@ -21,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import load_config, parse_override, parse_toml, read_text_file
+from ..config import load_config, parse_toml, read_text_file
 from ..control.camera_world import CameraWorld, ServoTask
 from ..control.controllers import Controller, DmsnnController
 from ..control.kinematic_world import KinematicWorld
@@ -29,9 +30,10 @@ from ..control.online_learning import AdaptiveDmsnnController
 from ..control.protocol import run_targets
 from ..control.servo import ServoReport, ServoSettings, Trial, trial_pairs
 from ..control.visual_servo import VisualServoSettings
+from ..control.wrappers import check_perturbation, perturb
 from ..errors import ConfigError
 from ..modelio import write_json, write_text
-from ..robots import Kinematics, make_robot
+from ..robots import make_robot
 from ..sensing import MarkerTracker
 from ..training.trainer import TrainedModel, train
 from . import figures, ur3
@@ -40,18 +42,18 @@ from .ur3_heldout import OracleCamera, OracleTracker
 
 PROTOCOL_FILE = "adaptation.toml"
 PRESETS = ("ur3-planar", "planar2dof")  # the worlds a case may perturb: the UR3 seen by the camera, the paper's arm
-WORLD_SECTIONS = ("camera", "robot")  # what a perturbation may change (never the network or its training)
 MAX_TARGETS = 100_000  # targets per case (each a servo trial); more is a typo
 QUICK = {"targets": 6, "last": 3, "drift_targets": 10, "iterations": 1500}
 
 
 @dataclass(frozen=True)
 class Case:
-    """One perturbation: its name, the preset whose world it perturbs, the overrides (``section.key=value``)."""
+    """One perturbation: its name, the preset whose world it perturbs, the world wrappers (tables with a
+    ``wrapper`` key and its fields) applied in order."""
 
     name: str
     preset: str
-    perturb: tuple[str, ...]
+    perturb: tuple[dict[str, Any], ...]
 
 
 @dataclass(frozen=True)
@@ -96,20 +98,12 @@ def load_protocol(text: str | None = None, where: str = PROTOCOL_FILE) -> Protoc
         if c["preset"] not in PRESETS:
             raise ConfigError(f"{where}: cases[{k}].preset must be one of {list(PRESETS)}, got {c['preset']!r}")
         perturb = c["perturb"]
-        if not isinstance(perturb, list) or not all(isinstance(t, str) for t in perturb):
-            raise ConfigError(f"{where}: cases[{k}].perturb must be a list of 'section.key=value' strings")
-        for text_ in perturb:
-            keys, _ = parse_override(text_)
-            if keys[0] not in WORLD_SECTIONS:
-                raise ConfigError(
-                    f"{where}: cases[{k}].perturb {text_!r} must change the world ({list(WORLD_SECTIONS)}), "
-                    "not the model"
-                )
-        try:  # the perturbed world's config, checked now: a typo is refused before any babbling or training
-            load_config(c["preset"], perturb)
-        except ConfigError as exc:
-            raise ConfigError(f"{where}: cases[{k}].perturb: {exc}") from exc
-        cases.append(Case(str(c["name"]), c["preset"], tuple(c["perturb"])))
+        if not isinstance(perturb, list):
+            raise ConfigError(f"{where}: cases[{k}].perturb must be a list of wrapper tables, got {perturb!r}")
+        preset_cfg = load_config(c["preset"])
+        for j, spec in enumerate(perturb):  # checked now: a typo is refused before any babbling or training
+            check_perturbation(spec, preset_cfg, f"{where}: cases[{k}].perturb[{j}]")
+        cases.append(Case(str(c["name"]), c["preset"], tuple(dict(spec) for spec in perturb)))
     names = [c.name for c in cases]
     if "none" not in names or len(set(names)) != len(names):
         raise ConfigError(f"{where}: cases need distinct names, one of them 'none' (nothing perturbed); got {names}")
@@ -136,7 +130,7 @@ class TargetRun:
 
 
 @dataclass
-class World:
+class Trained:
     """A preset's trained model (frozen weights), its config, and the UR3 camera rotation fitted from babbling."""
 
     cfg: dict[str, Any]
@@ -160,20 +154,20 @@ def train_world(
     quick: bool,
     dataset: str | Path | None,
     progress: bool,
-) -> World:
+) -> Trained:
     """Train the preset's model in its unperturbed world (UR3: on babbling recorded there, or ``dataset``)."""
     cfg = _model_config(preset, protocol, overrides, quick)
     if preset == "planar2dof":
-        return World(cfg, train(cfg, progress=progress).model)
+        return Trained(cfg, train(cfg, progress=progress).model)
     record = out / "babbling.npz"
     run = ur3.train_from_camera(cfg, dataset, record, progress=progress)
     data = ur3.load_dataset(Path(dataset) if dataset is not None else record, cfg)
     robot = make_robot(cfg["robot"])
     rotation = ur3.estimate_camera_rotation(data, robot, 1.0 / cfg["training"]["babbling"]["sample_rate_hz"]).rotation
-    return World(cfg, run.model, rotation)
+    return Trained(cfg, run.model, rotation)
 
 
-def _controllers(world: World, visual: bool) -> dict[str, Controller]:
+def _controllers(world: Trained, visual: bool) -> dict[str, Controller]:
     """The DMSNN frozen (learning off) and adapting (learning online; ``visual``: filtering as the visual loop
     does), the experiment's two conditions of the ``dmsnn`` controller, and the analytic baseline ``pinv`` with the
     unperturbed calibration (:func:`ur3.controllers_for`'s, or :func:`make_controller`'s pinv)."""
@@ -191,54 +185,56 @@ def _controllers(world: World, visual: bool) -> dict[str, Controller]:
     }
 
 
-def run_ur3_case(world: World, case: Case, protocol: Protocol, n_targets: int) -> dict[str, TargetRun]:
+def run_ur3_case(world: Trained, case: Case, protocol: Protocol, n_targets: int) -> dict[str, TargetRun]:
     """The case's perturbed UR3 world: seeded targets (the marker seen with the arm placed at random postures), and
     each controller from seeded random starts, in order."""
-    cfg = load_config(world.cfg, [*case.perturb, f"visual_servo.targets={n_targets}"])
+    cfg = load_config(world.cfg, [f"visual_servo.targets={n_targets}"])
     robot = make_robot(cfg["robot"])
     settings = VisualServoSettings.from_config(cfg)
-    ranges = robot.joint_ranges_rad
     scene = ur3.make_scene(cfg)
     try:
-        pairs = ur3.make_targets(cfg, scene, robot)
         if protocol.ur3_sensing == "oracle":
             camera, tracker = OracleCamera(scene), OracleTracker(scene)
         else:
             camera, tracker = scene, MarkerTracker.from_config(cfg["vision"])
-        camera_world = CameraWorld(scene, camera, tracker, settings, ranges, scene.place)
-        tasks = [ServoTask(start, target) for start, target in pairs]
-        trials = run_targets(camera_world, _controllers(world, visual=True), tasks)
+        camera_world = CameraWorld(scene, camera, tracker, settings, robot.joint_ranges_rad, scene.place)
+        perturbed = perturb(camera_world, case.perturb)
+        tasks = [ServoTask(start, target) for start, target in ur3.make_targets(cfg, scene, robot)]
+        trials = run_targets(perturbed, _controllers(world, visual=True), tasks)
     finally:
         scene.close()
-    return {
-        name: TargetRun([bool(t.success) for t in ts], [float(t.time_to_reach_s) for t in ts])
-        for name, ts in trials.items()
-    }
+    return _target_runs(trials, lambda t: (bool(t.success), float(t.time_to_reach_s)))
 
 
-def _planar_trials(world: World, robot: Kinematics, n_targets: int) -> dict[str, list[Trial]]:
-    """Every controller of :func:`_controllers` over ``n_targets`` seeded targets of ``robot``, in order."""
-    pairs = trial_pairs(robot, n_targets, world.cfg["servo"]["seed"])
-    return run_targets(KinematicWorld(robot, ServoSettings.from_config(world.cfg)), _controllers(world, False), pairs)
+def _target_runs(trials: Mapping[str, Sequence[Any]], outcome: Any) -> dict[str, TargetRun]:
+    """Each controller's trials as a :class:`TargetRun` (``outcome(trial)``: success, time to target in s)."""
+    out = {}
+    for name, ts in trials.items():
+        pairs = [outcome(t) for t in ts]
+        out[name] = TargetRun([s for s, _ in pairs], [t for _, t in pairs])
+    return out
 
 
-def run_planar_case(world: World, case: Case, n_targets: int) -> dict[str, TargetRun]:
+def _planar_trials(world: Trained, specs: Sequence[Mapping[str, Any]], n_targets: int) -> dict[str, list[Trial]]:
+    """Every controller of :func:`_controllers` over ``n_targets`` seeded targets of the arm perturbed by
+    ``specs``, in order."""
+    robot = make_robot(world.cfg["robot"])
+    perturbed = perturb(KinematicWorld(robot, ServoSettings.from_config(world.cfg)), specs)
+    pairs = trial_pairs(perturbed.robot, n_targets, world.cfg["servo"]["seed"])
+    return run_targets(perturbed, _controllers(world, False), pairs)
+
+
+def run_planar_case(world: Trained, case: Case, n_targets: int) -> dict[str, TargetRun]:
     """The case's perturbed planar arm: seeded reachable targets and starts, each controller in order."""
-    robot = make_robot(load_config(world.cfg, list(case.perturb))["robot"])
     period_s = ServoSettings.from_config(world.cfg).period_s
-    return {
-        name: TargetRun(
-            [bool(t.success) for t in trials],
-            [t.steps * period_s if t.success else float("nan") for t in trials],
-        )
-        for name, trials in _planar_trials(world, robot, n_targets).items()
-    }
+    trials = _planar_trials(world, case.perturb, n_targets)
+    return _target_runs(trials, lambda t: (bool(t.success), t.steps * period_s if t.success else float("nan")))
 
 
-def drift_check(world: World, n_targets: int) -> dict[str, Any]:
+def drift_check(world: Trained, n_targets: int) -> dict[str, Any]:
     """Nothing perturbed, ``n_targets`` planar targets in order: frozen vs adapting success and e_mean (mm)."""
     out: dict[str, Any] = {"n_targets": n_targets}
-    for name, trials in _planar_trials(world, make_robot(world.cfg["robot"]), n_targets).items():
+    for name, trials in _planar_trials(world, (), n_targets).items():
         if name != "pinv":
             s = ServoReport(name, trials).summary()
             out[name] = {key: s[key] for key in ("success_rate", "e_mean_mm", "sigma_servoing_mm", "median_steps")}
@@ -310,7 +306,7 @@ def reproduce(
         if quick
         else (protocol.targets, protocol.last, protocol.drift_targets)
     )
-    worlds: dict[str, World] = {}
+    worlds: dict[str, Trained] = {}
     cases, series = [], {}
     for case in protocol.cases:
         if case.preset not in worlds:

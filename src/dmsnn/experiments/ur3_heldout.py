@@ -18,7 +18,7 @@ from ..control.controllers import DmsnnController
 from ..control.protocol import run_targets
 from ..control.visual_servo import VisualServoSettings, summarize
 from ..robots import make_robot
-from ..sensing import Frame, Observation
+from ..sensing import CameraPose, Frame, Observation
 from ..training.datasets import Samples
 from ..training.trainer import TrainedModel, train_samples
 from . import ur3
@@ -33,6 +33,14 @@ class OracleCamera:
 
     def capture(self) -> Frame:
         return Frame(None, None, self.intrinsics, self.scene.time_s)
+
+    @property
+    def camera_pose(self) -> CameraPose:
+        return self.scene.camera_pose
+
+    def move_camera(self, pose: CameraPose) -> None:
+        """Move the scene's camera, whose ground truth :class:`OracleTracker` reads."""
+        self.scene.move_camera(pose)
 
 
 class OracleTracker:

@@ -39,6 +39,25 @@ class CameraIntrinsics:
 
 
 @dataclass(frozen=True)
+class CameraPose:
+    """Where a camera stands: at ``pos_m``, looking at ``look_at_m`` (world frame, m), turned by ``roll_deg``
+    (degrees) about its optical axis."""
+
+    pos_m: np.ndarray
+    look_at_m: np.ndarray
+    roll_deg: float = 0.0
+
+    @classmethod
+    def configured(cls, camera: Mapping[str, Any]) -> CameraPose:
+        """The pose of a ``[camera]`` config section."""
+        return cls(
+            np.asarray(camera["pos_m"], float),
+            np.asarray(camera["look_at_m"], float),
+            float(camera.get("roll_deg", 0.0)),
+        )
+
+
+@dataclass(frozen=True)
 class Frame:
     """One RGB-D capture: ``rgb`` (H, W, 3) uint8, ``depth`` (H, W) float32 metres along the optical axis (0 =
     no return)."""

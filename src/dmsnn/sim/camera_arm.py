@@ -25,7 +25,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 
 from ..robots import ArmFile  # noqa: E402
-from ..sensing.camera import CameraIntrinsics, Frame  # noqa: E402
+from ..sensing.camera import CameraIntrinsics, CameraPose, Frame  # noqa: E402
 
 # MuJoCo cameras look along -z with y up; OpenCV cameras look along +z with y down.
 _MJ_TO_CV = np.diag([1.0, -1.0, -1.0])
@@ -36,6 +36,7 @@ SERVO_ARMATURE = 0.05  # least rotor inertia of a servoed joint, kg m^2 (kg on a
 MARKER_RADIUS_M = 0.02
 MARKER_RGBA = (0.05, 0.85, 0.1, 1.0)  # the green that the tracker's default thresholds select
 MARKER_SITE = "dmsnn_marker_center"
+CAMERA = "d415"  # the scene camera's name
 
 
 def look_at_axes(pos: np.ndarray, target: np.ndarray, up: Sequence[float] = (0.0, 0.0, 1.0)) -> np.ndarray:
@@ -57,6 +58,21 @@ def rolled(axes: np.ndarray, roll_deg: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     rz_cv = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     return axes @ _MJ_TO_CV @ rz_cv @ _MJ_TO_CV
+
+
+def pose_axes(pose: CameraPose) -> np.ndarray:
+    """World rotation (columns: MuJoCo camera x, y, z) of a camera at ``pose``."""
+    return rolled(look_at_axes(pose.pos_m, pose.look_at_m), pose.roll_deg)
+
+
+def _quat(rot: np.ndarray, normalise: bool = True) -> np.ndarray:
+    """The quaternion of rotation matrix ``rot``; ``normalise``: as MuJoCo's compiler normalises a camera's (a
+    model's ``cam_quat`` set at run time is not)."""
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, rot.ravel())
+    if normalise:
+        mujoco.mju_normalize4(quat)
+    return quat
 
 
 def _velocity_servos(spec: mujoco.MjSpec) -> None:
@@ -129,17 +145,18 @@ class MujocoCameraArm:
         spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST  # stiff servos on light links stay stable
         _add_marker(spec, arm)
-        axes = look_at_axes(np.asarray(camera["pos_m"], float), np.asarray(camera["look_at_m"], float))
-        self._rot = rolled(axes, float(camera.get("roll_deg", 0.0)))
+        self.camera_pose = CameraPose.configured(camera)
+        self._rot = pose_axes(self.camera_pose)
         self.intrinsics = CameraIntrinsics.configured(camera)
         w, h, f = self.intrinsics.width, self.intrinsics.height, self.intrinsics.fy
         spec.visual.quality.offsamples = 0
         spec.visual.global_.offwidth = max(spec.visual.global_.offwidth, w)
         spec.visual.global_.offheight = max(spec.visual.global_.offheight, h)
-        quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, self._rot.ravel())
         spec.worldbody.add_camera(
-            name="d415", pos=list(camera["pos_m"]), quat=quat.tolist(), fovy=float(np.degrees(2 * np.arctan(h / 2 / f)))
+            name=CAMERA,
+            pos=self.camera_pose.pos_m.tolist(),
+            quat=_quat(self._rot, normalise=False).tolist(),
+            fovy=float(np.degrees(2 * np.arctan(h / 2 / f))),
         )
         try:
             self.model = spec.compile()
@@ -153,7 +170,8 @@ class MujocoCameraArm:
         servo_of = {int(m.actuator_trnid[a, 0]): a for a in range(m.nu)}
         self._servos = np.array([servo_of[i] for i in ids], dtype=int)
         self._home = arm.home_qpos(m)
-        self.cam_pos = np.asarray(camera["pos_m"], float)
+        self._camera_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, CAMERA)
+        self.cam_pos = self.camera_pose.pos_m
         self.depth_noise_m = float(camera.get("depth_noise_m", 0.0))
         self._rng = rng if rng is not None else np.random.default_rng(0)
         self._rgb = mujoco.Renderer(m, h, w)
@@ -196,13 +214,22 @@ class MujocoCameraArm:
 
     # --- camera ------------------------------------------------------------------------
     def capture(self) -> Frame:
-        self._rgb.update_scene(self.data, "d415")
+        self._rgb.update_scene(self.data, CAMERA)
         rgb = self._rgb.render()
-        self._depth.update_scene(self.data, "d415")
+        self._depth.update_scene(self.data, CAMERA)
         depth = self._depth.render().astype(np.float32)
         if self.depth_noise_m > 0:
             depth = depth + self._rng.normal(0.0, self.depth_noise_m, depth.shape).astype(np.float32)
         return Frame(rgb, depth, self.intrinsics, self.time_s)
+
+    def move_camera(self, pose: CameraPose) -> None:
+        """Put the camera at ``pose`` (a perturbation of the world: :mod:`dmsnn.control.wrappers`). The scene is
+        then what a scene built with that pose renders, bit for bit."""
+        rot = pose_axes(pose)
+        self.model.cam_pos[self._camera_id] = pose.pos_m
+        self.model.cam_quat[self._camera_id] = _quat(rot)
+        self.camera_pose, self._rot, self.cam_pos = pose, rot, pose.pos_m
+        mujoco.mj_forward(self.model, self.data)
 
     # --- ground truth (tests, figures, the analytic baseline's camera model) -------------
     def world_to_camera(self, p_world: np.ndarray) -> np.ndarray:
