@@ -67,6 +67,8 @@ def test_bench_json(tmp_path, capsys):
         data["2dof-conjunctive"]["layout"] == "conjunctive"
         and data["2dof-conjunctive"]["n_neurons"] == 10 * 10 * 19 + 2 * 36
     )
+    assert data["4dof-conjunctive"]["control_learning_budget_ms"] == 1.0  # the activity-driven engine's goal
+    assert data["7dof-conjunctive"]["target_ms"] == 1.0 and data["2dof"]["target_ms"] == 0.05
 
 
 @pytest.mark.slow

@@ -496,6 +496,40 @@ def test_a_training_iteration_changes_only_the_lines_of_neurons_that_spiked(Simu
         )
 
 
+@pytest.mark.parametrize("budgets", [(10.0, None), (None, 3.0)])
+def test_copying_weight_lines_from_a_learner_equals_setting_them_scaled(Simulator, budgets):
+    """``copy_weight_lines`` (online learning's sync, one pass on the Numba backend) gives the weights that
+    ``set_weight_lines`` with the learner's lines x scale gives, bit for bit, and refuses a bad scale or size."""
+    incoming, outgoing = budgets
+    spec = tiny_spec(stdp=StdpRule(s=0.05), synapses=SynapseSpec(incoming_budget=incoming, outgoing_budget=outgoing))
+    rng = np.random.default_rng(11)
+    learner, copied, set_ = Simulator(spec), Simulator(spec), Simulator(spec)
+    for _ in range(5):
+        rows, cols = learner.lines_changed_by(learner.train(training_current(spec, random_values(rng))[None], 80))
+        w = learner.weights
+        set_.set_weight_lines(
+            rows,
+            Weights(3.0 * w.exc[rows], 3.0 * w.inh[rows]),
+            cols,
+            Weights(3.0 * w.exc[:, cols], 3.0 * w.inh[:, cols]),
+        )
+        copied.copy_weight_lines(learner, rows, cols, 3.0)
+        np.testing.assert_array_equal(copied.weights.exc, set_.weights.exc)
+        np.testing.assert_array_equal(copied.weights.inh, set_.weights.inh)
+        np.testing.assert_array_equal(copied.weights.exc, 3.0 * learner.weights.exc)
+    ext = training_current(spec, random_values(rng))
+    np.testing.assert_array_equal(copied.run(ext, 80).neurons, set_.run(ext, 80).neurons)
+    for scale in (0.0, -1.0, float("nan"), True):
+        with pytest.raises(ValueError, match="scale must be a finite number > 0"):
+            copied.copy_weight_lines(learner, rows, cols, scale)
+    with pytest.raises(ValueError, match="cols must be neuron indices"):
+        copied.copy_weight_lines(learner, rows, np.array([spec.n_outputs]))
+    with pytest.raises(ValueError, match="source must have"):
+        ranges = {"theta1": (0.0, 1.0), "xdot1": (-1.0, 1.0), "thetadot1": (-2.0, 2.0)}
+        bigger = SeparateLayout(Task.differential_map(1, 1), N_PER + 2, 1.5, neurons_per_bundle=N_PER + 2)
+        copied.copy_weight_lines(Simulator(NetworkSpec(bigger.bundles(ranges, FAST, OUT))), rows, cols)
+
+
 def test_run_argument_validation(Simulator):
     spec = tiny_spec()
     sim = Simulator(spec)

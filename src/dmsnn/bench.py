@@ -26,16 +26,20 @@ SIZES: dict[str, tuple[int, int, str | None, tuple[str, ...]]] = {
     "6dof-conjunctive": (6, 3, "ur5e-kinematic", ()),
     "7dof-conjunctive": (7, 3, "panda-kinematic", ()),
 }
-# ms per iteration; 6/7 joints: training 6000 iterations within 60 s (the larger-arms goal)
+# ms per iteration: the activity-driven engine's goals (2-DOF separate and conjunctive, UR3-spatial conjunctive,
+# the 7-joint preset); 4-DOF separate the 0.2 engine's; 6 joints: training 6000 iterations within 60 s
 TARGET_MS = {
-    "2dof": 0.1,
+    "2dof": 0.05,
     "4dof": 0.5,
-    "2dof-conjunctive": 1.0,
-    "4dof-conjunctive": 5.0,
+    "2dof-conjunctive": 0.1,
+    "4dof-conjunctive": 0.5,
     "6dof-conjunctive": 10.0,
-    "7dof-conjunctive": 10.0,
+    "7dof-conjunctive": 1.0,
 }
-LEARNING_BUDGET_MS = 5.0  # a control period with online learning, at the UR3-spatial size (4dof)
+# a control period with online learning: 1 ms at the UR3-spatial conjunctive size (the activity-driven engine's
+# goal), 5 ms elsewhere (the online-learning goal, set at the UR3-spatial separate size)
+LEARNING_BUDGET_MS = {"4dof-conjunctive": 1.0}
+DEFAULT_LEARNING_BUDGET_MS = 5.0
 PAPER_MS = 10.0  # paper Table compare: 80 ms of simulated time took 10 ms on NeMo
 
 
@@ -93,7 +97,6 @@ def bench_network(
         "control_ms_per_period": control_ms,
         "control_realtime_factor": period / control_ms,
         "control_learning_ms_per_period": learning_ms,
-        "control_learning_budget_ms": LEARNING_BUDGET_MS,
         **peers,
     }
 
@@ -143,6 +146,7 @@ def run_bench(iterations: int = 2000, peers: bool = False) -> dict[str, Any]:
         k = PEER_ITERATIONS[name] if peers and name in PEER_SIZES else 0
         r = bench_network(m, n, preset, overrides, iterations, peer_iterations=k)
         r["target_ms"] = TARGET_MS[name]
+        r["control_learning_budget_ms"] = LEARNING_BUDGET_MS.get(name, DEFAULT_LEARNING_BUDGET_MS)
         r["ratio_to_target"] = r["ms_per_iteration"] / TARGET_MS[name]
         r["speedup_vs_paper"] = PAPER_MS / r["ms_per_iteration"]
         timed = {p: ms for p, ms in r.get("peers", {}).items() if isinstance(ms, float)}

@@ -14,13 +14,17 @@
   dynamics. It is timed with one ``Simulate`` per iteration.
 
 Each returns wall ms per 80 ms iteration, or raises :class:`PeerUnavailable` when the
-simulator is not installed.
+simulator is not installed. :func:`peer_ms` runs each peer in a fresh process of its own, so that
+what a peer leaves behind (threads, imported libraries) slows neither the next peer nor dmsnn's
+own timing, which ``dmsnn bench`` takes in its own process, where no peer has run.
 """
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import time
+from concurrent.futures import ProcessPoolExecutor
 from importlib.util import find_spec
 
 import numpy as np
@@ -101,16 +105,15 @@ def nest_ms(spec: NetworkSpec, ext: np.ndarray, warmup: int = 2) -> float:
 
 
 def peer_ms(spec: NetworkSpec, ext: np.ndarray) -> dict[str, float | str]:
-    """Every peer's ms per iteration on ``spec`` under the rows of ``ext``; a peer not installed gets its reason."""
-    runs = {
-        PEERS[0]: lambda: brian2_ms(spec, ext, "run"),
-        PEERS[1]: lambda: brian2_ms(spec, ext, "network_operation"),
-        PEERS[2]: lambda: nest_ms(spec, ext),
-    }
+    """Every peer's ms per iteration on ``spec`` under the rows of ``ext``, each timed in a fresh process; a peer
+    not installed gets its reason."""
+    runs = {PEERS[0]: (brian2_ms, "run"), PEERS[1]: (brian2_ms, "network_operation"), PEERS[2]: (nest_ms,)}
     out: dict[str, float | str] = {}
-    for name, run in runs.items():
-        try:
-            out[name] = run()
-        except PeerUnavailable as exc:
-            out[name] = str(exc)
+    context = multiprocessing.get_context("spawn")  # a fresh interpreter: nothing of the parent's or a peer's
+    for name, (run, *args) in runs.items():
+        with ProcessPoolExecutor(max_workers=1, mp_context=context) as pool:
+            try:
+                out[name] = pool.submit(run, spec, ext, *args).result()
+            except PeerUnavailable as exc:
+                out[name] = str(exc)
     return out

@@ -39,7 +39,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from ..engine import Weights, simulator_for
+from ..engine import simulator_for
 from ..model.layouts import theta_name
 from ..training.trainer import TrainedModel
 from .controllers import DmsnnController, check_reading
@@ -225,11 +225,7 @@ class AdaptiveDmsnnController(DmsnnController):
         counts = self.learner.train(ext, self._steps)
         self.iterations_learned += k
         rows, cols = self.learner.lines_changed_by(counts)  # the control network gets just the changed weights
-        learned = self.learner.weights
-        self.sim.set_weight_lines(
-            rows, self.presentation.control_weights(Weights(learned.exc[rows], learned.inh[rows])),
-            cols, self.presentation.control_weights(Weights(learned.exc[:, cols], learned.inh[:, cols])),
-        )  # fmt: skip
+        self.sim.copy_weight_lines(self.learner, rows, cols, self.presentation.weight_scale)
 
     def adapted_model(self) -> TrainedModel:
         """The model with the weights learned so far (unscaled, as training stores them)."""

@@ -177,6 +177,26 @@ class Simulator(ABC):
         col_w = self._checked(col_weights, (self.spec.n_inputs, len(cols)))
         self._load_weight_lines(rows, row_w, cols, col_w)
 
+    def copy_weight_lines(self, source: Simulator, rows: np.ndarray, cols: np.ndarray, scale: float = 1.0) -> None:
+        """Set this network's weights on the input ``rows`` and output ``cols`` to ``scale`` x ``source``'s (a
+        simulator of the same size): :meth:`set_weight_lines` with the source's lines, which a backend may do
+        without the copies (online learning syncs its learner into the control network this way)."""
+        shape = (self.spec.n_inputs, self.spec.n_outputs)
+        if (source.spec.n_inputs, source.spec.n_outputs) != shape:
+            raise ValueError(f"source must have {shape} weights, got {(source.spec.n_inputs, source.spec.n_outputs)}")
+        if isinstance(scale, bool) or not isinstance(scale, float | int) or not (np.isfinite(scale) and scale > 0):
+            raise ValueError(f"scale must be a finite number > 0, got {scale!r}")
+        rows, cols = self._indices("rows", rows, self.spec.n_inputs), self._indices("cols", cols, self.spec.n_outputs)
+        self._copy_weight_lines(source, rows, cols, float(scale))
+
+    def _copy_weight_lines(self, source: Simulator, rows: np.ndarray, cols: np.ndarray, scale: float) -> None:
+        """Validated :meth:`copy_weight_lines`; a backend with a cheaper way than copying the lines overrides it."""
+        w = source.weights
+        row_w, col_w = Weights(w.exc[rows], w.inh[rows]), Weights(w.exc[:, cols], w.inh[:, cols])
+        self.set_weight_lines(
+            rows, Weights(scale * row_w.exc, scale * row_w.inh), cols, Weights(scale * col_w.exc, scale * col_w.inh)
+        )
+
     def lines_changed_by(self, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The input rows and output columns of the weights that training iterations with these spike ``counts``
         ((k, n_neurons), what :meth:`train` returns) may have changed, for :meth:`set_weight_lines`.
@@ -277,6 +297,9 @@ class Simulator(ABC):
         """
         ext = self._check_batch(external_batch, n_steps)
         n_steps = int(n_steps)
+        if self.monitor is None:
+            self.step_count += n_steps * len(ext)
+            return self._train(ext, n_steps)
         counts = np.zeros(ext.shape, dtype=np.int64)
         k = 0
         while k < len(ext) and self.monitor is not None and self.monitor.wants(self.step_count):

@@ -121,6 +121,9 @@ def _run_active(
     pd = params[3]
     pk = params[4]
     cur = np.empty(n)
+    n_out = n - n_in  # the outputs, as views from the first (loops from a constant 0 vectorise: see below)
+    vo, uo, co, eo, so = v[n_in:], u[n_in:], cur[n_in:], ext[n_in:], syn[n_in:]
+    ao, bo, ko = pa[n_in:], pb[n_in:], pk[n_in:]
     idx = np.empty(n_in, dtype=np.int64)  # the moving inputs, packed: index, state, current, update parameters
     k = 0
     for i in range(n_in):
@@ -133,14 +136,14 @@ def _run_active(
     u0 = np.empty(k)
     ns = 0
     for t in range(n_steps):
-        _step_currents(cur, ext, syn, n_in, n)
+        _step_currents(co, eo, so, 0, n_out)
         v0[:k] = vm[:k]
         u0[:k] = um[:k]
         for _ in range(substeps):
             _v_substep(mi, vm, um, em, am, bm, km, h, 0, k)
-            _v_substep(mo, v, u, cur, pa, pb, pk, h, n_in, n)
+            _v_substep(mo, vo, uo, co, ao, bo, ko, h, 0, n_out)
         _u_step(mi, um, vm, am, bm, dt, 0, k)
-        _u_step(mo, u, v, pa, pb, dt, n_in, n)
+        _u_step(mo, uo, vo, ao, bo, dt, 0, n_out)
         first = ns
         kept = 0
         for m in range(k):
@@ -167,7 +170,7 @@ def _run_active(
             kept += 1
         k = kept
         ns = _spikes(v, u, pc, pd, pk, t, n_in, n, spk_t, spk_i, ns)
-        _propagate(syn, w_net, net.lateral, net.out_lo, net.out_hi, n_in, spk_i, first, ns)
+        _propagate(so, w_net, net.lateral, net.out_lo, net.out_hi, n_in, spk_i, first, ns)
     for m in range(k):
         v[idx[m]] = vm[m]
         u[idx[m]] = um[m]
@@ -193,6 +196,8 @@ def _run_dense(
     pa, pb, pk = params[0], params[1], params[4]
     mi, mo = net.in_model, net.out_model
     cur = np.empty(n)
+    n_out = n - n_in  # the outputs, as views from the first (for the loops of a second model, and the pulses)
+    vo, uo, co, so, ao, bo, ko = v[n_in:], u[n_in:], cur[n_in:], syn[n_in:], pa[n_in:], pb[n_in:], pk[n_in:]
     ns = 0
     for t in range(n_steps):
         _step_currents(cur, ext, syn, 0, n)  # an input's pending pulse is always 0: no synapse reaches it
@@ -203,17 +208,20 @@ def _run_dense(
         else:
             for _ in range(substeps):
                 _v_substep(mi, v, u, cur, pa, pb, pk, h, 0, n_in)
-                _v_substep(mo, v, u, cur, pa, pb, pk, h, n_in, n)
+                _v_substep(mo, vo, uo, co, ao, bo, ko, h, 0, n_out)
             _u_step(mi, u, v, pa, pb, dt, 0, n_in)
-            _u_step(mo, u, v, pa, pb, dt, n_in, n)
+            _u_step(mo, uo, vo, ao, bo, dt, 0, n_out)
         first = ns
         ns = _spikes(v, u, params[2], params[3], pk, t, 0, n, spk_t, spk_i, ns)
-        _propagate(syn, w_net, net.lateral, net.out_lo, net.out_hi, n_in, spk_i, first, ns)
+        _propagate(so, w_net, net.lateral, net.out_lo, net.out_hi, n_in, spk_i, first, ns)
     return ns
 
 
 # The loops both paths run over a contiguous range [lo, hi) of neurons, inlined so that each stays one
-# vectorisable loop: the current of the step, a v sub-step, the u step, threshold and reset.
+# vectorisable loop: the current of the step, a v sub-step, the u step, threshold and reset. Callers pass views
+# that start at the range's first neuron and lo = 0, a constant once inlined: from a runtime lo, Numba cannot
+# rule out a negative index, keeps its wrap-around test, and LLVM does not vectorise the loop (about 5 ns per
+# neuron and sub-step instead of 1.4 on this machine; the same IEEE operations on each element either way).
 
 
 @njit(cache=True, inline="always")
@@ -293,7 +301,7 @@ def _spikes(
 
 @njit(cache=True, inline="always")  # called every step: a real call would cost more than its loop
 def _propagate(
-    syn: np.ndarray,
+    pulses: np.ndarray,
     w_net: np.ndarray,
     lateral: np.ndarray,
     out_lo: np.ndarray,
@@ -303,18 +311,19 @@ def _propagate(
     first: int,
     last: int,
 ) -> None:
-    """Pulses for the next step from the spikes ``spk_i[first:last]``: an input's row of ``w_net``, an output's
-    lateral row inside its bundle (``out_lo/out_hi``: :class:`Topology`)."""
+    """Pulses for the next step from the spikes ``spk_i[first:last]`` into ``pulses`` (the outputs' pending
+    currents, a view from the first output): an input's row of ``w_net``, an output's lateral row inside its
+    bundle (``out_lo/out_hi``: :class:`Topology`)."""
     n_out = w_net.shape[1]
     for f in range(first, last):
         i = spk_i[f]
         if i < n_in:
             for j in range(n_out):
-                syn[n_in + j] += w_net[i, j]
+                pulses[j] += w_net[i, j]
         else:
             o = i - n_in
             for j in range(out_lo[o], out_hi[o]):
-                syn[n_in + j] += lateral[o, j]
+                pulses[j] += lateral[o, j]
 
 
 @njit(cache=True)
@@ -358,6 +367,7 @@ def stdp_update(net: Topology, plast: Plasticity, spk_t: np.ndarray, spk_i: np.n
         if counts[i] > 0:
             pre[npre] = i
             npre += 1
+    gain = _nearest_gains(table, nearest, times, start, pre[:npre], spk_t, spk_i, ns, n_in)
     changed = 0
     for jo in range(n_out):
         j = n_in + jo
@@ -368,25 +378,14 @@ def stdp_update(net: Topology, plast: Plasticity, spk_t: np.ndarray, spk_i: np.n
             dw = 0.0
             for a in range(start[j], start[j + 1]):
                 tp = times[a]
-                best_pos = half + 1
-                best_neg = half + 1
-                val_pos = 0.0
-                val_neg = 0.0
+                if nearest:
+                    dw += gain[pi, tp]
+                    continue
                 for b in range(start[i], start[i + 1]):
                     d = tp - times[b]
                     ad = d if d >= 0 else -d
-                    if ad > half:
-                        continue
-                    val = table[d + half]
-                    if not nearest:
-                        dw += val
-                    elif val > 0.0 and ad < best_pos:
-                        best_pos = ad
-                        val_pos = val
-                    elif val < 0.0 and ad < best_neg:
-                        best_neg = ad
-                        val_neg = val
-                dw += val_pos + val_neg
+                    if ad <= half:
+                        dw += table[d + half]
             if dw != 0.0:
                 changed += 1
                 old_e = w_exc[i, jo]
@@ -427,6 +426,57 @@ def stdp_update(net: Topology, plast: Plasticity, spk_t: np.ndarray, spk_i: np.n
 
 
 @njit(cache=True)
+def _nearest_gains(
+    table: np.ndarray,
+    nearest: bool,
+    times: np.ndarray,
+    start: np.ndarray,
+    pre: np.ndarray,
+    spk_t: np.ndarray,
+    spk_i: np.ndarray,
+    ns: int,
+    n_in: int,
+) -> np.ndarray:
+    """With ``nearest``: ``gain[p, t]``, what a post spike at step t gains from presynaptic neuron ``pre[p]``
+    (its nearest pre spike in the potentiating part of ``table`` plus its nearest in the depressing part, ties
+    to the earlier spike), at every step t an output spiked (elsewhere 0, unused). It depends on the pre
+    neuron and t only, so :func:`stdp_update` computes it once per pair (neuron, t) instead of once per synapse
+    and post spike; each synapse then adds the same numbers in the same order. Without ``nearest``: empty."""
+    if not nearest or ns == 0:
+        return np.zeros((0, 0))
+    half = (table.shape[0] - 1) // 2
+    t_end = spk_t[ns - 1] + 1  # the raster is in time order
+    post_at = np.zeros(t_end, dtype=np.bool_)
+    for s in range(ns):
+        if spk_i[s] >= n_in:
+            post_at[spk_t[s]] = True
+    gain = np.zeros((pre.shape[0], t_end))
+    for p in range(pre.shape[0]):
+        i = pre[p]
+        for tp in range(t_end):
+            if not post_at[tp]:
+                continue
+            best_pos = half + 1
+            best_neg = half + 1
+            val_pos = 0.0
+            val_neg = 0.0
+            for b in range(start[i], start[i + 1]):
+                d = tp - times[b]
+                ad = d if d >= 0 else -d
+                if ad > half:
+                    continue
+                val = table[d + half]
+                if val > 0.0 and ad < best_pos:
+                    best_pos = ad
+                    val_pos = val
+                elif val < 0.0 and ad < best_neg:
+                    best_neg = ad
+                    val_neg = val
+            gain[p, tp] = val_pos + val_neg
+    return gain
+
+
+@njit(cache=True)
 def train_batch(
     net: Topology,
     plast: Plasticity,
@@ -437,17 +487,47 @@ def train_batch(
     n_steps: int,
     spike_counts: np.ndarray,
     settled_at: np.ndarray,
+    spk_t: np.ndarray,
+    spk_i: np.ndarray,
 ) -> None:
     """Run one training iteration per row of ``ext_batch`` (run_steps, then stdp_update).
 
     ``spike_counts[k, i]`` receives the spikes of neuron i during iteration k; ``settled_at``: as in
-    :func:`run_steps`.
+    :func:`run_steps`; ``spk_t``/``spk_i``: its raster buffers (at least ``n_steps * n`` entries each).
     """
-    n = v.shape[0]
-    spk_t = np.empty(n_steps * n, dtype=np.int64)
-    spk_i = np.empty(n_steps * n, dtype=np.int64)
     for k in range(ext_batch.shape[0]):
         ns = run_steps(net, v, u, syn, ext_batch[k], n_steps, plast.w_net, spk_t, spk_i, settled_at)
         for s in range(ns):
             spike_counts[k, spk_i[s]] += 1
         stdp_update(net, plast, spk_t, spk_i, ns)
+
+
+@njit(cache=True)
+def copy_weight_lines(
+    into: Plasticity, source_exc: np.ndarray, source_inh: np.ndarray, rows: np.ndarray, cols: np.ndarray, scale: float
+) -> None:
+    """``into``'s weights on the input ``rows``, then on the output ``cols``, set to ``scale`` x the source's, in
+    one pass that keeps ``w_net`` and ``colsum`` in step (``colsum`` as a running sum: its last bits may differ
+    from a fresh column sum's; only a per-output budget reads it, and that recomputes the exact sum first)."""
+    w_exc, w_inh, w_net, colsum = into.w_exc, into.w_inh, into.w_net, into.colsum
+    n_in, n_out = w_exc.shape
+    for r in rows:
+        e_row, i_row, n_row = w_exc[r], w_inh[r], w_net[r]
+        se, si = source_exc[r], source_inh[r]
+        for j in range(n_out):
+            we = scale * se[j]
+            wi = scale * si[j]
+            colsum[j] += (we - wi) - (e_row[j] - i_row[j])
+            e_row[j] = we
+            i_row[j] = wi
+            n_row[j] = we + wi
+    for j in cols:
+        total = 0.0
+        for i in range(n_in):
+            we = scale * source_exc[i, j]
+            wi = scale * source_inh[i, j]
+            w_exc[i, j] = we
+            w_inh[i, j] = wi
+            w_net[i, j] = we + wi
+            total += we - wi
+        colsum[j] = total

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..model.network import NetworkSpec
 from .base import Pair, PlasticityRule, Raster, Simulator, SpikeMonitor, Weights, output_bundle_bounds
-from .kernels import KERNELS, Plasticity, Topology, run_steps, stdp_update, train_batch
+from .kernels import KERNELS, Plasticity, Topology, copy_weight_lines, run_steps, stdp_update, train_batch
 
 
 def topology(spec: NetworkSpec) -> Topology:
@@ -71,6 +71,12 @@ class NumbaSimulator(Simulator):
         self._net[:, cols] = exc_c + inh_c
         self._colsum[cols] = (exc_c - inh_c).sum(axis=0)
 
+    def _copy_weight_lines(self, source: Simulator, rows: np.ndarray, cols: np.ndarray, scale: float) -> None:
+        if not isinstance(source, NumbaSimulator):
+            super()._copy_weight_lines(source, rows, cols, scale)
+            return
+        copy_weight_lines(self._plasticity(), source._exc, source._inh, rows, cols, scale)
+
     def _weight_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         return self._exc, self._inh
 
@@ -100,8 +106,10 @@ class NumbaSimulator(Simulator):
 
     def _train(self, ext: np.ndarray, n_steps: int) -> np.ndarray:
         counts = np.zeros(ext.shape, dtype=np.int64)
+        spk_t, spk_i = self._buffers(n_steps)
+        plast = self._plasticity()
         train_batch(
-            self._topology, self._plasticity(), self.v, self.u, self.syn, ext, n_steps, counts, self._settled_at
+            self._topology, plast, self.v, self.u, self.syn, ext, n_steps, counts, self._settled_at, spk_t, spk_i
         )
         return counts
 

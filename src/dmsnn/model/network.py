@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -55,8 +55,12 @@ class Bundle:
             raise ValueError(f"bundle {self.name!r} expects {self.n_values} value(s), got {vals.shape}")
         return self.encode_batch(vals[None, :])[0]
 
-    def encode_batch(self, values: np.ndarray) -> np.ndarray:
-        """Activations for k samples: ``values`` (k,) for a one-value bundle or (k, n_values); returns (k, size)."""
+    def encode_batch(self, values: np.ndarray, memo: dict[Any, np.ndarray] | None = None) -> np.ndarray:
+        """Activations for k samples: ``values`` (k,) for a one-value bundle or (k, n_values); returns (k, size).
+
+        ``memo``: activations of (code, values) already computed in this batch, shared by the bundles of one
+        :meth:`NetworkSpec.input_currents` call (the conjunctive layout crosses one direction code with every
+        posture code: it is computed once, not once per bundle; the same numbers either way)."""
         vals = np.atleast_1d(np.asarray(values, dtype=float))
         vals = vals.reshape(vals.shape[0], -1)
         if vals.shape[1] != self.n_values:
@@ -65,7 +69,13 @@ class Bundle:
         col = 0
         for code in self.codes:
             part = vals[:, col] if code.n_values == 1 else vals[:, col : col + code.n_values]
-            act = (act[:, :, None] * code.encode(part)[:, None, :]).reshape(len(vals), -1)
+            key = (code, part.shape, part.tobytes())
+            code_act = memo.get(key) if memo is not None else None
+            if code_act is None:
+                code_act = code.encode(part)
+                if memo is not None:
+                    memo[key] = code_act
+            act = (act[:, :, None] * code_act[:, None, :]).reshape(len(vals), -1)
             col += code.n_values
         return act
 
@@ -248,7 +258,8 @@ class NetworkSpec:
         missing = [b.name for b in bundles if b.name not in values]
         if missing:
             raise KeyError(f"no values for bundle(s) {missing}")
-        acts = [(b.encode_batch(values[b.name]), scale * b.neuron.bifurcation_current) for b in bundles]
+        memo: dict[Any, np.ndarray] = {}
+        acts = [(b.encode_batch(values[b.name], memo), scale * b.neuron.bifurcation_current) for b in bundles]
         return np.concatenate([floored(peak * act, act, floor) for act, peak in acts], axis=1)
 
     def bias_currents(self) -> np.ndarray:
