@@ -436,3 +436,19 @@ def test_adaptation_protocol_errors_are_refused_before_any_work(tmp_path: Path, 
     os.mkfifo(fifo)
     with pytest.raises(ConfigError, match="protocol .*fifo.toml is not a regular file"):
         read_protocol(fifo)
+
+
+def test_a_model_whose_array_header_is_garbled_is_a_model_file_error(model_file: Path, tmp_path: Path) -> None:
+    """A byte of a member's .npy header flipped so that NumPy's header parser raises its tokenizer's error (found
+    by the fuzzing test above): refused as a corrupt model, not a crash."""
+    import zipfile
+
+    bad = tmp_path / "garbled.npz"
+    with zipfile.ZipFile(model_file) as src, zipfile.ZipFile(bad, "w") as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "w_exc.npy":
+                data = data.replace(b"'shape': (", b"'shape': \x8d", 1)
+            dst.writestr(info, data)
+    with pytest.raises(ModelFileError, match="corrupt .npy header"):
+        load_model(bad)

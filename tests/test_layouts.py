@@ -242,3 +242,31 @@ def test_prepare_builds_the_configured_layout(conjunctive_model):
         ).layout.name
         == "conjunctive"
     )
+
+
+@pytest.mark.parametrize(
+    ("preset", "overrides", "n_joints", "task_dim"),
+    [
+        ("planar2dof", ["network.layout=conjunctive"], 2, 2),
+        ("ur3-spatial", ["network.layout=conjunctive"], 4, 3),
+        ("planar2dof", ["network.layout=conjunctive", "network.conjunctive.joints_per_neuron=2"], 2, 2),
+        ("ur5e-kinematic", [], 6, 3),
+    ],
+)
+def test_the_conjunctive_control_encoder_gives_the_training_currents_bit_for_bit(preset, overrides, n_joints, task_dim):
+    """The product encoder (each shared code once, products and floor over the layer) gives exactly what
+    ``spec.input_currents`` gives for the same sample: grid and centres posture codes, 2 and 3 codes a bundle."""
+    from dmsnn.model.from_config import build_spec, differential_map_layout
+
+    cfg = load_config(preset, overrides)
+    layout = differential_map_layout(cfg, n_joints, task_dim)
+    names = layout.task.scalars + layout.task.velocity_names + layout.task.outputs
+    spec = build_spec(cfg, {k: [-1.0, 1.0] for k in names}, n_joints, task_dim)
+    encode = layout.encoder(spec)
+    rng = np.random.default_rng(5)
+    for _ in range(20):  # values beyond the ranges too (clipped alike), and a zero velocity
+        theta, xdot = rng.uniform(-1.3, 1.3, n_joints), rng.uniform(-1, 1, task_dim) * rng.integers(0, 2)
+        expected = spec.input_currents(layout.input_values(theta[None, :], xdot[None, :]))[0]
+        got = encode(theta, xdot)
+        assert got.shape == (spec.n_inputs,) and np.array_equal(got, expected)
+    assert np.count_nonzero(got) < spec.n_inputs  # the floor zeroes most of a conjunctive layer

@@ -14,6 +14,7 @@ import fcntl
 import json
 import os
 import tempfile
+import tokenize
 import zipfile
 import zlib
 from collections.abc import Callable, Iterator, Mapping
@@ -214,7 +215,10 @@ def npz_members(path: str | Path) -> dict[str, tuple[tuple[int, ...], np.dtype]]
             with zf.open(info) as fh:
                 version = np.lib.format.read_magic(fh)
                 read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
-                shape, _, dtype = read(fh)
+                try:
+                    shape, _, dtype = read(fh)
+                except (SyntaxError, tokenize.TokenError) as exc:  # what NumPy's header parser lets through
+                    raise ValueError(f"member {info.filename!r} has a corrupt .npy header") from exc
             if dtype.hasobject:
                 raise ValueError(f"member {info.filename!r} holds Python objects")
             out[info.filename[: -len(".npy")]] = (tuple(int(n) for n in shape), dtype)

@@ -32,9 +32,10 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 
 from ..coding import CentresCode, DirectionCode
-from ..network import Bundle, Code
+from ..network import Bundle, Code, NetworkSpec
 from ..neurons import NeuronModel
 from .base import Layout, Ranges, Task, range_code
+from .product_encoder import ProductEncoder
 
 POSTURE_CODES = ("auto", "grid", "centres")
 # directions = "auto": preferred directions by the velocity's dimension. 16 on the circle (the 2-D tasks' figures);
@@ -188,6 +189,13 @@ class ConjunctiveLayout(Layout):
                 axes = (CentresCode(lo, hi, cells, self.centres_width, self._scales(group), self.centres_margin),)
             bundles.append(Bundle(self._bundle_name(group), "input", axes + direction, neuron))
         return tuple(bundles)
+
+    def encoder(self, spec: NetworkSpec) -> ProductEncoder:
+        """:class:`ProductEncoder`: ``input_values`` only selects columns, so it maps column indices to the
+        columns each bundle reads."""
+        n, dim = len(self.task.scalars), self.task.velocity_dim
+        index = self.input_values(np.arange(n, dtype=float)[None, :], (n + np.arange(dim, dtype=float))[None, :])
+        return ProductEncoder(spec, {name: cols[0].astype(int) for name, cols in index.items()})
 
     def input_values(self, scalars: np.ndarray, velocity: np.ndarray | None) -> dict[str, np.ndarray]:
         out = {}
