@@ -302,7 +302,7 @@ class Simulator(ABC):
             return self._train(ext, n_steps)
         counts = np.zeros(ext.shape, dtype=np.int64)
         k = 0
-        while k < len(ext) and self.monitor is not None and self.monitor.wants(self.step_count):
+        while k < len(ext) and self.monitor.wants(self.step_count):
             counts[k] = self.run(ext[k], n_steps, learn=True).counts(self.spec.n_neurons)
             k += 1
         if k < len(ext):

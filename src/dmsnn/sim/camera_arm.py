@@ -171,7 +171,6 @@ class MujocoCameraArm:
         self._servos = np.array([servo_of[i] for i in ids], dtype=int)
         self._home = arm.home_qpos(m)
         self._camera_id = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, CAMERA)
-        self.cam_pos = self.camera_pose.pos_m
         self.depth_noise_m = float(camera.get("depth_noise_m", 0.0))
         self._rng = rng if rng is not None else np.random.default_rng(0)
         self._rgb = mujoco.Renderer(m, h, w)
@@ -228,17 +227,17 @@ class MujocoCameraArm:
         rot = pose_axes(pose)
         self.model.cam_pos[self._camera_id] = pose.pos_m
         self.model.cam_quat[self._camera_id] = _quat(rot)
-        self.camera_pose, self._rot, self.cam_pos = pose, rot, pose.pos_m
+        self.camera_pose, self._rot = pose, rot
         mujoco.mj_forward(self.model, self.data)
 
     # --- ground truth (tests, figures, the analytic baseline's camera model) -------------
     def world_to_camera(self, p_world: np.ndarray) -> np.ndarray:
         """OpenCV camera-frame coordinates (m) of world points (..., 3)."""
-        return (np.asarray(p_world, float) - self.cam_pos) @ self._rot @ _MJ_TO_CV
+        return (np.asarray(p_world, float) - self.camera_pose.pos_m) @ self._rot @ _MJ_TO_CV
 
     @property
     def camera_rotation_cv(self) -> np.ndarray:
-        """R with p_cam = R^T (p_world - cam_pos): columns are the OpenCV camera axes in the world."""
+        """R with p_cam = R^T (p_world - camera_pose.pos_m): columns are the OpenCV camera axes in the world."""
         return self._rot @ _MJ_TO_CV
 
     def marker_world(self) -> np.ndarray:
