@@ -8,11 +8,12 @@ import pytest
 
 from dmsnn.config import load_config
 from dmsnn.errors import ConfigError, ModelFileError
+from dmsnn.model.trained import ATTACH_TOLERANCE_M, RECORDED_POSTURES, PostureRecord
 from dmsnn.modelio import load_model, save_model
 from dmsnn.robots import PlanarArm, make_robot
 from dmsnn.training import train
 from dmsnn.training.datasets import paper_samples
-from dmsnn.training.trainer import ATTACH_TOLERANCE_M, RECORDED_POSTURES, PostureRecord, train_samples
+from dmsnn.training.trainer import train_samples
 
 RANGES = [[0.0, 90.0], [30.0, 120.0]]  # planar2dof's joint ranges (deg)
 

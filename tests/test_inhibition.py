@@ -56,7 +56,7 @@ def test_network_lateral_matrix_is_block_diagonal():
     out = IzhikevichParams(0.02, 0.15, -55.0, 6.0)
     task = Task(("theta1",), ("thetadot1", "thetadot2"), velocity_dim=1)
     ranges = {"theta1": (0, 1), "xdot1": (0, 1), "thetadot1": (-1, 1), "thetadot2": (-2, 2)}
-    bundles = SeparateLayout(task, 6, 1.5, neurons_per_bundle=6).bundles(ranges, inp, out)
+    bundles = SeparateLayout(task, 6, 1.5, neurons_per_bundle=6, width_steps=1.5).bundles(ranges, inp, out)
     spec = NetworkSpec(bundles, inhibition=InhibitionSpec(sigma_n=0.2, gain=2.0))
     lat = spec.lateral_matrix()
     assert lat.shape == (12, 12)

@@ -145,7 +145,7 @@ def test_speed_normalisation_keeps_the_map_and_drops_slow_samples():
 
 def test_separate_layout_needs_no_conditioning():
     s = Samples(np.zeros((3, 2)), np.ones((3, 2)), np.ones((3, 2)))
-    assert conditioned(SeparateLayout(Task.differential_map(2, 2), 36, 1.5), s, 3) is s
+    assert conditioned(SeparateLayout(Task.differential_map(2, 2), 36, 1.5, 36, 1.5), s, 3) is s
 
 
 # ---------------------------------------------------------------- end to end

@@ -227,9 +227,8 @@ N_PER = 8
 
 def tiny_spec(**kw) -> NetworkSpec:
     ranges = {"theta1": (0.0, 1.0), "xdot1": (-1.0, 1.0), "thetadot1": (-2.0, 2.0)}
-    bundles = SeparateLayout(Task.differential_map(1, 1), N_PER, 1.5, neurons_per_bundle=N_PER).bundles(
-        ranges, FAST, OUT
-    )
+    layout = SeparateLayout(Task.differential_map(1, 1), N_PER, 1.5, neurons_per_bundle=N_PER, width_steps=1.5)
+    bundles = layout.bundles(ranges, FAST, OUT)
     return NetworkSpec(bundles, **kw)
 
 
@@ -526,7 +525,7 @@ def test_copying_weight_lines_from_a_learner_equals_setting_them_scaled(Simulato
         copied.copy_weight_lines(learner, rows, np.array([spec.n_outputs]))
     with pytest.raises(ValueError, match="source must have"):
         ranges = {"theta1": (0.0, 1.0), "xdot1": (-1.0, 1.0), "thetadot1": (-2.0, 2.0)}
-        bigger = SeparateLayout(Task.differential_map(1, 1), N_PER + 2, 1.5, neurons_per_bundle=N_PER + 2)
+        bigger = SeparateLayout(Task.differential_map(1, 1), N_PER + 2, 1.5, N_PER + 2, 1.5)
         copied.copy_weight_lines(Simulator(NetworkSpec(bigger.bundles(ranges, FAST, OUT))), rows, cols)
 
 

@@ -25,6 +25,7 @@ from dmsnn.training.trainer import train
 
 def test_settings_defaults_match_the_default_config() -> None:
     assert OnlineLearningSettings.from_config(load_config()) == OnlineLearningSettings()
+    assert OnlineLearningSettings.from_config(load_config(None, ["control.online_learning.seed=3"])).seed == 3
     assert not OnlineLearningSettings().enabled  # off by default
 
 

@@ -84,7 +84,8 @@ def test_unreachable_target(arm):
 
 
 def test_settings_defaults_are_the_config_defaults():
-    """One definition per default: the dataclass defaults may not drift from presets/defaults.toml."""
+    """The protocols' defaults (taken from the declared settings) and ``from_config`` of the default config agree:
+    each field reads the key it converts (ms to s, mm to m)."""
     from dmsnn.control.visual_servo import VisualServoSettings
 
     cfg = load_config(None)

@@ -14,8 +14,8 @@ from .control.controllers import DmsnnController
 from .control.online_learning import AdaptiveDmsnnController
 from .engine import Simulator, make_simulator
 from .model.from_config import build_spec, differential_map_layout
+from .model.trained import TrainedModel
 from .peers import peer_ms
-from .training.trainer import TrainedModel
 
 # joints, task dims, preset (None: the defaults), overrides; the separate sizes keep the defaults' synapse settings
 SIZES: dict[str, tuple[int, int, str | None, tuple[str, ...]]] = {

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 import threading
@@ -295,15 +296,23 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
 
 
 def cmd_config(args: argparse.Namespace) -> int:
-    from .config import effective_settings, shown
+    from .config import effective_settings
+    from .params import toml_value
 
-    rows = effective_settings(args.config, args.overrides)
+    if args.reference:
+        if args.config is not None or args.overrides or args.json:
+            raise DmsnnError("config --reference prints every setting's declaration: give no CONFIG, --set or --json")
+        from .settings import reference
+
+        print(reference(), end="")
+        return 0
+    rows = effective_settings(args.config or DEFAULT_CONFIG, args.overrides)
     if args.json:
         print(json.dumps([{"key": k, "value": v, "from": w} for k, v, w in rows], indent=2))
         return 0
-    width = max(len(f"{k} = {shown(v)}") for k, v, _ in rows)
+    width = max(len(f"{k} = {toml_value(v)}") for k, v, _ in rows)
     for key, value, where in rows:
-        print(f"{f'{key} = {shown(value)}':<{width}}  # {where}")
+        print(f"{f'{key} = {toml_value(value)}':<{width}}  # {where}")
     return 0
 
 
@@ -453,8 +462,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser("config", help="print every setting the engine gets, and where each came from")
-    _add_config_args(p)
+    _add_config_args(p, required=False)
     p.add_argument("--json", action="store_true", help="print JSON: key, value, from")
+    p.add_argument(
+        "--reference", action="store_true", help="print every setting's default, range, unit and meaning (Markdown)"
+    )
     p.set_defaults(func=cmd_config)
 
     p = sub.add_parser("crosscheck", help="the same network through the numba engine and Brian2, compared")
@@ -500,6 +512,9 @@ def main(argv: list[str] | None = None) -> int:
     except Terminated:
         print("dmsnn: terminated (SIGTERM); files already written are complete (writes are atomic)", file=sys.stderr)
         return 143
+    except BrokenPipeError:  # the reader of stdout has gone (``dmsnn config | head``): stop quietly, as Unix tools do
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # so that the exit's flush does not fail too
+        return 141
     except Exception as exc:
         if args.debug:
             raise

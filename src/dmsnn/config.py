@@ -1,15 +1,15 @@
 """Experiment configuration: TOML files, command-line overrides and validation.
 
-A config is a nested dict with the sections ``robot``, ``engine``, ``network``,
-``training``, ``control``, ``servo`` and the experiments' own. :func:`load_config` merges
-a file over the built-in defaults (:data:`DEFAULTS`), applies ``--set section.key=value`` overrides, and validates every
-value, raising :class:`~dmsnn.errors.ConfigError` with the field name and allowed range.
+A config is a nested dict with the sections ``robot``, ``engine``, ``network``, ``training``, ``control``,
+``servo`` and the experiments' own. :func:`load_config` merges a file over the built-in defaults
+(:func:`dmsnn.settings.defaults`), applies ``--set section.key=value`` overrides, and validates every value with
+the check its setting declares (:mod:`dmsnn.params`), raising :class:`~dmsnn.errors.ConfigError` with the field
+name and allowed range.
 """
 
 from __future__ import annotations
 
 import copy
-import math
 import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from importlib import resources
@@ -17,365 +17,34 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ConfigError
-from .model.layouts import LAYOUTS, Task, make_layout
-from .model.layouts.conjunctive import POSTURE_CODES
-from .model.neurons import DEFAULT_MODEL, NEURON_MODELS, neuron_from_table
+from .model.layouts import Task, make_layout
+from .model.neurons import DEFAULT_MODEL
+from .params import number, params_of, toml_value
+from .settings import SECTIONS, defaults
 
 Validator = Callable[[str, Any], Any]
-# Where trials happen: "kinematic", the robot's own fk and Jacobian (any [robot]); "camera", the MuJoCo UR3 seen by
-# the rendered RGB-D camera (or the real UR3 and RealSense), whose task space is what the camera sees.
-WORLDS = ("kinematic", "camera")
-
-
-def _finite(value: int | float) -> bool:
-    """Whether a number is finite as a float (an integer too large for a float is not: TOML integers are unbounded)."""
-    try:
-        return math.isfinite(value)
-    except OverflowError:
-        return False
-
-
-def _num(lo: float, hi: float, integer: bool = False, lo_open: bool = False) -> Validator:
-    kind = "an integer" if integer else "a number"
-    left = "(" if lo_open else "["
-
-    def check(field: str, value: Any) -> Any:
-        ok_type = isinstance(value, int) if integer else isinstance(value, (int, float))
-        if isinstance(value, bool) or not ok_type or not _finite(value):
-            raise ConfigError(f"{field} must be {kind} in {left}{lo}, {hi}], got {value!r}")
-        if value < lo or value > hi or (lo_open and value == lo):
-            raise ConfigError(f"{field} must be {kind} in {left}{lo}, {hi}], got {value!r}")
-        return int(value) if integer else float(value)
-
-    return check
-
-
-def _bool(field: str, value: Any) -> bool:
-    if not isinstance(value, bool):
-        raise ConfigError(f"{field} must be true or false, got {value!r}")
-    return value
-
-
-def _choice(*options: str) -> Validator:
-    def check(field: str, value: Any) -> Any:
-        if value not in options:
-            raise ConfigError(f"{field} must be one of {list(options)}, got {value!r}")
-        return value
-
-    return check
-
-
-def _optional(inner: Validator) -> Validator:
-    """Accept ``false`` (TOML has no null), 0 or None as 'off', else validate with ``inner``."""
-
-    def check(field: str, value: Any) -> Any:
-        if value is None or value is False or value == 0:
-            return None
-        return inner(field, value)
-
-    return check
-
-
-def _range_or_data(field: str, value: Any) -> Any:
-    if value == "data":
-        return value
-    pair = _pair(-1e6, 1e6)(field, value)
-    return pair
-
-
-def _pair(lo: float, hi: float) -> Validator:
-    def check(field: str, value: Any) -> Any:
-        if not isinstance(value, (list, tuple)) or len(value) != 2:
-            raise ConfigError(f"{field} must be a pair [low, high] within [{lo}, {hi}], got {value!r}")
-        a = _num(lo, hi)(field, value[0])
-        b = _num(lo, hi)(field, value[1])
-        if not a < b:
-            raise ConfigError(f"{field} must have low < high, got {value!r}")
-        return [a, b]
-
-    return check
-
-
-def _neuron(field: str, value: Any) -> Any:
-    """A neuron table: ``model`` (default izhikevich) and exactly that model's parameters, each in its range."""
-    if not isinstance(value, Mapping):
-        raise ConfigError(f"{field} must be a table of neuron parameters, got {value!r}")
-    name = value.get("model", DEFAULT_MODEL)
-    if name not in NEURON_MODELS:
-        raise ConfigError(f"{field}.model must be one of {list(NEURON_MODELS)}, got {name!r}")
-    model = NEURON_MODELS[name]
-    keys = [p.name for p in model.parameters]
-    if set(value) - {"model"} != set(keys):
-        raise ConfigError(
-            f"{field} ({name}) must have exactly the keys {', '.join(keys)}, got {sorted(value)}; a table that "
-            f'changes the model replaces the old one, so give it whole: {field}={{model = "{name}", ...}}'
-        )
-    out = {"model": name} if "model" in value else {}
-    for p in model.parameters:
-        out[p.name] = _num(p.lo, p.hi, lo_open=p.lo_open)(f"{field}.{p.name}", value[p.name])
-    try:
-        neuron_from_table(out)
-    except ValueError as exc:
-        raise ConfigError(f"{field}: {exc}") from exc
-    return out
-
-
-def _seeds(field: str, value: Any) -> Any:
-    if not isinstance(value, list) or not value:
-        raise ConfigError(f"{field} must be a non-empty list of integers in [0, 2**32-1], got {value!r}")
-    return [_num(0, 2**32 - 1, integer=True)(f"{field}[{k}]", v) for k, v in enumerate(value)]
-
-
-def _layouts(field: str, value: Any) -> Any:
-    if not isinstance(value, list):
-        raise ConfigError(f"{field} must be a list of layout names from {list(LAYOUTS)}, got {value!r}")
-    return [_choice(*LAYOUTS)(f"{field}[{k}]", v) for k, v in enumerate(value)]
-
-
-def _floats(lo: float, hi: float) -> Validator:
-    def check(field: str, value: Any) -> Any:
-        if not isinstance(value, list) or not value:
-            raise ConfigError(f"{field} must be a non-empty list of numbers in [{lo}, {hi}], got {value!r}")
-        return [_num(lo, hi)(f"{field}[{k}]", v) for k, v in enumerate(value)]
-
-    return check
-
-
-def _num_or_choice(lo: float, hi: float, *options: str, integer: bool = False) -> Validator:
-    """One of ``options``, or a number (``integer``: an integer) in [lo, hi]."""
-    kind = "an integer" if integer else "a number"
-
-    def check(field: str, value: Any) -> Any:
-        if isinstance(value, str):
-            return _choice(*options)(field, value)
-        try:
-            return _num(lo, hi, integer=integer)(field, value)
-        except ConfigError:
-            raise ConfigError(
-                f"{field} must be one of {list(options)} or {kind} in [{lo}, {hi}], got {value!r}"
-            ) from None
-
-    return check
-
-
-def _scales_or_choice(*options: str) -> Validator:
-    """One of ``options``, or a list of scales in [0, 1] with at least one above 0."""
-
-    def check(field: str, value: Any) -> Any:
-        if isinstance(value, str):
-            return _choice(*options)(field, value)
-        if not isinstance(value, list) or not value:
-            raise ConfigError(f"{field} must be one of {list(options)} or a list of numbers in [0, 1], got {value!r}")
-        out = [_num(0.0, 1.0)(f"{field}[{k}]", v) for k, v in enumerate(value)]
-        if max(out) <= 0:
-            raise ConfigError(f"{field} must have a number above 0, got {value!r}")
-        return out
-
-    return check
-
-
-# ranges shared by a general key and the conjunctive layout's key that replaces it
-_INPUT_FLOOR = _num(0.0, 0.5)  # a fraction of the peak input current (docs/engine.md)
-_INPUT_CURRENT = _num(0.0, 1000.0)
-_STDP_S = _num(0.0, 100.0)
-_BUDGET = _num(0.0, 1e9, lo_open=True)
-
 SCHEMA: dict[str, dict[str, Validator]] = {
-    "engine": {
-        "backend": _choice("numba", "brian2"),
-    },
-    "engine.numba": {
-        "skip_settled": _bool,
-    },
-    "engine.brian2": {
-        "target": _choice("numpy", "cython"),
-    },
-    "network": {
-        "layout": _choice(*LAYOUTS),
-        "neurons_per_bundle": _num(2, 4096, integer=True),
-        "tuning_width_steps": _num(0.0, 100.0, lo_open=True),
-        "xdot_range": _range_or_data,
-        "xdot_whitening": _bool,
-        "thetadot_range": _range_or_data,
-        "input_neuron": _neuron,
-        "output_neuron": _neuron,
-    },
-    "network.conjunctive": {
-        "joints_per_neuron": _num(0, 64, integer=True),
-        "grid": _num(2, 256, integer=True),
-        "width_steps": _num(0.0, 100.0, lo_open=True),
-        "directions": _num_or_choice(2, 4096, "auto", integer=True),
-        "direction_width_steps": _num(0.0, 100.0, lo_open=True),
-        "input_current": _INPUT_CURRENT,
-        "input_floor": _INPUT_FLOOR,
-        "s": _STDP_S,
-        "outgoing_budget": _BUDGET,
-        "weight_scale": _num(0.0, 100.0, lo_open=True),
-        "min_speed_fraction": _num(0.0, 1.0),
-        "posture_code": _choice(*POSTURE_CODES),
-        "max_input_neurons": _num(2, 1_000_000, integer=True),
-        "centres_width": _num(0.0, 100.0, lo_open=True),
-        "centres_weight_scale": _num(0.0, 100.0, lo_open=True),
-        "joint_scales": _scales_or_choice("data", "equal"),
-        "centres_margin": _num(0.0, 1.0),
-        "edge_margin": _num(0.0, 1.0),
-    },
-    "network.timing": {
-        "dt_ms": _num(0.01, 10.0),
-        "substeps": _num(1, 100, integer=True),
-        "iteration_ms": _num(1.0, 10000.0),
-    },
-    "network.drive": {
-        "input_current": _INPUT_CURRENT,
-        "teacher_current": _num(0.0, 1000.0),
-        "output_bias": _num(0.0, 10.0),
-        "input_floor": _INPUT_FLOOR,
-    },
-    "network.synapses": {
-        "c_e": _num(0.0, 1000.0, lo_open=True),
-        "c_i": _num(-1000.0, 0.0),
-        "initial_e": _num(0.0, 1000.0),
-        "initial_i": _num(-1000.0, 0.0),
-        "inhibitory_update": _choice("same", "opposite"),
-        "incoming_budget": _optional(_BUDGET),
-        "outgoing_budget": _optional(_BUDGET),
-    },
-    "network.stdp": {
-        "kind": _choice("symmetric", "antisymmetric"),
-        "s": _STDP_S,
-        "tau1_ms": _num(0.0, 1000.0, lo_open=True),
-        "tau2_ms": _num(0.0, 1000.0, lo_open=True),
-        "s_a": _num(0.0, 100.0),
-        "s_b": _num(0.0, 100.0),
-        "tau_a_ms": _num(0.0, 1000.0, lo_open=True),
-        "tau_b_ms": _num(0.0, 1000.0, lo_open=True),
-        "window_ms": _num(0.0, 1000.0, lo_open=True),
-        "decay_sign": _choice("negative", "printed"),
-        "pairing": _choice("nearest", "all"),
-    },
-    "network.inhibition": {
-        "sigma_n": _num(0.0, 10.0, lo_open=True),
-        "gain": _num(0.0, 1000.0),
-    },
-    "training": {
-        "iterations": _num(1, 10_000_000, integer=True),
-        "seed": _num(0, 2**32 - 1, integer=True),
-        "data": _choice("paper", "babbling"),
-        "speed_m_s": _num(0.0, 100.0, lo_open=True),
-        "checkpoint_every": _num(1, 10_000_000, integer=True),
-        "mirror_velocities": _bool,
-    },
-    "training.babbling": {
-        "kappa_range_rad_s": _pair(1e-6, 100.0),
-        "sample_rate_hz": _num(0.1, 10000.0),
-    },
-    "control": {
-        "period_ms": _num(1.0, 1000.0),
-        "readout_ms": _num(1.0, 10000.0),
-        "warmup_ms": _num(0.0, 10000.0),
-    },
-    "control.online_learning": {
-        "enabled": _bool,
-        "buffer_size": _num(1, 1_000_000, integer=True),
-        "iterations_per_period": _num(0, 1000, integer=True),
-        "min_speed_m_s": _num(0.0, 100.0),
-        "min_speed_ratio": _num(0.0, 10.0),
-        "min_error_deg": _num(0.0, 180.0),
-        "teacher_current": _num(0.0, 1000.0),
-        "seed": _num(0, 2**32 - 1, integer=True),
-    },
-    "servo": {
-        "targets": _num(1, 100000, integer=True),
-        "repeats": _num(1, 100000, integer=True),
-        "seed": _num(0, 2**32 - 1, integer=True),
-        "max_steps": _num(1, 10_000_000, integer=True),
-        "success_mm": _num(0.0, 1e6, lo_open=True),
-        "max_speed_m_s": _num(0.0, 100.0, lo_open=True),
-        "gain_per_s": _num(0.0, 1e6, lo_open=True),
-        "path_gain_per_s": _num_or_choice(0.0, 1e6, "auto"),
-        "integral_gain_per_s": _num_or_choice(0.0, 1e6, "auto"),
-    },
-    "summation": {
-        "value_range": _pair(-1e6, 1e6),
-        "neurons_per_bundle": _num(2, 256, integer=True),
-        "iterations": _num(1, 10_000_000, integer=True),
-        "test_samples": _num(1, 1_000_000, integer=True),
-        "seeds": _seeds,
-        "settle_ms": _num(0.0, 10000.0),
-        "readout_ms": _num(1.0, 10000.0),
-    },
-    "world": {
-        "kind": _choice(*WORLDS),
-    },
-    "camera": {
-        "pos_m": _floats(-100.0, 100.0),
-        "look_at_m": _floats(-100.0, 100.0),
-        "width": _num(16, 4096, integer=True),
-        "height": _num(16, 4096, integer=True),
-        "focal_px": _num(1.0, 100000.0),
-        "depth_noise_m": _num(0.0, 1.0),
-        "roll_deg": _num(-360.0, 360.0),
-    },
-    "vision": {
-        "hsv_lo": _floats(0, 255),
-        "hsv_hi": _floats(0, 255),
-        "blur_ksize": _num(1, 99, integer=True),
-        "morph_ksize": _num(1, 99, integer=True),
-        "min_area_px": _num(0.0, 1e7),
-        "marker_radius_m": _num(0.0, 1.0),
-        "depth_window_px": _num(0, 50, integer=True),
-        "filter_lambda": _num(0.0, 1.0, lo_open=True),
-    },
-    "visual_servo": {
-        "task": _choice("planar", "spatial"),
-        "targets": _num(1, 100000, integer=True),
-        "seed": _num(0, 2**32 - 1, integer=True),
-        "max_time_s": _num(0.1, 3600.0),
-        "success_px": _num(0.0, 1000.0, lo_open=True),
-        "success_depth_mm": _num(0.0, 1000.0, lo_open=True),
-        "max_speed_m_s": _num(0.0, 10.0, lo_open=True),
-        "gain_per_s": _num(0.0, 1000.0, lo_open=True),
-        "gif_stride": _num(1, 1000, integer=True),
-        "move_speed_rad_s": _num(0.0, math.pi, lo_open=True),
-        "move_timeout_s": _num(0.1, 3600.0),
-    },
-    "hardware": {
-        "max_joint_speed_rad_s": _num(0.0, math.pi, lo_open=True),  # the UR3's slowest joint: 180 deg/s
-    },
-    "reproduce": {
-        "output_b": _floats(-1.0, 1.0),
-        "seeds": _seeds,
-        "extra_iterations": _num(0, 10_000_000, integer=True),
-        "extra_layouts": _layouts,
-    },
+    name: {key: p.check for key, p in params_of(cls).items()} for name, cls in SECTIONS.items()
 }
-"""Every settable key, by dotted section, with its validator (``robot`` is checked by the robot factory)."""
+"""Every settable key, by dotted section, with its check (``robot`` is checked by the robot factory); declared by
+the classes of :data:`dmsnn.settings.SECTIONS`."""
 
 CLI_FLAGS: dict[str, Validator] = {
-    "workers": _num(1, 64, integer=True),
-    "bench_iterations": _num(1, 20_000, integer=True),  # bounds the (iterations x neurons) current array
-    "tune_max_steps": _num(1, 100, integer=True),
-    "tune_e_th": _num(0.0, 10.0, lo_open=True),
-    "current": _num(-1000.0, 1000.0),
-    "crosscheck_seconds": _num(0.001, 600.0, lo_open=True),  # simulated control time
-    "crosscheck_iterations": _num(1, 100_000, integer=True),
-    "crosscheck_targets": _num(1, 1000, integer=True),
+    "workers": number(1, 64, integer=True),
+    "bench_iterations": number(1, 20_000, integer=True),  # bounds the (iterations x neurons) current array
+    "tune_max_steps": number(1, 100, integer=True),
+    "tune_e_th": number(0.0, 10.0, lo_open=True),
+    "current": number(-1000.0, 1000.0),
+    "crosscheck_seconds": number(0.001, 600.0, lo_open=True),  # simulated control time
+    "crosscheck_iterations": number(1, 100_000, integer=True),
+    "crosscheck_targets": number(1, 1000, integer=True),
 }
 """Validators of the command-line numbers that are not config keys (their defaults live in argparse)."""
 
 
-def _defaults() -> dict[str, Any]:
-    text = resources.files("dmsnn.presets").joinpath("defaults.toml").read_text()
-    return tomllib.loads(text)
-
-
 def preset_names() -> list[str]:
     """Names of the configs shipped in :mod:`dmsnn.presets` (without ``.toml``)."""
-    return sorted(
-        p.name[:-5]
-        for p in resources.files("dmsnn.presets").iterdir()
-        if p.name.endswith(".toml") and p.name != "defaults.toml"
-    )
+    return sorted(p.name[:-5] for p in resources.files("dmsnn.presets").iterdir() if p.name.endswith(".toml"))
 
 
 MAX_CONFIG_BYTES = 1 << 20  # a config is a page of TOML; a larger file is not one (and is not read whole)
@@ -570,7 +239,7 @@ def _check_timing(cfg: Mapping[str, Any]) -> None:
 
 def with_defaults(cfg: Mapping[str, Any]) -> dict[str, Any]:
     """``cfg`` completed with the current defaults for keys it lacks (configs saved by older versions)."""
-    out = _defaults()
+    out = defaults()
     if "robot" in cfg:  # a robot is described whole: its keys depend on its kind
         out["robot"] = {}
     _merge(out, cfg)
@@ -636,7 +305,7 @@ def effective_settings(source: str | Path | None = None, overrides: Iterable[str
 
     overrides = list(overrides)
     cfg = load_config(source, overrides)
-    origin = {key: "default" for key in _leaves(_defaults())}
+    origin = {key: "default" for key in _leaves(defaults())}
     if source is not None:
         given = _read(source)
         if "robot" in given:  # a robot table is described whole: the defaults' robot keys are not in the config
@@ -652,31 +321,13 @@ def effective_settings(source: str | Path | None = None, overrides: Iterable[str
     rows = []
     for key, value in _leaves(cfg).items():
         if key in replaced:
-            rows.append((key, replaced[key], f"layout {layout.name} [config: {shown(value)}, {origin[key]}]"))
+            rows.append((key, replaced[key], f"layout {layout.name} [config: {toml_value(value)}, {origin[key]}]"))
         elif key in auto:
-            rows.append((key, auto[key][0], f"{auto[key][1]} [config: {shown(value)}, {origin.get(key, 'default')}]"))
+            given = f"{toml_value(value)}, {origin.get(key, 'default')}"
+            rows.append((key, auto[key][0], f"{auto[key][1]} [config: {given}]"))
         else:
             rows.append((key, value, origin.get(key, "default")))
     return rows
-
-
-def shown(value: Any) -> str:
-    """A setting as TOML writes it; None (a setting that is off) as ``false``, as a config file says it."""
-    return "false" if value is None else _toml_value(value)
-
-
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, float)):
-        return repr(value)
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    if isinstance(value, Mapping):
-        return "{ " + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + " }"
-    raise ConfigError(f"cannot write {value!r} to TOML")
 
 
 def dumps_toml(cfg: Mapping[str, Any]) -> str:
@@ -689,7 +340,7 @@ def dumps_toml(cfg: Mapping[str, Any]) -> str:
         }
         if scalars:
             lines.append(f"[{name}]")
-            lines.extend(f"{k} = {_toml_value(False if v is None else v)}" for k, v in scalars.items())
+            lines.extend(f"{k} = {toml_value(v)}" for k, v in scalars.items())
             lines.append("")
         for k, v in node.items():
             if k not in scalars:

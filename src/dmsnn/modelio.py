@@ -29,7 +29,9 @@ import numpy as np
 from .config import validate, with_defaults
 from .engine import Weights
 from .errors import ConfigError, ModelFileError, OutputPathError
-from .training.trainer import PostureRecord, TrainedModel, network_size
+from .model.trained import PostureRecord, TrainedModel
+from .robots import make_robot
+from .training.trainer import network_size
 
 LOCK_NAME = ".dmsnn.lock"
 FORMAT = "dmsnn-model"
@@ -341,6 +343,7 @@ def load_model(path: str | Path) -> TrainedModel:
             transform,
             header.get("meta", {}),
             postures=_postures(path, posture, lin.shape),
+            robot_factory=make_robot,
         )
         spec = model.spec
     except (ConfigError, KeyError, TypeError, ValueError) as exc:

@@ -15,8 +15,8 @@ import numpy as np
 from ..engine import simulator_for
 from ..errors import SensorError
 from ..model.layouts import VotingDecoder
+from ..model.trained import TrainedModel
 from ..robots import Kinematics, regularized_pinv
-from ..training.trainer import TrainedModel
 
 
 def check_reading(name: str, value: np.ndarray, dim: int) -> np.ndarray:

@@ -33,44 +33,16 @@ No model, no teacher beyond the robot's own motion: only the encoders and the se
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass, replace
-from typing import Any, Protocol, runtime_checkable
+from dataclasses import replace
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from ..engine import simulator_for
 from ..model.layouts import theta_name
-from ..training.trainer import TrainedModel
+from ..model.trained import TrainedModel
+from ..settings import OnlineLearningSettings
 from .controllers import DmsnnController, check_reading
-
-
-@dataclass(frozen=True)
-class OnlineLearningSettings:
-    """``[control.online_learning]``: the defaults equal ``from_config`` of the default config (tested)."""
-
-    enabled: bool = False
-    buffer_size: int = 3000  # most recent learned samples kept (at most one per control period)
-    iterations_per_period: int = 1  # STDP training iterations replayed after each learned control period
-    min_speed_m_s: float = 0.02  # observed task speeds below this are not learned (mostly sensor noise)
-    min_speed_ratio: float = 0.5  # nor those below this x the commanded speed (mostly null-space motion)
-    teacher_current: float = 8.0  # peak teaching current while learning online, x I* of the output neuron
-    min_error_deg: float = 15.0  # nor those whose direction is within this angle of the commanded one (deg)
-    seed: int = 0  # replay draws and mirror signs
-
-    @classmethod
-    def from_config(cls, cfg: Mapping[str, Any]) -> OnlineLearningSettings:
-        ol = cfg["control"]["online_learning"]
-        return cls(
-            ol["enabled"],
-            ol["buffer_size"],
-            ol["iterations_per_period"],
-            ol["min_speed_m_s"],
-            ol["min_speed_ratio"],
-            ol["teacher_current"],
-            ol["min_error_deg"],
-            ol["seed"],
-        )
 
 
 @runtime_checkable

@@ -21,7 +21,9 @@ import numpy as np
 
 from ..config import auto_loop_gains
 from ..errors import SensorError, WorkspaceError
+from ..params import default_of
 from ..robots import Kinematics, joint_numbers
+from ..settings import Control, Servo, section
 from .controllers import Controller
 from .gain_schedule import ShortfallIntegral, approach_velocity, line_pull
 from .joint_limits import clip_to_ranges, outside_ranges, require_in_ranges
@@ -67,15 +69,15 @@ class Trial:
 
 @dataclass(frozen=True)
 class ServoSettings:
-    """The planar servo protocol; the defaults equal ``from_config`` of the default config (tested)."""
+    """The planar servo protocol in SI units; the defaults are the declared settings' (:mod:`dmsnn.settings`)."""
 
-    period_s: float = 0.02
-    max_steps: int = 1500
-    success_m: float = 1e-3
-    max_speed_m_s: float = 0.1
-    gain_per_s: float = 2.0
-    path_gain_per_s: float | str = "auto"
-    integral_gain_per_s: float | str = "auto"
+    period_s: float = default_of(Control, "period_ms") / 1e3
+    max_steps: int = default_of(Servo, "max_steps")
+    success_m: float = default_of(Servo, "success_mm") / 1e3
+    max_speed_m_s: float = default_of(Servo, "max_speed_m_s")
+    gain_per_s: float = default_of(Servo, "gain_per_s")
+    path_gain_per_s: float | str = default_of(Servo, "path_gain_per_s")
+    integral_gain_per_s: float | str = default_of(Servo, "integral_gain_per_s")
 
     def loop_gains(self, robot: Kinematics) -> tuple[float, float]:
         """(path gain, integral gain) in 1/s for ``robot``, "auto" resolved by :func:`~dmsnn.config.auto_loop_gains`."""
@@ -85,15 +87,16 @@ class ServoSettings:
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> ServoSettings:
-        s = cfg["servo"]
+        s: Servo = section(cfg, "servo")
+        period_ms = section(cfg, "control").period_ms
         return cls(
-            cfg["control"]["period_ms"] / 1e3,
-            s["max_steps"],
-            s["success_mm"] / 1e3,
-            s["max_speed_m_s"],
-            s["gain_per_s"],
-            s["path_gain_per_s"],
-            s["integral_gain_per_s"],
+            period_ms / 1e3,
+            s.max_steps,
+            s.success_mm / 1e3,
+            s.max_speed_m_s,
+            s.gain_per_s,
+            s.path_gain_per_s,
+            s.integral_gain_per_s,
         )
 
 

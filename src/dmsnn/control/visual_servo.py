@@ -23,7 +23,9 @@ from typing import Any
 
 import numpy as np
 
+from ..params import default_of
 from ..sensing import Camera, FirstOrderFilter, MarkerLost, MarkerTracker, Observation, RobotArm
+from ..settings import Control, Vision, VisualServo, section
 from .controllers import Controller
 from .gain_schedule import approach_velocity
 from .joint_limits import clip_to_ranges, outside_ranges
@@ -34,30 +36,30 @@ RANGE_TOLERANCE_DEG = 0.5  # a real or simulated velocity servo may carry a join
 
 @dataclass(frozen=True)
 class VisualServoSettings:
-    """The visual-servo protocol; the defaults equal ``from_config`` of the default config (tested)."""
+    """The visual-servo protocol in SI units; the defaults are the declared settings' (:mod:`dmsnn.settings`)."""
 
-    period_s: float = 0.02
-    max_time_s: float = 20.0
-    success_px: float = 3.0
-    success_depth_m: float = 0.005
-    max_speed_m_s: float = 0.1
-    gain_per_s: float = 2.0
-    spatial: bool = False
-    filter_lambda: float = 0.5
-    max_lost_frames: int = 5
+    period_s: float = default_of(Control, "period_ms") / 1e3
+    max_time_s: float = default_of(VisualServo, "max_time_s")
+    success_px: float = default_of(VisualServo, "success_px")
+    success_depth_m: float = default_of(VisualServo, "success_depth_mm") / 1e3
+    max_speed_m_s: float = default_of(VisualServo, "max_speed_m_s")
+    gain_per_s: float = default_of(VisualServo, "gain_per_s")
+    spatial: bool = default_of(VisualServo, "task") == "spatial"
+    filter_lambda: float = default_of(Vision, "filter_lambda")
+    max_lost_frames: int = 5  # frames in a row without the marker before the trial is called failed
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> VisualServoSettings:
-        vs = cfg["visual_servo"]
+        vs: VisualServo = section(cfg, "visual_servo")
         return cls(
-            cfg["control"]["period_ms"] / 1e3,
-            vs["max_time_s"],
-            vs["success_px"],
-            vs["success_depth_mm"] / 1e3,
-            vs["max_speed_m_s"],
-            vs["gain_per_s"],
-            vs["task"] == "spatial",
-            cfg["vision"]["filter_lambda"],
+            section(cfg, "control").period_ms / 1e3,
+            vs.max_time_s,
+            vs.success_px,
+            vs.success_depth_mm / 1e3,
+            vs.max_speed_m_s,
+            vs.gain_per_s,
+            vs.task == "spatial",
+            section(cfg, "vision").filter_lambda,
         )
 
     @property

@@ -13,7 +13,8 @@ from importlib.util import find_spec
 from typing import Any
 
 from ..errors import DmsnnError
-from .base import Raster, Simulator, SpikeMonitor, State, Weights
+from ..model.weights import Weights
+from .base import Raster, Simulator, SpikeMonitor, State
 
 # backend name -> (module, class, the package it needs)
 BACKENDS: dict[str, tuple[str, str, str]] = {

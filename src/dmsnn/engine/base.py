@@ -1,4 +1,4 @@
-"""What every simulation backend shares: weights, rasters, the spike monitor, and the Simulator interface.
+"""What every simulation backend shares: rasters, the spike monitor, and the Simulator interface.
 
 A backend turns a :class:`~dmsnn.model.network.NetworkSpec` into something that runs; the
 interface fixes the numerical scheme every backend must follow (module docstring of
@@ -15,27 +15,7 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 
 from ..model.network import NetworkSpec
-
-
-@dataclass
-class Weights:
-    """Plastic input→output weights, shape (n_inputs, n_outputs) each (model current units)."""
-
-    exc: np.ndarray
-    inh: np.ndarray
-
-    @classmethod
-    def initial(cls, spec: NetworkSpec) -> Weights:
-        shape = (spec.n_inputs, spec.n_outputs)
-        return cls(np.full(shape, spec.synapses.initial_e), np.full(shape, spec.synapses.initial_i))
-
-    def copy(self) -> Weights:
-        return Weights(self.exc.copy(), self.inh.copy())
-
-    @property
-    def net(self) -> np.ndarray:
-        """Summed excitatory + inhibitory weight of each pair."""
-        return self.exc + self.inh
+from ..model.weights import Weights
 
 
 @dataclass

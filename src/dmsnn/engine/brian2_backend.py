@@ -28,7 +28,8 @@ import numpy as np
 
 from ..model.network import NetworkSpec
 from ..model.neurons import NEURON_MODELS
-from .base import PlasticityRule, Raster, Simulator, SpikeMonitor, Weights, output_bundle_bounds
+from ..model.weights import Weights
+from .base import PlasticityRule, Raster, Simulator, SpikeMonitor, output_bundle_bounds
 from .stdp_numpy import stdp_step
 
 TARGETS = ("numpy", "cython")

@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.network import NetworkSpec
-from .base import Pair, PlasticityRule, Raster, Simulator, SpikeMonitor, Weights, output_bundle_bounds
+from ..model.weights import Weights
+from .base import Pair, PlasticityRule, Raster, Simulator, SpikeMonitor, output_bundle_bounds
 from .kernels import KERNELS, Plasticity, Topology, copy_weight_lines, run_steps, stdp_update, train_batch
 
 

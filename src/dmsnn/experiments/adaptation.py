@@ -32,10 +32,11 @@ from ..control.servo import ServoReport, ServoSettings, Trial, trial_pairs
 from ..control.visual_servo import VisualServoSettings
 from ..control.wrappers import check_perturbation, perturb
 from ..errors import ConfigError
+from ..model.trained import TrainedModel
 from ..modelio import write_json, write_text
 from ..robots import make_robot
 from ..sensing import MarkerTracker
-from ..training.trainer import TrainedModel, train
+from ..training.trainer import train
 from . import figures, ur3
 from .evaluate import make_controller
 from .ur3_heldout import OracleCamera, OracleTracker

@@ -24,8 +24,9 @@ import numpy as np
 
 from ..engine import Raster, make_simulator
 from ..errors import ConfigError
+from ..model.trained import TrainedModel
 from ..robots import make_robot
-from ..training.trainer import TrainedModel, make_samples, prepare, train_samples
+from ..training.trainer import make_samples, prepare, train_samples
 from .evaluate import servo_report
 
 REFERENCE = "brian2"

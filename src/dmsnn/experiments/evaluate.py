@@ -18,7 +18,8 @@ from ..control import (
 )
 from ..control.controllers import Controller
 from ..control.online_learning import dmsnn_controller
-from ..training.trainer import TrainedModel, train
+from ..model.trained import TrainedModel
+from ..training.trainer import train
 from . import figures
 
 

@@ -13,8 +13,9 @@ import numpy as np
 from ..config import validate
 from ..engine import SpikeMonitor
 from ..execution import Executor, using
+from ..model.trained import TrainedModel
 from ..modelio import save_model, write_json, write_text
-from ..training.trainer import TrainedModel, train
+from ..training.trainer import train
 from . import figures
 from .evaluate import servo_2d_figure, servo_report
 

@@ -17,10 +17,11 @@ from ..control.camera_world import CameraWorld, ServoTask
 from ..control.controllers import DmsnnController
 from ..control.protocol import run_targets
 from ..control.visual_servo import VisualServoSettings, summarize
+from ..model.trained import TrainedModel
 from ..robots import make_robot
 from ..sensing import CameraPose, Frame, Observation
 from ..training.datasets import Samples
-from ..training.trainer import TrainedModel, train_samples
+from ..training.trainer import train_samples
 from . import ur3
 
 

@@ -1,4 +1,5 @@
-"""Network description: neurons, codes, STDP rules, inhibition, bundles (no simulation here)."""
+"""Network description: neurons, codes, STDP rules, inhibition, bundles, weights, and the trained model that holds
+them (no simulation here)."""
 
 from .coding import DirectionCode, PopulationCode
 from .inhibition import lateral_inhibition

@@ -14,12 +14,17 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ..params import choice, number, optional, param
 from .coding import CentresCode, DirectionCode, PopulationCode
 from .inhibition import lateral_inhibition
 from .neurons import NeuronModel
 from .stdp import StdpRule
 
 Role = Literal["input", "output"]
+# ranges shared by a general setting and the conjunctive layout's setting that replaces it
+INPUT_CURRENT = number(0.0, 1000.0)
+INPUT_FLOOR = number(0.0, 0.5)  # a fraction of the peak input current (docs/engine.md)
+BUDGET = number(0.0, 1e9, lo_open=True)
 
 
 Code = PopulationCode | DirectionCode | CentresCode
@@ -105,21 +110,26 @@ class SynapseSpec:
     conjunctive input layer stable (docs/layouts.md).
     """
 
-    c_e: float = 4.0
-    c_i: float = -4.0
-    initial_e: float = 0.0
-    initial_i: float = 0.0
-    inhibitory_update: Literal["same", "opposite"] = "same"
-    incoming_budget: float | None = 128.0
-    outgoing_budget: float | None = None
+    c_e: float = param(4.0, number(0.0, 1000.0, lo_open=True), "", "C_E: upper bound of excitatory weights", True)
+    c_i: float = param(-4.0, number(-1000.0, 0.0), "", "C_I: lower bound of inhibitory weights", True)
+    initial_e: float = param(0.0, number(0.0, 1000.0), "", "excitatory weights before training")
+    initial_i: float = param(0.0, number(-1000.0, 0.0), "", "inhibitory weights before training")
+    inhibitory_update: Literal["same", "opposite"] = param(
+        "same",
+        choice("same", "opposite"),
+        "",
+        "the inhibitory synapse of a pair gets the same STDP change (NeMo) or its opposite",
+    )
+    incoming_budget: float | None = param(128.0, optional(BUDGET), "", "per-output cap on sum |w| (not in the paper)")
+    outgoing_budget: float | None = param(False, optional(BUDGET), "", "per-input cap on sum |w| (not in the paper)")
 
 
 @dataclass(frozen=True)
 class InhibitionSpec:
     """Lateral inhibition inside each output bundle (paper eq. 3), scaled by ``gain``."""
 
-    sigma_n: float = 0.1
-    gain: float = 3.0
+    sigma_n: float = param(0.1, number(0.0, 10.0, lo_open=True), "", "width sigma_n as a fraction of the bundle size")
+    gain: float = param(3.0, number(0.0, 1000.0), "", "scale of the inhibition (the paper gives none)")
 
 
 def floored(currents: np.ndarray, activations: np.ndarray, floor: float) -> np.ndarray:
@@ -139,10 +149,16 @@ class DriveSpec:
     stays at rest bit for bit, so the engine skips it; docs/engine.md).
     """
 
-    input_current: float = 4.0
-    teacher_current: float = 4.0
-    output_bias: float = 0.75
-    input_floor: float = 0.0
+    input_current: float = param(4.0, INPUT_CURRENT, "x I*", "peak input current, of the input neuron's I*")
+    teacher_current: float = param(
+        4.0, number(0.0, 1000.0), "x I*", "peak teaching current in training, of the output neuron's I*"
+    )
+    output_bias: float = param(
+        0.75, number(0.0, 10.0), "x I*", "control-time tonic current of the outputs, of their I*"
+    )
+    input_floor: float = param(
+        0.0, INPUT_FLOOR, "", "input currents below this fraction of their peak are 0 (docs/engine.md)"
+    )
 
 
 @dataclass(frozen=True)
@@ -150,9 +166,9 @@ class TimingSpec:
     """Simulation clock: ``dt_ms`` per step, ``substeps`` Euler sub-steps for v, ``iteration_ms`` per training
     sample."""
 
-    dt_ms: float = 1.0
-    substeps: int = 4
-    iteration_ms: float = 80.0
+    dt_ms: float = param(1.0, number(0.01, 10.0), "ms", "simulation time step")
+    substeps: int = param(4, number(1, 100, integer=True), "", "Euler sub-steps of v per time step (NeMo)")
+    iteration_ms: float = param(80.0, number(1.0, 10000.0), "ms", "simulated time per training sample", paper=True)
 
     @property
     def steps_per_iteration(self) -> int:

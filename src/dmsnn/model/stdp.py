@@ -7,9 +7,13 @@ from typing import Literal
 
 import numpy as np
 
+from ..params import choice, number, param
+
 RuleKind = Literal["symmetric", "antisymmetric"]
 DecaySign = Literal["negative", "printed"]
 Pairing = Literal["nearest", "all"]
+STDP_AMPLITUDE = number(0.0, 100.0)  # also the conjunctive layout's network.conjunctive.s
+TIME_CONSTANT = number(0.0, 1000.0, lo_open=True)
 
 
 @dataclass(frozen=True)
@@ -32,17 +36,19 @@ class StdpRule:
     depressing part) or ``"all"`` (every pair).
     """
 
-    kind: RuleKind = "symmetric"
-    s: float = 0.005
-    tau1_ms: float = 20.0
-    tau2_ms: float = 18.0
-    s_a: float = 0.005
-    s_b: float = 0.005
-    tau_a_ms: float = 20.0
-    tau_b_ms: float = 20.0
-    window_ms: float = 30.0
-    decay_sign: DecaySign = "negative"
-    pairing: Pairing = "nearest"
+    kind: RuleKind = param("symmetric", choice("symmetric", "antisymmetric"), "", "learning window", paper=True)
+    s: float = param(0.005, STDP_AMPLITUDE, "", "symmetric amplitude S (the paper's 0.05 saturates with 1 ms pulses)")
+    tau1_ms: float = param(20.0, TIME_CONSTANT, "ms", "symmetric: potentiation for |dt| < tau1", paper=True)
+    tau2_ms: float = param(18.0, TIME_CONSTANT, "ms", "symmetric: decay of the window", paper=True)
+    s_a: float = param(0.005, number(0.0, 100.0), "", "antisymmetric depression amplitude S_a")
+    s_b: float = param(0.005, number(0.0, 100.0), "", "antisymmetric potentiation amplitude S_b")
+    tau_a_ms: float = param(20.0, TIME_CONSTANT, "ms", "antisymmetric depression time constant")
+    tau_b_ms: float = param(20.0, TIME_CONSTANT, "ms", "antisymmetric potentiation time constant")
+    window_ms: float = param(30.0, TIME_CONSTANT, "ms", "spike pairs with |dt| above this do not count", paper=True)
+    decay_sign: DecaySign = param(
+        "negative", choice("negative", "printed"), "", 'symmetric decay exp(-|dt|/tau2); "printed": exp(+|dt|/tau2)'
+    )
+    pairing: Pairing = param("nearest", choice("nearest", "all"), "", "which spike pairs count (NeMo: nearest)")
 
     def __call__(self, dt_ms: float | np.ndarray) -> np.ndarray:
         """Weight change for spike-time differences ``dt_ms`` (0 outside the window)."""

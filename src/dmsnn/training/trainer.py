@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -15,13 +15,12 @@ from ..errors import ConfigError
 from ..model import NetworkSpec
 from ..model.from_config import build_spec, differential_map_layout
 from ..model.layouts import Layout, Task, data_ranges
+from ..model.presentation import Presentation
+from ..model.trained import PostureRecord, TrainedModel
 from ..robots import Kinematics, make_robot
 from .datasets import Samples, babbling_samples, cycled, paper_samples
 from .posture_metric import resolve_joint_scales
-from .presentation import Presentation, fit_presentation
-
-ATTACH_TOLERANCE_M = 1e-3  # attach_robot: largest forward-kinematics difference (m) at the recorded postures
-RECORDED_POSTURES = 5  # training postures at which a model records its robot's forward kinematics
+from .presentation import fit_presentation
 
 
 def edge_margin(cfg: Mapping[str, Any], n_joints: int, task_dim: int) -> float:
@@ -53,135 +52,6 @@ def bundle_ranges(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples:
     tr = data_ranges(samples.thetadot) if net["thetadot_range"] == "data" else [net["thetadot_range"]] * n_joints
     named = zip(task.scalars + task.velocity_names + task.outputs, [*joint_ranges_rad, *xr, *tr])
     return {name: [float(r[0]), float(r[1])] for name, r in named}
-
-
-@dataclass(frozen=True, eq=False)
-class PostureRecord:
-    """The forward kinematics of the robot a model was trained on, at a few of its training postures.
-
-    :meth:`TrainedModel.attach_robot` compares a robot's ``fk`` at these postures with the
-    record, so that a robot of other geometry (link lengths, joint offsets, tool) is refused
-    instead of servoing badly; saved with the model.
-    """
-
-    theta: np.ndarray  # (k, n_joints) rad: robot joint angles of training samples (before any layout transform)
-    x: np.ndarray  # (k, task_dim) m: the training robot's fk at them
-
-    @classmethod
-    def of(cls, robot: Kinematics, theta: np.ndarray, k: int = RECORDED_POSTURES) -> PostureRecord:
-        """``robot.fk`` at ``k`` postures spread evenly over the sample stream ``theta`` (n, n_joints)."""
-        idx = np.unique(np.linspace(0, len(theta) - 1, min(k, len(theta))).round().astype(int))
-        postures = np.array(theta[idx], dtype=float)
-        return cls(postures, np.array([robot.fk(q) for q in postures], dtype=float))
-
-    def largest_difference_m(self, robot: Kinematics) -> tuple[float, np.ndarray]:
-        """The largest distance (m) between ``robot.fk`` and the record over the postures, and that posture."""
-        x = np.array([robot.fk(q) for q in self.theta], dtype=float)
-        if x.shape != self.x.shape:
-            raise ConfigError(f"robot fk gives positions of shape {x.shape[1:]}, the model recorded {self.x.shape[1:]}")
-        dist = np.linalg.norm(x - self.x, axis=1)
-        dist = np.where(np.isfinite(dist), dist, np.inf)
-        worst = int(np.argmax(dist))
-        return float(dist[worst]), self.theta[worst]
-
-
-@dataclass
-class TrainedModel:
-    """A trained DMSNN: the validated config, bundle ranges, weights and provenance.
-
-    ``postures``: the training robot's forward kinematics at a few training postures, which
-    :meth:`attach_robot` checks a robot against; None when the robot's fk was not the task
-    space the model learned (training on recorded samples, e.g. a camera's image
-    coordinates, :func:`train_samples`) or for model files saved before it was recorded.
-    """
-
-    config: dict[str, Any]
-    ranges: dict[str, list[float]]
-    weights: Weights
-    reference_speed_m_s: float
-    iterations: int
-    linear_map: np.ndarray  # least-squares theta_dot ≈ A xdot on the same data, shape (n_joints, task_dim)
-    xdot_transform: np.ndarray  # the xdot bundles code z = T xdot, shape (task_dim, task_dim); identity unless whitened
-    meta: dict[str, Any] = field(default_factory=dict)
-    robot_object: Kinematics | None = field(default=None, repr=False)  # a robot given to train(); not saved
-    postures: PostureRecord | None = field(default=None, repr=False)  # fk at training postures (attach_robot)
-    _config_robot: Kinematics | None = field(default=None, init=False, repr=False, compare=False)
-
-    @property
-    def robot(self) -> Kinematics:
-        """The robot the model was trained on: the one given to :func:`train`, else the config's ``[robot]`` (built
-        once, and checked against the recorded postures as :meth:`attach_robot` checks: a model file of an arm whose
-        file has changed since training is refused)."""
-        if self.robot_object is not None:
-            return self.robot_object
-        if "custom_robot" in self.meta:
-            raise ConfigError(
-                f"this model was trained on a custom robot ({self.meta['custom_robot']}) that its config "
-                f"does not describe; "
-                "attach it first: model.attach_robot(robot) (the command line cannot servo it)"
-            )
-        if self._config_robot is None:
-            robot = make_robot(self.config["robot"])
-            self._check_geometry(robot)
-            self._config_robot = robot
-        return self._config_robot
-
-    def attach_robot(self, robot: Kinematics) -> TrainedModel:
-        """Use ``robot`` for servoing (e.g. after loading a model trained on a custom robot); returns self.
-
-        Refuses (ConfigError) a robot with another joint count or task dimension and, when the
-        model records :attr:`postures`, one whose ``fk`` at those training postures differs from
-        the training robot's by more than :data:`ATTACH_TOLERANCE_M` (another geometry: the
-        learned map would be wrong for it). A model without the record gets the size check only.
-        """
-        if (robot.n_joints, robot.task_dim) != (self.n_joints, self.task_dim):
-            raise ConfigError(
-                f"robot has {robot.n_joints} joints and task dimension {robot.task_dim}; "
-                f"the model was trained for {self.n_joints} and {self.task_dim}"
-            )
-        self._check_geometry(robot)
-        self.robot_object = robot
-        return self
-
-    def _check_geometry(self, robot: Kinematics) -> None:
-        """ConfigError unless ``robot.fk`` matches the recorded training postures within ATTACH_TOLERANCE_M."""
-        if self.postures is None:
-            return
-        diff, q = self.postures.largest_difference_m(robot)
-        if not diff <= ATTACH_TOLERANCE_M:
-            trained = self.meta.get("robot", {}).get("sha256")
-            now = robot.record() if trained and callable(getattr(robot, "record", None)) else None
-            changed = ""
-            if now is not None and now.get("sha256") != trained:
-                changed = f" (its file {now['file']} has changed since training)"
-            raise ConfigError(
-                f"robot {robot!r} is not the robot this model was trained on{changed}: its forward kinematics "
-                f"differs by up to {1e3 * diff:.1f} mm at the {len(self.postures.theta)} recorded training "
-                f"postures (at theta = {np.round(np.rad2deg(q), 1).tolist()} deg; tolerance "
-                f"{1e3 * ATTACH_TOLERANCE_M:g} mm); attach the arm it was trained on, or train a model for this one"
-            )
-
-    @property
-    def n_joints(self) -> int:
-        return int(self.linear_map.shape[0])
-
-    @property
-    def task_dim(self) -> int:
-        return int(self.linear_map.shape[1])
-
-    @property
-    def layout(self) -> Layout:
-        """The input layout of ``config["network"]["layout"]`` for this model's dimensions."""
-        return differential_map_layout(self.config, self.n_joints, self.task_dim)
-
-    @property
-    def spec(self) -> NetworkSpec:
-        return build_spec(self.config, self.ranges, self.n_joints, self.task_dim)
-
-    @property
-    def presentation(self) -> Presentation:
-        """How a command or an observed pair is presented to this network (:mod:`.presentation`)."""
-        return Presentation(self.xdot_transform, self.reference_speed_m_s, self.layout.control_weight_scale())
 
 
 @dataclass
@@ -605,6 +475,7 @@ def train_samples(
             {**(meta or {}), **custom},
             custom_robot,
             postures,
+            robot_factory=make_robot,
         )
 
     def snapshot(done: int, weights: Weights) -> None:

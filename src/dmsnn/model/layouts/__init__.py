@@ -3,7 +3,8 @@
 ``network.layout`` in the config names one of :data:`LAYOUTS`; :func:`make_layout` builds it
 from the ``[network]`` settings and the task's dimensions, refusing a size that would not fit
 in memory before anything is allocated. A new layout is one module with a :class:`Layout`
-subclass, registered here, and its settings table in ``presets/defaults.toml``.
+subclass, registered here, its settings declared on its fields (:mod:`dmsnn.params`) and listed in
+:data:`dmsnn.settings.SECTIONS`.
 """
 
 from __future__ import annotations

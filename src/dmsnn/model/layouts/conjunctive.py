@@ -31,13 +31,16 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
+from ...params import choice, number, number_or_choice, param, scales_or_choice
 from ..coding import CentresCode, DirectionCode
-from ..network import Bundle, Code, NetworkSpec
+from ..network import BUDGET, INPUT_CURRENT, INPUT_FLOOR, Bundle, Code, NetworkSpec
 from ..neurons import NeuronModel
+from ..stdp import STDP_AMPLITUDE
 from .base import Layout, Ranges, Task, range_code
 from .product_encoder import ProductEncoder
 
 POSTURE_CODES = ("auto", "grid", "centres")
+WIDTH = number(0.0, 100.0, lo_open=True)
 # directions = "auto": preferred directions by the velocity's dimension. 16 on the circle (the 2-D tasks' figures);
 # 32 on the sphere, where 16 leave 0.89 rad between neighbours (docs/layouts.md: 32 is what the 3-D arms measured)
 AUTO_DIRECTIONS = {1: 2, 2: 16, 3: 32}
@@ -113,24 +116,65 @@ class ConjunctiveLayout(Layout):
         "network.neurons_per_bundle",
     )
     settles_on_command: ClassVar[bool] = True
-    joints_per_neuron: int = 0
-    grid: int = 8
-    width_steps: float = 0.75
-    directions: int | str = "auto"
-    direction_width_steps: float = 0.75
-    s: float | None = 0.02  # None: keep the network's own STDP amplitude and budgets
-    outgoing_budget: float | None = 24.0
-    input_current: float | None = 12.0
-    input_floor: float | None = 0.05
-    weight_scale: float = 3.0
-    min_speed_fraction: float = 0.5
-    posture_code: str = "auto"
-    max_input_neurons: int = 19500
-    centres_width: float = 0.7
-    centres_weight_scale: float = 64.0
-    joint_scales: str | tuple[float, ...] | list[float] = "data"
-    centres_margin: float = 0.15
-    edge_margin: float = 0.2
+    joints_per_neuron: int = param(
+        0, number(0, 64, integer=True), "", "joints each input neuron conjoins with the direction (0 = all)"
+    )
+    grid: int = param(8, number(2, 256, integer=True), "", "centres per joint axis (grid code)")
+    width_steps: float = param(0.75, WIDTH, "grid steps", "joint tuning sigma")
+    directions: int | str = param(
+        "auto",
+        number_or_choice(2, 4096, "auto", integer=True),
+        "",
+        'preferred directions of xdot (circle for 2-D tasks, sphere for 3-D); "auto": 16 for 2-D, 32 for 3-D',
+    )
+    direction_width_steps: float = param(0.75, WIDTH, "mean spacings", "angular tuning sigma of the directions")
+    input_current: float | None = param(
+        12.0, INPUT_CURRENT, "x I*", "peak input current (replaces network.drive.input_current)"
+    )
+    input_floor: float | None = param(
+        0.05,
+        INPUT_FLOOR,
+        "",
+        "input currents below this fraction of the peak are 0 (replaces network.drive.input_floor)",
+    )
+    s: float | None = param(0.02, STDP_AMPLITUDE, "", "STDP amplitude with this layout (replaces network.stdp.s)")
+    outgoing_budget: float | None = param(
+        24.0, BUDGET, "", "per-input cap on sum |w| (replaces network.synapses.incoming_budget)"
+    )
+    weight_scale: float = param(3.0, WIDTH, "", "control-time multiplier of the learned weights (grid code)")
+    min_speed_fraction: float = param(
+        0.5, number(0.0, 1.0), "", "training samples slower than this x the median speed are dropped"
+    )
+    posture_code: str = param(
+        "auto",
+        choice(*POSTURE_CODES),
+        "",
+        '"grid": grid^joints product; "centres": max_input_neurons / directions centres over the joint box; '
+        '"auto": the grid while it fits',
+    )
+    max_input_neurons: int = param(
+        19500, number(2, 1_000_000, integer=True), "", "budget of input neurons (auto picks the grid below it)"
+    )
+    centres_width: float = param(0.7, WIDTH, "mean nearest-centre distances", "centres code: Gaussian sigma")
+    centres_weight_scale: float = param(
+        64.0, WIDTH, "", "centres code: control-time multiplier (replaces weight_scale)"
+    )
+    joint_scales: str | tuple[float, ...] | list[float] = param(
+        "data",
+        scales_or_choice("data", "equal"),
+        "",
+        'centres code: how much each joint counts in its distance; "data": from the training samples (recorded in '
+        'the model), "equal", or a list',
+    )
+    centres_margin: float = param(
+        0.15, number(0.0, 1.0), "", "centres code: the joint box widened by this fraction of each range at both ends"
+    )
+    edge_margin: float = param(
+        0.2,
+        number(0.0, 1.0),
+        "",
+        "centres code: training postures drawn over each range widened by this fraction, then clipped to it",
+    )
 
     def __post_init__(self) -> None:
         _posture_size(self._settings(), self.task)

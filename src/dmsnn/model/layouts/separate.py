@@ -26,8 +26,8 @@ class SeparateLayout(Layout):
     name: ClassVar[str] = "separate"
     settings_key: ClassVar[str] = "network.neurons_per_bundle"
     size_keys: ClassVar[tuple[str, ...]] = ("network.neurons_per_bundle",)
-    neurons_per_bundle: int = 36
-    width_steps: float = 1.5
+    neurons_per_bundle: int  # network.neurons_per_bundle
+    width_steps: float  # network.tuning_width_steps
 
     @classmethod
     def settings(cls, net: Mapping[str, Any]) -> dict[str, Any]:

@@ -1,0 +1,362 @@
+"""Every config table and the class that declares its settings (default, range, unit, meaning: :mod:`dmsnn.params`).
+
+The network's own tables are declared by the classes the network description is made of (``network.stdp`` by
+:class:`~dmsnn.model.StdpRule`, ...); the others here. :data:`SECTIONS` lists them all, in the order ``dmsnn
+config`` prints them; :func:`defaults` is the config every file is merged over (a config file only needs the keys
+it changes), and :func:`section` a validated table as its typed object. ``dmsnn config --reference`` writes the
+table of every setting (docs/settings.md).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from .model.layouts import LAYOUTS
+from .model.layouts.conjunctive import ConjunctiveLayout
+from .model.network import DriveSpec, InhibitionSpec, SynapseSpec, TimingSpec
+from .model.neurons import NEURON_TABLE
+from .model.stdp import StdpRule
+from .params import (
+    BOOLEAN,
+    SEED,
+    SEEDS,
+    choice,
+    choices,
+    number,
+    number_or_choice,
+    numbers,
+    pair,
+    pair_or_data,
+    param,
+    params_of,
+    toml_value,
+)
+
+# Where trials happen: "kinematic", the robot's own fk and Jacobian (any [robot]); "camera", the MuJoCo arm seen by
+# the rendered RGB-D camera (or the real UR3 and RealSense), whose task space is what the camera sees.
+WORLDS = ("kinematic", "camera")
+COUNT = number(1, 10_000_000, integer=True)
+SPEED = number(0.0, 100.0, lo_open=True)
+# The paper's 2-DOF arm (§III-B): the default [robot]. A robot table is checked by the robot factory, whose keys
+# depend on its kind, and is replaced whole by a config's [robot].
+DEFAULT_ROBOT = {"kind": "planar", "link_lengths_m": [0.3, 0.3], "joint_ranges_deg": [[0.0, 90.0], [30.0, 120.0]]}
+
+
+@dataclass(frozen=True)
+class Engine:
+    """Which simulator runs the network (not in the paper)."""
+
+    backend: str = param("numba", choice("numba", "brian2"), "", '"numba" (fast) or "brian2" (the reference)')
+
+
+@dataclass(frozen=True)
+class NumbaEngine:
+    """The Numba engine (the default)."""
+
+    skip_settled: bool = param(
+        True, BOOLEAN, "", "inputs at rest are not integrated (exact, docs/engine.md); false: the dense loop"
+    )
+
+
+@dataclass(frozen=True)
+class Brian2Engine:
+    """The Brian2 engine (the reference simulator, the ``reference`` extra)."""
+
+    target: str = param("numpy", choice("numpy", "cython"), "", 'code generation: "numpy" (no compiler) or "cython"')
+
+
+@dataclass(frozen=True)
+class Network:
+    """The layout, the bundles' size and coding ranges, the two neuron types."""
+
+    layout: str = param(
+        "separate", choice(*LAYOUTS), "", '1-D bundles; "conjunctive": joint (theta, direction) code', paper=True
+    )
+    neurons_per_bundle: int = param(
+        36, number(2, 4096, integer=True), "", "neurons per bundle (outputs in every layout)", paper=True
+    )
+    tuning_width_steps: float = param(1.5, number(0.0, 100.0, lo_open=True), "grid steps", "Gaussian tuning sigma")
+    xdot_range: Any = param(
+        [-1.0, 1.0], pair_or_data(-1e6, 1e6), "m/s", 'range of the task-velocity bundles ("data": training min/max)'
+    )
+    xdot_whitening: bool = param(False, BOOLEAN, "", "bundles code decorrelated xdot (not in the paper)")
+    thetadot_range: Any = param(
+        "data", pair_or_data(-1e6, 1e6), "rad/s", 'range of the output bundles ("data": training min/max)', paper=True
+    )
+    input_neuron: dict[str, Any] = param(
+        {"a": 0.1, "b": 0.2, "c": -65.0, "d": 2.0}, NEURON_TABLE, "", "input neurons: fast spiking", paper=True
+    )
+    output_neuron: dict[str, Any] = param(
+        {"a": 0.02, "b": 0.15, "c": -55.0, "d": 6.0}, NEURON_TABLE, "", "output neurons: tuned integrator", paper=True
+    )
+
+
+@dataclass(frozen=True)
+class Training:
+    """The babbling or paper samples and the STDP run."""
+
+    iterations: int = param(3000, COUNT, "", "training samples (Itr* for 2-DOF)", paper=True)
+    seed: int = param(0, SEED, "", "samples and initial state")
+    data: str = param("paper", choice("paper", "babbling"), "", '"paper": random theta, unit xdot; "babbling"')
+    speed_m_s: float = param(1.0, SPEED, "m/s", 'norm of xdot in "paper" data')
+    checkpoint_every: int = param(300, COUNT, "iterations", "weights kept every so many iterations")
+    mirror_velocities: bool = param(
+        False, BOOLEAN, "", "flip (xdot, thetadot) on a random half of the samples (not in the paper)"
+    )
+
+
+@dataclass(frozen=True)
+class Babbling:
+    """Motor babbling (paper §II-B): random joint motions, sampled at the sensor's rate."""
+
+    kappa_range_rad_s: list[float] = param([0.2, 1.0], pair(1e-6, 100.0), "rad/s", "joint speeds drawn in this range")
+    sample_rate_hz: float = param(25.0, number(0.1, 10000.0), "Hz", "samples per second of babbling", paper=True)
+
+
+@dataclass(frozen=True)
+class Control:
+    """The control network's clock and readout."""
+
+    period_ms: float = param(20.0, number(1.0, 1000.0), "ms", "control update period", paper=True)
+    readout_ms: float = param(100.0, number(1.0, 10000.0), "ms", "sliding spike-count window for decoding")
+    warmup_ms: float = param(100.0, number(0.0, 10000.0), "ms", "the network settles on the first input")
+
+
+@dataclass(frozen=True)
+class OnlineLearningSettings:
+    """Keep learning while servoing (not in the paper; docs/adaptation.md)."""
+
+    enabled: bool = param(False, BOOLEAN, "", "servo commands use the adapting controller")
+    buffer_size: int = param(
+        3000, number(1, 1_000_000, integer=True), "samples", "replay buffer: the most recent learned samples"
+    )
+    iterations_per_period: int = param(
+        1, number(0, 1000, integer=True), "", "STDP iterations replayed from the buffer per learned control period"
+    )
+    min_speed_m_s: float = param(
+        0.02, number(0.0, 100.0), "m/s", "observed task speeds below this are not learned (mostly sensor noise)"
+    )
+    min_speed_ratio: float = param(
+        0.5, number(0.0, 10.0), "", "nor those below this x the commanded speed (mostly null-space motion)"
+    )
+    min_error_deg: float = param(
+        15.0, number(0.0, 180.0), "deg", "nor those moving within this angle of the commanded direction"
+    )
+    teacher_current: float = param(8.0, number(0.0, 1000.0), "x I*", "peak teaching current while learning online")
+    seed: int = param(0, SEED, "", "replay draws and mirror signs")
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any]) -> OnlineLearningSettings:
+        return section(cfg, "control.online_learning")
+
+
+@dataclass(frozen=True)
+class Servo:
+    """The kinematic servo protocol: targets, trials, the velocity command (paper §III-B)."""
+
+    targets: int = param(15, number(1, 100000, integer=True), "", "targets per repeat", paper=True)
+    repeats: int = param(5, number(1, 100000, integer=True), "", "repeats of the target set", paper=True)
+    seed: int = param(100, SEED, "", "targets and start postures")
+    max_steps: int = param(1500, COUNT, "periods", "control periods before a trial is called failed")
+    success_mm: float = param(1.0, number(0.0, 1e6, lo_open=True), "mm", "success radius", paper=True)
+    max_speed_m_s: float = param(0.1, SPEED, "m/s", "commanded speed kappa_x = min(max_speed, gain * ||e||)")
+    gain_per_s: float = param(2.0, number(0.0, 1e6, lo_open=True), "1/s", "gain on the distance to the target")
+    path_gain_per_s: float | str = param(
+        "auto",
+        number_or_choice(0.0, 1e6, "auto"),
+        "1/s",
+        'pull back to the straight line (0: the paper\'s loop; "auto": 10 for an arm with spare joints, else 0)',
+    )
+    integral_gain_per_s: float | str = param(
+        "auto",
+        number_or_choice(0.0, 1e6, "auto"),
+        "1/s",
+        "integral of the sensed velocity's shortfall (0: the paper's loop; \"auto\": 2 with spare joints, else 0)",
+    )
+
+
+@dataclass(frozen=True)
+class Reproduce:
+    """What ``dmsnn reproduce planar2dof`` trains: the output neurons' b, seeds, longer and other-layout runs."""
+
+    output_b: list[float] = param([0.1, 0.15, 0.2], numbers(-1.0, 1.0), "", "output neurons' b (Fig. err_trials)", True)
+    seeds: list[int] = param([0, 1, 2], SEEDS, "", "training seeds")
+    extra_iterations: int = param(
+        3000, number(0, 10_000_000, integer=True), "", "b = 0.15 also trained this much longer (stability)"
+    )
+    extra_layouts: list[str] = param(["conjunctive"], choices(*LAYOUTS), "", "layouts also trained beside network's")
+
+
+@dataclass(frozen=True)
+class Summation:
+    """The layout-selection task (paper §III-A)."""
+
+    value_range: list[float] = param([0.0, 1.0], pair(-1e6, 1e6), "", "n1, n2 drawn here; n_sum codes twice it")
+    neurons_per_bundle: int = param(20, number(2, 256, integer=True), "", "N: layout (a) has 2N inputs, (b) N^2")
+    iterations: int = param(3000, COUNT, "", "training samples")
+    test_samples: int = param(200, number(1, 1_000_000, integer=True), "", "test sums")
+    seeds: list[int] = param([0, 1, 2], SEEDS, "", "training seeds")
+    settle_ms: float = param(100.0, number(0.0, 10000.0), "ms", "after a new test input, before counting")
+    readout_ms: float = param(100.0, number(1.0, 10000.0), "ms", "spike-count window for the decoded sum")
+
+
+@dataclass(frozen=True)
+class World:
+    """Where trials happen (not in the paper)."""
+
+    kind: str = param(
+        "kinematic",
+        choice(*WORLDS),
+        "",
+        '"kinematic": the robot\'s fk and Jacobian; "camera": the rendered RGB-D camera',
+    )
+
+
+@dataclass(frozen=True)
+class Camera:
+    """The simulated D415 (OpenCV convention)."""
+
+    pos_m: list[float] = param([0.34, -1.35, 0.29], numbers(-100.0, 100.0), "m", "camera position, world frame")
+    look_at_m: list[float] = param([0.34, -0.112, 0.29], numbers(-100.0, 100.0), "m", "the point it looks at")
+    width: int = param(640, number(16, 4096, integer=True), "px", "image width")
+    height: int = param(480, number(16, 4096, integer=True), "px", "image height")
+    focal_px: float = param(615.0, number(1.0, 100000.0), "px", "focal length (D415 colour stream at 640x480)")
+    depth_noise_m: float = param(0.0, number(0.0, 1.0), "m", "Gaussian depth noise")
+    roll_deg: float = param(0.0, number(-360.0, 360.0), "deg", "rotation about the optical axis (right-handed)")
+
+
+@dataclass(frozen=True)
+class Vision:
+    """The marker tracker (OpenCV)."""
+
+    hsv_lo: list[float] = param([40, 80, 40], numbers(0, 255), "", "green marker, OpenCV HSV low bound (H 0..179)")
+    hsv_hi: list[float] = param([85, 255, 255], numbers(0, 255), "", "HSV high bound")
+    blur_ksize: int = param(5, number(1, 99, integer=True), "px", "Gaussian blur kernel")
+    morph_ksize: int = param(3, number(1, 99, integer=True), "px", "morphological opening kernel")
+    min_area_px: float = param(20.0, number(0.0, 1e7), "px^2", "smallest marker blob")
+    marker_radius_m: float = param(0.02, number(0.0, 1.0), "m", "marker radius (depth to its centre)")
+    depth_window_px: int = param(1, number(0, 50, integer=True), "px", "half-width of the depth median window")
+    filter_lambda: float = param(
+        0.5, number(0.0, 1.0, lo_open=True), "", "first-order filter gain on the position", paper=True
+    )
+
+
+@dataclass(frozen=True)
+class VisualServo:
+    """The camera servo protocol (paper §IV)."""
+
+    task: str = param("planar", choice("planar", "spatial"), "", '"planar": image x1, x2; "spatial": and depth')
+    targets: int = param(20, number(1, 100000, integer=True), "", "targets")
+    seed: int = param(100, SEED, "", "targets and start postures")
+    max_time_s: float = param(20.0, number(0.1, 3600.0), "s", "a trial fails after this long")
+    success_px: float = param(
+        3.0, number(0.0, 1000.0, lo_open=True), "px", "success: within this in each image coordinate", paper=True
+    )
+    success_depth_mm: float = param(
+        5.0, number(0.0, 1000.0, lo_open=True), "mm", "and within this in depth (spatial)", paper=True
+    )
+    max_speed_m_s: float = param(0.1, number(0.0, 10.0, lo_open=True), "m/s", "largest commanded speed")
+    gain_per_s: float = param(2.0, number(0.0, 1000.0, lo_open=True), "1/s", "gain on the error")
+    gif_stride: int = param(3, number(1, 1000, integer=True), "frames", "every so many control frames into the GIF")
+    move_speed_rad_s: float = param(
+        0.5, number(0.0, math.pi, lo_open=True), "rad/s", "joint speed to each trial's start posture"
+    )
+    move_timeout_s: float = param(30.0, number(0.1, 3600.0), "s", "that motion fails if it takes longer")
+
+
+@dataclass(frozen=True)
+class Hardware:
+    """The real UR arm of ``--robot ur:HOST`` (docs/hardware.md)."""
+
+    max_joint_speed_rad_s: float = param(
+        0.6, number(0.0, math.pi, lo_open=True), "rad/s", "URArm's limit on every command (the UR3's slowest: pi)"
+    )
+
+
+SECTIONS: dict[str, type] = {
+    "engine": Engine,
+    "engine.numba": NumbaEngine,
+    "engine.brian2": Brian2Engine,
+    "network": Network,
+    "network.conjunctive": ConjunctiveLayout,
+    "network.timing": TimingSpec,
+    "network.drive": DriveSpec,
+    "network.synapses": SynapseSpec,
+    "network.stdp": StdpRule,
+    "network.inhibition": InhibitionSpec,
+    "training": Training,
+    "training.babbling": Babbling,
+    "control": Control,
+    "control.online_learning": OnlineLearningSettings,
+    "servo": Servo,
+    "reproduce": Reproduce,
+    "summation": Summation,
+    "world": World,
+    "camera": Camera,
+    "vision": Vision,
+    "visual_servo": VisualServo,
+    "hardware": Hardware,
+}
+"""Every config table (dotted name, ``robot`` apart) and the class that declares its settings."""
+
+
+def _node(cfg: Mapping[str, Any], name: str) -> Mapping[str, Any]:
+    node = cfg
+    for part in name.split("."):
+        node = node[part]
+    return node
+
+
+def section(cfg: Mapping[str, Any], name: str) -> Any:
+    """The validated table ``name`` of ``cfg`` as its class's object (its settings, not its sub-tables; not
+    ``network.conjunctive``, whose layout :func:`~dmsnn.model.layouts.make_layout` builds for a task)."""
+    cls = SECTIONS[name]
+    node = _node(cfg, name)
+    return cls(**{key: node[key] for key in params_of(cls)})
+
+
+def defaults() -> dict[str, Any]:
+    """The default config: every declared setting at its default (as a config file writes it), the paper's arm."""
+    out: dict[str, Any] = {"robot": copy.deepcopy(DEFAULT_ROBOT)}
+    for name, cls in SECTIONS.items():
+        node = out
+        for part in name.split("."):
+            node = node.setdefault(part, {})
+        node.update({key: copy.deepcopy(p.default) for key, p in params_of(cls).items()})
+    return out
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def reference() -> str:
+    """Every setting as Markdown tables, one per config table: default, allowed values, unit, meaning ([paper]:
+    the paper's value). docs/settings.md is this text (tested), written by ``dmsnn config --reference``."""
+    lines = [
+        "# Settings",
+        "",
+        "Every key a config file, a preset or `--set` may give, with its default, the values it allows, its unit and",
+        "what it means; **[paper]** marks a default that is the paper's value (the others are choices the paper",
+        "leaves open, docs/model.md). Each is declared once, by the class that uses it (`dmsnn.params`); this page",
+        "is written from those declarations by `dmsnn config --reference` (a test keeps it current).",
+        "`dmsnn config CONFIG [--set ...]` prints the values a run gets and where each came from.",
+        "",
+        "## [robot]",
+        "",
+        "Described whole by a config's `[robot]` table (its keys depend on `kind`: docs/robots.md); the default is",
+        f"the paper's 2-DOF arm: `{toml_value(DEFAULT_ROBOT)}`.",
+    ]
+    for name, cls in SECTIONS.items():
+        summary = " ".join((cls.__doc__ or "").strip().split("\n\n")[0].split()).replace("``", "`")
+        lines += ["", f"## [{name}]", "", f"{summary} Declared by `{cls.__module__}.{cls.__qualname__}`.", ""]
+        lines += ["| key | default | allowed | unit | meaning |", "|---|---|---|---|---|"]
+        for key, p in params_of(cls).items():
+            doc = _cell(p.doc) + (" **[paper]**" if p.paper else "")
+            default = _cell(toml_value(p.default))
+            lines.append(f"| `{key}` | `{default}` | {_cell(p.check.allowed)} | {p.unit} | {doc} |")
+    return "\n".join(lines) + "\n"
