@@ -17,6 +17,7 @@ from ..errors import SensorError
 from ..model.layouts import VotingDecoder
 from ..model.trained import TrainedModel
 from ..robots import Kinematics, regularized_pinv
+from ..settings import Control, section
 
 
 def check_reading(name: str, value: np.ndarray, dim: int) -> np.ndarray:
@@ -106,11 +107,11 @@ class DmsnnController:
         self.model = model
         self.layout = model.layout
         self.spec = model.spec
-        ctrl = model.config["control"]
+        ctrl: Control = section(model.config, "control")
         dt = self.spec.timing.dt_ms
-        self.period_steps = max(1, int(round(ctrl["period_ms"] / dt)))
-        self.warmup_steps = int(round(ctrl["warmup_ms"] / dt))
-        self.readout_periods = max(1, int(round(ctrl["readout_ms"] / ctrl["period_ms"])))
+        self.period_steps = max(1, int(round(ctrl.period_ms / dt)))
+        self.warmup_steps = int(round(ctrl.warmup_ms / dt))
+        self.readout_periods = max(1, int(round(ctrl.readout_ms / ctrl.period_ms)))
         self.presentation = model.presentation
         self.sim = simulator_for(model.config["engine"], self.spec, self.presentation.control_weights(model.weights))
         self.encoder = self.layout.encoder(self.spec)

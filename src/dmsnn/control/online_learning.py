@@ -41,7 +41,7 @@ import numpy as np
 from ..engine import simulator_for
 from ..model.layouts import theta_name
 from ..model.trained import TrainedModel
-from ..settings import OnlineLearningSettings
+from ..settings import OnlineLearningSettings, section
 from .controllers import DmsnnController, check_reading
 
 
@@ -141,7 +141,7 @@ class AdaptiveDmsnnController(DmsnnController):
     ) -> None:
         super().__init__(model)
         self.settings = settings if settings is not None else OnlineLearningSettings.from_config(model.config)
-        period = period_s if period_s is not None else model.config["control"]["period_ms"] / 1e3
+        period = period_s if period_s is not None else section(model.config, "control").period_ms / 1e3
         self.pairs = VelocityPairs(period, filter_lambda)
         self.buffer = ReplayBuffer(self.settings.buffer_size, self.n_joints, self.task_dim)
         drive = replace(self.spec.drive, teacher_current=self.settings.teacher_current)

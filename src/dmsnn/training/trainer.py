@@ -18,6 +18,7 @@ from ..model.layouts import Layout, Task, data_ranges
 from ..model.presentation import Presentation
 from ..model.trained import PostureRecord, TrainedModel
 from ..robots import Kinematics, make_robot
+from ..settings import Babbling, Training, section
 from .datasets import Samples, babbling_samples, cycled, paper_samples
 from .posture_metric import resolve_joint_scales
 from .presentation import fit_presentation
@@ -33,13 +34,13 @@ def make_samples(
 ) -> Samples:
     """Draw ``n`` training samples with the scheme named by ``training.data`` (``progress``: a bar on stderr), the
     postures as the layout asks (:meth:`Layout.training_edge_margin`)."""
-    tr = cfg["training"]
+    tr: Training = section(cfg, "training")
     margin = edge_margin(cfg, robot.n_joints, robot.task_dim)
-    if tr["data"] == "paper":
-        return paper_samples(robot, n, rng, tr["speed_m_s"], progress, edge_margin=margin)
-    bab = tr["babbling"]
+    if tr.data == "paper":
+        return paper_samples(robot, n, rng, tr.speed_m_s, progress, edge_margin=margin)
+    bab: Babbling = section(cfg, "training.babbling")
     return babbling_samples(
-        robot, n, rng, tuple(bab["kappa_range_rad_s"]), bab["sample_rate_hz"], progress=progress, edge_margin=margin
+        robot, n, rng, tuple(bab.kappa_range_rad_s), bab.sample_rate_hz, progress=progress, edge_margin=margin
     )
 
 
@@ -155,10 +156,10 @@ def training_memory(
     :class:`~dmsnn.engine.SpikeMonitor` (bounded by its ``until_step``) and whatever an
     ``on_checkpoint`` callback does (e.g. servo evaluations).
     """
-    tr = cfg["training"]
+    tr: Training = section(cfg, "training")
     n_inputs, n_outputs = network_size(cfg, n_joints, task_dim)
     n_neurons = n_inputs + n_outputs
-    n_iter, every = int(tr["iterations"]), int(tr["checkpoint_every"])
+    n_iter, every = tr.iterations, tr.checkpoint_every
     n_stops = len({*range(every, n_iter + 1, every), n_iter})
     batch = min(stream_batch_iterations(n_neurons), every, n_iter)
     weights = 8 * n_inputs * n_outputs
@@ -172,7 +173,7 @@ def training_memory(
         network=5 * weights + 8 * (16 * n_neurons + n_outputs**2),
         currents=3 * 8 * batch * n_neurons,
         samples=int(SAMPLE_COPIES * row * n_iter),
-        drawing=(row + DRAW_BYTES_PER_SAMPLE[tr["data"]]) * n_iter if drawn else 0,
+        drawing=(row + DRAW_BYTES_PER_SAMPLE[tr.data]) * n_iter if drawn else 0,
         checkpoints=2 * weights * n_stops if keep_checkpoints else 0,
         spike_counts=8 * n_iter * n_neurons if record_spike_counts else 0,
     )
@@ -201,7 +202,7 @@ def check_training_size(
     )  # fmt: skip
     if est.total <= MAX_TRAINING_BYTES:
         return est
-    tr = cfg["training"]
+    tr: Training = section(cfg, "training")
     gib = 2**30
     sizes = " / ".join(type(differential_map_layout(cfg, n_joints, task_dim)).size_keys)
     parts = [
@@ -215,7 +216,7 @@ def check_training_size(
     ]  # fmt: skip
     named = [text for size, text in sorted(parts, key=lambda p: -p[0]) if size >= 0.1 * (est.total - est.base)]
     raise ConfigError(
-        f"training.iterations = {tr['iterations']} (checkpoint_every {tr['checkpoint_every']}) with {est.n_neurons} "
+        f"training.iterations = {tr.iterations} (checkpoint_every {tr.checkpoint_every}) with {est.n_neurons} "
         f"neurons would need {est.total / gib:.1f} GiB at peak (limit {MAX_TRAINING_BYTES / gib:.0f} GiB): "
         + "; ".join(named)
     )
@@ -346,8 +347,8 @@ def train(
     check_training_size(
         cfg, robot.n_joints, robot.task_dim, record_spike_counts=record_spike_counts, keep_checkpoints=keep_checkpoints
     )
-    rng = np.random.default_rng(cfg["training"]["seed"])
-    samples = make_samples(cfg, robot, cfg["training"]["iterations"], rng, progress)
+    tr: Training = section(cfg, "training")
+    samples = make_samples(cfg, robot, tr.iterations, np.random.default_rng(tr.seed), progress)
     return train_samples(
         cfg,
         robot.joint_ranges_rad,
@@ -406,11 +407,11 @@ def prepare(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples: Sampl
     with ``network.xdot_whitening``, conditioned by the layout), and builds the spec over the resulting value
     ranges.
     """
-    tr = cfg["training"]
-    n_iter = tr["iterations"]
+    tr: Training = section(cfg, "training")
+    n_iter = tr.iterations
     samples = cycled(samples, n_iter)
-    if tr["mirror_velocities"]:
-        samples = mirrored(samples, np.random.default_rng(tr["seed"] + 1))
+    if tr.mirror_velocities:
+        samples = mirrored(samples, np.random.default_rng(tr.seed + 1))
     n_joints, task_dim = samples.theta.shape[1], samples.xdot.shape[1]
     cfg = resolve_joint_scales(cfg, samples, joint_ranges_rad)  # network.conjunctive.joint_scales = "data"
     layout = differential_map_layout(cfg, n_joints, task_dim)
@@ -445,8 +446,8 @@ def train_samples(
     ``robot_record``: what the models' ``meta["robot"]`` records (default :func:`describe_robot` without the robot).
     ``record_spike_counts``, ``keep_checkpoints``: as in :func:`train`."""
     t0 = time.perf_counter()
-    tr = cfg["training"]
-    n_iter = tr["iterations"]
+    tr: Training = section(cfg, "training")
+    n_iter = tr.iterations
     n_joints, task_dim = samples.theta.shape[1], samples.xdot.shape[1]
     check_training_size(
         cfg, n_joints, task_dim, record_spike_counts=record_spike_counts, keep_checkpoints=keep_checkpoints,
@@ -458,7 +459,7 @@ def train_samples(
             f"{postures.theta.shape} and {postures.x.shape}"
         )
     p = prepare(cfg, joint_ranges_rad, samples)
-    every = tr["checkpoint_every"]
+    every = tr.checkpoint_every
     stops = sorted({*range(every, n_iter + 1, every), n_iter})
 
     custom = {} if custom_robot is None else {"custom_robot": type(custom_robot).__name__}
@@ -494,9 +495,9 @@ def train_samples(
         keep_checkpoints=keep_checkpoints,
     )
     meta = {
-        "seed": tr["seed"],
+        "seed": tr.seed,
         "n_neurons": p.spec.n_neurons,
-        "data": tr["data"],
+        "data": tr.data,
         "layout": p.layout.name,
         "robot": robot_record if robot_record is not None else describe_robot(cfg, joint_ranges_rad, custom_robot),
     }
