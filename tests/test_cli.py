@@ -69,6 +69,8 @@ def test_bench_json(tmp_path, capsys):
     )
     assert data["4dof-conjunctive"]["control_learning_budget_ms"] == 1.0  # the activity-driven engine's goal
     assert data["7dof-conjunctive"]["target_ms"] == 1.0 and data["2dof"]["target_ms"] == 0.05
+    assert all(r["output_layer_ms_per_iteration"] > 0 for r in data.values())
+    assert capsys.readouterr().out.count("with every input silent") == len(data)
 
 
 @pytest.mark.slow

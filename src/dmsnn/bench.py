@@ -14,6 +14,7 @@ from .control.controllers import DmsnnController
 from .control.online_learning import AdaptiveDmsnnController
 from .engine import Simulator, make_simulator
 from .model.from_config import build_spec, differential_map_layout
+from .model.network import NetworkSpec
 from .model.trained import TrainedModel
 from .peers import peer_ms
 
@@ -76,6 +77,7 @@ def bench_network(
     dense_ms, _ = _train_ms(make_simulator(spec, skip_settled=False), ext, steps)
     sim = make_simulator(spec)
     ms, counts = _train_ms(sim, ext, steps)
+    floor_ms = output_layer_ms(spec, ext, steps)
     control_ms = control_period_ms(cfg, ranges, sim, n_joints, task_dim, rng)
     learning_ms = control_period_ms(cfg, ranges, sim, n_joints, task_dim, rng, learning=True)
     period = cfg["control"]["period_ms"]
@@ -88,6 +90,7 @@ def bench_network(
         "ms_per_iteration": ms,
         "dense_ms_per_iteration": dense_ms,
         "speedup_vs_dense": dense_ms / ms,
+        "output_layer_ms_per_iteration": floor_ms,
         "input_floor": spec.drive.input_floor,
         "inputs_with_current_per_iteration": float(np.count_nonzero(ext[:, : spec.n_inputs]) / iterations),
         "spiking_inputs_per_iteration": float(np.count_nonzero(counts[:, : spec.n_inputs]) / iterations),
@@ -107,6 +110,15 @@ def _train_ms(sim: Simulator, ext: np.ndarray, steps: int) -> tuple[float, np.nd
     t0 = time.perf_counter()
     counts = sim.train(ext, steps)
     return 1e3 * (time.perf_counter() - t0) / len(ext), counts
+
+
+def output_layer_ms(spec: NetworkSpec, ext: np.ndarray, steps: int) -> float:
+    """Wall ms per training iteration on the same stimuli with every input silent (current 0; a new simulator's
+    inputs start at rest, so each settles in its first step): the output layer, its teacher and the engine's fixed
+    work, which no skipping of inputs removes; a floor under the activity-driven path at this size."""
+    silent = ext.copy()
+    silent[:, : spec.n_inputs] = 0.0
+    return _train_ms(make_simulator(spec), silent, steps)[0]
 
 
 def control_period_ms(

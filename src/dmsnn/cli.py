@@ -249,7 +249,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(
             f"  dense loop {r['dense_ms_per_iteration']:.4f} ms ({r['speedup_vs_dense']:.1f}x){same}; input floor "
             f"{r['input_floor']:g}: {r['inputs_with_current_per_iteration']:.0f} inputs with current, "
-            f"{r['spiking_inputs_per_iteration']:.0f} spiking, {r['spikes_per_iteration']:.0f} spikes per iteration"
+            f"{r['spiking_inputs_per_iteration']:.0f} spiking, {r['spikes_per_iteration']:.0f} spikes per iteration; "
+            f"with every input silent {r['output_layer_ms_per_iteration']:.4f} ms (the outputs and fixed work)"
         )
         for peer, ms in r.get("peers", {}).items():
             figure = f"{ms:.3f} ms, dmsnn {ms / r['ms_per_iteration']:.0f}x faster" if isinstance(ms, float) else ms

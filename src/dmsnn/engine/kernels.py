@@ -451,28 +451,31 @@ def _nearest_gains(
         if spk_i[s] >= n_in:
             post_at[spk_t[s]] = True
     gain = np.zeros((pre.shape[0], t_end))
+    best_pos = np.empty(t_end, dtype=np.int64)  # per step: |Dt| of the nearest pre spike so far, and its value
+    best_neg = np.empty(t_end, dtype=np.int64)
+    val_pos = np.empty(t_end)
+    val_neg = np.empty(t_end)
     for p in range(pre.shape[0]):
         i = pre[p]
-        for tp in range(t_end):
-            if not post_at[tp]:
-                continue
-            best_pos = half + 1
-            best_neg = half + 1
-            val_pos = 0.0
-            val_neg = 0.0
-            for b in range(start[i], start[i + 1]):
-                d = tp - times[b]
+        best_pos[:] = half + 1
+        best_neg[:] = half + 1
+        val_pos[:] = 0.0
+        val_neg[:] = 0.0
+        for b in range(start[i], start[i + 1]):  # each pre spike, over the steps within the window of it, in
+            tb = times[b]  # time order: a later spike replaces only a strictly nearer one (ties: the earlier)
+            for tp in range(max(tb - half, 0), min(tb + half + 1, t_end)):
+                d = tp - tb
                 ad = d if d >= 0 else -d
-                if ad > half:
-                    continue
                 val = table[d + half]
-                if val > 0.0 and ad < best_pos:
-                    best_pos = ad
-                    val_pos = val
-                elif val < 0.0 and ad < best_neg:
-                    best_neg = ad
-                    val_neg = val
-            gain[p, tp] = val_pos + val_neg
+                if val > 0.0 and ad < best_pos[tp]:
+                    best_pos[tp] = ad
+                    val_pos[tp] = val
+                elif val < 0.0 and ad < best_neg[tp]:
+                    best_neg[tp] = ad
+                    val_neg[tp] = val
+        for tp in range(t_end):
+            if post_at[tp]:
+                gain[p, tp] = val_pos[tp] + val_neg[tp]
     return gain
 
 
