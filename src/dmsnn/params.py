@@ -48,7 +48,7 @@ class Param:
 
 
 def param(default: Any, check: Check, unit: str = "", doc: str = "", paper: bool = False) -> Any:
-    """A dataclass field declaring a setting. The field's own default is the checked default (an ``false`` that
+    """A dataclass field declaring a setting. The field's own default is the checked default (a ``false`` that
     means off becomes None, as a config gives it to the class)."""
     meta = {"param": Param(default, check, unit, doc, paper)}
     value = check("default", default)
@@ -211,16 +211,6 @@ def scales_or_choice(*options: str) -> Check:
 
 SEED = number(0, 2**32 - 1, integer=True)
 SEEDS = numbers(0, 2**32 - 1, integer=True)
-
-
-def table_of(cls: type, table: Mapping[str, Any], where: str) -> Any:
-    """An instance of ``cls`` from a config table holding exactly its declared settings, each checked; ``where``
-    names the table in errors (e.g. ``network.timing``)."""
-    declared = params_of(cls)
-    unknown = sorted(set(table) - set(declared))
-    if unknown:
-        raise ConfigError(f"unknown key {where}.{unknown[0]}; allowed: {sorted(declared)}")
-    return cls(**{key: p.check(f"{where}.{key}", table[key]) for key, p in declared.items() if key in table})
 
 
 def toml_value(value: Any) -> str:
