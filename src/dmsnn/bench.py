@@ -14,7 +14,6 @@ from .control.controllers import DmsnnController
 from .control.online_learning import AdaptiveDmsnnController
 from .engine import Simulator, make_simulator
 from .model.from_config import build_spec, differential_map_layout
-from .model.network import NetworkSpec
 from .model.trained import TrainedModel
 from .peers import peer_ms
 
@@ -41,6 +40,7 @@ TARGET_MS = {
 # goal), 5 ms elsewhere (the online-learning goal, set at the UR3-spatial separate size)
 LEARNING_BUDGET_MS = {"4dof-conjunctive": 1.0}
 DEFAULT_LEARNING_BUDGET_MS = 5.0
+BENCH_CHUNKS = 8  # the timed loops take turns in this many chunks of their stimuli (_interleaved_train_ms)
 PAPER_MS = 10.0  # paper Table compare: 80 ms of simulated time took 10 ms on NeMo
 
 
@@ -74,10 +74,11 @@ def bench_network(
     )
     ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
     steps = spec.timing.steps_per_iteration
-    dense_ms, _ = _train_ms(make_simulator(spec, skip_settled=False), ext, steps)
+    silent = ext.copy()  # every input silent (current 0; a new simulator's inputs start at rest and settle in their
+    silent[:, : spec.n_inputs] = 0.0  # first step): the output layer, its teacher and the engine's fixed work
     sim = make_simulator(spec)
-    ms, counts = _train_ms(sim, ext, steps)
-    floor_ms = output_layer_ms(spec, ext, steps)
+    runs = [(make_simulator(spec, skip_settled=False), ext), (sim, ext), (make_simulator(spec), silent)]
+    (dense_ms, _), (ms, counts), (floor_ms, _) = _interleaved_train_ms(runs, steps)
     control_ms = control_period_ms(cfg, ranges, sim, n_joints, task_dim, rng)
     learning_ms = control_period_ms(cfg, ranges, sim, n_joints, task_dim, rng, learning=True)
     period = cfg["control"]["period_ms"]
@@ -104,21 +105,26 @@ def bench_network(
     }
 
 
-def _train_ms(sim: Simulator, ext: np.ndarray, steps: int) -> tuple[float, np.ndarray]:
-    """Wall ms per training iteration of ``sim`` on ``ext`` (after JIT), and the spike counts."""
-    sim.compile()
-    t0 = time.perf_counter()
-    counts = sim.train(ext, steps)
-    return 1e3 * (time.perf_counter() - t0) / len(ext), counts
-
-
-def output_layer_ms(spec: NetworkSpec, ext: np.ndarray, steps: int) -> float:
-    """Wall ms per training iteration on the same stimuli with every input silent (current 0; a new simulator's
-    inputs start at rest, so each settles in its first step): the output layer, its teacher and the engine's fixed
-    work, which no skipping of inputs removes; a floor under the activity-driven path at this size."""
-    silent = ext.copy()
-    silent[:, : spec.n_inputs] = 0.0
-    return _train_ms(make_simulator(spec), silent, steps)[0]
+def _interleaved_train_ms(
+    runs: list[tuple[Simulator, np.ndarray]], steps: int, chunks: int = BENCH_CHUNKS
+) -> list[tuple[float, np.ndarray]]:
+    """Wall ms per training iteration of each (simulator, stimuli) after JIT, and its spike counts. The runs take
+    turns, a chunk of their stimuli at a time, so that a drift of the machine's speed falls on all of them alike
+    (one after the other, a drift of 30% within a minute showed as a false gap between the dense and the default
+    loop); each simulator still trains on its whole sequence in order, so its results are those of one call."""
+    for sim, _ in runs:
+        sim.compile()
+    elapsed = [0.0] * len(runs)
+    counts: list[list[np.ndarray]] = [[] for _ in runs]
+    for part in np.array_split(np.arange(len(runs[0][1])), chunks):
+        if not len(part):
+            continue
+        for k, (sim, ext) in enumerate(runs):
+            rows = ext[part[0] : part[-1] + 1]
+            t0 = time.perf_counter()
+            counts[k].append(sim.train(rows, steps))
+            elapsed[k] += time.perf_counter() - t0
+    return [(1e3 * t / len(ext), np.concatenate(c)) for t, (_, ext), c in zip(elapsed, runs, counts)]
 
 
 def control_period_ms(
