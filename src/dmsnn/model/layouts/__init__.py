@@ -23,7 +23,7 @@ MAX_WEIGHT_BYTES = 4 * 2**30  # the three weight matrices (exc, inh, net) of the
 
 def make_layout(net: Mapping[str, Any], task: Task) -> Layout:
     """The layout ``net["layout"]`` for ``task``; ConfigError on an unknown name or a size that does not fit."""
-    name = net.get("layout", "separate")
+    name = net["layout"]  # its default is the declared one (dmsnn.settings.Network): configs reach here validated
     if name not in LAYOUTS:
         raise ConfigError(f"network.layout must be one of {sorted(LAYOUTS)}, got {name!r}")
     cls = LAYOUTS[name]
