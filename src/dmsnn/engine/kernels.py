@@ -110,7 +110,9 @@ def _run_active(
     the same map of its state. Once a step leaves its (v, u) bit-identical without a spike, every later step
     under that current would too: it is settled, and ``settled_at[i]`` records the current. It is not
     integrated again until its current differs from that (bit for bit) or its state is set. The moving inputs
-    are kept packed, in index order, so the inner loops stay contiguous.
+    are kept packed, in index order, so the inner loops stay contiguous. A settled input stays packed, marked
+    ``done``, until more than an eighth of the packed ones are: its steps in between repeat its state, bit for
+    bit, and moving the packed arrays at every settling cost more than those steps (docs/engine.md).
     """
     params, dt, substeps, n_in = net.params, net.dt, net.substeps, net.n_in
     n = v.shape[0]
@@ -132,8 +134,11 @@ def _run_active(
             idx[k] = i
             k += 1
     vm, um, em, am, bm, km = v[idx[:k]], u[idx[:k]], ext[idx[:k]], pa[idx[:k]], pb[idx[:k]], pk[idx[:k]]
+    done = np.zeros(k, dtype=np.bool_)  # settled in this run, still packed until the next compaction
+    n_done = 0
     v0 = np.empty(k)
     u0 = np.empty(k)
+    pco, pdo = pc[n_in:], pd[n_in:]
     ns = 0
     for t in range(n_steps):
         _step_currents(co, eo, so, 0, n_out)
@@ -145,35 +150,45 @@ def _run_active(
         _u_step(mi, um, vm, am, bm, dt, 0, k)
         _u_step(mo, uo, vo, ao, bo, dt, 0, n_out)
         first = ns
-        kept = 0
         for m in range(k):
-            i = idx[m]
             if vm[m] >= km[m]:
+                i = idx[m]
                 vm[m] = pc[i]
                 um[m] += pd[i]
                 spk_t[ns] = t
                 spk_i[ns] = i
                 ns += 1
-            elif vm[m] == v0[m] and um[m] == u0[m]:  # settled: write back, drop from the packed arrays
-                v[i] = vm[m]
-                u[i] = um[m]
-                settled_at[i] = em[m]
-                continue
-            if kept < m:
-                idx[kept] = i
-                vm[kept] = vm[m]
-                um[kept] = um[m]
-                em[kept] = em[m]
-                am[kept] = am[m]
-                bm[kept] = bm[m]
-                km[kept] = km[m]
-            kept += 1
-        k = kept
-        ns = _spikes(v, u, pc, pd, pk, t, n_in, n, spk_t, spk_i, ns)
+            elif not done[m] and vm[m] == v0[m] and um[m] == u0[m]:
+                done[m] = True  # settled: its next steps repeat this state, so integrating it until the
+                n_done += 1  # compaction below changes nothing
+        if 8 * n_done > k:  # drop the settled inputs from the packed arrays, keeping index order
+            kept = 0
+            for m in range(k):
+                if done[m]:
+                    i = idx[m]
+                    v[i] = vm[m]
+                    u[i] = um[m]
+                    settled_at[i] = em[m]
+                    continue
+                if kept < m:
+                    idx[kept] = idx[m]
+                    vm[kept] = vm[m]
+                    um[kept] = um[m]
+                    em[kept] = em[m]
+                    am[kept] = am[m]
+                    bm[kept] = bm[m]
+                    km[kept] = km[m]
+                    done[kept] = False
+                kept += 1
+            k = kept
+            n_done = 0
+        ns = _spikes(vo, uo, pco, pdo, ko, t, n_out, n_in, spk_t, spk_i, ns)
         _propagate(so, w_net, net.lateral, net.out_lo, net.out_hi, n_in, spk_i, first, ns)
     for m in range(k):
         v[idx[m]] = vm[m]
         u[idx[m]] = um[m]
+        if done[m]:
+            settled_at[idx[m]] = em[m]
     return ns
 
 
@@ -212,7 +227,7 @@ def _run_dense(
             _u_step(mi, u, v, pa, pb, dt, 0, n_in)
             _u_step(mo, uo, vo, ao, bo, dt, 0, n_out)
         first = ns
-        ns = _spikes(v, u, params[2], params[3], pk, t, 0, n, spk_t, spk_i, ns)
+        ns = _spikes(v, u, params[2], params[3], pk, t, n, 0, spk_t, spk_i, ns)
         _propagate(so, w_net, net.lateral, net.out_lo, net.out_hi, n_in, spk_i, first, ns)
     return ns
 
@@ -281,20 +296,20 @@ def _spikes(
     d: np.ndarray,
     peak: np.ndarray,
     t: int,
-    lo: int,
-    hi: int,
+    n: int,
+    offset: int,
     spk_t: np.ndarray,
     spk_i: np.ndarray,
     ns: int,
 ) -> int:
-    """Reset the neurons at threshold ``peak`` (v <- c, u <- u + d) and record their spikes; returns the new
-    count."""
-    for i in range(lo, hi):
+    """Reset the ``n`` neurons at threshold ``peak`` (v <- c, u <- u + d) and record their spikes as neuron
+    ``offset`` + i (the arrays are views from neuron ``offset``); returns the new count."""
+    for i in range(n):
         if v[i] >= peak[i]:
             v[i] = c[i]
             u[i] += d[i]
             spk_t[ns] = t
-            spk_i[ns] = i
+            spk_i[ns] = offset + i
             ns += 1
     return ns
 
