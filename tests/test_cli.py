@@ -70,7 +70,11 @@ def test_bench_json(tmp_path, capsys):
     assert data["4dof-conjunctive"]["control_learning_budget_ms"] == 1.0  # the activity-driven engine's goal
     assert data["7dof-conjunctive"]["target_ms"] == 1.0 and data["2dof"]["target_ms"] == 0.05
     assert all(r["output_layer_ms_per_iteration"] > 0 for r in data.values())
-    assert capsys.readouterr().out.count("with every input silent") == len(data)
+    printed = capsys.readouterr().out
+    assert printed.count("with every input silent") == len(data)
+    snapped = [k for k, r in data.items() if "rest_snap_ms_per_iteration" in r]  # the sizes with an input floor
+    assert snapped == [k for k in data if k.endswith("conjunctive")] and printed.count("with a rest snap") == 4
+    assert all(data[k]["rest_snap_control_learning_ms_per_period"] > 0 for k in snapped)
 
 
 @pytest.mark.slow

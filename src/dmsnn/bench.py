@@ -41,6 +41,7 @@ TARGET_MS = {
 LEARNING_BUDGET_MS = {"4dof-conjunctive": 1.0}
 DEFAULT_LEARNING_BUDGET_MS = 5.0
 BENCH_CHUNKS = 8  # the timed loops take turns in this many chunks of their stimuli (_interleaved_train_ms)
+BENCH_REST_SNAP_MV = 0.001  # networks with an input floor are also timed with this network.drive.rest_snap_mv
 PAPER_MS = 10.0  # paper Table compare: 80 ms of simulated time took 10 ms on NeMo
 
 
@@ -78,9 +79,23 @@ def bench_network(
     silent[:, : spec.n_inputs] = 0.0  # first step): the output layer, its teacher and the engine's fixed work
     sim = make_simulator(spec)
     runs = [(make_simulator(spec, skip_settled=False), ext), (sim, ext), (make_simulator(spec), silent)]
-    (dense_ms, _), (ms, counts), (floor_ms, _) = _interleaved_train_ms(runs, steps)
+    snap: dict[str, Any] = {}
+    if spec.drive.input_floor > 0:  # the rest snap changes the model: timed beside it, on the same stimuli
+        cfg_snap = load_config(preset, (*overrides, f"network.drive.rest_snap_mv={BENCH_REST_SNAP_MV}"))
+        sim_snap = make_simulator(build_spec(cfg_snap, ranges, n_joints, task_dim))
+        runs.append((sim_snap, ext))
+    (dense_ms, _), (ms, counts), (floor_ms, _), *snapped = _interleaved_train_ms(runs, steps)
     control_ms = control_period_ms(cfg, ranges, sim, n_joints, task_dim, rng)
     learning_ms = control_period_ms(cfg, ranges, sim, n_joints, task_dim, rng, learning=True)
+    if snapped:
+        snap = {
+            "rest_snap_mv": BENCH_REST_SNAP_MV,
+            "rest_snap_ms_per_iteration": snapped[0][0],
+            "rest_snap_control_ms_per_period": control_period_ms(cfg_snap, ranges, sim_snap, n_joints, task_dim, rng),
+            "rest_snap_control_learning_ms_per_period": control_period_ms(
+                cfg_snap, ranges, sim_snap, n_joints, task_dim, rng, learning=True
+            ),
+        }
     period = cfg["control"]["period_ms"]
     peers = {} if peer_iterations <= 0 else {"peers": peer_ms(spec, ext[: peer_iterations + 2])}
     return {
@@ -101,6 +116,7 @@ def bench_network(
         "control_ms_per_period": control_ms,
         "control_realtime_factor": period / control_ms,
         "control_learning_ms_per_period": learning_ms,
+        **snap,
         **peers,
     }
 

@@ -252,6 +252,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
             f"{r['spiking_inputs_per_iteration']:.0f} spiking, {r['spikes_per_iteration']:.0f} spikes per iteration; "
             f"with every input silent {r['output_layer_ms_per_iteration']:.4f} ms (the outputs and fixed work)"
         )
+        if "rest_snap_mv" in r:
+            print(
+                f"  with a rest snap of {r['rest_snap_mv']:g} mV (a change to the model, off by default: "
+                f"docs/engine.md): {r['rest_snap_ms_per_iteration']:.4f} ms per iteration; control "
+                f"{r['rest_snap_control_ms_per_period']:.3f} ms, with online learning "
+                f"{r['rest_snap_control_learning_ms_per_period']:.3f} ms per period"
+            )
         for peer, ms in r.get("peers", {}).items():
             figure = f"{ms:.3f} ms, dmsnn {ms / r['ms_per_iteration']:.0f}x faster" if isinstance(ms, float) else ms
             print(f"  {peer}: {figure}")

@@ -114,6 +114,25 @@ def resting_state(spec: NetworkSpec) -> tuple[np.ndarray, np.ndarray]:
     return np.repeat(rest[:, 0], sizes).astype(float), np.repeat(rest[:, 1], sizes).astype(float)
 
 
+def rest_snap(spec: NetworkSpec) -> tuple[float, np.ndarray]:
+    """``network.drive.rest_snap_mv`` (0.0 when off) and the (2, n_inputs) resting (v, u) it sets inputs to.
+
+    Every backend sets v to rest as v + (rest - v): with v within the snap of rest and rest 0 or at least twice
+    the snap from 0, rest - v is exact (Sterbenz), so the sum is rest itself, bit for bit, as the Numba
+    kernel's plain assignment. A resting state closer to 0 is refused."""
+    snap = spec.drive.rest_snap_mv or 0.0
+    v, u = resting_state(spec)
+    rest = np.vstack([v[: spec.n_inputs], u[: spec.n_inputs]])
+    bad = (rest != 0.0) & (np.abs(rest) < 2.0 * snap)
+    if np.any(bad):
+        worst = float(np.abs(rest[bad]).min())
+        raise ValueError(
+            f"network.drive.rest_snap_mv must be at most half the inputs' resting |v| and |u| (or they 0), "
+            f"so that setting them to rest is exact; got {snap} with a resting value {worst}"
+        )
+    return snap, rest
+
+
 class State(NamedTuple):
     """Neuron state: membrane potential v (mV), recovery u, and the synaptic pulses pending for the next step."""
 

@@ -29,7 +29,7 @@ import numpy as np
 from ..model.network import NetworkSpec
 from ..model.neurons import NEURON_MODELS
 from ..model.weights import Weights
-from .base import PlasticityRule, Raster, Simulator, SpikeMonitor, output_bundle_bounds
+from .base import PlasticityRule, Raster, Simulator, SpikeMonitor, output_bundle_bounds, rest_snap
 from .stdp_numpy import stdp_step
 
 TARGETS = ("numpy", "cython")
@@ -52,6 +52,8 @@ def _population(spec: NetworkSpec, role: str, common: dict) -> tuple[b2.NeuronGr
     model = NEURON_MODELS[spec.population_model(role)]  # one model per population, as in the Numba kernel
     names = [p.name for p in model.parameters]
     equations = _STATE + "".join(f"{name} : 1 (constant)\n" for name in names)
+    if role == "input":
+        equations += "rest_v : 1 (constant)\nrest_u : 1 (constant)\nrest_snap : 1 (shared, constant)\n"
     n = sum(b.size for b in bundles)
     g = b2.NeuronGroup(n, equations, threshold="v >= v_peak", reset=model.brian2_reset, **common)
     values = np.vstack([np.tile([[getattr(b.neuron, k) for k in names]], (b.size, 1)) for b in bundles])
@@ -62,6 +64,31 @@ def _population(spec: NetworkSpec, role: str, common: dict) -> tuple[b2.NeuronGr
     g.dt_step = spec.timing.dt_ms
     code = "cur = I_ext + I_syn\nI_syn = 0\n" + model.brian2_substep * spec.timing.substeps + model.brian2_u_step
     return g, g.run_regularly(code, when="groups", **common)
+
+
+# network.drive.rest_snap_mv, after the reset (as the kernel): v + (rest - v) is rest exactly (engine.base.rest_snap)
+_SNAP = """snap_dv = v - rest_v
+snap_dv = abs(snap_dv)
+snap_du = u - rest_u
+snap_du = abs(snap_du)
+snap_on = int(snap_dv <= rest_snap) * int(snap_du <= rest_snap) * int(I_ext == 0)
+snap_dv = rest_v - v
+snap_dv = snap_dv * snap_on
+v = v + snap_dv
+snap_du = rest_u - u
+snap_du = snap_du * snap_on
+u = u + snap_du
+"""
+
+
+def _rest_snap(spec: NetworkSpec, g: b2.NeuronGroup, common: dict) -> object | None:
+    """The input group's rest snap (:func:`~dmsnn.engine.base.rest_snap`) as a block after the resets, or None
+    when it is off."""
+    snap, rest = rest_snap(spec)
+    if snap <= 0.0:
+        return None
+    g.rest_v, g.rest_u, g.rest_snap = rest[0], rest[1], snap
+    return g.run_regularly(_SNAP, when="after_resets", **common)
 
 
 def _code_object_class(target: str) -> type:
@@ -99,6 +126,7 @@ class Brian2Simulator(Simulator):
         common = {"dt": self._dt, "codeobj_class": codeobj}
         g_in, integrate_in = _population(spec, "input", common)
         g_out, integrate_out = _population(spec, "output", common)
+        snap = _rest_snap(spec, g_in, common)
         plastic = b2.Synapses(g_in, g_out, "w_e : 1\nw_i : 1", on_pre="I_syn_post += w_e + w_i", **common)
         pre, post = np.meshgrid(np.arange(spec.n_inputs), np.arange(spec.n_outputs), indexing="ij")
         plastic.connect(i=pre.ravel(), j=post.ravel())  # synapse k = (k // n_out, k % n_out): weights row-major
@@ -113,6 +141,8 @@ class Brian2Simulator(Simulator):
         self._spikes = (b2.SpikeMonitor(g_in, codeobj_class=codeobj), b2.SpikeMonitor(g_out, codeobj_class=codeobj))
         self._groups, self._plastic = (g_in, g_out), plastic
         self._net = b2.Network(g_in, g_out, integrate_in, integrate_out, plastic, lateral, *self._spikes)
+        if snap is not None:
+            self._net.add(snap)
         self._seen = [0, 0]  # spikes of each monitor already handed out
 
     def _load_weights(self, exc: np.ndarray, inh: np.ndarray) -> None:

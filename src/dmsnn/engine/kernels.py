@@ -43,6 +43,8 @@ class Topology(NamedTuple):
     skip_settled: bool = True  # skip inputs settled in this run (exact: :func:`run_steps`); False: the dense loop
     in_model: int = IZHIKEVICH  # kernel code (:data:`KERNELS`) of the input neurons
     out_model: int = IZHIKEVICH  # and of the output neurons
+    rest_snap: float = 0.0  # mV: an input with no current this near rest in v and u is set to it (0: off)
+    rest: np.ndarray = np.zeros((2, 0))  # (2, n_in): each input's resting (v, u), the snap's target
 
 
 class Plasticity(NamedTuple):
@@ -139,6 +141,7 @@ def _run_active(
     v0 = np.empty(k)
     u0 = np.empty(k)
     pco, pdo = pc[n_in:], pd[n_in:]
+    snap, rest_v, rest_u = net.rest_snap, net.rest[0], net.rest[1]
     ns = 0
     for t in range(n_steps):
         _step_currents(co, eo, so, 0, n_out)
@@ -151,14 +154,20 @@ def _run_active(
         _u_step(mo, uo, vo, ao, bo, dt, 0, n_out)
         first = ns
         for m in range(k):
-            if vm[m] >= km[m]:
+            spiked = vm[m] >= km[m]
+            if spiked:
                 i = idx[m]
                 vm[m] = pc[i]
                 um[m] += pd[i]
                 spk_t[ns] = t
                 spk_i[ns] = i
                 ns += 1
-            elif not done[m] and vm[m] == v0[m] and um[m] == u0[m]:
+            if snap > 0.0 and em[m] == 0.0:
+                i = idx[m]
+                if abs(vm[m] - rest_v[i]) <= snap and abs(um[m] - rest_u[i]) <= snap:
+                    vm[m] = rest_v[i]
+                    um[m] = rest_u[i]
+            if not spiked and not done[m] and vm[m] == v0[m] and um[m] == u0[m]:
                 done[m] = True  # settled: its next steps repeat this state, so integrating it until the
                 n_done += 1  # compaction below changes nothing
         if 8 * n_done > k:  # drop the settled inputs from the packed arrays, keeping index order
@@ -228,6 +237,8 @@ def _run_dense(
             _u_step(mo, uo, vo, ao, bo, dt, 0, n_out)
         first = ns
         ns = _spikes(v, u, params[2], params[3], pk, t, n, 0, spk_t, spk_i, ns)
+        if net.rest_snap > 0.0:
+            _snap_to_rest(v[:n_in], u[:n_in], ext[:n_in], net.rest[0], net.rest[1], net.rest_snap)
         _propagate(so, w_net, net.lateral, net.out_lo, net.out_hi, n_in, spk_i, first, ns)
     return ns
 
@@ -312,6 +323,18 @@ def _spikes(
             spk_i[ns] = offset + i
             ns += 1
     return ns
+
+
+@njit(cache=True, inline="always")
+def _snap_to_rest(
+    v: np.ndarray, u: np.ndarray, ext: np.ndarray, rest_v: np.ndarray, rest_u: np.ndarray, snap: float
+) -> None:
+    """Set each input with no current whose v and u are within ``snap`` of its resting state to it (after the
+    reset, as :func:`_run_active` and the Brian2 backend do)."""
+    for i in range(v.shape[0]):
+        if ext[i] == 0.0 and abs(v[i] - rest_v[i]) <= snap and abs(u[i] - rest_u[i]) <= snap:
+            v[i] = rest_v[i]
+            u[i] = rest_u[i]
 
 
 @njit(cache=True, inline="always")  # called every step: a real call would cost more than its loop

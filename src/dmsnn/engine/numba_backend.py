@@ -15,7 +15,7 @@ import numpy as np
 
 from ..model.network import NetworkSpec
 from ..model.weights import Weights
-from .base import Pair, PlasticityRule, Raster, Simulator, SpikeMonitor, output_bundle_bounds
+from .base import Pair, PlasticityRule, Raster, Simulator, SpikeMonitor, output_bundle_bounds, rest_snap
 from .kernels import KERNELS, Plasticity, Topology, copy_weight_lines, run_steps, stdp_update, train_batch
 
 
@@ -26,7 +26,8 @@ def topology(spec: NetworkSpec) -> Topology:
     lateral = np.ascontiguousarray(spec.lateral_matrix())
     dt, substeps = float(spec.timing.dt_ms), int(spec.timing.substeps)
     models = [KERNELS[spec.population_model(role)] for role in ("input", "output")]
-    return Topology(params, spec.n_inputs, lateral, lo, hi, dt, substeps, True, *models)
+    snap, rest = rest_snap(spec)
+    return Topology(params, spec.n_inputs, lateral, lo, hi, dt, substeps, True, *models, snap, rest)
 
 
 class NumbaSimulator(Simulator):

@@ -146,7 +146,10 @@ class DriveSpec:
     output neurons at control time only (below their bifurcation current, so they fire
     only when the input synapses push them over). ``input_floor``: an input current below this fraction of
     its peak is 0 (not in the paper: a Gaussian tuning curve is never 0, and an input at rest with no current
-    stays at rest bit for bit, so the engine skips it; docs/engine.md).
+    stays at rest bit for bit, so the engine skips it; docs/engine.md). ``rest_snap_mv`` (None = off): after
+    each step, an input with no current whose v and u are both within this of its resting state is set to it
+    (not in the paper: a decaying input takes hundreds of steps to reach rest to the last bit, and until then
+    the engine integrates it; every backend applies it after the reset; docs/engine.md).
     """
 
     input_current: float = param(4.0, INPUT_CURRENT, "x I*", "peak input current, of the input neuron's I*")
@@ -158,6 +161,12 @@ class DriveSpec:
     )
     input_floor: float = param(
         0.0, INPUT_FLOOR, "", "input currents below this fraction of their peak are 0 (docs/engine.md)"
+    )
+    rest_snap_mv: float | None = param(
+        None,
+        optional(number(0.0, 1.0, lo_open=True)),
+        "mV",
+        "an input with no current within this of rest in v and u is set to rest (docs/engine.md)",
     )
 
 
