@@ -1,0 +1,63 @@
+"""The rest snap's cost and gain: training iterations and control periods with ``network.drive.rest_snap_mv`` off
+and on, on the same stimuli, taking turns.
+
+    python benchmarks/rest_snap.py [--sizes 4dof-conjunctive,7dof-conjunctive] [--snaps false,0.001]
+                                   [--iterations 800] [--rounds 3]
+
+For each of ``dmsnn bench``'s sizes: ms per 80 ms training iteration (the snaps' simulators take turns in chunks
+of the stimuli, as in the bench), the inputs still moving at the end, and the control period without and with
+online learning after that training, each the minimum of ``--rounds`` rounds in which the snaps take turns (the
+bench times those one after the other, where this host's drift shows).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from dmsnn import bench
+from dmsnn.config import load_config
+from dmsnn.engine import make_simulator
+from dmsnn.model.from_config import build_spec, differential_map_layout
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", default="4dof-conjunctive,7dof-conjunctive", help=f"of {','.join(bench.SIZES)}")
+    parser.add_argument("--snaps", default="false,0.001", help="network.drive.rest_snap_mv values (false: off)")
+    parser.add_argument("--iterations", type=int, default=800)
+    parser.add_argument("--rounds", type=int, default=3)
+    args = parser.parse_args()
+    for size in args.sizes.split(","):
+        m, n, preset, overrides = bench.SIZES[size]
+        runs = []
+        for snap in args.snaps.split(","):
+            cfg = load_config(preset, (*overrides, f"network.drive.rest_snap_mv={snap}"))
+            layout = differential_map_layout(cfg, m, n)
+            names = layout.task.scalars + layout.task.velocity_names + layout.task.outputs
+            ranges = {k: [-1.0, 1.0] for k in names}
+            spec = build_spec(cfg, ranges, m, n)
+            rng = np.random.default_rng(0)
+            draw = [rng.uniform(-1, 1, (args.iterations, k)) for k in (m, n, m)]
+            values = layout.values(*draw)
+            ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
+            runs.append((snap, cfg, ranges, make_simulator(spec), ext))
+        trained = bench._interleaved_train_ms([(sim, ext) for _, _, _, sim, ext in runs], 80, chunks=16)
+        control = {snap: ([], []) for snap, *_ in runs}
+        for _ in range(args.rounds):
+            for snap, cfg, ranges, sim, _ in runs:
+                for learning, out in zip((False, True), control[snap]):
+                    rng = np.random.default_rng(1)
+                    out.append(bench.control_period_ms(cfg, ranges, sim, m, n, rng, periods=100, learning=learning))
+        for (snap, _, _, sim, ext), (ms, counts) in zip(runs, trained):
+            moving = int(np.isnan(sim._settled_at).sum())
+            plain, learning = (min(c) for c in control[snap])
+            print(
+                f"{size} rest_snap_mv={snap}: {ms:.3f} ms per iteration ({counts.sum() / len(ext):.0f} spikes, "
+                f"{moving} inputs moving at the end); control {plain:.3f} ms, with online learning {learning:.3f} ms"
+            )
+
+
+if __name__ == "__main__":
+    main()
