@@ -6,8 +6,8 @@ and on, on the same stimuli, taking turns.
 
 For each of ``dmsnn bench``'s sizes: ms per 80 ms training iteration (the snaps' simulators take turns in chunks
 of the stimuli, as in the bench), the inputs still moving at the end, and the control period without and with
-online learning after that training, each the minimum of ``--rounds`` rounds in which the snaps take turns (the
-bench times those one after the other, where this host's drift shows).
+online learning after that training, each the least of ``--rounds`` rounds in which the snaps take turns (as the
+bench does, with 200 periods a round).
 """
 
 from __future__ import annotations
@@ -44,15 +44,10 @@ def main() -> None:
             ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
             runs.append((snap, cfg, ranges, make_simulator(spec), ext))
         trained = bench._interleaved_train_ms([(sim, ext) for _, _, _, sim, ext in runs], 80, chunks=16)
-        control = {snap: ([], []) for snap, *_ in runs}
-        for _ in range(args.rounds):
-            for snap, cfg, ranges, sim, _ in runs:
-                for learning, out in zip((False, True), control[snap]):
-                    rng = np.random.default_rng(1)
-                    out.append(bench.control_period_ms(cfg, ranges, sim, m, n, rng, periods=100, learning=learning))
-        for (snap, _, _, sim, ext), (ms, counts) in zip(runs, trained):
+        pairs = [(cfg, sim) for _, cfg, _, sim, _ in runs]
+        control = bench._interleaved_control_ms(pairs, runs[0][2], m, n, seed=1, rounds=args.rounds)
+        for (snap, _, _, sim, ext), (ms, counts), (plain, learning) in zip(runs, trained, control):
             moving = int(np.isnan(sim._settled_at).sum())
-            plain, learning = (min(c) for c in control[snap])
             print(
                 f"{size} rest_snap_mv={snap}: {ms:.3f} ms per iteration ({counts.sum() / len(ext):.0f} spikes, "
                 f"{moving} inputs moving at the end); control {plain:.3f} ms, with online learning {learning:.3f} ms"

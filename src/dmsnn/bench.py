@@ -41,6 +41,7 @@ TARGET_MS = {
 LEARNING_BUDGET_MS = {"4dof-conjunctive": 1.0}
 DEFAULT_LEARNING_BUDGET_MS = 5.0
 BENCH_CHUNKS = 8  # the timed loops take turns in this many chunks of their stimuli (_interleaved_train_ms)
+BENCH_ROUNDS = 3  # control periods: the least of this many rounds, taking turns (_interleaved_control_ms)
 BENCH_REST_SNAP_MV = 0.001  # networks with an input floor are also timed with this network.drive.rest_snap_mv
 PAPER_MS = 10.0  # paper Table compare: 80 ms of simulated time took 10 ms on NeMo
 
@@ -85,16 +86,14 @@ def bench_network(
         sim_snap = make_simulator(build_spec(cfg_snap, ranges, n_joints, task_dim))
         runs.append((sim_snap, ext))
     (dense_ms, _), (ms, counts), (floor_ms, _), *snapped = _interleaved_train_ms(runs, steps)
-    control_ms = control_period_ms(cfg, ranges, sim, n_joints, task_dim, rng)
-    learning_ms = control_period_ms(cfg, ranges, sim, n_joints, task_dim, rng, learning=True)
+    trained = [(cfg, sim)] + ([(cfg_snap, sim_snap)] if snapped else [])
+    (control_ms, learning_ms), *snap_control = _interleaved_control_ms(trained, ranges, n_joints, task_dim, seed + 1)
     if snapped:
         snap = {
             "rest_snap_mv": BENCH_REST_SNAP_MV,
             "rest_snap_ms_per_iteration": snapped[0][0],
-            "rest_snap_control_ms_per_period": control_period_ms(cfg_snap, ranges, sim_snap, n_joints, task_dim, rng),
-            "rest_snap_control_learning_ms_per_period": control_period_ms(
-                cfg_snap, ranges, sim_snap, n_joints, task_dim, rng, learning=True
-            ),
+            "rest_snap_control_ms_per_period": snap_control[0][0],
+            "rest_snap_control_learning_ms_per_period": snap_control[0][1],
         }
     period = cfg["control"]["period_ms"]
     peers = {} if peer_iterations <= 0 else {"peers": peer_ms(spec, ext[: peer_iterations + 2])}
@@ -141,6 +140,28 @@ def _interleaved_train_ms(
             counts[k].append(sim.train(rows, steps))
             elapsed[k] += time.perf_counter() - t0
     return [(1e3 * t / len(ext), np.concatenate(c)) for t, (_, ext), c in zip(elapsed, runs, counts)]
+
+
+def _interleaved_control_ms(
+    trained: list[tuple[dict[str, Any], Simulator]],
+    ranges: dict[str, list[float]],
+    n_joints: int,
+    task_dim: int,
+    seed: int,
+    rounds: int = BENCH_ROUNDS,
+) -> list[tuple[float, float]]:
+    """For each (config, trained simulator): the least over ``rounds`` rounds of :func:`control_period_ms` without
+    and with online learning, on the same commands; in each round every one takes its turn, so that a drift of
+    the machine's speed falls on all alike (one after the other, the learning period of one network read 7.4 ms
+    in one minute and 4.9 ms two minutes later)."""
+    best = [[np.inf, np.inf] for _ in trained]
+    for _ in range(rounds):
+        for k, (cfg, sim) in enumerate(trained):
+            for j, learning in enumerate((False, True)):
+                rng = np.random.default_rng(seed)
+                ms = control_period_ms(cfg, ranges, sim, n_joints, task_dim, rng, learning=learning)
+                best[k][j] = min(best[k][j], ms)
+    return [(a, b) for a, b in best]
 
 
 def control_period_ms(
