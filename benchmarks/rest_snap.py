@@ -19,7 +19,6 @@ import numpy as np
 from dmsnn import bench
 from dmsnn.config import load_config
 from dmsnn.engine import make_simulator
-from dmsnn.model.from_config import build_spec, differential_map_layout
 
 
 def main() -> None:
@@ -34,14 +33,7 @@ def main() -> None:
         runs = []
         for snap in args.snaps.split(","):
             cfg = load_config(preset, (*overrides, f"network.drive.rest_snap_mv={snap}"))
-            layout = differential_map_layout(cfg, m, n)
-            names = layout.task.scalars + layout.task.velocity_names + layout.task.outputs
-            ranges = {k: [-1.0, 1.0] for k in names}
-            spec = build_spec(cfg, ranges, m, n)
-            rng = np.random.default_rng(0)
-            draw = [rng.uniform(-1, 1, (args.iterations, k)) for k in (m, n, m)]
-            values = layout.values(*draw)
-            ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
+            ranges, spec, ext = bench.network_and_stimuli(cfg, m, n, args.iterations)
             runs.append((snap, cfg, ranges, make_simulator(spec), ext))
         trained = bench._interleaved_train_ms([(sim, ext) for _, _, _, sim, ext in runs], 80, chunks=16)
         pairs = [(cfg, sim) for _, cfg, _, sim, _ in runs]

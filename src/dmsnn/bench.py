@@ -14,6 +14,7 @@ from .control.controllers import DmsnnController
 from .control.online_learning import AdaptiveDmsnnController
 from .engine import Simulator, make_simulator
 from .model.from_config import build_spec, differential_map_layout
+from .model.network import NetworkSpec
 from .model.trained import TrainedModel
 from .peers import peer_ms
 
@@ -64,17 +65,7 @@ def bench_network(
     ``peer_iterations`` > 0 also times the peers (:func:`dmsnn.peers.peer_ms`) on the first of the same stimuli.
     """
     cfg = load_config(preset, overrides)
-    layout = differential_map_layout(cfg, n_joints, task_dim)
-    names = layout.task.scalars + layout.task.velocity_names + layout.task.outputs
-    ranges = {n: [-1.0, 1.0] for n in names}
-    spec = build_spec(cfg, ranges, n_joints, task_dim)
-    rng = np.random.default_rng(seed)
-    values = layout.values(
-        rng.uniform(-1, 1, (iterations, n_joints)),
-        rng.uniform(-1, 1, (iterations, task_dim)),
-        rng.uniform(-1, 1, (iterations, n_joints)),
-    )
-    ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
+    ranges, spec, ext = network_and_stimuli(cfg, n_joints, task_dim, iterations, seed)
     steps = spec.timing.steps_per_iteration
     silent = ext.copy()  # every input silent (current 0; a new simulator's inputs start at rest and settle in their
     silent[:, : spec.n_inputs] = 0.0  # first step): the output layer, its teacher and the engine's fixed work
@@ -98,7 +89,7 @@ def bench_network(
     period = cfg["control"]["period_ms"]
     peers = {} if peer_iterations <= 0 else {"peers": peer_ms(spec, ext[: peer_iterations + 2])}
     return {
-        "layout": layout.name,
+        "layout": cfg["network"]["layout"],
         "n_neurons": spec.n_neurons,
         "n_synapse_pairs": spec.n_inputs * spec.n_outputs,
         "iterations": iterations,
@@ -118,6 +109,24 @@ def bench_network(
         **snap,
         **peers,
     }
+
+
+def network_and_stimuli(
+    cfg: dict[str, Any], n_joints: int, task_dim: int, iterations: int, seed: int = 0
+) -> tuple[dict[str, list[float]], NetworkSpec, np.ndarray]:
+    """The bench's network of a config on unit ranges, and its training currents for ``iterations`` random
+    samples (``seed``): (ranges, spec, external currents (iterations, n_neurons))."""
+    layout = differential_map_layout(cfg, n_joints, task_dim)
+    names = layout.task.scalars + layout.task.velocity_names + layout.task.outputs
+    ranges = {n: [-1.0, 1.0] for n in names}
+    spec = build_spec(cfg, ranges, n_joints, task_dim)
+    rng = np.random.default_rng(seed)
+    values = layout.values(
+        rng.uniform(-1, 1, (iterations, n_joints)),
+        rng.uniform(-1, 1, (iterations, task_dim)),
+        rng.uniform(-1, 1, (iterations, n_joints)),
+    )
+    return ranges, spec, np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
 
 
 def _interleaved_train_ms(

@@ -162,11 +162,9 @@ def _run_active(
                 spk_t[ns] = t
                 spk_i[ns] = i
                 ns += 1
-            if snap > 0.0 and em[m] == 0.0:
-                i = idx[m]
-                if abs(vm[m] - rest_v[i]) <= snap and abs(um[m] - rest_u[i]) <= snap:
-                    vm[m] = rest_v[i]
-                    um[m] = rest_u[i]
+            if snap > 0.0 and _snaps(vm[m], um[m], em[m], rest_v, rest_u, idx[m], snap):
+                vm[m] = rest_v[idx[m]]
+                um[m] = rest_u[idx[m]]
             if not spiked and not done[m] and vm[m] == v0[m] and um[m] == u0[m]:
                 done[m] = True  # settled: its next steps repeat this state, so integrating it until the
                 n_done += 1  # compaction below changes nothing
@@ -329,12 +327,19 @@ def _spikes(
 def _snap_to_rest(
     v: np.ndarray, u: np.ndarray, ext: np.ndarray, rest_v: np.ndarray, rest_u: np.ndarray, snap: float
 ) -> None:
-    """Set each input with no current whose v and u are within ``snap`` of its resting state to it (after the
-    reset, as :func:`_run_active` and the Brian2 backend do)."""
+    """Set each input that :func:`_snaps` to its resting state (after the reset, as :func:`_run_active` and the
+    Brian2 backend do)."""
     for i in range(v.shape[0]):
-        if ext[i] == 0.0 and abs(v[i] - rest_v[i]) <= snap and abs(u[i] - rest_u[i]) <= snap:
+        if _snaps(v[i], u[i], ext[i], rest_v, rest_u, i, snap):
             v[i] = rest_v[i]
             u[i] = rest_u[i]
+
+
+@njit(cache=True, inline="always")
+def _snaps(v: float, u: float, ext: float, rest_v: np.ndarray, rest_u: np.ndarray, i: int, snap: float) -> bool:
+    """The rest snap's rule, one definition for both paths: input ``i`` (state v, u, current ext) has no current
+    and its v and u are both within ``snap`` of its resting state (read only then)."""
+    return ext == 0.0 and abs(v - rest_v[i]) <= snap and abs(u - rest_u[i]) <= snap
 
 
 @njit(cache=True, inline="always")  # called every step: a real call would cost more than its loop
