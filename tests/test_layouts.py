@@ -270,3 +270,34 @@ def test_the_conjunctive_control_encoder_gives_the_training_currents_bit_for_bit
         got = encode(theta, xdot)
         assert got.shape == (spec.n_inputs,) and np.array_equal(got, expected)
     assert np.count_nonzero(got) < spec.n_inputs  # the floor zeroes most of a conjunctive layer
+
+
+@pytest.mark.parametrize(
+    "preset, overrides, n_joints, task_dim",
+    [
+        ("planar2dof", [], 2, 2),
+        ("ur3-spatial", [], 4, 3),
+        ("planar2dof", ["network.layout=conjunctive"], 2, 2),
+        ("ur5e-kinematic", [], 6, 3),
+    ],
+)
+def test_the_training_and_teacher_encoders_give_the_batch_currents_bit_for_bit(preset, overrides, n_joints, task_dim):
+    """Online learning encodes its samples one at a time (``Layout.training_encoder``, ``teacher_encoder``): on
+    both layouts, exactly the currents ``spec.input_currents`` and ``spec.teacher_currents`` give one sample."""
+    from dmsnn.model.from_config import build_spec, differential_map_layout
+
+    cfg = load_config(preset, overrides)
+    layout = differential_map_layout(cfg, n_joints, task_dim)
+    names = layout.task.scalars + layout.task.velocity_names + layout.task.outputs
+    spec = build_spec(cfg, {k: [-1.0, 1.0] for k in names}, n_joints, task_dim)
+    inputs, teacher = layout.training_encoder(spec), layout.teacher_encoder(spec)
+    rng = np.random.default_rng(6)
+    for _ in range(20):
+        theta, xdot, thetadot = (
+            rng.uniform(-1.3, 1.3, n_joints),
+            rng.uniform(-1, 1, task_dim),
+            rng.uniform(-1.3, 1.3, n_joints),
+        )
+        values = layout.values(theta[None, :], xdot[None, :], thetadot[None, :])
+        assert np.array_equal(inputs(theta, xdot), spec.input_currents(values)[0])
+        assert np.array_equal(teacher(thetadot, None), spec.teacher_currents(values)[0])

@@ -147,6 +147,8 @@ class AdaptiveDmsnnController(DmsnnController):
         drive = replace(self.spec.drive, teacher_current=self.settings.teacher_current)
         self.learner_spec = replace(self.spec, drive=drive)
         self.learner = simulator_for(model.config["engine"], self.learner_spec, model.weights)
+        self._inputs = self.layout.training_encoder(self.learner_spec)  # training's currents of one sample
+        self._teacher = self.layout.teacher_encoder(self.learner_spec)
         self.learner.compile()
         self._steps = self.spec.timing.steps_per_iteration
         self._rng = np.random.default_rng(self.settings.seed)
@@ -191,9 +193,10 @@ class AdaptiveDmsnnController(DmsnnController):
         if k == 0:
             return
         theta, z, thetadot = self.buffer.draw(self._rng, k)
-        values = self.layout.values(theta, z, thetadot)
-        spec = self.learner_spec
-        ext = np.concatenate([spec.input_currents(values), spec.teacher_currents(values)], axis=1)
+        ext = np.empty((k, self.learner_spec.n_neurons))
+        n_in = self.learner_spec.n_inputs
+        for row, t, x, td in zip(ext, theta, z, thetadot):  # spec.input_currents / teacher_currents, bit for bit
+            row[:n_in], row[n_in:] = self._inputs(t, x), self._teacher(td, None)
         counts = self.learner.train(ext, self._steps)
         self.iterations_learned += k
         rows, cols = self.learner.lines_changed_by(counts)  # the control network gets just the changed weights

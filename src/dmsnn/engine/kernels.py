@@ -28,6 +28,7 @@ IZHIKEVICH = 0  # dv/dt = 0.04 v^2 + 5 v + 140 - u + I; du/dt = a (b v - u); row
 LIF = 1  # dv/dt = (v_rest - v) / tau_m + I, held while u (refractory ms left) > 0; rows tau_m, v_rest, v_reset, t_ref
 KERNELS = {"izhikevich": IZHIKEVICH, "lif": LIF}  # neuron model name -> kernel code
 IZHIKEVICH_PEAK = SPIKE_THRESHOLD_MV  # a compile-time constant of the Izhikevich loop
+SETTLE_CHECK_STEPS = 8  # _run_active looks for settled inputs at the end of every 8th step of a run (docs/engine.md)
 
 
 class Topology(NamedTuple):
@@ -114,7 +115,10 @@ def _run_active(
     integrated again until its current differs from that (bit for bit) or its state is set. The moving inputs
     are kept packed, in index order, so the inner loops stay contiguous. A settled input stays packed, marked
     ``done``, until more than an eighth of the packed ones are: its steps in between repeat its state, bit for
-    bit, and moving the packed arrays at every settling cost more than those steps (docs/engine.md).
+    bit, and moving the packed arrays at every settling cost more than those steps (docs/engine.md). Only the
+    last of every :data:`SETTLE_CHECK_STEPS` steps is looked at: an input at its fixed point stays there, so
+    finding it a few steps late changes nothing but work, and saving and comparing every input's state at every
+    step cost about a tenth of an iteration.
     """
     params, dt, substeps, n_in = net.params, net.dt, net.substeps, net.n_in
     n = v.shape[0]
@@ -145,8 +149,10 @@ def _run_active(
     ns = 0
     for t in range(n_steps):
         _step_currents(co, eo, so, 0, n_out)
-        v0[:k] = vm[:k]
-        u0[:k] = um[:k]
+        check = t % SETTLE_CHECK_STEPS == SETTLE_CHECK_STEPS - 1  # this step's end looks for settled inputs
+        if check:
+            v0[:k] = vm[:k]
+            u0[:k] = um[:k]
         for _ in range(substeps):
             _v_substep(mi, vm, um, em, am, bm, km, h, 0, k)
             _v_substep(mo, vo, uo, co, ao, bo, ko, h, 0, n_out)
@@ -165,7 +171,7 @@ def _run_active(
             if snap > 0.0 and _snaps(vm[m], um[m], em[m], rest_v, rest_u, idx[m], snap):
                 vm[m] = rest_v[idx[m]]
                 um[m] = rest_u[idx[m]]
-            if not spiked and not done[m] and vm[m] == v0[m] and um[m] == u0[m]:
+            if check and not spiked and not done[m] and vm[m] == v0[m] and um[m] == u0[m]:
                 done[m] = True  # settled: its next steps repeat this state, so integrating it until the
                 n_done += 1  # compaction below changes nothing
         if 8 * n_done > k:  # drop the settled inputs from the packed arrays, keeping index order
@@ -452,11 +458,10 @@ def stdp_update(net: Topology, plast: Plasticity, spk_t: np.ndarray, spk_i: np.n
                 total = budget
             colsum[jo] = total
     if row_budget > 0.0:
+        totals = _row_totals(w_exc, w_inh, pre[:npre])
         for pi in range(npre):
             i = pre[pi]
-            total = 0.0
-            for jo in range(n_out):
-                total += w_exc[i, jo] - w_inh[i, jo]
+            total = totals[pi]
             if total > row_budget:
                 scale = row_budget / total
                 for jo in range(n_out):
@@ -466,6 +471,29 @@ def stdp_update(net: Topology, plast: Plasticity, spk_t: np.ndarray, spk_i: np.n
                     w_net[i, jo] = w_exc[i, jo] + w_inh[i, jo]
                     colsum[jo] -= old * (1.0 - scale)
     return changed
+
+
+@njit(cache=True)
+def _row_totals(w_exc: np.ndarray, w_inh: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """sum |w_exc| + |w_inh| of each of ``rows``, each summed in column order as a loop over one row would; four
+    rows at a time, so that four independent sums hide the latency of each addition (a sum over one row waits on
+    its previous addition at every column: it cannot be vectorised without changing its rounding)."""
+    n_rows, n_out = rows.shape[0], w_exc.shape[1]
+    out = np.empty(n_rows)
+    r = 0
+    while r < n_rows:
+        a, b, c, d = rows[r], rows[min(r + 1, n_rows - 1)], rows[min(r + 2, n_rows - 1)], rows[min(r + 3, n_rows - 1)]
+        ta = tb = tc = td = 0.0
+        for jo in range(n_out):
+            ta += w_exc[a, jo] - w_inh[a, jo]
+            tb += w_exc[b, jo] - w_inh[b, jo]
+            tc += w_exc[c, jo] - w_inh[c, jo]
+            td += w_exc[d, jo] - w_inh[d, jo]
+        for s, total in enumerate((ta, tb, tc, td)):
+            if r + s < n_rows:
+                out[r + s] = total
+        r += 4
+    return out
 
 
 @njit(cache=True)

@@ -21,6 +21,7 @@ import numpy as np
 from ..coding import PopulationCode
 from ..network import Bundle, NetworkSpec, Role
 from ..neurons import NeuronModel
+from .product_encoder import ProductEncoder
 
 # The config keys a layout may replace (Layout.config_overrides), and the NetworkSpec part and field each sets.
 SPEC_FIELDS: dict[str, tuple[str, str]] = {
@@ -159,6 +160,21 @@ class Layout(ABC):
     def control_weight_scale(self) -> float:
         """Control-time multiplier of the learned weights (1: use them as learned)."""
         return 1.0
+
+    def training_encoder(self, spec: NetworkSpec) -> ProductEncoder:
+        """One sample's training input currents, what ``spec.input_currents`` gives bit for bit, from (scalars
+        (n_scalars,), velocity (n,)): :class:`ProductEncoder`, built by passing column indices through
+        ``input_values``, which only selects columns (online learning encodes its samples one at a time)."""
+        n, dim = len(self.task.scalars), self.task.velocity_dim
+        velocity = (n + np.arange(dim, dtype=float))[None, :] if dim else None
+        index = self.input_values(np.arange(n, dtype=float)[None, :], velocity)
+        return ProductEncoder.inputs(spec, {name: np.atleast_1d(cols[0]).astype(int) for name, cols in index.items()})
+
+    def teacher_encoder(self, spec: NetworkSpec) -> ProductEncoder:
+        """One sample's teaching currents, what ``spec.teacher_currents`` gives bit for bit, from the outputs'
+        values (n_outputs,) (and None)."""
+        columns = {name: np.array([k]) for k, name in enumerate(self.task.outputs)}
+        return ProductEncoder(spec.outputs, columns, spec.drive.teacher_current)
 
     def encoder(self, spec: NetworkSpec) -> Encoder:
         """Fast control-time map (scalars (n_scalars,), velocity (n,)) → input currents (n_inputs,)."""

@@ -235,11 +235,8 @@ class ConjunctiveLayout(Layout):
         return tuple(bundles)
 
     def encoder(self, spec: NetworkSpec) -> ProductEncoder:
-        """:class:`ProductEncoder`: ``input_values`` only selects columns, so it maps column indices to the
-        columns each bundle reads."""
-        n, dim = len(self.task.scalars), self.task.velocity_dim
-        index = self.input_values(np.arange(n, dtype=float)[None, :], (n + np.arange(dim, dtype=float))[None, :])
-        return ProductEncoder(spec, {name: cols[0].astype(int) for name, cols in index.items()})
+        """The training encoder (:meth:`Layout.training_encoder`): it is as fast as any other for products."""
+        return self.training_encoder(spec)
 
     def input_values(self, scalars: np.ndarray, velocity: np.ndarray | None) -> dict[str, np.ndarray]:
         out = {}

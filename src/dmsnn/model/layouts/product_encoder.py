@@ -1,10 +1,11 @@
-"""The control-time encoder of a layout of product codes (the conjunctive layout): one sample's input currents,
-the numbers :meth:`NetworkSpec.input_currents` gives, bit for bit, in fewer NumPy calls.
+"""One sample's currents of a group of bundles, the numbers :meth:`NetworkSpec.input_currents` (or
+``teacher_currents``) gives, bit for bit, in fewer NumPy calls: the conjunctive layout's control-time encoder, and
+every layout's encoder of online learning's samples (:meth:`Layout.training_encoder`).
 
 Each (code, value columns) pair is encoded once, with the shapes ``Bundle.encode_batch`` gives it (a direction
 code shared by every posture bundle is computed once, not once per bundle); each bundle's activation is the
-product of its codes' in their order (``encode_batch`` starts from 1.0 x the first, the same number); peaks and
-the input floor are applied to the whole input layer at once.
+product of its codes' in their order (``encode_batch`` starts from 1.0 x the first, the same number; a bundle of
+one code is that code's activation); peaks and the floor are applied to the whole group at once.
 """
 
 from __future__ import annotations
@@ -13,19 +14,22 @@ from typing import Any
 
 import numpy as np
 
-from ..network import NetworkSpec, floored
+from ..network import Bundle, NetworkSpec, floored
 
 
 class ProductEncoder:
-    """``(scalars (n_scalars,), velocity (dim,))`` -> input currents (n_inputs,) of ``spec``.
+    """``(scalars (n_scalars,), velocity (dim,) or None)`` -> currents of ``bundles``, concatenated in their order.
 
-    ``columns``: for each input bundle, the columns of ``concatenate([scalars, velocity])`` its values are, in
-    order (what the layout's ``input_values`` selects)."""
+    ``columns``: for each bundle, the columns of ``concatenate([scalars, velocity])`` its values are, in order
+    (what the layout's ``input_values`` selects); ``current``: the peak, a multiple of each bundle's I*; ``floor``:
+    an activation below it gives 0 (:func:`~dmsnn.model.network.floored`)."""
 
-    def __init__(self, spec: NetworkSpec, columns: dict[str, np.ndarray]) -> None:
+    def __init__(
+        self, bundles: tuple[Bundle, ...], columns: dict[str, np.ndarray], current: float, floor: float = 0.0
+    ) -> None:
         self._codes: dict[tuple[Any, tuple[int, ...]], tuple[Any, np.ndarray]] = {}
         self._plan: list[list[tuple[Any, tuple[int, ...]]]] = []
-        for bundle in spec.inputs:
+        for bundle in bundles:
             cols = [int(c) for c in columns[bundle.name]]
             if len(cols) != bundle.n_values:
                 raise ValueError(f"bundle {bundle.name!r} reads {bundle.n_values} values, got {len(cols)} columns")
@@ -36,9 +40,14 @@ class ProductEncoder:
                 keys.append(key)
                 start += code.n_values
             self._plan.append(keys)
-        peaks = [spec.drive.input_current * b.neuron.bifurcation_current for b in spec.inputs]
-        self._peak = np.repeat(peaks, [b.size for b in spec.inputs])
-        self._floor = spec.drive.input_floor
+        peaks = [current * b.neuron.bifurcation_current for b in bundles]
+        self._peak = np.repeat(peaks, [b.size for b in bundles])
+        self._floor = floor
+
+    @classmethod
+    def inputs(cls, spec: NetworkSpec, columns: dict[str, np.ndarray]) -> ProductEncoder:
+        """The input layer's currents: :meth:`NetworkSpec.input_currents` of one sample."""
+        return cls(spec.inputs, columns, spec.drive.input_current, spec.drive.input_floor)
 
     def __call__(self, scalars: np.ndarray, velocity: np.ndarray | None) -> np.ndarray:
         values = np.concatenate([scalars, velocity]) if velocity is not None else np.asarray(scalars, dtype=float)
