@@ -162,7 +162,9 @@ def run_rule(
         changed = stdp_step(constants, n_in, exc, inh, t, i)
         return exc, inh, changed
     topo = Topology(np.zeros((5, n_in + n_out)), n_in, np.zeros((n_out, n_out)), empty, empty, 1.0, 4)
-    changed = stdp_update(topo, Plasticity(exc, inh, net, colsum, constants), t, i, len(t))
+    work = np.zeros(n_in + n_out, dtype=np.int64)
+    changed = stdp_update(topo, Plasticity(exc, inh, net, colsum, constants), t, i, len(t), work)
+    assert not work.any()  # left at 0 for the next call
     np.testing.assert_allclose(net, exc + inh)  # derived state kept in step
     np.testing.assert_allclose(colsum, (exc - inh).sum(axis=0), atol=1e-12)
     return exc, inh, changed

@@ -376,7 +376,9 @@ def _propagate(
 
 
 @njit(cache=True)
-def stdp_update(net: Topology, plast: Plasticity, spk_t: np.ndarray, spk_i: np.ndarray, ns: int) -> int:
+def stdp_update(
+    net: Topology, plast: Plasticity, spk_t: np.ndarray, spk_i: np.ndarray, ns: int, work: np.ndarray
+) -> int:
     """Apply STDP for all pre/post pairs of one raster; return the number of synapse pairs changed.
 
     ``plast`` (:class:`Plasticity`) holds the weights and the rule. ``table[k]`` is the weight
@@ -392,45 +394,28 @@ def stdp_update(net: Topology, plast: Plasticity, spk_t: np.ndarray, spk_i: np.n
     budget). ``w_net``
     (= w_exc + w_inh) and ``colsum`` (= column sums of |w_exc| + |w_inh|) are kept in
     step with every change, so the budget test costs O(changes), not O(n_in).
+    ``work``: (n_neurons,) int64, all 0, and left so (:func:`_by_neuron`).
     """
     n_in, n_out = net.n_in, plast.w_exc.shape[1]
     w_exc, w_inh, w_net, colsum = plast.w_exc, plast.w_inh, plast.w_net, plast.colsum
     table, nearest, c_e, c_i, inh_sign, budget, row_budget = plast.rule
-    n = n_in + n_out
     half = (table.shape[0] - 1) // 2
-    counts = np.zeros(n, dtype=np.int64)
-    for s in range(ns):
-        counts[spk_i[s]] += 1
-    start = np.zeros(n + 1, dtype=np.int64)
-    for i in range(n):
-        start[i + 1] = start[i] + counts[i]
-    times = np.empty(ns, dtype=np.int64)
-    fill = start[:n].copy()
-    for s in range(ns):
-        i = spk_i[s]
-        times[fill[i]] = spk_t[s]
-        fill[i] += 1
-    pre = np.empty(n_in, dtype=np.int64)
-    npre = 0
-    for i in range(n_in):
-        if counts[i] > 0:
-            pre[npre] = i
-            npre += 1
-    gain = _nearest_gains(table, nearest, times, start, pre[:npre], spk_t, spk_i, ns, n_in)
+    neurons, lo, hi, times = _by_neuron(spk_t, spk_i, ns, work)
+    npre = np.searchsorted(neurons, n_in)  # the spiking inputs come first, in index order, then the outputs
+    pre = neurons[:npre]
+    gain = _nearest_gains(table, nearest, times, lo, hi, npre, spk_t, spk_i, ns, n_in)
     changed = 0
-    for jo in range(n_out):
-        j = n_in + jo
-        if counts[j] == 0:
-            continue
+    for g in range(npre, neurons.shape[0]):  # the outputs that spiked, in index order
+        jo = neurons[g] - n_in
         for pi in range(npre):
             i = pre[pi]
             dw = 0.0
-            for a in range(start[j], start[j + 1]):
+            for a in range(lo[g], hi[g]):
                 tp = times[a]
                 if nearest:
                     dw += gain[pi, tp]
                     continue
-                for b in range(start[i], start[i + 1]):
+                for b in range(lo[pi], hi[pi]):
                     d = tp - times[b]
                     ad = d if d >= 0 else -d
                     if ad <= half:
@@ -458,7 +443,7 @@ def stdp_update(net: Topology, plast: Plasticity, spk_t: np.ndarray, spk_i: np.n
                 total = budget
             colsum[jo] = total
     if row_budget > 0.0:
-        totals = _row_totals(w_exc, w_inh, pre[:npre])
+        totals = _row_totals(w_exc, w_inh, pre)
         for pi in range(npre):
             i = pre[pi]
             total = totals[pi]
@@ -471,6 +456,42 @@ def stdp_update(net: Topology, plast: Plasticity, spk_t: np.ndarray, spk_i: np.n
                     w_net[i, jo] = w_exc[i, jo] + w_inh[i, jo]
                     colsum[jo] -= old * (1.0 - scale)
     return changed
+
+
+@njit(cache=True)
+def _by_neuron(
+    spk_t: np.ndarray, spk_i: np.ndarray, ns: int, work: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The raster grouped by neuron: (the neurons that spiked, in index order; the first and one past the last
+    index of each one's spikes in ``times``; ``times``, each neuron's spike steps in time order). ``work``
+    ((n_neurons,) int64, all 0) counts, then places, each neuron's spikes, and is set back to 0: the work
+    follows the spikes, not the size of the network."""
+    neurons = np.empty(ns, dtype=np.int64)
+    nd = 0
+    for s in range(ns):
+        i = spk_i[s]
+        if work[i] == 0:
+            neurons[nd] = i
+            nd += 1
+        work[i] += 1
+    neurons = np.sort(neurons[:nd])
+    lo = np.empty(nd, dtype=np.int64)
+    hi = np.empty(nd, dtype=np.int64)
+    at = 0
+    for g in range(nd):
+        i = neurons[g]
+        lo[g] = at
+        at += work[i]
+        hi[g] = at
+        work[i] = lo[g]  # from here on: where the neuron's next spike goes
+    times = np.empty(ns, dtype=np.int64)
+    for s in range(ns):  # the raster is in time order, so each neuron's spikes are too
+        i = spk_i[s]
+        times[work[i]] = spk_t[s]
+        work[i] += 1
+    for g in range(nd):
+        work[neurons[g]] = 0
+    return neurons, lo, hi, times
 
 
 @njit(cache=True)
@@ -501,18 +522,20 @@ def _nearest_gains(
     table: np.ndarray,
     nearest: bool,
     times: np.ndarray,
-    start: np.ndarray,
-    pre: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    npre: int,
     spk_t: np.ndarray,
     spk_i: np.ndarray,
     ns: int,
     n_in: int,
 ) -> np.ndarray:
-    """With ``nearest``: ``gain[p, t]``, what a post spike at step t gains from presynaptic neuron ``pre[p]``
-    (its nearest pre spike in the potentiating part of ``table`` plus its nearest in the depressing part, ties
-    to the earlier spike), at every step t an output spiked (elsewhere 0, unused). It depends on the pre
-    neuron and t only, so :func:`stdp_update` computes it once per pair (neuron, t) instead of once per synapse
-    and post spike; each synapse then adds the same numbers in the same order. Without ``nearest``: empty."""
+    """With ``nearest``: ``gain[p, t]``, what a post spike at step t gains from the p-th spiking input (its spikes
+    ``times[lo[p]:hi[p]]``; :func:`_by_neuron`): its nearest pre spike in the potentiating part of ``table`` plus
+    its nearest in the depressing part, ties to the earlier spike, at every step t an output spiked (elsewhere 0,
+    unused). It depends on the pre neuron and t only, so :func:`stdp_update` computes it once per pair (neuron,
+    t) instead of once per synapse and post spike; each synapse then adds the same numbers in the same order.
+    Without ``nearest``: empty."""
     if not nearest or ns == 0:
         return np.zeros((0, 0))
     half = (table.shape[0] - 1) // 2
@@ -521,18 +544,17 @@ def _nearest_gains(
     for s in range(ns):
         if spk_i[s] >= n_in:
             post_at[spk_t[s]] = True
-    gain = np.zeros((pre.shape[0], t_end))
+    gain = np.zeros((npre, t_end))
     best_pos = np.empty(t_end, dtype=np.int64)  # per step: |Dt| of the nearest pre spike so far, and its value
     best_neg = np.empty(t_end, dtype=np.int64)
     val_pos = np.empty(t_end)
     val_neg = np.empty(t_end)
-    for p in range(pre.shape[0]):
-        i = pre[p]
+    for p in range(npre):
         best_pos[:] = half + 1
         best_neg[:] = half + 1
         val_pos[:] = 0.0
         val_neg[:] = 0.0
-        for b in range(start[i], start[i + 1]):  # each pre spike, over the steps within the window of it, in
+        for b in range(lo[p], hi[p]):  # each pre spike, over the steps within the window of it, in
             tb = times[b]  # time order: a later spike replaces only a strictly nearer one (ties: the earlier)
             for tp in range(max(tb - half, 0), min(tb + half + 1, t_end)):
                 d = tp - tb
@@ -563,17 +585,19 @@ def train_batch(
     settled_at: np.ndarray,
     spk_t: np.ndarray,
     spk_i: np.ndarray,
+    work: np.ndarray,
 ) -> None:
     """Run one training iteration per row of ``ext_batch`` (run_steps, then stdp_update).
 
     ``spike_counts[k, i]`` receives the spikes of neuron i during iteration k; ``settled_at``: as in
-    :func:`run_steps`; ``spk_t``/``spk_i``: its raster buffers (at least ``n_steps * n`` entries each).
+    :func:`run_steps`; ``spk_t``/``spk_i``: its raster buffers (at least ``n_steps * n`` entries each); ``work``:
+    :func:`stdp_update`'s.
     """
     for k in range(ext_batch.shape[0]):
         ns = run_steps(net, v, u, syn, ext_batch[k], n_steps, plast.w_net, spk_t, spk_i, settled_at)
         for s in range(ns):
             spike_counts[k, spk_i[s]] += 1
-        stdp_update(net, plast, spk_t, spk_i, ns)
+        stdp_update(net, plast, spk_t, spk_i, ns, work)
 
 
 @njit(cache=True)

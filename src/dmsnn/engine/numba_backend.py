@@ -56,6 +56,7 @@ class NumbaSimulator(Simulator):
         self._rule = PlasticityRule.of(spec)
         self._capacity = 0
         self._spk_t = self._spk_i = np.empty(0, dtype=np.int64)
+        self._work = np.zeros(spec.n_neurons, dtype=np.int64)  # STDP's raster grouping: all 0 between calls
         super().__init__(spec, weights, monitor)
 
     def _load_weights(self, exc: np.ndarray, inh: np.ndarray) -> None:
@@ -111,7 +112,18 @@ class NumbaSimulator(Simulator):
         spk_t, spk_i = self._buffers(n_steps)
         plast = self._plasticity()
         train_batch(
-            self._topology, plast, self.v, self.u, self.syn, ext, n_steps, counts, self._settled_at, spk_t, spk_i
+            self._topology,
+            plast,
+            self.v,
+            self.u,
+            self.syn,
+            ext,
+            n_steps,
+            counts,
+            self._settled_at,
+            spk_t,
+            spk_i,
+            self._work,
         )
         return counts
 
@@ -121,5 +133,5 @@ class NumbaSimulator(Simulator):
             self._topology, self.v, self.u, self.syn, ext, n_steps, self._net, spk_t, spk_i, self._settled_at
         )
         if learn:
-            stdp_update(self._topology, self._plasticity(), spk_t, spk_i, ns)
+            stdp_update(self._topology, self._plasticity(), spk_t, spk_i, ns, self._work)
         return Raster(spk_t[:ns].copy(), spk_i[:ns].copy())
