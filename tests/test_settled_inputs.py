@@ -126,3 +126,19 @@ def test_the_config_chooses_the_loop():
         assert simulator_for(cfg["engine"], spec)._topology.skip_settled is value
     with pytest.raises(ConfigError, match="engine.numba.skip_settled"):
         load_config("planar2dof", ["engine.numba.skip_settled=1"])
+
+
+def test_settled_inputs_are_found_at_the_end_of_every_eighth_step_of_a_run():
+    """The settled path looks for settled inputs only at the end of every ``SETTLE_CHECK_STEPS``-th step of a
+    run: runs shorter than that never skip an input, longer ones do, and runs of any length stay exact."""
+    from dmsnn.engine.kernels import SETTLE_CHECK_STEPS
+
+    spec, ext = spec_and_currents("planar2dof", CASES[1][1], 30)
+    for steps, settles in ((SETTLE_CHECK_STEPS - 1, False), (SETTLE_CHECK_STEPS + 5, True)):
+        dense, active = make_simulator(spec, skip_settled=False), make_simulator(spec)
+        rasters = [sim.run_sequence(ext, steps) for sim in (dense, active)]
+        np.testing.assert_array_equal(rasters[1].steps, rasters[0].steps)
+        np.testing.assert_array_equal(rasters[1].neurons, rasters[0].neurons)
+        np.testing.assert_array_equal(active.state.v, dense.state.v)
+        np.testing.assert_array_equal(active.state.u, dense.state.u)
+        assert np.isfinite(active._settled_at).any() == settles
