@@ -154,6 +154,7 @@ def test_servo_defaults_come_from_the_model_config(model_file, tmp_path, capsys)
         (["tune", "--neuron", "0.02,0.2,-65,100"], "--neuron.d must be a number in [-50.0, 50.0], got 100.0"),
         (["tune", "--neuron", "0.02,0.2,-65,8", "--current", "1e9"], "--current must be a number in [-1000.0, 1000.0]"),
         (["bench", "--iterations", "0"], "--iterations must be an integer in [1, 20000], got 0"),
+        (["bench", "--sizes", "2dof,9dof"], "--sizes must name some of 2dof, 4dof, 2dof-conjunctive"),
         (
             ["reproduce", "summation", "--out", "OUT", "--workers", "0"],
             "--workers must be an integer in [1, 64], got 0",

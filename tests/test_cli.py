@@ -77,6 +77,12 @@ def test_bench_json(tmp_path, capsys):
     assert all(data[k]["rest_snap_control_learning_ms_per_period"] > 0 for k in snapped)
 
 
+def test_bench_times_only_the_sizes_asked_for(tmp_path):
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--iterations", "20", "--sizes", "2dof-conjunctive,2dof", "--json", str(out)]) == 0
+    assert list(json.loads(out.read_text())) == ["2dof", "2dof-conjunctive"]  # in the bench's own order
+
+
 @pytest.mark.slow
 def test_reproduce_quick_writes_everything(tmp_path, capsys):
     out = tmp_path / "r"

@@ -13,6 +13,7 @@ from .config import load_config
 from .control.controllers import DmsnnController
 from .control.online_learning import AdaptiveDmsnnController
 from .engine import Simulator, make_simulator
+from .errors import ConfigError
 from .model.from_config import build_spec, differential_map_layout
 from .model.network import NetworkSpec
 from .model.trained import TrainedModel
@@ -202,11 +203,17 @@ def control_period_ms(
     return 1e3 * (time.perf_counter() - t0) / periods
 
 
-def run_bench(iterations: int = 2000, peers: bool = False) -> dict[str, Any]:
-    """Every size, with its target and the paper's figure for comparison; ``peers``: Brian2 and NEST too, on the
-    2-DOF and 4-DOF sizes, with dmsnn's speed-up over each and over the fastest."""
+def run_bench(iterations: int = 2000, peers: bool = False, sizes: tuple[str, ...] = tuple(SIZES)) -> dict[str, Any]:
+    """Each of ``sizes`` (names of :data:`SIZES`, in that table's order), with its target and the paper's figure for
+    comparison; ``peers``: Brian2 and NEST too, on the 2-DOF and 4-DOF sizes, with dmsnn's speed-up over each and
+    over the fastest."""
+    unknown = [s for s in sizes if s not in SIZES]
+    if unknown or not sizes:
+        raise ConfigError(f"--sizes must name some of {', '.join(SIZES)}, got {', '.join(sizes) or 'none'}")
     out: dict[str, Any] = {}
     for name, (m, n, preset, overrides) in SIZES.items():
+        if name not in sizes:
+            continue
         k = PEER_ITERATIONS[name] if peers and name in PEER_SIZES else 0
         r = bench_network(m, n, preset, overrides, iterations, peer_iterations=k)
         r["target_ms"] = TARGET_MS[name]

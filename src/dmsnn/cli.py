@@ -228,12 +228,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import run_bench
+    from .bench import SIZES, run_bench
     from .modelio import check_output_file, write_json
 
     if args.json:
         check_output_file(args.json, "--json")
-    res = run_bench(_flag("--iterations", args.iterations, "cli", "bench_iterations"), peers=args.peers)
+    sizes = tuple(s.strip() for s in args.sizes.split(",")) if args.sizes else tuple(SIZES)
+    res = run_bench(_flag("--iterations", args.iterations, "cli", "bench_iterations"), args.peers, sizes)
     for name, r in res.items():
         print(
             f"{name} ({r['layout']} layout): {r['n_neurons']} neurons, {r['ms_per_iteration']:.4f} ms per 80 "
@@ -466,6 +467,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--peers", action="store_true", help="also time Brian2 (cython) and NEST on the 2-DOF and 4-DOF sizes"
     )
+    p.add_argument("--sizes", help="comma-separated networks to time (default: all): 2dof,4dof,2dof-conjunctive,...")
     p.add_argument("--json", help="write the figures as JSON here")
     p.set_defaults(func=cmd_bench)
 
