@@ -168,9 +168,11 @@ def _run_active(
                 spk_t[ns] = t
                 spk_i[ns] = i
                 ns += 1
-            if snap > 0.0 and _snaps(vm[m], um[m], em[m], rest_v, rest_u, idx[m], snap):
-                vm[m] = rest_v[idx[m]]
-                um[m] = rest_u[idx[m]]
+            if snap > 0.0:  # a select, not a branch: whether an input snaps is data the predictor cannot guess
+                rv, ru = rest_v[idx[m]], rest_u[idx[m]]
+                on = _snaps(vm[m], um[m], em[m], rv, ru, snap)
+                vm[m] = rv if on else vm[m]
+                um[m] = ru if on else um[m]
             if check and not spiked and not done[m] and vm[m] == v0[m] and um[m] == u0[m]:
                 done[m] = True  # settled: its next steps repeat this state, so integrating it until the
                 n_done += 1  # compaction below changes nothing
@@ -336,16 +338,18 @@ def _snap_to_rest(
     """Set each input that :func:`_snaps` to its resting state (after the reset, as :func:`_run_active` and the
     Brian2 backend do)."""
     for i in range(v.shape[0]):
-        if _snaps(v[i], u[i], ext[i], rest_v, rest_u, i, snap):
-            v[i] = rest_v[i]
-            u[i] = rest_u[i]
+        on = _snaps(v[i], u[i], ext[i], rest_v[i], rest_u[i], snap)
+        v[i] = rest_v[i] if on else v[i]
+        u[i] = rest_u[i] if on else u[i]
 
 
 @njit(cache=True, inline="always")
-def _snaps(v: float, u: float, ext: float, rest_v: np.ndarray, rest_u: np.ndarray, i: int, snap: float) -> bool:
-    """The rest snap's rule, one definition for both paths: input ``i`` (state v, u, current ext) has no current
-    and its v and u are both within ``snap`` of its resting state (read only then)."""
-    return ext == 0.0 and abs(v - rest_v[i]) <= snap and abs(u - rest_u[i]) <= snap
+def _snaps(v: float, u: float, ext: float, rest_v: float, rest_u: float, snap: float) -> bool:
+    """The rest snap's rule, one definition for both paths: an input (state v, u, current ext) has no current and
+    its v and u are both within ``snap`` of its resting state (rest_v, rest_u). Scalars only, evaluated in full
+    (``&``): an array argument costs a reference count at every call, and a short-circuit a branch the predictor
+    misses; the two made the snap cost more than it saved (docs/engine.md)."""
+    return (ext == 0.0) & (abs(v - rest_v) <= snap) & (abs(u - rest_u) <= snap)
 
 
 @njit(cache=True, inline="always")  # called every step: a real call would cost more than its loop
