@@ -110,21 +110,8 @@ class NumbaSimulator(Simulator):
     def _train(self, ext: np.ndarray, n_steps: int) -> np.ndarray:
         counts = np.zeros(ext.shape, dtype=np.int64)
         spk_t, spk_i = self._buffers(n_steps)
-        plast = self._plasticity()
-        train_batch(
-            self._topology,
-            plast,
-            self.v,
-            self.u,
-            self.syn,
-            ext,
-            n_steps,
-            counts,
-            self._settled_at,
-            spk_t,
-            spk_i,
-            self._work,
-        )
+        plast, state = self._plasticity(), (self.v, self.u, self.syn)
+        train_batch(self._topology, plast, *state, ext, n_steps, counts, self._settled_at, spk_t, spk_i, self._work)
         return counts
 
     def _run(self, ext: np.ndarray, n_steps: int, learn: bool) -> Raster:
