@@ -35,7 +35,8 @@ def main() -> None:
             cfg = load_config(preset, (*overrides, f"network.drive.rest_snap_mv={snap}"))
             ranges, spec, ext = bench.network_and_stimuli(cfg, m, n, args.iterations)
             runs.append((snap, cfg, ranges, make_simulator(spec), ext))
-        trained = bench._interleaved_train_ms([(sim, ext) for _, _, _, sim, ext in runs], 80, chunks=16)
+        steps = spec.timing.steps_per_iteration
+        trained = bench._interleaved_train_ms([(sim, ext) for _, _, _, sim, ext in runs], steps, chunks=16)
         pairs = [(cfg, sim) for _, cfg, _, sim, _ in runs]
         control = bench._interleaved_control_ms(pairs, runs[0][2], m, n, seed=1, rounds=args.rounds)
         for (snap, _, _, sim, ext), (ms, counts), (plain, learning) in zip(runs, trained, control):

@@ -244,6 +244,16 @@ def test_prepare_builds_the_configured_layout(conjunctive_model):
     )
 
 
+def layout_and_unit_spec(preset: str, overrides: list[str], n_joints: int, task_dim: int):
+    """A preset's layout and its network on unit ranges (every variable over [-1, 1])."""
+    from dmsnn.model.from_config import build_spec, differential_map_layout
+
+    cfg = load_config(preset, overrides)
+    layout = differential_map_layout(cfg, n_joints, task_dim)
+    names = layout.task.scalars + layout.task.velocity_names + layout.task.outputs
+    return layout, build_spec(cfg, {k: [-1.0, 1.0] for k in names}, n_joints, task_dim)
+
+
 @pytest.mark.parametrize(
     ("preset", "overrides", "n_joints", "task_dim"),
     [
@@ -256,12 +266,7 @@ def test_prepare_builds_the_configured_layout(conjunctive_model):
 def test_the_conjunctive_control_encoder_gives_the_training_currents_bit_for_bit(preset, overrides, n_joints, task_dim):
     """The product encoder (each shared code once, products and floor over the layer) gives exactly what
     ``spec.input_currents`` gives for the same sample: grid and centres posture codes, 2 and 3 codes a bundle."""
-    from dmsnn.model.from_config import build_spec, differential_map_layout
-
-    cfg = load_config(preset, overrides)
-    layout = differential_map_layout(cfg, n_joints, task_dim)
-    names = layout.task.scalars + layout.task.velocity_names + layout.task.outputs
-    spec = build_spec(cfg, {k: [-1.0, 1.0] for k in names}, n_joints, task_dim)
+    layout, spec = layout_and_unit_spec(preset, overrides, n_joints, task_dim)
     encode = layout.encoder(spec)
     rng = np.random.default_rng(5)
     for _ in range(20):  # values beyond the ranges too (clipped alike), and a zero velocity
@@ -284,12 +289,7 @@ def test_the_conjunctive_control_encoder_gives_the_training_currents_bit_for_bit
 def test_the_training_and_teacher_encoders_give_the_batch_currents_bit_for_bit(preset, overrides, n_joints, task_dim):
     """Online learning encodes its samples one at a time (``Layout.training_encoder``, ``teacher_encoder``): on
     both layouts, exactly the currents ``spec.input_currents`` and ``spec.teacher_currents`` give one sample."""
-    from dmsnn.model.from_config import build_spec, differential_map_layout
-
-    cfg = load_config(preset, overrides)
-    layout = differential_map_layout(cfg, n_joints, task_dim)
-    names = layout.task.scalars + layout.task.velocity_names + layout.task.outputs
-    spec = build_spec(cfg, {k: [-1.0, 1.0] for k in names}, n_joints, task_dim)
+    layout, spec = layout_and_unit_spec(preset, overrides, n_joints, task_dim)
     inputs, teacher = layout.training_encoder(spec), layout.teacher_encoder(spec)
     rng = np.random.default_rng(6)
     for _ in range(20):

@@ -203,10 +203,11 @@ def control_period_ms(
     return 1e3 * (time.perf_counter() - t0) / periods
 
 
-def run_bench(iterations: int = 2000, peers: bool = False, sizes: tuple[str, ...] = tuple(SIZES)) -> dict[str, Any]:
-    """Each of ``sizes`` (names of :data:`SIZES`, in that table's order), with its target and the paper's figure for
-    comparison; ``peers``: Brian2 and NEST too, on the 2-DOF and 4-DOF sizes, with dmsnn's speed-up over each and
-    over the fastest."""
+def run_bench(iterations: int = 2000, peers: bool = False, sizes: tuple[str, ...] | None = None) -> dict[str, Any]:
+    """Each of ``sizes`` (names of :data:`SIZES`, in that table's order; None: all), with its target and the paper's
+    figure for comparison; ``peers``: Brian2 and NEST too, on the 2-DOF and 4-DOF sizes, with dmsnn's speed-up over
+    each and over the fastest."""
+    sizes = tuple(SIZES) if sizes is None else sizes
     unknown = [s for s in sizes if s not in SIZES]
     if unknown or not sizes:
         raise ConfigError(f"--sizes must name some of {', '.join(SIZES)}, got {', '.join(sizes) or 'none'}")

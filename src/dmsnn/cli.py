@@ -228,12 +228,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import SIZES, run_bench
+    from .bench import run_bench
     from .modelio import check_output_file, write_json
 
     if args.json:
         check_output_file(args.json, "--json")
-    sizes = tuple(s.strip() for s in args.sizes.split(",")) if args.sizes else tuple(SIZES)
+    sizes = tuple(s.strip() for s in args.sizes.split(",")) if args.sizes else None
     res = run_bench(_flag("--iterations", args.iterations, "cli", "bench_iterations"), args.peers, sizes)
     for name, r in res.items():
         print(
