@@ -74,10 +74,11 @@ def test_control_runs_and_set_state_after_training_stay_bit_identical():
     np.testing.assert_array_equal(sims[1].weights.exc, sims[0].weights.exc)
 
 
-def test_without_a_floor_the_dense_loop_runs():
-    """With no floor a Gaussian tail gives every input a new current each run, so nothing would settle."""
+def test_without_a_floor_the_settled_path_still_runs():
+    """With no floor a Gaussian tail gives every input a new current each run, so nothing settles; the settled
+    path runs all the same: its layer-by-layer loop is the faster one (docs/engine.md), and it is exact."""
     spec, _ = spec_and_currents("planar2dof", ["network.layout=conjunctive", "network.conjunctive.input_floor=0"], 1)
-    assert make_simulator(spec)._topology.skip_settled is False
+    assert make_simulator(spec)._topology.skip_settled is True
 
 
 def test_the_conjunctive_layout_owns_its_floor():

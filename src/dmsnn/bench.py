@@ -1,6 +1,7 @@
-"""Engine benchmark: ms per 80 ms training iteration (exact STDP, one core, after JIT) and per control period;
-the dense loop (every neuron every step) beside the default one (settled inputs skipped) in the same run; with
-``peers``, Brian2 and NEST on the same network in the same run (:mod:`dmsnn.peers`)."""
+"""Engine benchmark: ms per 80 ms training iteration (exact STDP, after JIT) and per control period; the dense loop
+(every neuron every step) beside the default one (settled inputs skipped, one thread) and the default one on every
+thread of Numba's pool (``engine.numba.threads``) in the same run; with ``peers``, Brian2 and NEST on the same
+network in the same run (:mod:`dmsnn.peers`)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import numpy as np
 from .config import load_config
 from .control.controllers import DmsnnController
 from .control.online_learning import AdaptiveDmsnnController
-from .engine import Simulator, make_simulator
+from .engine import Simulator, backend_class, make_simulator, simulator_for
 from .errors import ConfigError
 from .model.from_config import build_spec, differential_map_layout
 from .model.network import NetworkSpec
@@ -70,23 +71,37 @@ def bench_network(
     steps = spec.timing.steps_per_iteration
     silent = ext.copy()  # every input silent (current 0; a new simulator's inputs start at rest and settle in their
     silent[:, : spec.n_inputs] = 0.0  # first step): the output layer, its teacher and the engine's fixed work
-    sim = make_simulator(spec)
-    runs = [(make_simulator(spec, skip_settled=False), ext), (sim, ext), (make_simulator(spec), silent)]
-    snap: dict[str, Any] = {}
+    # name -> (simulator, its stimuli, its config if its control periods are timed too)
+    variants: dict[str, tuple[Simulator, np.ndarray, dict[str, Any] | None]] = {
+        "dense": (make_simulator(spec, skip_settled=False), ext, None),
+        "default": (make_simulator(spec), ext, cfg),
+        "silent": (make_simulator(spec), silent, None),
+    }
     if spec.drive.input_floor > 0:  # the rest snap changes the model: timed beside it, on the same stimuli
         cfg_snap = load_config(preset, (*overrides, f"network.drive.rest_snap_mv={BENCH_REST_SNAP_MV}"))
-        sim_snap = make_simulator(build_spec(cfg_snap, ranges, n_joints, task_dim))
-        runs.append((sim_snap, ext))
-    (dense_ms, _), (ms, counts), (floor_ms, _), *snapped = _interleaved_train_ms(runs, steps)
-    trained = [(cfg, sim)] + ([(cfg_snap, sim_snap)] if snapped else [])
-    (control_ms, learning_ms), *snap_control = _interleaved_control_ms(trained, ranges, n_joints, task_dim, seed + 1)
-    if snapped:
-        snap = {
-            "rest_snap_mv": BENCH_REST_SNAP_MV,
-            "rest_snap_ms_per_iteration": snapped[0][0],
-            "rest_snap_control_ms_per_period": snap_control[0][0],
-            "rest_snap_control_learning_ms_per_period": snap_control[0][1],
-        }
+        variants["rest_snap"] = (make_simulator(build_spec(cfg_snap, ranges, n_joints, task_dim)), ext, cfg_snap)
+    threads = backend_class("numba").max_threads()
+    if threads > 1:  # the default model on every thread of the pool
+        cfg_par = load_config(preset, (*overrides, f"engine.numba.threads={threads}"))
+        variants["threads"] = (simulator_for(cfg_par["engine"], spec), ext, cfg_par)
+    train = dict(zip(variants, _interleaved_train_ms([(s, e) for s, e, _ in variants.values()], steps)))
+    trained = {name: (c, s) for name, (s, _, c) in variants.items() if c is not None}
+    control = dict(zip(trained, _interleaved_control_ms(list(trained.values()), ranges, n_joints, task_dim, seed + 1)))
+    (dense_ms, _), (ms, counts), (floor_ms, _) = train["dense"], train["default"], train["silent"]
+    (control_ms, learning_ms) = control["default"]
+    extra: dict[str, Any] = {"threads": threads}
+    if "rest_snap" in train:
+        extra["rest_snap_mv"] = BENCH_REST_SNAP_MV
+        extra["rest_snap_ms_per_iteration"] = train["rest_snap"][0]
+        extra["rest_snap_control_ms_per_period"], extra["rest_snap_control_learning_ms_per_period"] = control[
+            "rest_snap"
+        ]
+    if "threads" in train:
+        if not np.array_equal(train["threads"][1], counts):  # exact by design (docs/engine.md): a bug otherwise
+            raise RuntimeError(f"the engine on {threads} threads gave other spikes than on one: please report it")
+        extra["threads_ms_per_iteration"] = train["threads"][0]
+        extra["threads_speedup"] = ms / train["threads"][0]
+        extra["threads_control_ms_per_period"], extra["threads_control_learning_ms_per_period"] = control["threads"]
     period = cfg["control"]["period_ms"]
     peers = {} if peer_iterations <= 0 else {"peers": peer_ms(spec, ext[: peer_iterations + 2])}
     return {
@@ -107,7 +122,7 @@ def bench_network(
         "control_ms_per_period": control_ms,
         "control_realtime_factor": period / control_ms,
         "control_learning_ms_per_period": learning_ms,
-        **snap,
+        **extra,
         **peers,
     }
 

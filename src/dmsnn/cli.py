@@ -246,13 +246,19 @@ def cmd_bench(args: argparse.Namespace) -> int:
             f"learning {r['control_learning_ms_per_period']:.3f} ms per period (budget "
             f"{r['control_learning_budget_ms']:g} ms)"
         )
-        same = " (the same loop: with no input floor nothing settles)" if r["input_floor"] == 0 else ""
         print(
-            f"  dense loop {r['dense_ms_per_iteration']:.4f} ms ({r['speedup_vs_dense']:.1f}x){same}; input floor "
+            f"  dense loop {r['dense_ms_per_iteration']:.4f} ms ({r['speedup_vs_dense']:.1f}x); input floor "
             f"{r['input_floor']:g}: {r['inputs_with_current_per_iteration']:.0f} inputs with current, "
             f"{r['spiking_inputs_per_iteration']:.0f} spiking, {r['spikes_per_iteration']:.0f} spikes per iteration; "
             f"with every input silent {r['output_layer_ms_per_iteration']:.4f} ms (the outputs and fixed work)"
         )
+        if "threads_ms_per_iteration" in r:
+            print(
+                f"  on {r['threads']} threads (engine.numba.threads, exact): {r['threads_ms_per_iteration']:.4f} ms "
+                f"per iteration ({r['threads_speedup']:.2f}x one thread); control "
+                f"{r['threads_control_ms_per_period']:.3f} ms, with online learning "
+                f"{r['threads_control_learning_ms_per_period']:.3f} ms per period"
+            )
         if "rest_snap_mv" in r:
             print(
                 f"  with a rest snap of {r['rest_snap_mv']:g} mV (a change to the model, off by default: "

@@ -60,6 +60,12 @@ class NumbaEngine:
     skip_settled: bool = param(
         True, BOOLEAN, "", "inputs at rest are not integrated (exact, docs/engine.md); false: the dense loop"
     )
+    threads: int = param(
+        1,
+        number(1, 256, integer=True),
+        "",
+        "threads for the layers' and STDP's parts (exact whatever the count; docs/engine.md)",
+    )
 
 
 @dataclass(frozen=True)

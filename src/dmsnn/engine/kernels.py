@@ -12,6 +12,12 @@ A new model adds its two loops to :func:`_v_substep` and :func:`_u_step` and its
 
 Synapse model: a spike of neuron i at step t adds W[i, j] to the current of neuron j at
 step t + 1 only (a one-step current pulse). Only rows of neurons that spiked are touched.
+
+Parts and threads: the settled path runs the input layer, then the output layer, and both it and the STDP update
+split their work into ``Topology.threads`` parts (:func:`_run_active`, :func:`stdp_update`), each run by a thread
+of Numba's pool from a ``parallel=True`` wrapper (``_run_*``) and directly when there is one part. A part owns
+whole neurons, columns or presynaptic inputs and does their operations in the order one loop would, so the
+results are the same bits whatever the count.
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ..model.neurons import SPIKE_THRESHOLD_MV
 from .base import PlasticityRule
@@ -46,6 +52,7 @@ class Topology(NamedTuple):
     out_model: int = IZHIKEVICH  # and of the output neurons
     rest_snap: float = 0.0  # mV: an input with no current this near rest in v and u is set to it (0: off)
     rest: np.ndarray = np.zeros((2, 0))  # (2, n_in): each input's resting (v, u), the snap's target
+    threads: int = 1  # the settled path's layers and STDP run in this many parts, one per thread (exact)
 
 
 class Plasticity(NamedTuple):
@@ -70,6 +77,7 @@ def run_steps(
     spk_t: np.ndarray,
     spk_i: np.ndarray,
     settled_at: np.ndarray,
+    scratch: np.ndarray,
 ) -> int:
     """Advance the network ``n_steps`` steps in place; return the number of spikes written.
 
@@ -80,15 +88,19 @@ def run_steps(
     range of its own bundle (lateral targets).
 
     ``net.skip_settled`` picks :func:`_run_active` (``settled_at``: its record of settled inputs, kept between
-    runs; NaN where an input is not settled) or :func:`_run_dense`; both give the same spikes and states, bit
-    for bit.
+    runs; NaN where an input is not settled; ``scratch``: its parts' spikes, at least ``n_steps * n`` entries)
+    or :func:`_run_dense`; both give the same spikes and states, bit for bit.
     """
     if not net.skip_settled:
         return _run_dense(net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i)
     if net.in_model == IZHIKEVICH and net.out_model == IZHIKEVICH:  # the models as constants: the compiler drops
         # the other models' branches of the inlined loops (a quarter faster on small networks)
-        return _run_active(IZHIKEVICH, IZHIKEVICH, net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i, settled_at)
-    return _run_active(net.in_model, net.out_model, net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i, settled_at)
+        return _run_active(
+            IZHIKEVICH, IZHIKEVICH, net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i, settled_at, scratch
+        )
+    return _run_active(
+        net.in_model, net.out_model, net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i, settled_at, scratch
+    )
 
 
 @njit(cache=True, inline="always")
@@ -105,68 +117,233 @@ def _run_active(
     spk_t: np.ndarray,
     spk_i: np.ndarray,
     settled_at: np.ndarray,
+    scratch: np.ndarray,
 ) -> int:
     """:func:`run_steps` integrating only the inputs that are not settled (``mi``/``mo``: the kernel codes of the
-    inputs' and the outputs' neuron model).
+    inputs' and the outputs' neuron model), one layer after the other, each in parts that may run on
+    ``net.threads`` threads.
 
     No synapse reaches an input neuron, so its current is ``ext[i]`` for a whole run and each of its steps is
     the same map of its state. Once a step leaves its (v, u) bit-identical without a spike, every later step
     under that current would too: it is settled, and ``settled_at[i]`` records the current. It is not
     integrated again until its current differs from that (bit for bit) or its state is set. The moving inputs
-    are kept packed, in index order, so the inner loops stay contiguous. A settled input stays packed, marked
-    ``done``, until more than an eighth of the packed ones are: its steps in between repeat its state, bit for
-    bit, and moving the packed arrays at every settling cost more than those steps (docs/engine.md). Only the
-    last of every :data:`SETTLE_CHECK_STEPS` steps is looked at: an input at its fixed point stays there, so
-    finding it a few steps late changes nothing but work, and saving and comparing every input's state at every
-    step cost about a tenth of an iteration.
+    are packed, in index order, so the inner loops stay contiguous.
+
+    For the same reason the inputs run first, all ``n_steps`` steps, in chunks of the packed inputs
+    (:func:`_input_chunk`). Then the outputs run, in groups of whole output bundles: the lateral weights stay
+    inside a bundle, so a group needs only the inputs' spikes and its own (:func:`_output_group`). Each part
+    keeps its spikes in its own stretch of ``scratch`` (at least ``n_steps * n`` entries); the raster is then
+    put together step by step, inputs before outputs, each in index order. Every neuron sees the same operations
+    in the same order as in one loop over both layers, so the spikes and states are the same bits.
     """
-    params, dt, substeps, n_in = net.params, net.dt, net.substeps, net.n_in
-    n = v.shape[0]
-    h = dt / substeps
-    pa = params[0]
-    pb = params[1]
-    pc = params[2]
-    pd = params[3]
-    pk = params[4]
-    cur = np.empty(n)
-    n_out = n - n_in  # the outputs, as views from the first (loops from a constant 0 vectorise: see below)
-    vo, uo, co, eo, so = v[n_in:], u[n_in:], cur[n_in:], ext[n_in:], syn[n_in:]
-    ao, bo, ko = pa[n_in:], pb[n_in:], pk[n_in:]
-    idx = np.empty(n_in, dtype=np.int64)  # the moving inputs, packed: index, state, current, update parameters
+    n_in, n = net.n_in, v.shape[0]
+    pa, pb, pk = net.params[0], net.params[1], net.params[4]
+    idx = np.empty(n_in, dtype=np.int64)  # the moving inputs, in index order
     k = 0
     for i in range(n_in):
         if not settled_at[i] == ext[i]:  # NaN: not settled
             settled_at[i] = np.nan
             idx[k] = i
             k += 1
-    vm, um, em, am, bm, km = v[idx[:k]], u[idx[:k]], ext[idx[:k]], pa[idx[:k]], pb[idx[:k]], pk[idx[:k]]
+    idx = idx[:k]
+    chunks = _even_parts(k, net.threads)  # input chunk c: packed inputs chunks[c] .. chunks[c + 1] - 1
+    in_counts = np.zeros((chunks.shape[0] - 1, n_steps + 1), dtype=np.int64)  # chunk c's spikes before step t
+    in_spk = scratch[: k * n_steps]  # chunk c's spikes from chunks[c] * n_steps on
+    packed = (idx, v[idx], u[idx], ext[idx], pa[idx], pb[idx], pk[idx])  # their state, current and parameters
+    if chunks.shape[0] == 2:  # one part: no parallel region to start
+        _input_chunk(mi, net, packed, (v, u, settled_at), n_steps, in_spk, in_counts[0])
+    else:
+        _run_inputs(mi, net, packed, (v, u, settled_at), n_steps, chunks, in_spk, in_counts)
+    groups = _bundle_groups(net.out_lo, n - n_in, net.threads)  # output group g: outputs groups[g] .. [g + 1] - 1
+    out_counts = np.zeros((groups.shape[0] - 1, n_steps + 1), dtype=np.int64)
+    out_spk = scratch[n_in * n_steps : n * n_steps]  # group g's spikes from groups[g] * n_steps on
+    state, inputs = (v, u, syn, ext), (in_spk, chunks, in_counts)
+    if groups.shape[0] == 2:
+        _output_group(mo, net, state, n_steps, w_net, inputs, 0, n - n_in, out_spk, out_counts[0])
+    else:
+        _run_outputs(mo, net, state, n_steps, w_net, inputs, groups, out_spk, out_counts)
+    ns = 0
+    for t in range(n_steps):
+        ns = _merge_step(t, in_spk, chunks, in_counts, spk_t, spk_i, ns)
+        ns = _merge_step(t, out_spk, groups, out_counts, spk_t, spk_i, ns)
+    return ns
+
+
+@njit(cache=True, inline="always")
+def _merge_step(
+    t: int, parts_spk: np.ndarray, bounds: np.ndarray, counts: np.ndarray, spk_t: np.ndarray, spk_i: np.ndarray, ns: int
+) -> int:
+    """Append step ``t``'s spikes of each part (``bounds``, ``counts``: as :func:`_run_active` keeps them) to the
+    raster, parts in order; returns the new count."""
+    n_steps = counts.shape[1] - 1
+    for c in range(counts.shape[0]):
+        at = bounds[c] * n_steps
+        for s in range(counts[c, t], counts[c, t + 1]):
+            spk_t[ns] = t
+            spk_i[ns] = parts_spk[at + s]
+            ns += 1
+    return ns
+
+
+@njit(cache=True)
+def _even_parts(n: int, parts: int) -> np.ndarray:
+    """Bounds of ``min(parts, n)`` (at least 1) contiguous parts of ``range(n)``, as even as they can be."""
+    p = max(min(parts, n), 1)
+    bounds = np.empty(p + 1, dtype=np.int64)
+    for c in range(p + 1):
+        bounds[c] = c * n // p
+    return bounds
+
+
+@njit(cache=True)
+def _bundle_groups(out_lo: np.ndarray, n_out: int, parts: int) -> np.ndarray:
+    """Bounds of at most ``parts`` contiguous groups of whole output bundles (``out_lo``: :class:`Topology`), each
+    cut at the first bundle start at or after an even share of the outputs."""
+    bounds = np.empty(max(parts, 1) + 1, dtype=np.int64)
+    bounds[0] = 0
+    g = 1
+    for j in range(1, n_out):
+        if g < parts and out_lo[j] == j and j * parts >= g * n_out:  # j starts a bundle past share g
+            bounds[g] = j
+            g += 1
+    bounds[g] = n_out
+    return bounds[: g + 1]
+
+
+@njit(cache=True, parallel=True)
+def _run_inputs(
+    mi: int,
+    net: Topology,
+    packed: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    home: tuple[np.ndarray, np.ndarray, np.ndarray],
+    n_steps: int,
+    chunks: np.ndarray,
+    in_spk: np.ndarray,
+    counts: np.ndarray,
+) -> None:
+    """:func:`_input_chunk` on each chunk ``chunks[c]:chunks[c + 1]`` of the packed inputs, one per thread."""
+    idx, vm, um, em, am, bm, km = packed
+    for c in prange(chunks.shape[0] - 1):
+        lo, hi = chunks[c], chunks[c + 1]
+        part = (idx[lo:hi], vm[lo:hi], um[lo:hi], em[lo:hi], am[lo:hi], bm[lo:hi], km[lo:hi])
+        _input_chunk(mi, net, part, home, n_steps, in_spk[lo * n_steps : hi * n_steps], counts[c])
+
+
+@njit(cache=True, parallel=True)
+def _run_outputs(
+    mo: int,
+    net: Topology,
+    state: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    n_steps: int,
+    w_net: np.ndarray,
+    inputs: tuple[np.ndarray, np.ndarray, np.ndarray],
+    groups: np.ndarray,
+    out_spk: np.ndarray,
+    counts: np.ndarray,
+) -> None:
+    """:func:`_output_group` on each group ``groups[g]:groups[g + 1]`` of the outputs, one per thread."""
+    for g in prange(groups.shape[0] - 1):
+        lo, hi = groups[g], groups[g + 1]
+        _output_group(mo, net, state, n_steps, w_net, inputs, lo, hi, out_spk[lo * n_steps :], counts[g])
+
+
+@njit(cache=True, inline="always")
+def _output_group(
+    mo: int,
+    net: Topology,
+    state: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    n_steps: int,
+    w_net: np.ndarray,
+    inputs: tuple[np.ndarray, np.ndarray, np.ndarray],
+    lo: int,
+    hi: int,
+    out: np.ndarray,
+    counts: np.ndarray,
+) -> None:
+    """``n_steps`` steps of the outputs ``lo .. hi - 1`` (output indices; whole bundles; ``state``: the network's
+    v, u, pending pulses and external currents), driven by the inputs' spikes (``inputs``: :func:`_run_active`'s
+    chunks) and their own lateral pulses; their spikes' neuron indices go to ``out`` in time order, the number
+    before step t to ``counts[t]``."""
+    v, u, syn, ext = state
+    n_in, dt, substeps = net.n_in, net.dt, net.substeps
+    h = dt / substeps
+    a, b, m = n_in + lo, n_in + hi, hi - lo  # views from the group's first neuron: loops from a constant 0
+    vo, uo, eo, so = v[a:b], u[a:b], ext[a:b], syn[a:b]
+    ao, bo, co, do, ko = (
+        net.params[0][a:b],
+        net.params[1][a:b],
+        net.params[2][a:b],
+        net.params[3][a:b],
+        net.params[4][a:b],
+    )
+    cur = np.empty(m)
+    in_spk, chunks, in_counts = inputs
+    ns = 0
+    for t in range(n_steps):
+        counts[t] = ns
+        _step_currents(cur, eo, so, 0, m)
+        for _ in range(substeps):
+            _v_substep(mo, vo, uo, cur, ao, bo, ko, h, 0, m)
+        _u_step(mo, uo, vo, ao, bo, dt, 0, m)
+        first = ns
+        ns = _spikes(vo, uo, co, do, ko, m, a, out, ns)
+        for c in range(in_counts.shape[0]):  # the pulses of this step's spikes, inputs first, in raster order
+            at = chunks[c] * n_steps
+            for s in range(in_counts[c, t], in_counts[c, t + 1]):
+                _row_pulses(so, w_net, in_spk[at + s], lo, m)
+        for f in range(first, ns):
+            _lateral_pulses(so, net.lateral, net.out_lo, net.out_hi, out[f] - n_in, lo)
+    counts[n_steps] = ns
+
+
+@njit(cache=True, inline="always")
+def _input_chunk(
+    mi: int,
+    net: Topology,
+    packed: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    home: tuple[np.ndarray, np.ndarray, np.ndarray],
+    n_steps: int,
+    out: np.ndarray,
+    counts: np.ndarray,
+) -> None:
+    """``n_steps`` steps of the packed inputs (``packed``: their indices ``idx``, state ``vm``/``um``, current
+    ``em``, parameters ``am``/``bm`` and threshold ``km``); their spikes' neuron indices go to ``out`` in time
+    order, the number before step t to ``counts[t]``; their states, and the currents of those that settled,
+    back to the network's arrays (``home``: ``v``, ``u`` and ``settled_at``).
+
+    A settled input stays packed, marked ``done``, until more than an eighth of the packed ones are: its steps
+    in between repeat its state, bit for bit, and moving the packed arrays at every settling cost more than
+    those steps (docs/engine.md). Only the last of every :data:`SETTLE_CHECK_STEPS` steps is looked at: an input
+    at its fixed point stays there, so finding it a few steps late changes nothing but work, and saving and
+    comparing every input's state at every step cost about a tenth of an iteration."""
+    idx, vm, um, em, am, bm, km = packed
+    v, u, settled_at = home
+    dt, substeps = net.dt, net.substeps
+    h = dt / substeps
+    pc, pd = net.params[2], net.params[3]
+    snap, rest_v, rest_u = net.rest_snap, net.rest[0], net.rest[1]
+    k = idx.shape[0]
     done = np.zeros(k, dtype=np.bool_)  # settled in this run, still packed until the next compaction
     n_done = 0
     v0 = np.empty(k)
     u0 = np.empty(k)
-    pco, pdo = pc[n_in:], pd[n_in:]
-    snap, rest_v, rest_u = net.rest_snap, net.rest[0], net.rest[1]
     ns = 0
     for t in range(n_steps):
-        _step_currents(co, eo, so, 0, n_out)
+        counts[t] = ns
         check = t % SETTLE_CHECK_STEPS == SETTLE_CHECK_STEPS - 1  # this step's end looks for settled inputs
         if check:
             v0[:k] = vm[:k]
             u0[:k] = um[:k]
         for _ in range(substeps):
             _v_substep(mi, vm, um, em, am, bm, km, h, 0, k)
-            _v_substep(mo, vo, uo, co, ao, bo, ko, h, 0, n_out)
         _u_step(mi, um, vm, am, bm, dt, 0, k)
-        _u_step(mo, uo, vo, ao, bo, dt, 0, n_out)
-        first = ns
         for m in range(k):
             spiked = vm[m] >= km[m]
             if spiked:
                 i = idx[m]
                 vm[m] = pc[i]
                 um[m] += pd[i]
-                spk_t[ns] = t
-                spk_i[ns] = i
+                out[ns] = i
                 ns += 1
             if snap > 0.0:  # a select, not a branch: whether an input snaps is data the predictor cannot guess
                 rv, ru = rest_v[idx[m]], rest_u[idx[m]]
@@ -197,14 +374,12 @@ def _run_active(
                 kept += 1
             k = kept
             n_done = 0
-        ns = _spikes(vo, uo, pco, pdo, ko, t, n_out, n_in, spk_t, spk_i, ns)
-        _propagate(so, w_net, net.lateral, net.out_lo, net.out_hi, n_in, spk_i, first, ns)
+    counts[n_steps] = ns
     for m in range(k):
         v[idx[m]] = vm[m]
         u[idx[m]] = um[m]
         if done[m]:
             settled_at[idx[m]] = em[m]
-    return ns
 
 
 @njit(cache=True)
@@ -242,7 +417,8 @@ def _run_dense(
             _u_step(mi, u, v, pa, pb, dt, 0, n_in)
             _u_step(mo, uo, vo, ao, bo, dt, 0, n_out)
         first = ns
-        ns = _spikes(v, u, params[2], params[3], pk, t, n, 0, spk_t, spk_i, ns)
+        ns = _spikes(v, u, params[2], params[3], pk, n, 0, spk_i, ns)
+        spk_t[first:ns] = t
         if net.rest_snap > 0.0:
             _snap_to_rest(v[:n_in], u[:n_in], ext[:n_in], net.rest[0], net.rest[1], net.rest_snap)
         _propagate(so, w_net, net.lateral, net.out_lo, net.out_hi, n_in, spk_i, first, ns)
@@ -312,21 +488,19 @@ def _spikes(
     c: np.ndarray,
     d: np.ndarray,
     peak: np.ndarray,
-    t: int,
     n: int,
     offset: int,
-    spk_t: np.ndarray,
-    spk_i: np.ndarray,
+    out: np.ndarray,
     ns: int,
 ) -> int:
-    """Reset the ``n`` neurons at threshold ``peak`` (v <- c, u <- u + d) and record their spikes as neuron
-    ``offset`` + i (the arrays are views from neuron ``offset``); returns the new count."""
+    """Reset the ``n`` neurons at threshold ``peak`` (v <- c, u <- u + d) and record each one's index as neuron
+    ``offset`` + i (the arrays are views from neuron ``offset``) in ``out`` from ``ns`` on; returns the new
+    count."""
     for i in range(n):
         if v[i] >= peak[i]:
             v[i] = c[i]
             u[i] += d[i]
-            spk_t[ns] = t
-            spk_i[ns] = offset + i
+            out[ns] = offset + i
             ns += 1
     return ns
 
@@ -371,12 +545,27 @@ def _propagate(
     for f in range(first, last):
         i = spk_i[f]
         if i < n_in:
-            for j in range(n_out):
-                pulses[j] += w_net[i, j]
+            _row_pulses(pulses, w_net, i, 0, n_out)
         else:
-            o = i - n_in
-            for j in range(out_lo[o], out_hi[o]):
-                pulses[j] += lateral[o, j]
+            _lateral_pulses(pulses, lateral, out_lo, out_hi, i - n_in, 0)
+
+
+@njit(cache=True, inline="always")
+def _row_pulses(pulses: np.ndarray, w_net: np.ndarray, i: int, lo: int, m: int) -> None:
+    """Input ``i``'s pulses to the ``m`` outputs from output ``lo`` on (``pulses``: a view from output ``lo``)."""
+    row = w_net[i, lo : lo + m]
+    for j in range(m):
+        pulses[j] += row[j]
+
+
+@njit(cache=True, inline="always")
+def _lateral_pulses(
+    pulses: np.ndarray, lateral: np.ndarray, out_lo: np.ndarray, out_hi: np.ndarray, o: int, lo: int
+) -> None:
+    """Output ``o``'s lateral pulses inside its bundle (``pulses``: a view from output ``lo``, which holds the
+    bundle)."""
+    for j in range(out_lo[o], out_hi[o]):
+        pulses[j - lo] += lateral[o, j]
 
 
 @njit(cache=True)
@@ -399,20 +588,75 @@ def stdp_update(
     (= w_exc + w_inh) and ``colsum`` (= column sums of |w_exc| + |w_inh|) are kept in
     step with every change, so the budget test costs O(changes), not O(n_in).
     ``work``: (n_neurons,) int64, all 0, and left so (:func:`_by_neuron`).
+
+    Every step but the raster's grouping works on one output column, or one input's gains, at a time, so it
+    runs in ``net.threads`` parts of those (:func:`_post_updates`, :func:`_scale_rows`, :func:`_nearest_gains`),
+    each column's numbers computed in the same order whatever the parts.
     """
-    n_in, n_out = net.n_in, plast.w_exc.shape[1]
-    w_exc, w_inh, w_net, colsum = plast.w_exc, plast.w_inh, plast.w_net, plast.colsum
-    table, nearest, c_e, c_i, inh_sign, budget, row_budget = plast.rule
-    half = (table.shape[0] - 1) // 2
+    n_in, n_out, threads = net.n_in, plast.w_exc.shape[1], net.threads
+    table, nearest, _, _, _, _, row_budget = plast.rule
     neurons, lo, hi, times = _by_neuron(spk_t, spk_i, ns, work)
     npre = np.searchsorted(neurons, n_in)  # the spiking inputs come first, in index order, then the outputs
-    pre = neurons[:npre]
-    gain = _nearest_gains(table, nearest, times, lo, hi, npre, spk_t, spk_i, ns, n_in)
+    grouped = (neurons, lo, hi, times, npre)
+    gain = _nearest_gains(table, nearest, grouped, spk_t, spk_i, ns, n_in, threads)
+    weights = (plast.w_exc, plast.w_inh, plast.w_net, plast.colsum)  # flat: a parallel region takes no nesting
+    posts = npre + _even_parts(neurons.shape[0] - npre, threads)  # the spiking outputs, in parts
+    if posts.shape[0] == 2:  # one part: no parallel region to start
+        changed = _post_updates(n_in, weights, plast.rule, grouped, gain, posts[0], posts[1])
+    else:
+        changed = _run_post_updates(n_in, weights, plast.rule, grouped, gain, posts)
+    if row_budget > 0.0:
+        pre = neurons[:npre]
+        totals = _row_totals(plast.w_exc, plast.w_inh, pre)
+        over = totals > row_budget
+        rows, scales = pre[over], row_budget / totals[over]
+        cols = _even_parts(n_out, threads)
+        if cols.shape[0] == 2:
+            _scale_rows(weights, rows, scales, 0, n_out)
+        else:
+            _run_scale_rows(weights, rows, scales, cols)
+    return changed
+
+
+@njit(cache=True, parallel=True)
+def _run_post_updates(
+    n_in: int,
+    weights: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    rule: PlasticityRule,
+    grouped: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int],
+    gain: np.ndarray,
+    posts: np.ndarray,
+) -> int:
+    """:func:`_post_updates` on each part ``posts[p]:posts[p + 1]`` of the spiking outputs, one per thread."""
     changed = 0
-    for g in range(npre, neurons.shape[0]):  # the outputs that spiked, in index order
+    for p in prange(posts.shape[0] - 1):
+        changed += _post_updates(n_in, weights, rule, grouped, gain, posts[p], posts[p + 1])
+    return changed
+
+
+@njit(cache=True, inline="always")
+def _post_updates(
+    n_in: int,
+    weights: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    rule: PlasticityRule,
+    grouped: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int],
+    gain: np.ndarray,
+    first: int,
+    last: int,
+) -> int:
+    """The pair changes, clipping and column budget (:func:`stdp_update`) of the spiking outputs
+    ``neurons[first:last]`` (``weights``: :class:`Plasticity`'s four arrays; ``grouped``: :func:`_by_neuron`'s
+    groups and the number of spiking inputs); returns the number of synapse pairs changed. Touches those
+    outputs' columns only."""
+    w_exc, w_inh, w_net, colsum = weights
+    table, nearest, c_e, c_i, inh_sign, budget, _ = rule
+    half = (table.shape[0] - 1) // 2
+    neurons, lo, hi, times, npre = grouped
+    changed = 0
+    for g in range(first, last):  # outputs that spiked, in index order
         jo = neurons[g] - n_in
         for pi in range(npre):
-            i = pre[pi]
+            i = neurons[pi]
             dw = 0.0
             for a in range(lo[g], hi[g]):
                 tp = times[a]
@@ -446,20 +690,41 @@ def stdp_update(
                     w_net[i, jo] = w_exc[i, jo] + w_inh[i, jo]
                 total = budget
             colsum[jo] = total
-    if row_budget > 0.0:
-        totals = _row_totals(w_exc, w_inh, pre)
-        for pi in range(npre):
-            i = pre[pi]
-            total = totals[pi]
-            if total > row_budget:
-                scale = row_budget / total
-                for jo in range(n_out):
-                    old = w_exc[i, jo] - w_inh[i, jo]
-                    w_exc[i, jo] *= scale
-                    w_inh[i, jo] *= scale
-                    w_net[i, jo] = w_exc[i, jo] + w_inh[i, jo]
-                    colsum[jo] -= old * (1.0 - scale)
     return changed
+
+
+@njit(cache=True, parallel=True)
+def _run_scale_rows(
+    weights: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    rows: np.ndarray,
+    scales: np.ndarray,
+    cols: np.ndarray,
+) -> None:
+    """:func:`_scale_rows` on each part ``cols[p]:cols[p + 1]`` of the output columns, one per thread."""
+    for p in prange(cols.shape[0] - 1):
+        _scale_rows(weights, rows, scales, cols[p], cols[p + 1])
+
+
+@njit(cache=True, inline="always")
+def _scale_rows(
+    weights: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    rows: np.ndarray,
+    scales: np.ndarray,
+    lo: int,
+    hi: int,
+) -> None:
+    """The row budget's rescaling (:func:`stdp_update`): input ``rows[r]``'s weights to outputs ``lo .. hi - 1``
+    times ``scales[r]``, rows in order, keeping ``w_net`` and ``colsum`` in step (``weights``: as
+    :func:`_post_updates`)."""
+    w_exc, w_inh, w_net, colsum = weights
+    for r in range(rows.shape[0]):
+        i, scale = rows[r], scales[r]
+        for jo in range(lo, hi):
+            old = w_exc[i, jo] - w_inh[i, jo]
+            w_exc[i, jo] *= scale
+            w_inh[i, jo] *= scale
+            w_net[i, jo] = w_exc[i, jo] + w_inh[i, jo]
+            colsum[jo] -= old * (1.0 - scale)
 
 
 @njit(cache=True)
@@ -525,35 +790,69 @@ def _row_totals(w_exc: np.ndarray, w_inh: np.ndarray, rows: np.ndarray) -> np.nd
 def _nearest_gains(
     table: np.ndarray,
     nearest: bool,
-    times: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    npre: int,
+    grouped: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int],
     spk_t: np.ndarray,
     spk_i: np.ndarray,
     ns: int,
     n_in: int,
+    threads: int,
 ) -> np.ndarray:
     """With ``nearest``: ``gain[p, t]``, what a post spike at step t gains from the p-th spiking input (its spikes
-    ``times[lo[p]:hi[p]]``; :func:`_by_neuron`): its nearest pre spike in the potentiating part of ``table`` plus
-    its nearest in the depressing part, ties to the earlier spike, at every step t an output spiked (elsewhere 0,
-    unused). It depends on the pre neuron and t only, so :func:`stdp_update` computes it once per pair (neuron,
-    t) instead of once per synapse and post spike; each synapse then adds the same numbers in the same order.
-    Without ``nearest``: empty."""
+    ``times[lo[p]:hi[p]]``; ``grouped``: :func:`_by_neuron`'s groups and the number of spiking inputs): its
+    nearest pre spike in the potentiating part of ``table`` plus its nearest in the depressing part, ties to the
+    earlier spike, at every step t an output spiked (elsewhere 0, unused). It depends on the pre neuron and t
+    only, so :func:`stdp_update` computes it once per pair (neuron, t) instead of once per synapse and post
+    spike; each synapse then adds the same numbers in the same order. The inputs run in ``threads`` parts
+    (:func:`_gain_rows`). Without ``nearest``: empty."""
     if not nearest or ns == 0:
         return np.zeros((0, 0))
-    half = (table.shape[0] - 1) // 2
+    npre = grouped[4]
     t_end = spk_t[ns - 1] + 1  # the raster is in time order
     post_at = np.zeros(t_end, dtype=np.bool_)
     for s in range(ns):
         if spk_i[s] >= n_in:
             post_at[spk_t[s]] = True
     gain = np.zeros((npre, t_end))
+    parts = _even_parts(npre, threads)
+    if parts.shape[0] == 2:
+        _gain_rows(table, grouped, post_at, gain, 0, npre)
+    else:
+        _run_gain_rows(table, grouped, post_at, gain, parts)
+    return gain
+
+
+@njit(cache=True, parallel=True)
+def _run_gain_rows(
+    table: np.ndarray,
+    grouped: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int],
+    post_at: np.ndarray,
+    gain: np.ndarray,
+    parts: np.ndarray,
+) -> None:
+    """:func:`_gain_rows` on each part ``parts[p]:parts[p + 1]`` of the spiking inputs, one per thread."""
+    for p in prange(parts.shape[0] - 1):
+        _gain_rows(table, grouped, post_at, gain, parts[p], parts[p + 1])
+
+
+@njit(cache=True, inline="always")
+def _gain_rows(
+    table: np.ndarray,
+    grouped: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int],
+    post_at: np.ndarray,
+    gain: np.ndarray,
+    first: int,
+    last: int,
+) -> None:
+    """Rows ``first .. last - 1`` of :func:`_nearest_gains`'s ``gain`` (``post_at[t]``: whether an output spiked
+    at step t)."""
+    _, lo, hi, times, _ = grouped
+    half = (table.shape[0] - 1) // 2
+    t_end = post_at.shape[0]
     best_pos = np.empty(t_end, dtype=np.int64)  # per step: |Dt| of the nearest pre spike so far, and its value
     best_neg = np.empty(t_end, dtype=np.int64)
     val_pos = np.empty(t_end)
     val_neg = np.empty(t_end)
-    for p in range(npre):
+    for p in range(first, last):
         best_pos[:] = half + 1
         best_neg[:] = half + 1
         val_pos[:] = 0.0
@@ -573,7 +872,6 @@ def _nearest_gains(
         for tp in range(t_end):
             if post_at[tp]:
                 gain[p, tp] = val_pos[tp] + val_neg[tp]
-    return gain
 
 
 @njit(cache=True)
@@ -589,16 +887,17 @@ def train_batch(
     settled_at: np.ndarray,
     spk_t: np.ndarray,
     spk_i: np.ndarray,
+    scratch: np.ndarray,
     work: np.ndarray,
 ) -> None:
     """Run one training iteration per row of ``ext_batch`` (run_steps, then stdp_update).
 
     ``spike_counts[k, i]`` receives the spikes of neuron i during iteration k; ``settled_at``: as in
-    :func:`run_steps`; ``spk_t``/``spk_i``: its raster buffers (at least ``n_steps * n`` entries each); ``work``:
-    :func:`stdp_update`'s.
+    :func:`run_steps`; ``spk_t``/``spk_i``/``scratch``: its raster buffers and scratch (at least ``n_steps * n``
+    entries each); ``work``: :func:`stdp_update`'s.
     """
     for k in range(ext_batch.shape[0]):
-        ns = run_steps(net, v, u, syn, ext_batch[k], n_steps, plast.w_net, spk_t, spk_i, settled_at)
+        ns = run_steps(net, v, u, syn, ext_batch[k], n_steps, plast.w_net, spk_t, spk_i, settled_at, scratch)
         for s in range(ns):
             spike_counts[k, spk_i[s]] += 1
         stdp_update(net, plast, spk_t, spk_i, ns, work)

@@ -11,6 +11,7 @@ step t + 1 only.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from ..model.network import NetworkSpec
@@ -31,13 +32,17 @@ def topology(spec: NetworkSpec) -> Topology:
 
 
 class NumbaSimulator(Simulator):
-    """Compiled, single-threaded, event-driven: only the weight rows of neurons that spiked are touched, and only
-    the inputs not yet settled are integrated.
+    """Compiled and event-driven: only the weight rows of neurons that spiked are touched, and only the inputs not
+    yet settled are integrated; on ``threads`` threads.
 
     ``skip_settled`` (``[engine.numba]``): skip an input whose last step left its state bit-identical until its
-    current changes (exact: the same spikes and weights as the dense loop, :func:`~.kernels.run_steps`), where
-    the spec has an input floor (``network.drive.input_floor`` > 0; without one nothing settles); False
-    integrates every neuron at every step (the dense loop, for comparison: ``dmsnn bench``)."""
+    current changes, and run the input layer, then the output layer (exact: the same spikes and weights as the
+    dense loop, :func:`~.kernels.run_steps`); False integrates every neuron at every step (the dense loop, for
+    comparison: ``dmsnn bench``). ``threads``: the input layer, the output layer's groups of bundles and the STDP
+    update run in this many parts, each on a thread of Numba's pool (at most ``numba.config.NUMBA_NUM_THREADS``
+    at once). The parts do the same operations on every neuron and synapse, so the results are the same bits
+    whatever the count; 1 starts no thread.
+    """
 
     backend = "numba"
 
@@ -47,17 +52,24 @@ class NumbaSimulator(Simulator):
         weights: Weights | None = None,
         monitor: SpikeMonitor | None = None,
         skip_settled: bool = True,
+        threads: int = 1,
     ) -> None:
         if not isinstance(skip_settled, bool):
             raise ValueError(f"engine.numba.skip_settled must be true or false, got {skip_settled!r}")
-        # with no input floor a Gaussian tail changes every input's current each run and nothing settles: the
-        # dense loop is then the faster of the two (they agree bit for bit either way)
-        self._topology = topology(spec)._replace(skip_settled=skip_settled and spec.drive.input_floor > 0)
+        if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 256:
+            raise ValueError(f"engine.numba.threads must be an integer in [1, 256], got {threads!r}")
+        self._topology = topology(spec)._replace(skip_settled=skip_settled, threads=threads)
+        self._pool = min(threads, numba.config.NUMBA_NUM_THREADS)  # threads to wake for a parallel part
         self._rule = PlasticityRule.of(spec)
         self._capacity = 0
-        self._spk_t = self._spk_i = np.empty(0, dtype=np.int64)
+        self._spk_t = self._spk_i = self._scratch = np.empty(0, dtype=np.int64)
         self._work = np.zeros(spec.n_neurons, dtype=np.int64)  # STDP's raster grouping: all 0 between calls
         super().__init__(spec, weights, monitor)
+
+    @staticmethod
+    def max_threads() -> int:
+        """The threads Numba's pool holds (by default one per core): more parts than this take turns."""
+        return int(numba.config.NUMBA_NUM_THREADS)
 
     def _load_weights(self, exc: np.ndarray, inh: np.ndarray) -> None:
         self._exc, self._inh = exc, inh
@@ -91,13 +103,15 @@ class NumbaSimulator(Simulator):
         self.syn = np.zeros(self.spec.n_neurons)
         self._settled_at = np.full(self.spec.n_inputs, np.nan)  # no input is known to be settled (kernels)
 
-    def _buffers(self, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+    def _buffers(self, n_steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The kernels' raster buffers and the scratch for their parts' spikes, for runs of ``n_steps`` steps."""
         need = n_steps * self.spec.n_neurons
         if need > self._capacity:
             self._spk_t = np.empty(need, dtype=np.int64)
             self._spk_i = np.empty(need, dtype=np.int64)
+            self._scratch = np.empty(need, dtype=np.int64)
             self._capacity = need
-        return self._spk_t, self._spk_i
+        return self._spk_t, self._spk_i, self._scratch
 
     def _plasticity(self) -> Plasticity:
         """The live weight arrays (updated in place by the kernels) and the rule's constants."""
@@ -107,17 +121,24 @@ class NumbaSimulator(Simulator):
         super().compile()
         self._train(np.zeros((0, self.spec.n_neurons)), 0)
 
+    def _size_pool(self) -> None:
+        """Wake no more of Numba's threads than there are parts (its pool has one per core by default)."""
+        if self._pool > 1 and numba.get_num_threads() != self._pool:
+            numba.set_num_threads(self._pool)
+
     def _train(self, ext: np.ndarray, n_steps: int) -> np.ndarray:
         counts = np.zeros(ext.shape, dtype=np.int64)
-        spk_t, spk_i = self._buffers(n_steps)
         plast, state = self._plasticity(), (self.v, self.u, self.syn)
-        train_batch(self._topology, plast, *state, ext, n_steps, counts, self._settled_at, spk_t, spk_i, self._work)
+        buffers = self._buffers(n_steps)
+        self._size_pool()
+        train_batch(self._topology, plast, *state, ext, n_steps, counts, self._settled_at, *buffers, self._work)
         return counts
 
     def _run(self, ext: np.ndarray, n_steps: int, learn: bool) -> Raster:
-        spk_t, spk_i = self._buffers(n_steps)
+        spk_t, spk_i, scratch = self._buffers(n_steps)
+        self._size_pool()
         ns = run_steps(
-            self._topology, self.v, self.u, self.syn, ext, n_steps, self._net, spk_t, spk_i, self._settled_at
+            self._topology, self.v, self.u, self.syn, ext, n_steps, self._net, spk_t, spk_i, self._settled_at, scratch
         )
         if learn:
             stdp_update(self._topology, self._plasticity(), spk_t, spk_i, ns, self._work)
