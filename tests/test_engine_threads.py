@@ -55,8 +55,7 @@ def test_any_thread_count_trains_and_controls_as_the_dense_loop(preset, override
 
 def test_output_groups_hold_whole_bundles():
     spec, _ = spec_and_currents("planar2dof", [], 1)
-    sim = make_simulator(spec, threads=2)
-    net = sim._topology
+    net = make_simulator(spec)._topology
     n_out = spec.n_neurons - spec.n_inputs
     starts = {int(s) for s in np.unique(net.out_lo)}
     for parts in (1, 2, 3, 8):
@@ -75,7 +74,7 @@ def test_even_parts(n, parts, expected):
 def test_the_config_sets_the_threads():
     spec, _ = spec_and_currents("planar2dof", [], 1)
     cfg = load_config("planar2dof", ["engine.numba.threads=2"])
-    assert simulator_for(cfg["engine"], spec)._topology.threads == 2
+    assert simulator_for(cfg["engine"], spec)._threads == 2
     for bad in ("0", "1.5", "true", "300"):
         with pytest.raises(ConfigError, match=r"engine.numba.threads"):
             load_config("planar2dof", [f"engine.numba.threads={bad}"])

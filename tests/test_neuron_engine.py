@@ -94,7 +94,7 @@ def simulate(p: IzhikevichParams, currents, n_steps: int = 2000, v0=None, u0=Non
     empty = np.empty(0, np.int64)
     net = Topology(params, n, np.zeros((0, 0)), empty, empty, 1.0, 4)  # n unconnected neurons
     scratch = np.empty(n_steps * n, np.int64)
-    ns = run_steps(net, v, u, syn, cur, n_steps, np.zeros((n, 0)), spk_t, spk_i, np.full(n, np.nan), scratch)
+    ns = run_steps(net, v, u, syn, cur, n_steps, np.zeros((n, 0)), spk_t, spk_i, np.full(n, np.nan), scratch, None)
     return spk_t[:ns].copy(), spk_i[:ns].copy(), v, u
 
 

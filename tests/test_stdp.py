@@ -127,9 +127,10 @@ def test_table_sampling(apply):
 # ---------------------------------------------------------------- the kernel and the NumPy rule on hand rasters
 
 
-@pytest.fixture(params=["numba", "numpy"])
+@pytest.fixture(params=["numba", "numba-threads", "numpy"])
 def apply(request):
-    """The Numba kernel, then the reference backend's NumPy implementation, on the same hand raster."""
+    """The Numba kernel (in one part, then in three parts on the pool's threads), then the reference backend's
+    NumPy implementation, on the same hand raster."""
     return functools.partial(run_rule, request.param)
 
 
@@ -163,7 +164,8 @@ def run_rule(
         return exc, inh, changed
     topo = Topology(np.zeros((5, n_in + n_out)), n_in, np.zeros((n_out, n_out)), empty, empty, 1.0, 4)
     work = np.zeros(n_in + n_out, dtype=np.int64)
-    changed = stdp_update(topo, Plasticity(exc, inh, net, colsum, constants), t, i, len(t), work)
+    threads = 3 if impl == "numba-threads" else None
+    changed = stdp_update(topo, Plasticity(exc, inh, net, colsum, constants), t, i, len(t), work, threads)
     assert not work.any()  # left at 0 for the next call
     np.testing.assert_allclose(net, exc + inh)  # derived state kept in step
     np.testing.assert_allclose(colsum, (exc - inh).sum(axis=0), atol=1e-12)
@@ -304,7 +306,10 @@ def test_numpy_rule_equals_kernel_on_random_rasters(pairing, seed):
     kw = {"exc": exc0, "inh": inh0, "c_e": 2.0, "c_i": -2.0, "inh_sign": -1.0, "budget": 30.0, "row_budget": 12.0}
     ek, ik, ck = run_rule("numba", rule, t, i, n_in, n_out, **kw)
     en, in_, cn = run_rule("numpy", rule, t, i, n_in, n_out, **kw)
-    assert ck == cn > 0
+    e3, i3, c3 = run_rule("numba-threads", rule, t, i, n_in, n_out, **kw)
+    assert ck == cn == c3 > 0
+    np.testing.assert_array_equal(e3, ek)  # the parts on threads: the same bits
+    np.testing.assert_array_equal(i3, ik)
     np.testing.assert_allclose(en, ek, rtol=0, atol=1e-12)
     np.testing.assert_allclose(in_, ik, rtol=0, atol=1e-12)
     assert not np.allclose(ek, exc0)  # the rule did something

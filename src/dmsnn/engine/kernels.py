@@ -14,10 +14,12 @@ Synapse model: a spike of neuron i at step t adds W[i, j] to the current of neur
 step t + 1 only (a one-step current pulse). Only rows of neurons that spiked are touched.
 
 Parts and threads: the settled path runs the input layer, then the output layer, and both it and the STDP update
-split their work into ``Topology.threads`` parts (:func:`_run_active`, :func:`stdp_update`), each run by a thread
-of Numba's pool from a ``parallel=True`` wrapper (``_run_*``) and directly when there is one part. A part owns
-whole neurons, columns or presynaptic inputs and does their operations in the order one loop would, so the
-results are the same bits whatever the count.
+can split their work into ``threads`` parts (:func:`_run_active`, :func:`stdp_update`), each run by a thread of
+Numba's pool from a ``parallel=True`` wrapper (``_run_*``). A part owns whole neurons, columns or presynaptic
+inputs and does their operations in the order one loop would, so the results are the same bits whatever the
+count. ``threads=None`` runs each stage directly, as one part: the compiler then drops the branches that start
+threads (it prunes tests of an argument against None), so the parallel wrappers, slow to compile, are compiled
+only for a simulator that uses them.
 """
 
 from __future__ import annotations
@@ -52,7 +54,6 @@ class Topology(NamedTuple):
     out_model: int = IZHIKEVICH  # and of the output neurons
     rest_snap: float = 0.0  # mV: an input with no current this near rest in v and u is set to it (0: off)
     rest: np.ndarray = np.zeros((2, 0))  # (2, n_in): each input's resting (v, u), the snap's target
-    threads: int = 1  # the settled path's layers and STDP run in this many parts, one per thread (exact)
 
 
 class Plasticity(NamedTuple):
@@ -78,6 +79,7 @@ def run_steps(
     spk_i: np.ndarray,
     settled_at: np.ndarray,
     scratch: np.ndarray,
+    threads: int | None,
 ) -> int:
     """Advance the network ``n_steps`` steps in place; return the number of spikes written.
 
@@ -89,17 +91,18 @@ def run_steps(
 
     ``net.skip_settled`` picks :func:`_run_active` (``settled_at``: its record of settled inputs, kept between
     runs; NaN where an input is not settled; ``scratch``: its parts' spikes, at least ``n_steps * n`` entries)
-    or :func:`_run_dense`; both give the same spikes and states, bit for bit.
+    or :func:`_run_dense`; both give the same spikes and states, bit for bit. ``threads``: the settled path's
+    parts, one per thread (None: one, and no thread started; see the module docstring).
     """
     if not net.skip_settled:
         return _run_dense(net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i)
     if net.in_model == IZHIKEVICH and net.out_model == IZHIKEVICH:  # the models as constants: the compiler drops
         # the other models' branches of the inlined loops (a quarter faster on small networks)
         return _run_active(
-            IZHIKEVICH, IZHIKEVICH, net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i, settled_at, scratch
+            IZHIKEVICH, IZHIKEVICH, net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i, settled_at, scratch, threads
         )
     return _run_active(
-        net.in_model, net.out_model, net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i, settled_at, scratch
+        net.in_model, net.out_model, net, v, u, syn, ext, n_steps, w_net, spk_t, spk_i, settled_at, scratch, threads
     )
 
 
@@ -118,10 +121,10 @@ def _run_active(
     spk_i: np.ndarray,
     settled_at: np.ndarray,
     scratch: np.ndarray,
+    threads: int | None,
 ) -> int:
     """:func:`run_steps` integrating only the inputs that are not settled (``mi``/``mo``: the kernel codes of the
-    inputs' and the outputs' neuron model), one layer after the other, each in parts that may run on
-    ``net.threads`` threads.
+    inputs' and the outputs' neuron model), one layer after the other, each in ``threads`` parts (None: one).
 
     No synapse reaches an input neuron, so its current is ``ext[i]`` for a whole run and each of its steps is
     the same map of its state. Once a step leaves its (v, u) bit-identical without a spike, every later step
@@ -146,19 +149,19 @@ def _run_active(
             idx[k] = i
             k += 1
     idx = idx[:k]
-    chunks = _even_parts(k, net.threads)  # input chunk c: packed inputs chunks[c] .. chunks[c + 1] - 1
+    chunks = _even_parts(k, _parts(threads))  # input chunk c: packed inputs chunks[c] .. chunks[c + 1] - 1
     in_counts = np.zeros((chunks.shape[0] - 1, n_steps + 1), dtype=np.int64)  # chunk c's spikes before step t
     in_spk = scratch[: k * n_steps]  # chunk c's spikes from chunks[c] * n_steps on
     packed = (idx, v[idx], u[idx], ext[idx], pa[idx], pb[idx], pk[idx])  # their state, current and parameters
-    if chunks.shape[0] == 2:  # one part: no parallel region to start
+    if threads is None:
         _input_chunk(mi, net, packed, (v, u, settled_at), n_steps, in_spk, in_counts[0])
     else:
         _run_inputs(mi, net, packed, (v, u, settled_at), n_steps, chunks, in_spk, in_counts)
-    groups = _bundle_groups(net.out_lo, n - n_in, net.threads)  # output group g: outputs groups[g] .. [g + 1] - 1
+    groups = _bundle_groups(net.out_lo, n - n_in, _parts(threads))  # output group g: outputs groups[g] .. [g + 1] - 1
     out_counts = np.zeros((groups.shape[0] - 1, n_steps + 1), dtype=np.int64)
     out_spk = scratch[n_in * n_steps : n * n_steps]  # group g's spikes from groups[g] * n_steps on
     state, inputs = (v, u, syn, ext), (in_spk, chunks, in_counts)
-    if groups.shape[0] == 2:
+    if threads is None:
         _output_group(mo, net, state, n_steps, w_net, inputs, 0, n - n_in, out_spk, out_counts[0])
     else:
         _run_outputs(mo, net, state, n_steps, w_net, inputs, groups, out_spk, out_counts)
@@ -183,6 +186,14 @@ def _merge_step(
             spk_i[ns] = parts_spk[at + s]
             ns += 1
     return ns
+
+
+@njit(cache=True, inline="always")
+def _parts(threads: int | None) -> int:
+    """How many parts a stage runs in: ``threads``, or 1 for None."""
+    if threads is None:
+        return 1
+    return threads
 
 
 @njit(cache=True)
@@ -570,7 +581,13 @@ def _lateral_pulses(
 
 @njit(cache=True)
 def stdp_update(
-    net: Topology, plast: Plasticity, spk_t: np.ndarray, spk_i: np.ndarray, ns: int, work: np.ndarray
+    net: Topology,
+    plast: Plasticity,
+    spk_t: np.ndarray,
+    spk_i: np.ndarray,
+    ns: int,
+    work: np.ndarray,
+    threads: int | None,
 ) -> int:
     """Apply STDP for all pre/post pairs of one raster; return the number of synapse pairs changed.
 
@@ -590,18 +607,18 @@ def stdp_update(
     ``work``: (n_neurons,) int64, all 0, and left so (:func:`_by_neuron`).
 
     Every step but the raster's grouping works on one output column, or one input's gains, at a time, so it
-    runs in ``net.threads`` parts of those (:func:`_post_updates`, :func:`_scale_rows`, :func:`_nearest_gains`),
+    runs in ``threads`` parts of those (None: one) (:func:`_post_updates`, :func:`_scale_rows`, :func:`_nearest_gains`),
     each column's numbers computed in the same order whatever the parts.
     """
-    n_in, n_out, threads = net.n_in, plast.w_exc.shape[1], net.threads
+    n_in, n_out = net.n_in, plast.w_exc.shape[1]
     table, nearest, _, _, _, _, row_budget = plast.rule
     neurons, lo, hi, times = _by_neuron(spk_t, spk_i, ns, work)
     npre = np.searchsorted(neurons, n_in)  # the spiking inputs come first, in index order, then the outputs
     grouped = (neurons, lo, hi, times, npre)
     gain = _nearest_gains(table, nearest, grouped, spk_t, spk_i, ns, n_in, threads)
     weights = (plast.w_exc, plast.w_inh, plast.w_net, plast.colsum)  # flat: a parallel region takes no nesting
-    posts = npre + _even_parts(neurons.shape[0] - npre, threads)  # the spiking outputs, in parts
-    if posts.shape[0] == 2:  # one part: no parallel region to start
+    posts = npre + _even_parts(neurons.shape[0] - npre, _parts(threads))  # the spiking outputs, in parts
+    if threads is None:
         changed = _post_updates(n_in, weights, plast.rule, grouped, gain, posts[0], posts[1])
     else:
         changed = _run_post_updates(n_in, weights, plast.rule, grouped, gain, posts)
@@ -610,8 +627,8 @@ def stdp_update(
         totals = _row_totals(plast.w_exc, plast.w_inh, pre)
         over = totals > row_budget
         rows, scales = pre[over], row_budget / totals[over]
-        cols = _even_parts(n_out, threads)
-        if cols.shape[0] == 2:
+        cols = _even_parts(n_out, _parts(threads))
+        if threads is None:
             _scale_rows(weights, rows, scales, 0, n_out)
         else:
             _run_scale_rows(weights, rows, scales, cols)
@@ -795,7 +812,7 @@ def _nearest_gains(
     spk_i: np.ndarray,
     ns: int,
     n_in: int,
-    threads: int,
+    threads: int | None,
 ) -> np.ndarray:
     """With ``nearest``: ``gain[p, t]``, what a post spike at step t gains from the p-th spiking input (its spikes
     ``times[lo[p]:hi[p]]``; ``grouped``: :func:`_by_neuron`'s groups and the number of spiking inputs): its
@@ -813,8 +830,8 @@ def _nearest_gains(
         if spk_i[s] >= n_in:
             post_at[spk_t[s]] = True
     gain = np.zeros((npre, t_end))
-    parts = _even_parts(npre, threads)
-    if parts.shape[0] == 2:
+    parts = _even_parts(npre, _parts(threads))
+    if threads is None:
         _gain_rows(table, grouped, post_at, gain, 0, npre)
     else:
         _run_gain_rows(table, grouped, post_at, gain, parts)
@@ -889,18 +906,19 @@ def train_batch(
     spk_i: np.ndarray,
     scratch: np.ndarray,
     work: np.ndarray,
+    threads: int | None,
 ) -> None:
     """Run one training iteration per row of ``ext_batch`` (run_steps, then stdp_update).
 
     ``spike_counts[k, i]`` receives the spikes of neuron i during iteration k; ``settled_at``: as in
     :func:`run_steps`; ``spk_t``/``spk_i``/``scratch``: its raster buffers and scratch (at least ``n_steps * n``
-    entries each); ``work``: :func:`stdp_update`'s.
+    entries each); ``work``: :func:`stdp_update`'s; ``threads``: :func:`run_steps`'s.
     """
     for k in range(ext_batch.shape[0]):
-        ns = run_steps(net, v, u, syn, ext_batch[k], n_steps, plast.w_net, spk_t, spk_i, settled_at, scratch)
+        ns = run_steps(net, v, u, syn, ext_batch[k], n_steps, plast.w_net, spk_t, spk_i, settled_at, scratch, threads)
         for s in range(ns):
             spike_counts[k, spk_i[s]] += 1
-        stdp_update(net, plast, spk_t, spk_i, ns, work)
+        stdp_update(net, plast, spk_t, spk_i, ns, work, threads)
 
 
 @njit(cache=True)

@@ -58,7 +58,8 @@ class NumbaSimulator(Simulator):
             raise ValueError(f"engine.numba.skip_settled must be true or false, got {skip_settled!r}")
         if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 256:
             raise ValueError(f"engine.numba.threads must be an integer in [1, 256], got {threads!r}")
-        self._topology = topology(spec)._replace(skip_settled=skip_settled, threads=threads)
+        self._topology = topology(spec)._replace(skip_settled=skip_settled)
+        self._threads = threads if threads > 1 else None  # the kernels' parts (None: one, no thread started)
         self._pool = min(threads, numba.config.NUMBA_NUM_THREADS)  # threads to wake for a parallel part
         self._rule = PlasticityRule.of(spec)
         self._capacity = 0
@@ -131,15 +132,27 @@ class NumbaSimulator(Simulator):
         plast, state = self._plasticity(), (self.v, self.u, self.syn)
         buffers = self._buffers(n_steps)
         self._size_pool()
-        train_batch(self._topology, plast, *state, ext, n_steps, counts, self._settled_at, *buffers, self._work)
+        args = (counts, self._settled_at, *buffers, self._work, self._threads)
+        train_batch(self._topology, plast, *state, ext, n_steps, *args)
         return counts
 
     def _run(self, ext: np.ndarray, n_steps: int, learn: bool) -> Raster:
         spk_t, spk_i, scratch = self._buffers(n_steps)
         self._size_pool()
         ns = run_steps(
-            self._topology, self.v, self.u, self.syn, ext, n_steps, self._net, spk_t, spk_i, self._settled_at, scratch
+            self._topology,
+            self.v,
+            self.u,
+            self.syn,
+            ext,
+            n_steps,
+            self._net,
+            spk_t,
+            spk_i,
+            self._settled_at,
+            scratch,
+            self._threads,
         )
         if learn:
-            stdp_update(self._topology, self._plasticity(), spk_t, spk_i, ns, self._work)
+            stdp_update(self._topology, self._plasticity(), spk_t, spk_i, ns, self._work, self._threads)
         return Raster(spk_t[:ns].copy(), spk_i[:ns].copy())
