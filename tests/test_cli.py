@@ -75,6 +75,12 @@ def test_bench_json(tmp_path, capsys):
     snapped = [k for k, r in data.items() if "rest_snap_ms_per_iteration" in r]  # the sizes with an input floor
     assert snapped == [k for k in data if k.endswith("conjunctive")] and printed.count("with a rest snap") == 4
     assert all(data[k]["rest_snap_control_learning_ms_per_period"] > 0 for k in snapped)
+    threads = {r["threads"] for r in data.values()}  # Numba's pool: the machine's cores unless NUMBA_NUM_THREADS
+    assert len(threads) == 1
+    threaded = [k for k, r in data.items() if "threads_ms_per_iteration" in r]
+    assert threaded == (list(data) if threads.pop() > 1 else [])
+    assert printed.count("(engine.numba.threads, exact)") == len(threaded)
+    assert all(data[k]["threads_control_learning_ms_per_period"] > 0 for k in threaded)
 
 
 def test_bench_times_only_the_sizes_asked_for(tmp_path):
