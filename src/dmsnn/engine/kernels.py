@@ -607,8 +607,8 @@ def stdp_update(
     ``work``: (n_neurons,) int64, all 0, and left so (:func:`_by_neuron`).
 
     Every step but the raster's grouping works on one output column, or one input's gains, at a time, so it
-    runs in ``threads`` parts of those (None: one) (:func:`_post_updates`, :func:`_scale_rows`, :func:`_nearest_gains`),
-    each column's numbers computed in the same order whatever the parts.
+    runs in ``threads`` parts of those, or in one for None (:func:`_post_updates`, :func:`_scale_rows`,
+    :func:`_nearest_gains`), each column's numbers computed in the same order whatever the parts.
     """
     n_in, n_out = net.n_in, plast.w_exc.shape[1]
     table, nearest, _, _, _, _, row_budget = plast.rule
@@ -627,11 +627,10 @@ def stdp_update(
         totals = _row_totals(plast.w_exc, plast.w_inh, pre)
         over = totals > row_budget
         rows, scales = pre[over], row_budget / totals[over]
-        cols = _even_parts(n_out, _parts(threads))
         if threads is None:
             _scale_rows(weights, rows, scales, 0, n_out)
         else:
-            _run_scale_rows(weights, rows, scales, cols)
+            _run_scale_rows(weights, rows, scales, _even_parts(n_out, threads))
     return changed
 
 
@@ -830,11 +829,10 @@ def _nearest_gains(
         if spk_i[s] >= n_in:
             post_at[spk_t[s]] = True
     gain = np.zeros((npre, t_end))
-    parts = _even_parts(npre, _parts(threads))
     if threads is None:
         _gain_rows(table, grouped, post_at, gain, 0, npre)
     else:
-        _run_gain_rows(table, grouped, post_at, gain, parts)
+        _run_gain_rows(table, grouped, post_at, gain, _even_parts(npre, threads))
     return gain
 
 
