@@ -105,6 +105,13 @@ def test_engine_config_keys_are_checked_and_chosen(tmp_path):
         load_config("planar2dof", ["engine.backend=nest"])
     with pytest.raises(ConfigError, match=r"engine.brian2.target must be one of \['numpy', 'cython'\]"):
         load_config("planar2dof", ["engine.brian2.target=cpp"])
+    if "brian2" in available_backends():  # the backend checks its argument against the same declaration
+        from dmsnn.bench import network_and_stimuli
+        from dmsnn.engine import make_simulator
+
+        _, spec, _ = network_and_stimuli(load_config("planar2dof"), 2, 2, 1)
+        with pytest.raises(ConfigError, match=r"engine.brian2.target must be one of \['numpy', 'cython'\]"):
+            make_simulator(spec, backend="brian2", target="cpp")
     if "brian2" in available_backends():  # training on the reference backend gives the default engine's weights
         cfg = ["training.iterations=30", "training.checkpoint_every=30"]
         ref = train(load_config("planar2dof", [*cfg, "engine.backend=brian2"])).model

@@ -78,5 +78,8 @@ def test_the_config_sets_the_threads():
     for bad in ("0", "1.5", "true", "300"):
         with pytest.raises(ConfigError, match=r"engine.numba.threads"):
             load_config("planar2dof", [f"engine.numba.threads={bad}"])
-    with pytest.raises(ValueError, match="engine.numba.threads"):
-        make_simulator(spec, threads=0)
+    for bad in (0, 1.5, True, 300):  # the simulator checks its arguments against the config's declarations
+        with pytest.raises(ConfigError, match=r"engine.numba.threads must be an integer in \[1, 256\]"):
+            make_simulator(spec, threads=bad)
+    with pytest.raises(ConfigError, match="engine.numba.skip_settled must be true or false"):
+        make_simulator(spec, skip_settled=1)

@@ -15,6 +15,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from .engine import BACKENDS
+from .engine.options import Brian2Engine, NumbaEngine
 from .model.layouts import LAYOUTS
 from .model.layouts.conjunctive import ConjunctiveLayout
 from .model.network import DriveSpec, InhibitionSpec, SynapseSpec, TimingSpec
@@ -50,29 +52,7 @@ DEFAULT_ROBOT = {"kind": "planar", "link_lengths_m": [0.3, 0.3], "joint_ranges_d
 class Engine:
     """Which simulator runs the network (not in the paper)."""
 
-    backend: str = param("numba", choice("numba", "brian2"), "", '"numba" (fast) or "brian2" (the reference)')
-
-
-@dataclass(frozen=True)
-class NumbaEngine:
-    """The Numba engine (the default)."""
-
-    skip_settled: bool = param(
-        True, BOOLEAN, "", "inputs at rest are not integrated (exact, docs/engine.md); false: the dense loop"
-    )
-    threads: int = param(
-        1,
-        number(1, 256, integer=True),
-        "",
-        "threads for the layers' and STDP's parts (exact whatever the count; docs/engine.md)",
-    )
-
-
-@dataclass(frozen=True)
-class Brian2Engine:
-    """The Brian2 engine (the reference simulator, the ``reference`` extra)."""
-
-    target: str = param("numpy", choice("numpy", "cython"), "", 'code generation: "numpy" (no compiler) or "cython"')
+    backend: str = param("numba", choice(*BACKENDS), "", '"numba" (fast) or "brian2" (the reference)')
 
 
 @dataclass(frozen=True)

@@ -30,9 +30,9 @@ from ..model.network import NetworkSpec
 from ..model.neurons import NEURON_MODELS
 from ..model.weights import Weights
 from .base import PlasticityRule, Raster, Simulator, SpikeMonitor, output_bundle_bounds, rest_snap
+from .options import Brian2Engine, checked
 from .stdp_numpy import stdp_step
 
-TARGETS = ("numpy", "cython")
 STRICT_GCC_FLAGS = ["-w", "-O3", "-ffp-contract=off", "-std=c++11"]
 
 _STATE = """v : 1
@@ -92,9 +92,7 @@ def _rest_snap(spec: NetworkSpec, g: b2.NeuronGroup, common: dict) -> object | N
 
 
 def _code_object_class(target: str) -> type:
-    if target not in TARGETS:
-        raise ValueError(f"brian2 target must be one of {list(TARGETS)}, got {target!r}")
-    if target == "numpy":
+    if checked(Brian2Engine, "target", target) == "numpy":
         from brian2.codegen.runtime.numpy_rt import NumpyCodeObject
 
         return NumpyCodeObject

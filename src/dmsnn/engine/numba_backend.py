@@ -18,6 +18,7 @@ from ..model.network import NetworkSpec
 from ..model.weights import Weights
 from .base import Pair, PlasticityRule, Raster, Simulator, SpikeMonitor, output_bundle_bounds, rest_snap
 from .kernels import KERNELS, Plasticity, Topology, copy_weight_lines, run_steps, stdp_update, train_batch
+from .options import NumbaEngine, checked
 
 
 def topology(spec: NetworkSpec) -> Topology:
@@ -54,10 +55,8 @@ class NumbaSimulator(Simulator):
         skip_settled: bool = True,
         threads: int = 1,
     ) -> None:
-        if not isinstance(skip_settled, bool):
-            raise ValueError(f"engine.numba.skip_settled must be true or false, got {skip_settled!r}")
-        if isinstance(threads, bool) or not isinstance(threads, int) or not 1 <= threads <= 256:
-            raise ValueError(f"engine.numba.threads must be an integer in [1, 256], got {threads!r}")
+        skip_settled = checked(NumbaEngine, "skip_settled", skip_settled)
+        threads = checked(NumbaEngine, "threads", threads)
         self._topology = topology(spec)._replace(skip_settled=skip_settled)
         self._threads = threads if threads > 1 else None  # the kernels' parts (None: one, no thread started)
         self._pool = min(threads, numba.config.NUMBA_NUM_THREADS)  # threads to wake for a parallel part
