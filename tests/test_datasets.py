@@ -1,5 +1,8 @@
 """Training data: the paper's scheme and motor babbling, checked against the robot's own kinematics."""
 
+import io
+import sys
+
 import numpy as np
 import pytest
 
@@ -52,18 +55,29 @@ def test_samples_reject_non_finite():
         Samples(np.zeros((2, 2)), np.array([[0.0, np.nan], [0.0, 0.0]]), np.zeros((2, 2)))
 
 
-def test_sample_generation_shows_progress_when_asked(capsys):
-    from dmsnn.robots import PlanarArm
-    from dmsnn.training.datasets import babbling_samples, paper_samples
+class _Terminal(io.StringIO):
+    """A stderr that says it is a terminal."""
 
+    def isatty(self) -> bool:
+        return True
+
+
+def test_sample_generation_shows_progress_on_a_terminal_when_asked(monkeypatch, capsys):
     arm = PlanarArm([0.3, 0.3], [[0, 90], [30, 120]])
     a = paper_samples(arm, 50, np.random.default_rng(0), progress=True)
-    assert "samples" in capsys.readouterr().err
-    b = paper_samples(arm, 50, np.random.default_rng(0))
+    assert capsys.readouterr().err == ""  # not a terminal (a log file, a pipe): no bar, whose redraws it would keep
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    b = paper_samples(arm, 50, np.random.default_rng(0), progress=True)
+    assert "samples" in terminal.getvalue()
     np.testing.assert_array_equal(a.thetadot, b.thetadot)  # the bar changes nothing
-    assert capsys.readouterr().err == ""
+    c = paper_samples(arm, 50, np.random.default_rng(0))
+    np.testing.assert_array_equal(a.thetadot, c.thetadot)
     babbling_samples(arm, 30, np.random.default_rng(0), progress=True)
-    assert "babbling" in capsys.readouterr().err
+    assert "babbling" in terminal.getvalue()
+    shown = terminal.getvalue()
+    babbling_samples(arm, 30, np.random.default_rng(0))
+    assert terminal.getvalue() == shown  # progress=False: none, even on a terminal
 
 
 def test_an_edge_margin_puts_a_share_of_each_joint_on_its_limits(arm):

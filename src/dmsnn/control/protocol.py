@@ -12,8 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Protocol, runtime_checkable
 
-from tqdm import tqdm
-
+from ..progress import progress_bar
 from .controllers import Controller
 
 
@@ -41,7 +40,7 @@ def run_targets(
     runs = [(k, task) for _ in range(repeats) for k, task in enumerate(tasks)]
     for name, controller in controllers.items():
         trials = out.setdefault(name, [])
-        for k, task in tqdm(runs, desc=f"servo {name}", unit="trial", disable=not progress, leave=False):
+        for k, task in progress_bar(runs, show=progress, desc=f"servo {name}", unit="trial"):
             trial = world.trial(name, controller, task, k)
             trials.append(trial)
             if on_trial is not None:

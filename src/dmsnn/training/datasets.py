@@ -17,8 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from tqdm import tqdm
 
+from ..progress import progress_bar
 from ..robots import Kinematics, regularized_pinv
 
 
@@ -85,7 +85,7 @@ def paper_samples(
     """
     theta = draw_postures(robot, rng, n, edge_margin)
     xdot = speed_m_s * random_directions(rng, n, robot.task_dim)
-    pairs = tqdm(zip(theta, xdot), total=n, desc="samples", unit="sample", disable=not progress, leave=False)
+    pairs = progress_bar(zip(theta, xdot), show=progress, desc="samples", unit="sample", total=n)
     thetadot = np.stack([regularized_pinv(robot.jacobian(q)) @ x for q, x in pairs])
     return Samples(theta, xdot, thetadot)
 
@@ -111,7 +111,7 @@ def babbling_samples(
     kappa = rng.uniform(*kappa_range_rad_s)
     theta, xdot, thetadot = [], [], []
     x = robot.fk(q)
-    bar = tqdm(total=n, desc="babbling", unit="sample", disable=not progress, leave=False)
+    bar = progress_bar(show=progress, desc="babbling", unit="sample", total=n)
     while len(theta) < n:
         err = target - q
         dist = np.linalg.norm(err)

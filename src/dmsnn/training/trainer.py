@@ -8,7 +8,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from ..engine import Raster, Simulator, SpikeMonitor, Weights, simulator_for
 from ..errors import ConfigError
@@ -17,6 +16,7 @@ from ..model.from_config import build_spec, differential_map_layout
 from ..model.layouts import Layout, Task, data_ranges
 from ..model.presentation import Presentation
 from ..model.trained import PostureRecord, TrainedModel
+from ..progress import progress_bar
 from ..robots import Kinematics, make_robot
 from ..settings import Babbling, Training, section
 from .datasets import Samples, babbling_samples, cycled, paper_samples
@@ -295,7 +295,7 @@ def learn(
     counts = np.zeros((n_iter, spec.n_neurons), dtype=np.int64) if record_counts else None
     checkpoints: list[tuple[int, Weights]] | None = [] if keep_checkpoints else None
     done, engine_s = 0, 0.0
-    with tqdm(total=n_iter, desc="training", unit="it", disable=not progress, leave=False) as bar:
+    with progress_bar(show=progress, desc="training", unit="it", total=n_iter) as bar:
         for stop in stops:
             while done < stop:
                 end = min(stop, done + batch)
