@@ -80,6 +80,13 @@ def test_sample_generation_shows_progress_on_a_terminal_when_asked(monkeypatch, 
     assert terminal.getvalue() == shown  # progress=False: none, even on a terminal
 
 
+def test_progress_is_shown_in_a_jupyter_kernel(monkeypatch, capsys):
+    """A kernel's stderr is no terminal to Python, but the notebook shows it live."""
+    monkeypatch.setitem(sys.modules, "ipykernel", sys.modules[__name__])
+    paper_samples(PlanarArm([0.3, 0.3], [[0, 90], [30, 120]]), 50, np.random.default_rng(0), progress=True)
+    assert "samples" in capsys.readouterr().err
+
+
 def test_an_edge_margin_puts_a_share_of_each_joint_on_its_limits(arm):
     """Drawn over the range widened by m at both ends and clipped: every angle in range, a share 2m / (1 + 2m) of
     each joint's draws exactly on a limit, the rest uniform inside; m = 0 is the robot's own uniform draws."""
