@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .engine import BACKENDS
-from .engine.options import Brian2Engine, NumbaEngine
+from .engine.options import TABLES as ENGINE_TABLES
 from .model.layouts import LAYOUTS
 from .model.layouts.conjunctive import ConjunctiveLayout
 from .model.network import DriveSpec, InhibitionSpec, SynapseSpec, TimingSpec
@@ -265,8 +265,7 @@ class Hardware:
 
 SECTIONS: dict[str, type] = {
     "engine": Engine,
-    "engine.numba": NumbaEngine,
-    "engine.brian2": Brian2Engine,
+    **{table: options for options, table in ENGINE_TABLES.items()},  # each backend's own: declared with the engine
     "network": Network,
     "network.conjunctive": ConjunctiveLayout,
     "network.timing": TimingSpec,

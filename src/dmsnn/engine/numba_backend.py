@@ -59,7 +59,7 @@ class NumbaSimulator(Simulator):
         threads = checked(NumbaEngine, "threads", threads)
         self._topology = topology(spec)._replace(skip_settled=skip_settled)
         self._threads = threads if threads > 1 else None  # the kernels' parts (None: one, no thread started)
-        self._pool = min(threads, numba.config.NUMBA_NUM_THREADS)  # threads to wake for a parallel part
+        self._pool = min(threads, self.max_threads())  # threads to wake for a parallel part
         self._rule = PlasticityRule.of(spec)
         self._capacity = 0
         self._spk_t = self._spk_i = self._scratch = np.empty(0, dtype=np.int64)

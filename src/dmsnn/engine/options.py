@@ -32,7 +32,8 @@ class Brian2Engine:
     target: str = param("numpy", choice("numpy", "cython"), "", 'code generation: "numpy" (no compiler) or "cython"')
 
 
-TABLES: dict[type, str] = {NumbaEngine: "engine.numba", Brian2Engine: "engine.brian2"}  # each one's config table
+# each class's config table, in the order `dmsnn config` prints them (dmsnn.settings.SECTIONS lists them from here)
+TABLES: dict[type, str] = {NumbaEngine: "engine.numba", Brian2Engine: "engine.brian2"}
 
 
 def checked(options: type, name: str, value: Any) -> Any:
