@@ -66,6 +66,7 @@ class FakeControl:
     def __init__(self) -> None:
         self.calls: list[tuple] = []
         self.speedj_ok = True
+        self.connected = True
 
     def speedJ(self, qd: list[float], acceleration: float = 0.5, time: float = 0.0) -> bool:
         self.calls.append(("speedJ", list(qd), acceleration, time))
@@ -86,6 +87,9 @@ class FakeControl:
     def stopScript(self) -> None:
         self.calls.append(("stopScript",))
 
+    def isConnected(self) -> bool:
+        return self.connected
+
     def disconnect(self) -> None:
         self.calls.append(("disconnect",))
 
@@ -101,7 +105,8 @@ class FakeControl:
 
 
 class FakeReceive:
-    """Double of rtde_receive.RTDEReceiveInterface: scripted joint angles (rad) and safety state."""
+    """Double of rtde_receive.RTDEReceiveInterface: scripted joint angles (rad) and safety state; a live stream
+    (``stamp`` advances by one 125 Hz period per read) until ``frozen`` is set, as when the stream stops."""
 
     def __init__(self, q: np.ndarray = HOME_RAD) -> None:
         self.q = np.array(q, dtype=float)
@@ -109,6 +114,9 @@ class FakeReceive:
         self.protective = False
         self.safety_mode = 1  # NORMAL
         self.disconnected = False
+        self.connected = True
+        self.stamp = 100.0  # s since the controller started
+        self.frozen = False
 
     def getActualQ(self) -> list[float]:
         return self.q.tolist()
@@ -121,6 +129,14 @@ class FakeReceive:
 
     def getSafetyMode(self) -> int:
         return self.safety_mode
+
+    def getTimestamp(self) -> float:
+        if not self.frozen:
+            self.stamp += 0.008
+        return self.stamp
+
+    def isConnected(self) -> bool:
+        return self.connected
 
     def disconnect(self) -> None:
         self.disconnected = True
@@ -448,6 +464,7 @@ def _patch_rtde(monkeypatch, control: Callable[[str], object], receive: Callable
     modules["rtde_control"].RTDEControlInterface = control
     modules["rtde_receive"].RTDEReceiveInterface = receive
     monkeypatch.setattr(ur_arm_module, "import_extra", modules.__getitem__)
+    monkeypatch.setattr(ur_arm_module, "probe_rtde", lambda host, timeout_s, port: None)  # no controller to shake hands
 
 
 def test_interfaces_made_from_host_are_stopped_and_disconnected_on_close(monkeypatch):

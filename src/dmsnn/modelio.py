@@ -13,6 +13,7 @@ from __future__ import annotations
 import fcntl
 import json
 import os
+import stat
 import tempfile
 import tokenize
 import zipfile
@@ -125,11 +126,27 @@ def locked_dir(path: str | Path, what: str = "directory") -> Iterator[Path]:
     """Hold an exclusive lock on directory ``path`` (created if need be) for the block: a second process that
     asks for it meanwhile gets OutputPathError at once (naming the holder's pid) instead of writing beside the
     first. The lock is the kernel's (``flock`` on ``path/.dmsnn.lock``): it ends with the process, so a killed
-    run leaves no stale lock."""
+    run leaves no stale lock. The lock file is opened without following links and used only when it is a regular
+    file of this user's with no other name: a planted symlink or hard link would have the run truncate and write
+    the file it points to."""
     path = Path(path)
     path.mkdir(parents=True, exist_ok=True)
-    fd = os.open(path / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o666 & ~_umask())
+    lock = path / LOCK_NAME
     try:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC, 0o666 & ~_umask())
+    except OSError as exc:
+        kind = "a symbolic link" if lock.is_symlink() else f"not openable ({exc.strerror})"
+        raise OutputPathError(
+            f"{what} {path}: its lock file {LOCK_NAME} is {kind}; it must be a regular file of this user's "
+            "(remove it: a run makes a new one)"
+        ) from None
+    try:
+        found = _lock_file_problem(os.fstat(fd))
+        if found:
+            raise OutputPathError(
+                f"{what} {path}: its lock file {LOCK_NAME} is {found}; it must be a regular file of this user's "
+                "with one name (remove it: a run makes a new one)"
+            )
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -143,6 +160,17 @@ def locked_dir(path: str | Path, what: str = "directory") -> Iterator[Path]:
         yield path
     finally:
         os.close(fd)  # releases the lock
+
+
+def _lock_file_problem(st: os.stat_result) -> str | None:
+    """What makes an opened lock file unsafe to truncate and write (None: nothing)."""
+    if not stat.S_ISREG(st.st_mode):
+        return "not a regular file"
+    if st.st_uid != os.geteuid():
+        return f"owned by uid {st.st_uid}, not {os.geteuid()}"
+    if st.st_nlink != 1:
+        return f"a file with {st.st_nlink} names (a hard link)"
+    return None
 
 
 def _umask() -> int:

@@ -5,6 +5,10 @@ takes their velocities (rad/s); the other joints are always commanded 0 rad/s. W
 sends, the adapter enforces (docs/hardware.md):
 
 - a non-finite or wrongly shaped command raises :class:`UnsafeCommand` and stops the arm;
+- every joint reading is checked before it is used: the receive link up, the sample's timestamp advancing
+  (not frozen for more than ``stale_after_s``, never going back), the angles numbers, finite, within the
+  joints' span and no farther from the last reading than the joints can turn; a reading that fails raises
+  :class:`~dmsnn.errors.SensorError` naming what was wrong, and stops the arm;
 - a joint at or beyond its range is not driven further out (it may move back in);
 - the command is scaled by one factor so that no joint exceeds ``max_joint_speed_rad_s``;
 - an emergency, protective or other safety stop raises :class:`RobotSafetyStop`;
@@ -16,6 +20,8 @@ sends, the adapter enforces (docs/hardware.md):
 from __future__ import annotations
 
 import math
+import socket
+import struct
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -34,6 +40,14 @@ N_UR_JOINTS = 6
 MAX_ACCELERATION_RAD_S2 = 20.0
 CONNECT_TIMEOUT_S = 15.0  # an RTDE interface's whole connection (TCP connect, protocol handshake, script upload)
 WATCHDOG_RANGE_HZ = (2.0, 125.0)  # at least 2 Hz: the robot stops within 0.5 s; at most the CB3's RTDE rate
+STALE_RANGE_S = (0.01, 1.0)  # a sample older than this stops the arm; the RTDE stream sends one every 2 or 8 ms
+RTDE_PORT = 30004  # the controller's RTDE server (UR's RTDE guide)
+RTDE_REQUEST_PROTOCOL_VERSION = 86  # package type 'V': payload uint16 version, reply uint8 accepted
+# A UR3 joint turns +-360 deg (+-363 at the hardware limit), wrist 3 without limit; getActualQ reports the angle
+# within that span. Speeds: base, shoulder, elbow 180 deg/s, the wrists 360 deg/s (the maker's data sheet).
+JOINT_SPAN_RAD = (math.radians(365.0),) * 5 + (math.inf,)
+MAX_PHYSICAL_SPEED_RAD_S = 2.0 * math.pi
+JUMP_SLACK_RAD = 0.1  # reading noise and clock jitter allowed on top of the fastest physical motion
 
 # Safety modes reported by the UR controller (RTDE ``safety_mode``); the arm moves only in the first two.
 SAFETY_MODES = {
@@ -67,6 +81,8 @@ class RTDEControl(Protocol):
 
     def stopScript(self) -> None: ...
 
+    def isConnected(self) -> bool: ...
+
     def disconnect(self) -> None: ...
 
 
@@ -80,6 +96,10 @@ class RTDEReceive(Protocol):
     def isProtectiveStopped(self) -> bool: ...
 
     def getSafetyMode(self) -> int: ...
+
+    def getTimestamp(self) -> float: ...
+
+    def isConnected(self) -> bool: ...
 
     def disconnect(self) -> None: ...
 
@@ -121,6 +141,10 @@ class DryRunControl:
     def stopScript(self) -> None:
         """No script was uploaded."""
 
+    def isConnected(self) -> bool:
+        """Nothing is connected, and nothing needs to be: no command leaves."""
+        return True
+
     def disconnect(self) -> None:
         """Nothing is connected."""
 
@@ -131,6 +155,7 @@ class URArmOptions(TypedDict, total=False):
     acceleration_rad_s2: float  # speedJ acceleration of the leading joint, (0, 20] rad/s^2
     stop_deceleration_rad_s2: float  # speedStop deceleration of the leading joint, (0, 20] rad/s^2
     watchdog_hz: float  # RTDE watchdog minimum frequency, [2, 125] Hz
+    stale_after_s: float  # a sample whose timestamp has not advanced for longer stops the arm, [0.01, 1] s
     clock: Callable[[], float]  # monotonic time (s), for wait(); tests inject a fake
     sleep: Callable[[float], None]  # sleep (s), for wait(); tests inject a fake
 
@@ -139,6 +164,7 @@ URARM_DEFAULTS: URArmOptions = {
     "acceleration_rad_s2": 2.0,
     "stop_deceleration_rad_s2": 10.0,  # ur_rtde's default for speedStop
     "watchdog_hz": 10.0,  # ur_rtde's default for setWatchdog
+    "stale_after_s": 0.1,  # 12 samples of a CB3's 125 Hz stream, 50 of an e-Series' 500 Hz
     "clock": time.monotonic,
     "sleep": time.sleep,
 }
@@ -176,10 +202,57 @@ def _check_options(options: dict[str, Any]) -> URArmOptions:
     for key in ("acceleration_rad_s2", "stop_deceleration_rad_s2"):
         opts[key] = _in_range(key, opts[key], 0.0, MAX_ACCELERATION_RAD_S2, "rad/s^2", lo_open=True)
     opts["watchdog_hz"] = _in_range("watchdog_hz", opts["watchdog_hz"], *WATCHDOG_RANGE_HZ, "Hz", lo_open=False)
+    opts["stale_after_s"] = _in_range("stale_after_s", opts["stale_after_s"], *STALE_RANGE_S, "s", lo_open=False)
     for key in ("clock", "sleep"):
         if not callable(opts[key]):
             raise ConfigError(f"URArm option {key} must be callable; got {opts[key]!r}")
     return URArmOptions(**opts)
+
+
+def probe_rtde(host: str, *, timeout_s: float, port: int = RTDE_PORT) -> None:
+    """DeviceNotFound unless ``host`` answers an RTDE protocol-version request on ``port`` within ``timeout_s``.
+
+    Done in Python, before ur_rtde is called: its constructors block with the GIL held, so a peer that accepts the
+    connection and says nothing would freeze every thread of this process, the deadline's too."""
+    try:
+        with socket.create_connection((host, port), timeout=timeout_s) as link:
+            link.settimeout(timeout_s)
+            link.sendall(struct.pack(">HBH", 5, RTDE_REQUEST_PROTOCOL_VERSION, 2))
+            reply = b""
+            while len(reply) < 4:
+                chunk = link.recv(4 - len(reply))
+                if not chunk:
+                    break
+                reply += chunk
+    except TimeoutError as exc:
+        raise DeviceNotFound(
+            f"the UR controller at {host} did not answer the RTDE handshake on port {port} within {timeout_s:g} s "
+            "(the address answers but is not an RTDE server, or the controller hangs)"
+        ) from exc
+    except OSError as exc:
+        raise DeviceNotFound(
+            f"cannot reach the UR controller's RTDE server at {host}:{port} ({exc}): check the network, that the "
+            "robot is powered on with brakes released, and that it is in remote control (e-Series)"
+        ) from exc
+    if len(reply) < 4 or struct.unpack(">HB", reply[:3])[1] != RTDE_REQUEST_PROTOCOL_VERSION:
+        raise DeviceNotFound(
+            f"{host}:{port} answered {reply!r}, not an RTDE protocol-version reply: not a UR controller"
+        )
+
+
+def release_interface(interface: Any) -> None:
+    """Stop the script of an ur_rtde interface (control) and disconnect it, each step tried whatever the other did:
+    for an interface whose connection completed after its deadline, which nothing else holds."""
+    errors = []
+    for name in ("speedStop", "stopScript", "disconnect"):
+        call = getattr(interface, name, None)
+        if call is not None:
+            try:
+                call()
+            except Exception as exc:  # noqa: BLE001 -- the next step must run; reported together below
+                errors.append(f"{name}: {exc!r}")
+    if errors:
+        raise DmsnnError("releasing a late UR connection failed: " + "; ".join(errors))
 
 
 class URArm:
@@ -220,8 +293,13 @@ class URArm:
         self.acceleration_rad_s2 = opts["acceleration_rad_s2"]
         self.stop_deceleration_rad_s2 = opts["stop_deceleration_rad_s2"]
         self.watchdog_hz = opts["watchdog_hz"]
+        self.stale_after_s = opts["stale_after_s"]
         self._clock, self._sleep = opts["clock"], opts["sleep"]
         self._closed = False
+        self._stamp: float | None = None  # the newest sample's RTDE timestamp (s) and when it was first seen
+        self._stamp_seen_s = 0.0
+        self._last_q: np.ndarray | None = None  # the last accepted reading (rad) and when it was taken
+        self._last_q_s = 0.0
         self._owned: list[Callable[[], None]] = []  # what close() runs after speedStop, for the interfaces made here
         # import what is needed before connecting anything, so that a missing install fails first
         rtde = {
@@ -240,7 +318,8 @@ class URArm:
 
     # --- RobotArm ------------------------------------------------------------------------
     def read_joints(self) -> np.ndarray:
-        """Angles (rad) of the controlled joints, in the order of ``joints``; SensorError if not finite."""
+        """Angles (rad) of the controlled joints, in the order of ``joints``; SensorError (the arm stopped) if the
+        sample is stale or impossible (see the module's docstring)."""
         with self._stop_on_error():
             self._check_open()
             self._control.kickWatchdog()
@@ -252,6 +331,8 @@ class URArm:
             self._check_open()
             qd = self._check_command(qdot)
             self._check_safety()
+            if not self._control.isConnected():
+                raise RobotSafetyStop(f"UR at {self.host}: the RTDE control link is down (isConnected() is False)")
             full = np.zeros(N_UR_JOINTS)
             full[list(self.joints)] = safe_velocity(self._read(), qd, self.joint_ranges_rad, self.max_joint_speed_rad_s)
             if not self._control.speedJ(full.tolist(), self.acceleration_rad_s2, 0.0):
@@ -262,13 +343,15 @@ class URArm:
             self._control.kickWatchdog()
 
     def wait(self, duration_s: float) -> None:
-        """Let ``duration_s`` (s) of real time pass, kicking the watchdog at least twice per watchdog period."""
+        """Let ``duration_s`` (s) of real time pass, kicking the watchdog at least twice per watchdog period and
+        checking the readings as often (the arm keeps its last command meanwhile)."""
         duration_s = _in_range("wait duration_s", duration_s, 0.0, math.inf, "s", lo_open=False)
         with self._stop_on_error():
             self._check_open()
             deadline = self._clock() + duration_s
             while True:
                 self._control.kickWatchdog()
+                self._read()
                 left = deadline - self._clock()
                 if left <= 0:
                     return
@@ -298,13 +381,21 @@ class URArm:
 
     # --- internals -----------------------------------------------------------------------
     def _connect(self, interface_class: Callable[[str], Any]) -> Any:
-        """An ur_rtde interface connected to ``host``; close() will stop its script (control) and disconnect it."""
+        """An ur_rtde interface connected to ``host``; close() will stop its script (control) and disconnect it.
+
+        The controller must first answer an RTDE handshake (:func:`probe_rtde`): ur_rtde's constructors hold the
+        GIL while they wait, so a silent peer would freeze the whole process, deadline included. An interface that
+        connects after the deadline all the same is stopped and disconnected at once (:func:`release_interface`)."""
+        probe_rtde(self.host, timeout_s=CONNECT_TIMEOUT_S, port=RTDE_PORT)
         try:
-            interface = call_within(lambda: interface_class(self.host), CONNECT_TIMEOUT_S, "dmsnn-ur-connect")
+            interface = call_within(
+                lambda: interface_class(self.host), CONNECT_TIMEOUT_S, "dmsnn-ur-connect", on_late=release_interface
+            )
         except DeadlinePassed as exc:
             raise DeviceNotFound(
                 f"the UR controller at {self.host} did not complete the {interface_class.__name__} connection within "
-                f"{CONNECT_TIMEOUT_S:g} s (the address answers but is not an RTDE server, or the controller hangs)"
+                f"{CONNECT_TIMEOUT_S:g} s ({exc}; the address answers but is not an RTDE server, or the controller "
+                "hangs); a connection that completes later is stopped and released"
             ) from exc
         except RuntimeError as exc:
             raise DeviceNotFound(
@@ -357,14 +448,70 @@ class URArm:
         return qd
 
     def _read(self) -> np.ndarray:
-        q = np.asarray(self._receive.getActualQ(), dtype=float)
+        """The controlled joints' angles (rad) from a fresh, possible sample; SensorError naming what is wrong."""
+        where = f"UR at {self.host}"
+        self._check_fresh(where)
+        raw = self._receive.getActualQ()
+        try:
+            q = np.asarray(raw, dtype=float)
+        except (TypeError, ValueError):
+            raise SensorError(
+                f"{where}: getActualQ returned {raw!r}; expected {N_UR_JOINTS} joint angles (rad)"
+            ) from None
         if q.shape != (N_UR_JOINTS,):
-            raise SensorError(f"getActualQ returned shape {q.shape}; expected {N_UR_JOINTS} joint angles (rad)")
+            raise SensorError(
+                f"{where}: getActualQ returned shape {q.shape}; expected {N_UR_JOINTS} joint angles (rad)"
+            )
         sel = q[list(self.joints)]
         bad = [j for j, v in zip(self.joints, sel) if not math.isfinite(v)]
         if bad:
-            raise SensorError(f"joint angle of joint index(es) {bad} is not finite: {sel.tolist()} rad")
+            raise SensorError(f"{where}: joint angle of joint index(es) {bad} is not finite: {sel.tolist()} rad")
+        span = np.array([JOINT_SPAN_RAD[j] for j in self.joints])
+        bad = [j for j, v, s in zip(self.joints, sel, span) if abs(v) > s]
+        if bad:
+            raise SensorError(
+                f"{where}: joint angle of joint index(es) {bad} is outside the joint's span of +-365 deg: "
+                f"{sel.tolist()} rad; the reading is impossible"
+            )
+        now = self._clock()
+        if self._last_q is not None:
+            reach = MAX_PHYSICAL_SPEED_RAD_S * max(now - self._last_q_s, 0.0) + JUMP_SLACK_RAD
+            bad = [j for j, d in zip(self.joints, np.abs(sel - self._last_q)) if d > reach]
+            if bad:
+                raise SensorError(
+                    f"{where}: joint index(es) {bad} jumped from {self._last_q.tolist()} to {sel.tolist()} rad in "
+                    f"{now - self._last_q_s:.3f} s, more than a UR joint turns ({MAX_PHYSICAL_SPEED_RAD_S:.2f} rad/s "
+                    f"+ {JUMP_SLACK_RAD:g} rad); the reading is impossible"
+                )
+        self._last_q, self._last_q_s = sel, now
         return sel
+
+    def _check_fresh(self, where: str) -> None:
+        """SensorError unless the receive link is up and its newest sample's timestamp moves forward: ur_rtde keeps
+        serving its last sample when the stream stops, and that sample would guard the ranges against a frozen
+        angle."""
+        if not self._receive.isConnected():
+            raise SensorError(
+                f"{where}: the RTDE receive link is down (isConnected() is False); its last sample is stale"
+            )
+        stamp = self._receive.getTimestamp()
+        if not isinstance(stamp, int | float) or isinstance(stamp, bool) or not math.isfinite(stamp):
+            raise SensorError(f"{where}: getTimestamp returned {stamp!r}; expected a finite time (s)")
+        now = self._clock()
+        if self._stamp is not None:
+            if stamp < self._stamp:
+                raise SensorError(
+                    f"{where}: the sample's timestamp went back from {self._stamp:.3f} s to {stamp:.3f} s (the "
+                    "controller restarted, or the stream is corrupt)"
+                )
+            if stamp == self._stamp and now - self._stamp_seen_s > self.stale_after_s:
+                raise SensorError(
+                    f"{where}: the joint readings are stale: the sample's timestamp {stamp:.3f} s has not advanced "
+                    f"for {now - self._stamp_seen_s:.3f} s (more than stale_after_s = {self.stale_after_s:g} s); the "
+                    "RTDE stream stopped"
+                )
+        if stamp != self._stamp:
+            self._stamp, self._stamp_seen_s = float(stamp), now
 
     def _check_safety(self) -> None:
         where = f"UR at {self.host}"
