@@ -21,9 +21,9 @@ import time
 import numpy as np
 
 from dmsnn.config import load_config
-from dmsnn.experiments.evaluate import servo_report
 from dmsnn.robots import DHArm, DHTable
 from dmsnn.training import train
+from dmsnn.worlds import servo_report
 
 IIWA14 = DHTable.from_mapping(
     {

@@ -17,8 +17,8 @@ import argparse
 import numpy as np
 
 from dmsnn.config import load_config
-from dmsnn.experiments.evaluate import servo_report
 from dmsnn.training import train
+from dmsnn.worlds import servo_report
 
 
 def e_mean_mm(trials: list, idx: list[int]) -> float:

@@ -14,8 +14,8 @@ from __future__ import annotations
 import argparse
 
 from dmsnn.config import load_config
-from dmsnn.experiments.evaluate import servo_report
 from dmsnn.training import train
+from dmsnn.worlds import servo_report
 
 
 def row(preset: str, name: str, neurons: object, seed: object, iteration: object, s: dict) -> str:

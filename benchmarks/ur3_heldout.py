@@ -8,7 +8,7 @@ MuJoCo to `--targets` targets per servo seed. Instead of rendering each frame an
 marker, the loop reads the marker's true camera-frame position (an oracle tracker), so a
 40-target run takes seconds: fast enough to compare settings. Use servo seeds that the reported
 results do not use (the README reports seeds 100 and 200). The protocol is
-`dmsnn.experiments.ur3_heldout`, which `dmsnn sweep` runs for UR3 configs.
+`dmsnn.worlds.camera.heldout`, which `dmsnn sweep` runs for UR3 configs.
 """
 
 from __future__ import annotations
@@ -20,9 +20,9 @@ import time
 import numpy as np
 
 from dmsnn.config import apply_overrides, validate
-from dmsnn.experiments import ur3
-from dmsnn.experiments.ur3_heldout import oracle_servo, retrain
 from dmsnn.modelio import load_model
+from dmsnn.worlds import camera
+from dmsnn.worlds.camera.heldout import oracle_servo, retrain
 
 
 def main() -> None:
@@ -36,11 +36,11 @@ def main() -> None:
     cfg = copy.deepcopy(base.config)
     apply_overrides(cfg, args.overrides)
     cfg = validate(cfg)
-    data = ur3.load_dataset(f"{args.dir}/babbling.npz", cfg)
+    data = camera.load_dataset(f"{args.dir}/babbling.npz", cfg)
     t0 = time.perf_counter()
     model = retrain(cfg, data)
     print(f"retrained with {args.overrides or 'the saved config'} in {time.perf_counter() - t0:.0f} s")
-    scene = ur3.make_scene(cfg)
+    scene = camera.make_scene(cfg)
     rates = []
     for seed in (int(s) for s in args.seeds.split(",")):
         cfg["visual_servo"].update(seed=seed, targets=args.targets)

@@ -15,9 +15,9 @@ import sys
 import numpy as np
 
 from dmsnn.control.controllers import DmsnnController, LinearMapController
-from dmsnn.experiments.ur3 import make_scene
 from dmsnn.modelio import load_model
 from dmsnn.robots import make_robot
+from dmsnn.worlds.camera import make_scene
 
 
 def main(out_dir: str, postures: int = 30, speed: float = 0.05) -> None:

@@ -226,9 +226,9 @@ class LongArm(PlanarArm):
 
 
 def test_train_takes_a_robot_object_and_a_saved_model_refuses_to_guess_it(tmp_path, capsys):
-    from dmsnn.experiments.evaluate import servo_report
     from dmsnn.modelio import load_model, save_model
     from dmsnn.training import train
+    from dmsnn.worlds import servo_report
 
     robot = LongArm([0.4, 0.3], [[0.0, 90.0], [30.0, 120.0]])
     model = train(load_config("planar2dof", ["training.iterations=200"]), robot=robot).model

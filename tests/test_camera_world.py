@@ -19,10 +19,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from dmsnn.cli import main  # noqa: E402
 from dmsnn.config import load_config  # noqa: E402
 from dmsnn.errors import ConfigError, ModelFileError  # noqa: E402
-from dmsnn.experiments import ur3  # noqa: E402
 from dmsnn.robots import arm_file_of, make_robot  # noqa: E402
 from dmsnn.sensing import MarkerTracker  # noqa: E402
 from dmsnn.sim.camera_arm import MujocoCameraArm  # noqa: E402
+from dmsnn.worlds import camera  # noqa: E402
 
 DATA = Path(__file__).parent / "data"
 CAMERA = {"pos_m": [1.4, 0.0, 0.45], "look_at_m": [0.3, 0.0, 0.3], "width": 320, "height": 240, "focal_px": 300.0}
@@ -126,7 +126,7 @@ def test_the_ur5e_camera_preset_sees_its_marker_over_its_joint_ranges():
     cfg = load_config("ur5e-camera")
     robot = make_robot(cfg["robot"])
     assert robot.n_joints == 4 and Path(cfg["robot"]["file"]).name == "ur5e.xml"
-    scene = ur3.make_scene(cfg)
+    scene = camera.make_scene(cfg)
     try:
         tracker = MarkerTracker.from_config(cfg["vision"])
         w, h = scene.intrinsics.width, scene.intrinsics.height
@@ -169,15 +169,15 @@ def test_a_dataset_names_the_model_file_by_its_content_not_its_path(tmp_path):
         "intrinsics": np.array([640.0, 480.0, 615.0, 615.0, 319.5, 239.5]),
         "lost_frames": np.array(0),
     }
-    path = ur3.save_dataset(tmp_path / "b.npz", data, cfg)
+    path = camera.save_dataset(tmp_path / "b.npz", data, cfg)
     copy = tmp_path / "elsewhere" / "ur5e.xml"
     copy.parent.mkdir()
     text = Path(cfg["robot"]["file"]).read_text()
     copy.write_text(text)
     moved = load_config("ur5e-camera", [f'robot.file="{copy}"'])
-    np.testing.assert_array_equal(ur3.load_dataset(path, moved)["theta"], data["theta"])
+    np.testing.assert_array_equal(camera.load_dataset(path, moved)["theta"], data["theta"])
     edited = text.replace('model="ur5e"', 'model="ur5e-edited"')
     assert edited != text
     copy.write_text(edited)
     with pytest.raises(ModelFileError, match="another robot, camera or vision setup"):
-        ur3.load_dataset(path, moved)
+        camera.load_dataset(path, moved)

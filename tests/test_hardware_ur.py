@@ -26,15 +26,6 @@ from dmsnn.config import load_config
 from dmsnn.control.controllers import PinvController
 from dmsnn.control.visual_servo import VisualServoSettings, visual_servo_trial
 from dmsnn.errors import ConfigError, DmsnnError, SensorError
-from dmsnn.experiments.ur3 import (
-    MoveSettings,
-    babbled_targets,
-    estimate_camera_rotation,
-    make_scene,
-    move_to,
-    record_babbling,
-    rotation_angle_deg,
-)
 from dmsnn.hardware import (
     MAX_JOINT_SPEED_RAD_S,
     DeviceNotFound,
@@ -51,6 +42,15 @@ from dmsnn.hardware import ur_arm as ur_arm_module
 from dmsnn.hardware.ur_arm import RTDEControl, RTDEReceive
 from dmsnn.robots import make_robot
 from dmsnn.sensing import MarkerTracker, RobotArm
+from dmsnn.worlds.camera import (
+    MoveSettings,
+    babbled_targets,
+    estimate_camera_rotation,
+    make_scene,
+    move_to,
+    record_babbling,
+    rotation_angle_deg,
+)
 
 # The paper's planar task (ur3-planar preset): joints 2, 3, 4 = 0-based 1, 2, 3.
 JOINTS = [1, 2, 3]

@@ -182,7 +182,7 @@ def test_a_member_declaring_a_huge_shape_is_refused_without_reading_it(model_fil
 
 
 def test_babbling_datasets_are_checked_from_their_member_headers(tmp_path: Path) -> None:
-    from dmsnn.experiments.ur3.dataset import load_dataset
+    from dmsnn.worlds.camera.dataset import load_dataset
 
     cfg = load_config("ur3-planar")
     huge = tmp_path / "huge.npz"

@@ -15,7 +15,6 @@ from dmsnn.control import (
     ServoReport,
     ServoSettings,
     clip_to_ranges,
-    run_protocol,
     servo_trial,
     trial_pairs,
 )
@@ -23,6 +22,7 @@ from dmsnn.control.visual_servo import VisualServoSettings, summarize, visual_se
 from dmsnn.errors import WorkspaceError
 from dmsnn.robots import PlanarArm, make_robot
 from dmsnn.sensing import Observation
+from dmsnn.worlds import run_protocol
 
 RANGES_DEG = [[0.0, 90.0], [30.0, 120.0]]  # the paper's arm
 
@@ -263,8 +263,8 @@ def test_a_visual_start_outside_is_recorded_and_only_a_trial_ending_inside_succe
 
 def test_the_ur3_protocol_gives_the_loop_the_tasks_joint_ranges(monkeypatch):
     """``run_trials`` (``dmsnn servo`` / ``reproduce ur3-*`` on any arm) servos with the config's joint ranges."""
-    from dmsnn.control import camera_world
-    from dmsnn.experiments.ur3 import servo_protocol
+    from dmsnn.worlds.camera import servo_protocol
+    from dmsnn.worlds.camera import world as camera_world
 
     cfg = load_config("ur3-planar")
     given: list = []

@@ -8,7 +8,6 @@ import pytest
 from dmsnn.config import load_config
 from dmsnn.control.controllers import DmsnnController
 from dmsnn.errors import ConfigError
-from dmsnn.experiments.evaluate import servo_report
 from dmsnn.model import Bundle, DirectionCode, IzhikevichParams, PopulationCode
 from dmsnn.model.layouts import ConjunctiveLayout, SeparateLayout, Task, make_layout
 from dmsnn.modelio import load_model, save_model
@@ -16,6 +15,7 @@ from dmsnn.training import train
 from dmsnn.training.datasets import Samples
 from dmsnn.training.presentation import conditioned
 from dmsnn.training.trainer import prepare
+from dmsnn.worlds import servo_report
 
 FAST = IzhikevichParams(0.1, 0.2, -65.0, 2.0)
 

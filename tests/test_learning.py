@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from dmsnn.config import load_config
-from dmsnn.experiments.evaluate import servo_report
 from dmsnn.training import train
+from dmsnn.worlds import servo_report
 
 SERVO = {"targets": 5, "repeats": 1, "seed": 7}
 

@@ -9,20 +9,17 @@ import pytest
 from doubles import KinematicArm, PlaneCamera
 
 from dmsnn.control import (
-    CameraWorld,
-    KinematicWorld,
     LinearMapController,
     PinvController,
     ServoSettings,
-    ServoTask,
-    World,
-    run_protocol,
+    Trials,
     run_targets,
     servo_trial,
     trial_pairs,
 )
 from dmsnn.control.visual_servo import VisualServoSettings
 from dmsnn.robots import PlanarArm
+from dmsnn.worlds import CameraTrials, KinematicTrials, ServoTask, run_protocol
 
 
 class Recorder:
@@ -38,7 +35,7 @@ class Recorder:
 
 def test_controllers_run_one_after_another_over_the_tasks_in_order():
     world = Recorder()
-    assert isinstance(world, World)
+    assert isinstance(world, Trials)
     seen = []
     out = run_targets(
         world, {"a": None, "b": None}, ["t0", "t1"], repeats=2, on_trial=lambda n, k, t: seen.append((n, k))
@@ -57,7 +54,7 @@ def arm() -> PlanarArm:
 def test_the_kinematic_world_is_the_servo_loop(arm):
     settings = ServoSettings(max_steps=200)
     pairs = trial_pairs(arm, 3, seed=4)
-    trials = run_targets(KinematicWorld(arm, settings), {"pinv": PinvController(arm)}, pairs)["pinv"]
+    trials = run_targets(KinematicTrials(arm, settings), {"pinv": PinvController(arm)}, pairs)["pinv"]
     for k, ((q0, xd), t) in enumerate(zip(pairs, trials)):
         direct = servo_trial(arm, PinvController(arm), q0, xd, settings, target_index=k)
         assert t.target_index == k and t.success == direct.success and t.steps == direct.steps
@@ -77,7 +74,7 @@ def test_the_camera_world_goes_to_each_start_and_films_one_trial(arm):
         body.q = np.array(q, dtype=float)
 
     settings = VisualServoSettings(max_time_s=5.0, filter_lambda=1.0, success_px=0.5)
-    world = CameraWorld(body, cam, cam, settings, arm.joint_ranges_rad, go_to, gif_of="pinv", gif_stride=2)
+    world = CameraTrials(body, cam, cam, settings, arm.joint_ranges_rad, go_to, gif_of="pinv", gif_stride=2)
     q_a, q_b = np.deg2rad([50.0, 70.0]), np.deg2rad([60.0, 50.0])
     tasks = [ServoTask(q_a, cam.observe(q_b)), ServoTask(None, cam.observe(q_a))]
     jac = LinearMapController(np.zeros((2, 2)))  # moves nothing: its trials time out where they start

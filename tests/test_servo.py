@@ -4,17 +4,10 @@ import numpy as np
 import pytest
 
 from dmsnn.config import load_config
-from dmsnn.control import (
-    LinearMapController,
-    PinvController,
-    ServoReport,
-    ServoSettings,
-    run_protocol,
-    servo_trial,
-    trial_pairs,
-)
+from dmsnn.control import LinearMapController, PinvController, ServoReport, ServoSettings, servo_trial, trial_pairs
 from dmsnn.errors import ConfigError, SensorError, WorkspaceError
 from dmsnn.robots import PlanarArm
+from dmsnn.worlds import run_protocol
 
 
 @pytest.fixture

@@ -240,18 +240,18 @@ def test_no_scheduler_at_the_address_is_refused(tmp_path, capsys, monkeypatch):
 def test_ur3_sweep_runs_the_held_out_protocol_on_a_recorded_babbling_run(tmp_path, capsys):
     import numpy as np
 
-    from dmsnn.experiments import ur3
     from dmsnn.robots import make_robot
+    from dmsnn.worlds import camera
 
     overrides = ["training.iterations=200", "visual_servo.targets=1", "visual_servo.max_time_s=2"]
     cfg = load_config("ur3-planar", overrides)
-    robot, scene = make_robot(cfg["robot"]), ur3.make_scene(cfg)
+    robot, scene = make_robot(cfg["robot"]), camera.make_scene(cfg)
     try:
         scene.place(robot.sample_joints(np.random.default_rng(0), 1)[0])
-        data = ur3.record_babbling(cfg, scene, scene, robot, 150, np.random.default_rng(0), scene.camera_rotation_cv)
+        data = camera.record_babbling(cfg, scene, scene, robot, 150, np.random.default_rng(0), scene.camera_rotation_cv)
     finally:
         scene.close()
-    dataset = ur3.save_dataset(tmp_path / "babbling.npz", data, cfg)
+    dataset = camera.save_dataset(tmp_path / "babbling.npz", data, cfg)
     sets = [arg for o in overrides for arg in ("--set", o)]
     args = ["sweep", "ur3-planar", "--grid", "network.tuning_width_steps=1.5,2.0", *sets]
     assert main([*args, "--dataset", str(tmp_path / "missing.npz"), "--out", str(tmp_path / "x")]) == 2

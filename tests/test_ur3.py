@@ -351,7 +351,7 @@ def test_camera_roll_turns_the_camera_about_its_optical_axis() -> None:
     """camera.roll_deg = a: the OpenCV camera axes turn by a about the viewing direction, so a point's camera-frame
     (x, y) turns by -a and its depth stays."""
     from dmsnn.config import load_config
-    from dmsnn.experiments.ur3 import make_scene
+    from dmsnn.worlds.camera import make_scene
 
     scenes = [make_scene(load_config("ur3-planar", [f"camera.roll_deg={a}"])) for a in (0.0, 30.0)]
     try:

@@ -9,8 +9,8 @@ import pytest
 
 from dmsnn.cli import main
 from dmsnn.config import load_config
-from dmsnn.experiments import ur3
 from dmsnn.sim.camera_arm import MujocoCameraArm
+from dmsnn.worlds import camera
 
 SIM = ["--robot", "sim", "--camera", "sim"]
 
@@ -42,7 +42,7 @@ def recorded(tmp_path_factory):
 
 def test_babble_records_a_dataset_that_trains(recorded, capsys):
     data, model = recorded
-    back = ur3.load_dataset(data, load_config("ur3-planar"))
+    back = camera.load_dataset(data, load_config("ur3-planar"))
     assert back["theta"].shape == (60, 3) and back["marker_m"].shape == (60, 3)
     assert model.stat().st_size > 0
 
@@ -94,7 +94,7 @@ def test_bad_servo_flags_exit_2_naming_the_flag(recorded, capsys, argv, message)
 
 
 def test_a_target_outside_the_image_is_refused_before_the_arm_is_connected(recorded, capsys, monkeypatch):
-    from dmsnn.experiments.ur3 import pipeline
+    from dmsnn.worlds.camera import commands as pipeline
 
     def never(*args, **kwargs):
         raise AssertionError("the devices were opened for a target that cannot be servoed")

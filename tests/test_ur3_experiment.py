@@ -12,6 +12,7 @@ from dmsnn.errors import ModelFileError
 from dmsnn.experiments import ur3
 from dmsnn.robots import make_robot
 from dmsnn.sensing import ArmSubset, MarkerTracker
+from dmsnn.worlds import camera as camera_world
 
 
 @pytest.fixture(scope="module")
@@ -21,7 +22,7 @@ def cfg():
 
 @pytest.fixture(scope="module")
 def scene(cfg):
-    s = ur3.make_scene(cfg)
+    s = camera_world.make_scene(cfg)
     yield s
     s.close()
 
@@ -30,7 +31,7 @@ def test_babbling_dataset_round_trip(cfg, scene, tmp_path):
     robot = make_robot(cfg["robot"])
     rng = np.random.default_rng(0)
     scene.place(robot.sample_joints(rng, 1)[0])  # the scene is an arm of the controlled joints, as URArm is
-    data = ur3.record_babbling(cfg, scene, scene, robot, 150, rng, scene.camera_rotation_cv)
+    data = camera_world.record_babbling(cfg, scene, scene, robot, 150, rng, scene.camera_rotation_cv)
     assert data["theta"].shape == (150, 3) and data["xdot"].shape == (150, 2) and data["thetadot"].shape == (150, 3)
     assert data["marker_px"].shape == (150, 2) and data["marker_m"].shape == (150, 3)
     np.testing.assert_array_equal(data["intrinsics"], [640, 480, 615.0, 615.0, 319.5, 239.5])
@@ -39,18 +40,18 @@ def test_babbling_dataset_round_trip(cfg, scene, tmp_path):
     # the unfiltered observation is where MuJoCo's marker projects
     scene_px = scene.intrinsics.project(scene.world_to_camera(scene.marker_world()))
     np.testing.assert_allclose(data["marker_px"][-1], scene_px, atol=0.5)
-    path = ur3.save_dataset(tmp_path / "b.npz", data, cfg)
-    back = ur3.load_dataset(path, cfg)
+    path = camera_world.save_dataset(tmp_path / "b.npz", data, cfg)
+    back = camera_world.load_dataset(path, cfg)
     np.testing.assert_array_equal(back["xdot"], data["xdot"])
-    assert int(back["format_version"]) == ur3.DATASET_VERSION == 2
+    assert int(back["format_version"]) == camera_world.DATASET_VERSION == 2
     other = load_config("ur3-planar", ["camera.focal_px=500"])
     with pytest.raises(ModelFileError, match="another robot, camera or vision setup"):
-        ur3.load_dataset(path, other)
+        camera_world.load_dataset(path, other)
     with pytest.raises(ModelFileError, match="does not exist"):
-        ur3.load_dataset(tmp_path / "missing.npz", cfg)
+        camera_world.load_dataset(tmp_path / "missing.npz", cfg)
     (tmp_path / "cut.npz").write_bytes(path.read_bytes()[:200])
     with pytest.raises(ModelFileError, match="corrupt"):
-        ur3.load_dataset(tmp_path / "cut.npz", cfg)
+        camera_world.load_dataset(tmp_path / "cut.npz", cfg)
     with np.load(path) as z:
         arrays = {k: z[k] for k in z.files}
     bad_xdot = arrays["xdot"].copy()
@@ -61,20 +62,20 @@ def test_babbling_dataset_round_trip(cfg, scene, tmp_path):
     ):
         np.savez(tmp_path / f"{name}.npz", **{**arrays, **change})
         with pytest.raises(ModelFileError, match=message):
-            ur3.load_dataset(tmp_path / f"{name}.npz", cfg)
+            camera_world.load_dataset(tmp_path / f"{name}.npz", cfg)
     # format 1 (dmsnn 0.3): trains, but has no observations for targets or the camera rotation
     old = {k: v for k, v in arrays.items() if k not in ("marker_px", "marker_m", "intrinsics", "meta")}
     camera = {k: v for k, v in cfg["camera"].items() if k != "roll_deg"}  # as 0.3.0 wrote it: no roll_deg yet
     meta = repr((1, cfg["robot"], camera, cfg["vision"])).encode()
     np.savez(tmp_path / "v1.npz", meta=np.frombuffer(meta, dtype=np.uint8), **old)
-    v1 = ur3.load_dataset(tmp_path / "v1.npz", cfg)
+    v1 = camera_world.load_dataset(tmp_path / "v1.npz", cfg)
     assert int(v1["format_version"]) == 1 and "marker_m" not in v1
     with pytest.raises(ModelFileError, match=r"format 1\).*camera rotation.*dmsnn babble"):
-        ur3.estimate_camera_rotation(v1, robot, 0.04)
+        camera_world.estimate_camera_rotation(v1, robot, 0.04)
     future = repr((9, cfg["robot"], cfg["camera"], cfg["vision"])).encode()
     np.savez(tmp_path / "v9.npz", **{**arrays, "meta": np.frombuffer(future, dtype=np.uint8)})
     with pytest.raises(ModelFileError, match=r"unknown format .*formats \[1, 2\]"):
-        ur3.load_dataset(tmp_path / "v9.npz", cfg)
+        camera_world.load_dataset(tmp_path / "v9.npz", cfg)
 
 
 def test_analytic_baseline_reaches_a_target(cfg, scene):
@@ -83,7 +84,7 @@ def test_analytic_baseline_reaches_a_target(cfg, scene):
     settings = VisualServoSettings.from_config(cfg)
     rot = scene.camera_rotation_cv
     ctrl = PinvController(robot, jacobian=lambda q: (rot.T @ robot.jacobian(q))[:2])
-    start, target = ur3.make_targets(cfg, scene, robot)[0]
+    start, target = camera_world.make_targets(cfg, scene, robot)[0]
     scene.place(start)
     whole = ArmSubset(scene, range(robot.n_joints))
     trial = visual_servo_trial(whole, scene, MarkerTracker.from_config(cfg["vision"]), ctrl, target, settings)
@@ -98,12 +99,12 @@ def test_the_protocol_moves_to_each_start_then_servos_to_a_babbled_target(cfg, s
     robot = make_robot(cfg["robot"])
     scene.place(np.deg2rad(cfg["robot"]["home_deg"])[robot.active])
     arm, camera = scene, scene
-    data = ur3.babble(cfg, arm, camera, robot, 150)
-    cal = ur3.estimate_camera_rotation(data, robot, 0.04)
-    assert ur3.rotation_angle_deg(cal.rotation, scene.camera_rotation_cv) < 0.5
-    tasks = ur3.babbled_targets(data, robot, 2, 11, 0.04, camera.intrinsics)
-    ctrl = ur3.controllers_for(cfg, robot, None, cal.rotation, ["pinv"])
-    trials = ur3.run_trials(cfg, arm, camera, ctrl, tasks, progress=False)["pinv"]
+    data = camera_world.babble(cfg, arm, camera, robot, 150)
+    cal = camera_world.estimate_camera_rotation(data, robot, 0.04)
+    assert camera_world.rotation_angle_deg(cal.rotation, scene.camera_rotation_cv) < 0.5
+    tasks = camera_world.babbled_targets(data, robot, 2, 11, 0.04, camera.intrinsics)
+    ctrl = camera_world.controllers_for(cfg, robot, None, cal.rotation, ["pinv"])
+    trials = camera_world.run_trials(cfg, arm, camera, ctrl, tasks, progress=False)["pinv"]
     assert all(t.success for t in trials)
     # the uncontrolled joints held their home angles throughout
     home = np.deg2rad(cfg["robot"]["home_deg"])
@@ -120,7 +121,7 @@ def test_lost_marker_stops_the_trial(cfg, scene):
             return type(f)(np.zeros_like(f.rgb), f.depth, f.intrinsics, f.time_s)
 
     robot = make_robot(cfg["robot"])
-    start, target = ur3.make_targets(cfg, scene, robot)[0]
+    start, target = camera_world.make_targets(cfg, scene, robot)[0]
     trial = visual_servo_trial(
         scene,
         Blind(),
@@ -250,7 +251,7 @@ def test_babbling_records_through_the_interfaces_alone():
     arm = KinematicArm(robot.full(robot.sample_joints(rng, 1)[0]))
     rotation = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # camera z along base +y, y down
     camera = DrawnCamera(arm, robot, rotation, np.array([0.34, -1.35, 0.29]))
-    data = ur3.record_babbling(cfg, ArmSubset(arm, robot.active), camera, robot, 80, rng)
+    data = camera_world.record_babbling(cfg, ArmSubset(arm, robot.active), camera, robot, 80, rng)
     assert "enc_xdot" not in data and data["lost_frames"] == 0
     truth = np.array([(rotation.T @ robot.jacobian(q) @ qd)[:2] for q, qd in zip(data["theta"], data["thetadot"])])
     assert np.corrcoef(data["xdot"][10:].ravel(), truth[10:].ravel())[0, 1] > 0.9
@@ -258,7 +259,7 @@ def test_babbling_records_through_the_interfaces_alone():
     model = train_samples(cfg, robot.joint_ranges_rad, Samples(data["theta"], data["xdot"], data["thetadot"])).model
     assert model.linear_map.shape == (3, 2)
     with pytest.raises(ValueError, match="exposes 6 joints, the task controls 3.*ArmSubset"):
-        ur3.record_babbling(cfg, arm, camera, robot, 5, rng)  # a whole arm: wrap it
+        camera_world.record_babbling(cfg, arm, camera, robot, 5, rng)  # a whole arm: wrap it
 
 
 def _tilted(rotation: np.ndarray, axis: np.ndarray, angle_deg: float) -> np.ndarray:
@@ -284,8 +285,8 @@ def test_the_camera_rotation_is_recovered_from_babbling(preset, rotation, positi
     arm = KinematicArm(robot.full(robot.sample_joints(rng, 1)[0]))
     true = _tilted(np.array(rotation), [0.3, -0.5, 0.8], 7.0)
     camera = DrawnCamera(arm, robot, true, np.array(position))
-    data = ur3.record_babbling(cfg, ArmSubset(arm, robot.active), camera, robot, 300, rng)
-    cal = ur3.estimate_camera_rotation(data, robot, 1.0 / 25.0)
-    assert ur3.rotation_angle_deg(cal.rotation, true) < 0.5
+    data = camera_world.record_babbling(cfg, ArmSubset(arm, robot.active), camera, robot, 300, rng)
+    cal = camera_world.estimate_camera_rotation(data, robot, 1.0 / 25.0)
+    assert camera_world.rotation_angle_deg(cal.rotation, true) < 0.5
     assert np.linalg.det(cal.rotation) == pytest.approx(1.0)
     assert cal.relative_residual < 0.5 and cal.n_pairs > 250  # the drawn disc snaps to whole pixels

@@ -10,10 +10,10 @@ from hypothesis import strategies as st
 
 from dmsnn.config import load_config
 from dmsnn.errors import ConfigError, DmsnnError, ModelFileError
-from dmsnn.experiments import ur3
-from dmsnn.experiments.ur3.servo_protocol import parse_target_px
 from dmsnn.robots import make_robot
 from dmsnn.sensing import ArmSubset, CameraIntrinsics, DryRunArm, RobotArm
+from dmsnn.worlds import camera as camera_world
+from dmsnn.worlds.camera.servo_protocol import parse_target_px
 
 INTRINSICS = CameraIntrinsics(640, 480, 615.0, 615.0, 319.5, 239.5)
 
@@ -83,8 +83,8 @@ def test_dry_run_arm_reads_but_sends_nothing():
 )
 def test_move_to_reaches_the_posture_on_a_straight_line_under_the_speed_cap(start, goal, speed):
     arm = LaggingArm(np.array(start))
-    move = ur3.MoveSettings(speed_rad_s=speed, timeout_s=60.0, period_s=0.02)
-    elapsed = ur3.move_to(arm, np.array(goal), move)
+    move = camera_world.MoveSettings(speed_rad_s=speed, timeout_s=60.0, period_s=0.02)
+    elapsed = camera_world.move_to(arm, np.array(goal), move)
     assert np.max(np.abs(arm.q - goal)) <= 5e-3  # within tolerance when commanded, then the lag settles
     assert elapsed < 60.0 and np.all(arm.cmd == 0.0)  # stopped at the end
     sent = np.array(arm.sent).reshape(-1, 4)
@@ -96,19 +96,19 @@ def test_move_to_reaches_the_posture_on_a_straight_line_under_the_speed_cap(star
 
 def test_move_to_times_out_and_stops_when_the_arm_does_not_move():
     arm = DryRunArm(LaggingArm(np.zeros(3)), lambda _: None)
-    with pytest.raises(ur3.MotionTimeout, match=r"did not reach .* within 0.1 s .*stopped"):
-        ur3.move_to(arm, np.array([0.5, 0.0, 0.0]), ur3.MoveSettings(timeout_s=0.1, period_s=0.02))
+    with pytest.raises(camera_world.MotionTimeout, match=r"did not reach .* within 0.1 s .*stopped"):
+        camera_world.move_to(arm, np.array([0.5, 0.0, 0.0]), camera_world.MoveSettings(timeout_s=0.1, period_s=0.02))
     assert len(arm.commands) == 5 and arm.n_stops == 1
     with pytest.raises(ValueError, match="3 finite joint angles"):
-        ur3.move_to(arm, np.zeros(2), ur3.MoveSettings())
+        camera_world.move_to(arm, np.zeros(2), camera_world.MoveSettings())
 
 
 def test_check_in_ranges_names_the_joint_outside():
     robot = make_robot(load_config("ur3-planar")["robot"])
-    ur3.check_in_ranges(np.deg2rad([-135.0, -20.0, 135.0]), robot)
-    ur3.check_in_ranges(np.deg2rad([-135.0, 4.0, 135.0]), robot)  # a stop's overshoot: moved back in
+    camera_world.check_in_ranges(np.deg2rad([-135.0, -20.0, 135.0]), robot)
+    camera_world.check_in_ranges(np.deg2rad([-135.0, 4.0, 135.0]), robot)  # a stop's overshoot: moved back in
     with pytest.raises(DmsnnError, match=r"joint 3 at 10.0 deg is outside \[-45, 0\] \(by more than 5 deg\).*home"):
-        ur3.check_in_ranges(np.deg2rad([-135.0, 10.0, 135.0]), robot)
+        camera_world.check_in_ranges(np.deg2rad([-135.0, 10.0, 135.0]), robot)
 
 
 @pytest.mark.parametrize("planar", [False, True])
@@ -121,23 +121,23 @@ def test_procrustes_recovers_a_known_rotation_from_noisy_velocities(planar):
         if planar:
             a[:, 1] = 0.0  # the UR3 planar task: the marker moves in a plane of the base frame
         b = a @ r + rng.normal(0.0, 0.02, size=a.shape)  # rows: (Rᵀ a_i)ᵀ = a_iᵀ R, 20 % noise
-        q = ur3.procrustes_rotation(a, b)
+        q = camera_world.procrustes_rotation(a, b)
         assert np.linalg.det(q) == pytest.approx(1.0)
-        assert ur3.rotation_angle_deg(q.T, r) < 1.0
+        assert camera_world.rotation_angle_deg(q.T, r) < 1.0
 
 
 def test_procrustes_never_returns_a_reflection():
     rng = np.random.default_rng(4)
     a = rng.normal(size=(100, 3))
     mirrored = a * np.array([1.0, 1.0, -1.0])  # best orthogonal fit: a reflection
-    q = ur3.procrustes_rotation(a, mirrored)
+    q = camera_world.procrustes_rotation(a, mirrored)
     assert np.linalg.det(q) == pytest.approx(1.0)
 
 
 def test_rotation_angle():
     rz = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
-    assert ur3.rotation_angle_deg(np.eye(3), rz) == pytest.approx(90.0)
-    assert ur3.rotation_angle_deg(rz, rz) == pytest.approx(0.0, abs=1e-6)
+    assert camera_world.rotation_angle_deg(np.eye(3), rz) == pytest.approx(90.0)
+    assert camera_world.rotation_angle_deg(rz, rz) == pytest.approx(0.0, abs=1e-6)
 
 
 def _dataset(robot, n: int = 400, period: float = 0.04) -> dict[str, np.ndarray]:
@@ -158,9 +158,9 @@ def test_babbled_targets_are_seeded_observations_taken_inside_the_ranges():
     robot = make_robot(load_config("ur3-spatial")["robot"])
     data = _dataset(robot)
     data["theta"][50] = robot.joint_ranges_rad[:, 1] + 0.01  # row 49's frame was taken outside the ranges
-    tasks = ur3.babbled_targets(data, robot, 20, 100, 0.04, INTRINSICS)
-    again = ur3.babbled_targets(data, robot, 20, 100, 0.04, INTRINSICS)
-    other = ur3.babbled_targets(data, robot, 20, 200, 0.04, INTRINSICS)
+    tasks = camera_world.babbled_targets(data, robot, 20, 100, 0.04, INTRINSICS)
+    again = camera_world.babbled_targets(data, robot, 20, 100, 0.04, INTRINSICS)
+    other = camera_world.babbled_targets(data, robot, 20, 200, 0.04, INTRINSICS)
     assert [t.target.u for t in tasks] == [t.target.u for t in again] != [t.target.u for t in other]
     rows = [int(np.flatnonzero(data["marker_px"][:, 0] == t.target.u)[0]) for t in tasks]
     assert len(set(rows)) == 20 and 49 not in rows and 199 not in rows and 399 not in rows
@@ -168,22 +168,22 @@ def test_babbled_targets_are_seeded_observations_taken_inside_the_ranges():
         assert task.target.depth_m == data["marker_m"][k, 2]
         assert robot.in_joint_range(task.start) and robot.in_joint_range(data["theta"][k + 1])
     with pytest.raises(DmsnnError, match="fewer than the 1000 targets"):
-        ur3.babbled_targets(data, robot, 1000, 100, 0.04)
+        camera_world.babbled_targets(data, robot, 1000, 100, 0.04)
     with pytest.raises(ModelFileError, match="recorded by a camera with intrinsics"):
-        ur3.babbled_targets(data, robot, 2, 100, 0.04, CameraIntrinsics(1280, 720, 900.0, 900.0, 639.5, 359.5))
+        camera_world.babbled_targets(data, robot, 2, 100, 0.04, CameraIntrinsics(1280, 720, 900.0, 900.0, 639.5, 359.5))
 
 
 def test_pixel_targets_are_checked_against_the_image_and_the_task():
-    obs = ur3.pixel_target(320.0, 200.0, 850.0, INTRINSICS, spatial=True)
+    obs = camera_world.pixel_target(320.0, 200.0, 850.0, INTRINSICS, spatial=True)
     assert obs.depth_m == pytest.approx(0.85)
     np.testing.assert_allclose(obs.position_m, INTRINSICS.back_project(320.0, 200.0, 0.85))
-    assert np.isnan(ur3.pixel_target(320.0, 200.0, None, INTRINSICS, spatial=False).depth_m)
+    assert np.isnan(camera_world.pixel_target(320.0, 200.0, None, INTRINSICS, spatial=False).depth_m)
     with pytest.raises(ConfigError, match="--target-px 700,10 lies outside the 640 x 480 image"):
-        ur3.pixel_target(700.0, 10.0, None, INTRINSICS, spatial=False)
+        camera_world.pixel_target(700.0, 10.0, None, INTRINSICS, spatial=False)
     with pytest.raises(ConfigError, match="U,V,DEPTH_MM for the spatial task"):
-        ur3.pixel_target(10.0, 10.0, None, INTRINSICS, spatial=True)
+        camera_world.pixel_target(10.0, 10.0, None, INTRINSICS, spatial=True)
     with pytest.raises(ConfigError, match=r"depth must be in \(0, 10000\] mm"):
-        ur3.pixel_target(10.0, 10.0, -5.0, INTRINSICS, spatial=True)
+        camera_world.pixel_target(10.0, 10.0, -5.0, INTRINSICS, spatial=True)
     assert parse_target_px("320,240") == (320.0, 240.0, None)
     assert parse_target_px("320.5,240,800") == (320.5, 240.0, 800.0)
     for bad in ("320", "1,2,3,4", "a,b", "1,nan"):
@@ -194,34 +194,34 @@ def test_pixel_targets_are_checked_against_the_image_and_the_task():
 @pytest.mark.parametrize(
     ("robot", "camera", "expected"),
     [
-        (None, None, ur3.DeviceChoice()),
-        ("sim", "sim", ur3.DeviceChoice()),
-        ("ur:192.168.1.10", "realsense", ur3.DeviceChoice("ur", "192.168.1.10", "realsense", None)),
+        (None, None, camera_world.DeviceChoice()),
+        ("sim", "sim", camera_world.DeviceChoice()),
+        ("ur:192.168.1.10", "realsense", camera_world.DeviceChoice("ur", "192.168.1.10", "realsense", None)),
         (
             "ur:ur3-lab.local",
             "realsense:012345678901",
-            ur3.DeviceChoice("ur", "ur3-lab.local", "realsense", "012345678901"),
+            camera_world.DeviceChoice("ur", "ur3-lab.local", "realsense", "012345678901"),
         ),
-        ("ur:fe80::1", "realsense", ur3.DeviceChoice("ur", "fe80::1", "realsense", None)),
+        ("ur:fe80::1", "realsense", camera_world.DeviceChoice("ur", "fe80::1", "realsense", None)),
     ],
 )
 def test_device_flags_are_parsed(robot, camera, expected):
-    assert ur3.parse_devices(robot, camera) == expected
+    assert camera_world.parse_devices(robot, camera) == expected
 
 
 @pytest.mark.parametrize("robot", ["ur:", "ur", "ur:bad host", "ur:300.1.1.1", "ur:-lab", "kuka:10.0.0.1"])
 def test_a_bad_robot_flag_is_refused_naming_it(robot):
     with pytest.raises(ConfigError, match="--robot must be sim or ur:HOST"):
-        ur3.parse_devices(robot, "realsense")
+        camera_world.parse_devices(robot, "realsense")
 
 
 @pytest.mark.parametrize("camera", ["kinect", "realsense:", "realsense:a b", "realsense:x:y"])
 def test_a_bad_camera_flag_is_refused_naming_it(camera):
     with pytest.raises(ConfigError, match="--camera must be sim, realsense or realsense:SERIAL"):
-        ur3.parse_devices("ur:10.0.0.1", camera)
+        camera_world.parse_devices("ur:10.0.0.1", camera)
 
 
 @pytest.mark.parametrize(("robot", "camera"), [("ur:10.0.0.1", "sim"), ("sim", "realsense"), (None, "realsense")])
 def test_a_real_arm_needs_the_real_camera(robot, camera):
     with pytest.raises(ConfigError, match="the simulated camera sees only the simulated arm"):
-        ur3.parse_devices(robot, camera)
+        camera_world.parse_devices(robot, camera)

@@ -1,4 +1,4 @@
-"""World wrappers (dmsnn.control.wrappers): each perturbation gives the world a scene or an arm configured with
+"""World wrappers (dmsnn.worlds.perturbations): each perturbation gives the world a scene or an arm configured with
 it gives, bit for bit; wrappers stack and forward; a wrapper on a world it cannot perturb is refused by name."""
 
 from __future__ import annotations
@@ -13,9 +13,15 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from doubles import KinematicArm, PlaneCamera  # noqa: E402
 
 from dmsnn.config import load_config  # noqa: E402
-from dmsnn.control import CameraWorld, DmsnnController, KinematicWorld, ServoSettings, trial_pairs  # noqa: E402
+from dmsnn.control import DmsnnController, ServoSettings, trial_pairs  # noqa: E402
 from dmsnn.control.visual_servo import VisualServoSettings  # noqa: E402
-from dmsnn.control.wrappers import (  # noqa: E402
+from dmsnn.errors import ConfigError  # noqa: E402
+from dmsnn.robots import PlanarArm, make_robot  # noqa: E402
+from dmsnn.training.trainer import train  # noqa: E402
+from dmsnn.worlds import CameraTrials, KinematicTrials  # noqa: E402
+from dmsnn.worlds import camera as camera_world  # noqa: E402
+from dmsnn.worlds.camera.heldout import OracleCamera, OracleTracker  # noqa: E402
+from dmsnn.worlds.perturbations import (  # noqa: E402
     CameraMove,
     CameraRoll,
     LongerTool,
@@ -23,19 +29,14 @@ from dmsnn.control.wrappers import (  # noqa: E402
     check_perturbation,
     perturb,
 )
-from dmsnn.errors import ConfigError  # noqa: E402
-from dmsnn.experiments import ur3  # noqa: E402
-from dmsnn.experiments.ur3_heldout import OracleCamera, OracleTracker  # noqa: E402
-from dmsnn.robots import PlanarArm, make_robot  # noqa: E402
-from dmsnn.training.trainer import train  # noqa: E402
 
 MOVE = {"pos_m": [0.54, -1.35, 0.29], "look_at_m": [0.54, -0.112, 0.29]}
 
 
-def _camera_world(cfg, oracle: bool = False) -> tuple[CameraWorld, object]:
-    scene = ur3.make_scene(cfg)
+def _camera_world(cfg, oracle: bool = False) -> tuple[CameraTrials, object]:
+    scene = camera_world.make_scene(cfg)
     camera, tracker = (OracleCamera(scene), OracleTracker(scene)) if oracle else (scene, None)
-    world = CameraWorld(scene, camera, tracker, VisualServoSettings.from_config(cfg), None, scene.place)
+    world = CameraTrials(scene, camera, tracker, VisualServoSettings.from_config(cfg), None, scene.place)
     return world, scene
 
 
@@ -71,7 +72,7 @@ def _same_views(a, b, n: int = 4) -> bool:
 def test_a_camera_wrapper_renders_what_a_scene_configured_with_it_renders(specs, overrides) -> None:
     cfg = load_config("ur3-planar")
     world, scene = _camera_world(cfg)
-    configured = ur3.make_scene(load_config("ur3-planar", overrides))
+    configured = camera_world.make_scene(load_config("ur3-planar", overrides))
     try:
         assert not _same_views(scene, configured, n=1)  # the perturbation changes what the camera sees
         wrapped = perturb(world, specs)
@@ -101,14 +102,14 @@ def test_the_longer_tool_servoes_the_arm_a_config_with_that_link_describes() -> 
     cfg = load_config("planar2dof", ["training.iterations=300", "training.checkpoint_every=300"])
     model = train(cfg).model
     settings = ServoSettings.from_config(cfg)
-    world = KinematicWorld(make_robot(cfg["robot"]), settings)
+    world = KinematicTrials(make_robot(cfg["robot"]), settings)
     wrapped = LongerTool(world, 0.09)
     configured = make_robot(load_config(cfg, ["robot.link_lengths_m=[0.3, 0.39]"])["robot"])
     assert isinstance(wrapped.robot, PlanarArm) and repr(wrapped.robot) == repr(configured)
     assert world.robot.link_lengths_m.tolist() == [0.3, 0.3]  # the wrapped world itself is not changed
     (task,) = trial_pairs(wrapped.robot, 1, 7)
     a = wrapped.trial("dmsnn", DmsnnController(model), task, 0)
-    b = KinematicWorld(configured, settings).trial("dmsnn", DmsnnController(model), task, 0)
+    b = KinematicTrials(configured, settings).trial("dmsnn", DmsnnController(model), task, 0)
     np.testing.assert_array_equal(a.path, b.path)
     assert a.steps == b.steps and a.success == b.success
 
@@ -118,18 +119,18 @@ def test_a_wrapper_on_a_world_it_cannot_perturb_is_refused_by_name() -> None:
     arm = KinematicArm(np.deg2rad([45.0, 60.0]))
     camera = PlaneCamera(robot, arm)
     cfg = load_config("ur3-planar")
-    real_like = CameraWorld(arm, camera, camera, VisualServoSettings.from_config(cfg), None, lambda q: None)
+    real_like = CameraTrials(arm, camera, camera, VisualServoSettings.from_config(cfg), None, lambda q: None)
     with pytest.raises(ConfigError, match="'camera_roll' moves a simulated camera.*PlaneCamera"):
         CameraRoll(real_like, 30.0)
     with pytest.raises(ConfigError, match="'camera_move' moves a simulated camera"):
         CameraMove(real_like, **MOVE)
     with pytest.raises(ConfigError, match="'longer_tool' lengthens a planar arm of the kinematic world"):
         LongerTool(real_like, 0.1)
-    ur3_world = KinematicWorld(make_robot(load_config("ur3-kinematic")["robot"]), ServoSettings.from_config(cfg))
-    with pytest.raises(ConfigError, match="'longer_tool' lengthens a planar arm.*got JointSubset in KinematicWorld"):
+    ur3_world = KinematicTrials(make_robot(load_config("ur3-kinematic")["robot"]), ServoSettings.from_config(cfg))
+    with pytest.raises(ConfigError, match="'longer_tool' lengthens a planar arm.*got JointSubset in KinematicTrials"):
         LongerTool(ur3_world, 0.1)
     with pytest.raises(ConfigError, match=r"longer_tool.extra_m must be a finite number in \[-10, 10\], got nan"):
-        LongerTool(KinematicWorld(robot, ServoSettings.from_config(cfg)), float("nan"))
+        LongerTool(KinematicTrials(robot, ServoSettings.from_config(cfg)), float("nan"))
 
 
 @pytest.mark.parametrize(

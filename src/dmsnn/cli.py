@@ -79,33 +79,15 @@ def _executor(args: argparse.Namespace) -> Any:
     return Executor(workers=_flag("--workers", workers, "cli", "workers"))
 
 
-def _print_table(rows: list[dict]) -> None:
-    print(f"{'controller':<18} {'success':>8} {'e_mean mm':>10} {'sigma mm':>9} {'dir err deg':>12} {'xi':>7}")
-    for s in rows:
-        print(
-            f"{s['controller']:<18} {s['success_rate']:>8.0%} {s['e_mean_mm']:>10.2f} {s['sigma_servoing_mm']:>9.2f}"
-            f" {s['direction_error_deg']:>12.1f} {s['xi']:>7.3f}"
-        )
-
-
 def cmd_train(args: argparse.Namespace) -> int:
     from .modelio import check_output_file, save_model
-    from .training import train
+    from .worlds import make_world
 
     cfg = load_config(args.config, args.overrides)
     check_output_file(args.out, "--out")
-    if cfg["world"]["kind"] == "camera":  # the visual-servo task space: camera-frame velocities seen in babbling
-        from .experiments.ur3 import train_from_camera
-
-        out = Path(args.out)
-        record_to = out.with_name(f"{out.stem}.babbling.npz")
-        run = train_from_camera(cfg, args.dataset, record_to, progress=not args.quiet)
-        if args.dataset is None:
-            print(f"babbling dataset written to {record_to}")
-    elif args.dataset is not None:
-        raise DmsnnError("--dataset (a recorded camera babbling run) applies to camera-world configs only")
-    else:
-        run = train(cfg, progress=not args.quiet)
+    out = Path(args.out)
+    record_to = out.with_name(f"{out.stem}.babbling.npz")  # where a world that records its babbling saves it
+    run = make_world(cfg).train(args.dataset, record_to, progress=not args.quiet, log=print)
     save_model(run.model, args.out)
     print(
         f"trained {run.model.iterations} iterations in {run.wall_s:.1f} s "
@@ -115,62 +97,45 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_babble(args: argparse.Namespace) -> int:
-    from .experiments.ur3 import babble_command
     from .modelio import check_output_file
+    from .worlds import make_world
 
     cfg = load_config(args.config, args.overrides)
     if args.out is None and not args.dry_run:
         raise DmsnnError("dmsnn babble needs --out DATA.npz (or --dry-run, which writes nothing)")
     if args.out is not None:
         check_output_file(args.out, "--out")
-    babble_command(cfg, args.out, args.robot, args.camera, args.dry_run)
+    make_world(cfg).babble(args.out, args.robot, args.camera, args.dry_run, log=print)
     return 0
 
 
 def cmd_servo(args: argparse.Namespace) -> int:
-    from .experiments.evaluate import servo_report
     from .modelio import check_output_file, load_model, write_json
+    from .worlds import ServoRequest, make_world
 
     model = load_model(args.model)
     model.robot  # noqa: B018 -- a model trained on a custom robot is refused here, before any work
     if args.json:
         check_output_file(args.json, "--json")
-    camera = model.config["world"]["kind"] == "camera"
-    section = "visual_servo" if camera else "servo"  # defaults: the model's own protocol
+    world = make_world(model.config)
+    section = world.protocol_section  # defaults: the model's own protocol
 
     def protocol(key: str, value: object) -> Any:
         """``--key`` checked by the schema, or the model's own ``[section].key`` when not given."""
         return model.config[section][key] if value is None else _flag(f"--{key}", value, section, key)
 
-    targets, seed = protocol("targets", args.targets), protocol("seed", args.seed)
-    hardware_flags = (args.robot, args.camera, args.target_px, args.dataset, args.dry_run or None)
-    if not camera and any(flag is not None for flag in hardware_flags):
-        raise DmsnnError("--robot, --camera, --target-px, --dataset and --dry-run apply to camera-world models only")
-    if camera:
-        from .experiments.ur3 import servo_command
-
-        summary = servo_command(
-            model,
-            args.model,
-            targets=targets,
-            seed=seed,
-            robot=args.robot,
-            camera=args.camera,
-            target_px=args.target_px,
-            controller=args.controller,
-            dataset=args.dataset,
-            dry_run=args.dry_run,
-        )
-        print(
-            f"{summary['controller']} visual servoing: success {summary['success_rate']:.0%} of "
-            f"{summary['n_targets']} targets, "
-            f"median time to reach {summary['median_time_to_reach_s']:.2f} s"
-        )
-    else:
-        repeats = protocol("repeats", args.repeats)
-        servo = {"targets": targets, "repeats": repeats, "seed": seed}
-        summary = servo_report(model, args.controller, servo, progress=True).summary()
-        _print_table([summary])
+    request = ServoRequest(
+        targets=protocol("targets", args.targets),
+        seed=protocol("seed", args.seed),
+        repeats=protocol("repeats", args.repeats) if "repeats" in model.config[section] else None,
+        controller=args.controller,
+        robot=args.robot,
+        camera=args.camera,
+        target_px=args.target_px,
+        dataset=args.dataset,
+        dry_run=args.dry_run,
+    )
+    summary = world.servo(model, args.model, request, log=print)
     summary = {**summary, "layout": model.layout.name, "n_neurons": model.spec.n_neurons}  # the trained model's
     if args.json:
         write_json(args.json, summary)
@@ -334,10 +299,11 @@ def cmd_config(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     from .experiments.demo import run_demo
     from .modelio import check_output_dir
+    from .worlds import servo_table
 
     cfg = load_config("planar2dof", args.overrides)
     out = check_output_dir(args.out, "--out")
-    _print_table(run_demo(cfg, out))
+    print(servo_table(run_demo(cfg, out)))
     print(f"models, results.json, weights.png and servo_2d.png written to {out}/")
     return 0
 

@@ -1,7 +1,8 @@
 """The one protocol runner: every controller over the same targets, in order, in any world.
 
-A *world* is where a trial happens (:class:`World`): the kinematic world servoes a :class:`Kinematics` model
-(:mod:`.kinematic_world`), the camera world an arm seen by a camera, simulated or real (:mod:`.camera_world`).
+A world's trials (:class:`Trials`) say how one trial happens: the kinematic world's servo a :class:`Kinematics`
+model (:mod:`dmsnn.worlds.kinematic`), the camera world's an arm seen by a camera, simulated or real
+(:mod:`dmsnn.worlds.camera.world`).
 Every experiment (``dmsnn servo``, ``reproduce``, the adaptation cases, ``sweep``, the held-out benchmark) runs
 its targets x controllers through :func:`run_targets`. Controllers run one after another, each over the tasks in
 order (``repeats`` times), so an online-learning controller carries its weights from target to target.
@@ -17,8 +18,8 @@ from .controllers import Controller
 
 
 @runtime_checkable
-class World(Protocol):
-    """Where trials happen: ``trial`` runs controller ``name`` from a task's start to its target."""
+class Trials(Protocol):
+    """How a world runs its trials: ``trial`` runs controller ``name`` from a task's start to its target."""
 
     def trial(self, name: str, controller: Controller, task: Any, index: int) -> Any:
         """One trial of ``controller`` (called ``name``) on ``task``, the ``index``-th of the protocol's tasks."""
@@ -26,7 +27,7 @@ class World(Protocol):
 
 
 def run_targets(
-    world: World,
+    world: Trials,
     controllers: Mapping[str, Controller],
     tasks: Sequence[Any],
     repeats: int = 1,

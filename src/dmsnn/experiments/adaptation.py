@@ -1,7 +1,7 @@
 """``dmsnn reproduce adaptation``: frozen vs online-learning DMSNN when the world changes after training.
 
 The protocol is data (``adaptation.toml`` beside this module): each case names a preset and the
-world wrappers (:mod:`dmsnn.control.wrappers`) that perturb its *world* (the camera's roll or
+world wrappers (:mod:`dmsnn.worlds.perturbations`) that perturb its *world* (the camera's roll or
 position, a link's length) while the model keeps what it learned in the unperturbed one. Per case,
 ``targets`` consecutive targets are servoed three times: by the frozen network, by the same network
 learning online
@@ -23,23 +23,23 @@ from typing import Any
 import numpy as np
 
 from ..config import load_config, parse_toml, read_text_file
-from ..control.camera_world import CameraWorld, ServoTask
 from ..control.controllers import Controller, DmsnnController
-from ..control.kinematic_world import KinematicWorld
 from ..control.online_learning import AdaptiveDmsnnController
 from ..control.protocol import run_targets
 from ..control.servo import ServoReport, ServoSettings, Trial, trial_pairs
 from ..control.visual_servo import VisualServoSettings
-from ..control.wrappers import check_perturbation, perturb
 from ..errors import ConfigError
 from ..model.trained import TrainedModel
 from ..modelio import write_json, write_text
 from ..robots import make_robot
 from ..sensing import MarkerTracker
 from ..training.trainer import train
-from . import figures, ur3
-from .evaluate import make_controller
-from .ur3_heldout import OracleCamera, OracleTracker
+from ..worlds import KinematicTrials, make_controller
+from ..worlds import camera as ur3
+from ..worlds.camera import CameraTrials, ServoTask
+from ..worlds.camera.heldout import OracleCamera, OracleTracker
+from ..worlds.perturbations import check_perturbation, perturb
+from . import figures
 
 PROTOCOL_FILE = "adaptation.toml"
 PRESETS = ("ur3-planar", "planar2dof")  # the worlds a case may perturb: the UR3 seen by the camera, the paper's arm
@@ -198,7 +198,7 @@ def run_ur3_case(world: Trained, case: Case, protocol: Protocol, n_targets: int)
             camera, tracker = OracleCamera(scene), OracleTracker(scene)
         else:
             camera, tracker = scene, MarkerTracker.from_config(cfg["vision"])
-        camera_world = CameraWorld(scene, camera, tracker, settings, robot.joint_ranges_rad, scene.place)
+        camera_world = CameraTrials(scene, camera, tracker, settings, robot.joint_ranges_rad, scene.place)
         perturbed = perturb(camera_world, case.perturb)
         tasks = [ServoTask(start, target) for start, target in ur3.make_targets(cfg, scene, robot)]
         trials = run_targets(perturbed, _controllers(world, visual=True), tasks)
@@ -220,7 +220,7 @@ def _planar_trials(world: Trained, specs: Sequence[Mapping[str, Any]], n_targets
     """Every controller of :func:`_controllers` over ``n_targets`` seeded targets of the arm perturbed by
     ``specs``, in order."""
     robot = make_robot(world.cfg["robot"])
-    perturbed = perturb(KinematicWorld(robot, ServoSettings.from_config(world.cfg)), specs)
+    perturbed = perturb(KinematicTrials(robot, ServoSettings.from_config(world.cfg)), specs)
     pairs = trial_pairs(perturbed.robot, n_targets, world.cfg["servo"]["seed"])
     return run_targets(perturbed, _controllers(world, False), pairs)
 

@@ -27,7 +27,7 @@ from ..robots import make_robot
 from ..training.trainer import make_samples, prepare, train
 from ..tuning.analysis import describe, izhikevich_neuron
 from ..tuning.rules import excitatory_bound, learning_rate
-from .evaluate import servo_report
+from ..worlds import servo_report
 
 HELD_OUT_SEED_OFFSET = 1000
 

@@ -27,7 +27,7 @@ from ..errors import ConfigError
 from ..model.trained import TrainedModel
 from ..robots import make_robot
 from ..training.trainer import make_samples, prepare, train_samples
-from .evaluate import servo_report
+from ..worlds import servo_report
 
 REFERENCE = "brian2"
 DEFAULT = "numba"

@@ -10,8 +10,9 @@ from typing import Any
 from ..config import validate
 from ..modelio import save_model, write_json
 from ..training import train
+from ..worlds import servo_report
 from . import figures
-from .evaluate import servo_2d_figure, servo_report
+from .evaluate import servo_2d_figure
 
 
 def run_demo(cfg: Mapping[str, Any], out: Path, log: Callable[[str], None] = print) -> list[dict[str, Any]]:

@@ -1,64 +1,15 @@
-"""Evaluate a trained model (or a baseline) with the configured servo protocol."""
+"""Fig. servo_2d: trained models servoed in the kinematic world to one target (the protocol itself is
+:mod:`dmsnn.worlds.kinematic`)."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
-from ..config import CONTROLLERS
-from ..control import (
-    LinearMapController,
-    PinvController,
-    ServoReport,
-    ServoSettings,
-    run_protocol,
-    servo_trial,
-    trial_pairs,
-)
-from ..control.controllers import Controller
-from ..control.online_learning import dmsnn_controller
+from ..control import ServoSettings, servo_trial, trial_pairs
 from ..model.trained import TrainedModel
-from ..training.trainer import train
+from ..worlds.kinematic import make_controller
 from . import figures
-
-
-def make_controller(model: TrainedModel, kind: str = "dmsnn") -> Controller:
-    """The DMSNN itself (adapting if the model's ``control.online_learning.enabled``), or a baseline on the same
-    robot/data: ``pinv`` or ``linear``."""
-    if kind == "dmsnn":
-        return dmsnn_controller(model)
-    if kind == "pinv":
-        return PinvController(model.robot)
-    if kind == "linear":
-        return LinearMapController(model.linear_map)
-    raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {kind!r}")
-
-
-def servo_report(
-    model: TrainedModel, kind: str = "dmsnn", servo: Mapping[str, Any] | None = None, progress: bool = False
-) -> ServoReport:
-    """Run the servo protocol of ``model.config`` (``servo`` overrides its [servo] keys); ``progress``: a bar on
-    stderr."""
-    cfg = dict(model.config)
-    if servo:
-        cfg["servo"] = {**cfg["servo"], **servo}
-    s = cfg["servo"]
-    return run_protocol(
-        model.robot,
-        make_controller(model, kind),
-        ServoSettings.from_config(cfg),
-        s["targets"],
-        s["repeats"],
-        s["seed"],
-        progress,
-    )
-
-
-def train_and_servo(cfg: Mapping[str, Any]) -> dict[str, Any]:
-    """Train ``cfg`` and run its own servo protocol: the JSON of ``dmsnn servo`` (a top-level task for executors)."""
-    model = train(cfg).model
-    return {**servo_report(model).summary(), "layout": model.layout.name, "n_neurons": model.spec.n_neurons}
 
 
 def servo_2d_figure(models: Sequence[tuple[str, TrainedModel]], out: Path) -> Path:

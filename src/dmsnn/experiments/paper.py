@@ -11,6 +11,7 @@ from ..config import load_config
 from ..errors import DmsnnError
 from ..execution import Executor, using
 from ..modelio import write_json, write_text
+from ..worlds import make_world
 from . import planar2dof, summation, tuning, ur3
 from .algorithm1 import TuneSettings
 
@@ -41,7 +42,7 @@ def run_experiment(
     kwargs: dict[str, Any] = {"progress": progress}
     if name == "planar2dof":
         kwargs["executor"] = executor
-    if cfg["world"]["kind"] == "camera":
+    if make_world(cfg).takes_dataset:
         kwargs["dataset"] = dataset
     elif dataset is not None:
         raise DmsnnError(f"--dataset (a recorded camera babbling run) does not apply to {name}")

@@ -16,8 +16,9 @@ from ..execution import Executor, using
 from ..model.trained import TrainedModel
 from ..modelio import save_model, write_json, write_text
 from ..training.trainer import train
+from ..worlds import servo_report
 from . import figures
-from .evaluate import servo_2d_figure, servo_report
+from .evaluate import servo_2d_figure
 
 FIRING_ITERATIONS = 6  # training iterations the firing figure shows
 METRICS = ("success_rate", "e_mean_mm", "sigma_servoing_mm", "direction_error_deg", "xi", "median_steps")

@@ -2,7 +2,7 @@
 
 Each (point, seed) is one task of an :class:`~dmsnn.execution.Executor` (:func:`run`: a config
 dict in, a plain row out). Planar configs run the servo protocol (``[servo]``, as ``dmsnn
-servo``); UR3 configs the held-out protocol (:mod:`.ur3_heldout`: trained on a recorded babbling
+servo``); UR3 configs the held-out protocol (:mod:`dmsnn.worlds.camera.heldout`: trained on a recorded babbling
 run, servoed to the ``[visual_servo]`` targets with ground-truth marker positions). The seeds
 are training seeds (``training.seed``); the servo seed stays the config's own.
 
@@ -39,11 +39,11 @@ from typing import Any
 import numpy as np
 
 from ..config import SCHEMA, parse_override, set_value, validate
-from ..errors import ConfigError, ModelFileError, OutputPathError
+from ..errors import ConfigError, OutputPathError
 from ..execution import Executor, SchedulerError
 from ..modelio import locked_dir, write_json, write_text
+from ..worlds import make_world
 from . import figures
-from .evaluate import train_and_servo
 
 FIXED = ("seed", "status", "error", "wall_s", "worker")
 """Columns of every row after the grid keys; the servo metrics follow."""
@@ -133,12 +133,7 @@ def run(cfg: Mapping[str, Any], data: Mapping[str, np.ndarray] | None = None) ->
     """
     t0 = time.perf_counter()
     try:
-        if cfg["world"]["kind"] == "camera":
-            from .ur3_heldout import heldout_metrics
-
-            metrics = {"status": "ok", "error": "", **heldout_metrics(cfg, data)}
-        else:
-            metrics = {"status": "ok", "error": "", **train_and_servo(cfg)}
+        metrics = {"status": "ok", "error": "", **make_world(cfg).sweep_run(data)}
     except Exception as exc:  # recorded in the row: one failing point does not stop the sweep
         metrics = {"status": "error", "error": f"{type(exc).__name__}: {exc}"}
     return {**metrics, "wall_s": time.perf_counter() - t0, "worker": f"{socket.gethostname()}:{os.getpid()}"}
@@ -176,7 +171,7 @@ class Sweep:
                 cfg = sweep._config(point, seed, where)
                 key = sweep.key(point, seed)
                 sweep.runs[key] = cfg
-                sweep.data[key] = _babbling(cfg, dataset, datasets, where)
+                sweep.data[key] = make_world(cfg).sweep_data(dataset, datasets, where)
         return sweep
 
     def _config(self, point: Mapping[str, Any], seed: int, where: str) -> dict[str, Any]:
@@ -202,32 +197,6 @@ class Sweep:
     def identity(self) -> dict[str, Any]:
         """What a resumed sweep must share with the directory's (as JSON reads it back)."""
         return json.loads(json.dumps({"config": self.config, "grid": self.grid}))
-
-
-def _babbling(
-    cfg: Mapping[str, Any], dataset: str | None, loaded: dict[str, dict[str, np.ndarray]], where: str
-) -> dict[str, np.ndarray] | None:
-    """The babbling arrays a UR3 run trains on (each distinct robot/camera/vision setup loaded once); None for
-    planar runs."""
-    if cfg["world"]["kind"] != "camera":
-        if dataset is not None:
-            raise ConfigError("--dataset (a recorded UR3 babbling run) applies to camera-world configs only")
-        return None
-    if dataset is None:
-        raise ConfigError(
-            "a UR3 sweep trains on a recorded babbling run: give --dataset DIR/babbling.npz "
-            "(written by 'dmsnn reproduce ur3-planar --out DIR' or 'dmsnn train ... --out M.npz' as M.babbling.npz)"
-        )
-    from . import ur3
-
-    setup = repr((cfg["robot"], cfg["camera"], cfg["vision"]))
-    if setup not in loaded:
-        try:
-            data = ur3.load_dataset(Path(dataset), cfg)
-        except ModelFileError as exc:
-            raise ModelFileError(f"{where}: {exc}") from exc
-        loaded[setup] = {k: data[k] for k in ("theta", "xdot", "thetadot")}
-    return loaded[setup]
 
 
 # ---------------------------------------------------------------- the output directory

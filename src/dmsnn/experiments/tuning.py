@@ -13,9 +13,9 @@ from ..modelio import write_json, write_text
 from ..training.trainer import train
 from ..tuning.analysis import izhikevich_neuron
 from ..tuning.plots import plot_fi_curves, plot_four_pre, plot_phase_portrait, plot_tuning_trace
+from ..worlds import servo_report, train_and_servo
 from . import figures
 from .algorithm1 import TuneSettings, tune
-from .evaluate import servo_report, train_and_servo
 
 COMPARED = ("success_rate", "e_mean_mm", "sigma_servoing_mm", "direction_error_deg", "xi")
 

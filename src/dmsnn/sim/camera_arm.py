@@ -181,7 +181,7 @@ class MujocoCameraArm:
     # --- robot -------------------------------------------------------------------------
     def place(self, q: Sequence[float]) -> None:
         """Put the arm at rest with the controlled joints at ``q`` (rad) and the others at home (a simulator's
-        reset: a real arm is driven there instead, :func:`~dmsnn.experiments.ur3.babbling.move_to`)."""
+        reset: a real arm is driven there instead, :func:`~dmsnn.worlds.camera.babbling.move_to`)."""
         q = np.asarray(q, dtype=float)
         if q.shape != (self.n_joints,) or not np.all(np.isfinite(q)):
             raise ValueError(f"q must be {self.n_joints} finite joint angles (rad); got {q!r}")
@@ -222,7 +222,7 @@ class MujocoCameraArm:
         return Frame(rgb, depth, self.intrinsics, self.time_s)
 
     def move_camera(self, pose: CameraPose) -> None:
-        """Put the camera at ``pose`` (a perturbation of the world: :mod:`dmsnn.control.wrappers`). The scene is
+        """Put the camera at ``pose`` (a perturbation of the world: :mod:`dmsnn.worlds.perturbations`). The scene is
         then what a scene built with that pose renders, bit for bit."""
         rot = pose_axes(pose)
         self.model.cam_pos[self._camera_id] = pose.pos_m

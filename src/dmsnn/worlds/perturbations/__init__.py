@@ -10,8 +10,8 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from ...control.protocol import Trials
 from ...errors import ConfigError
-from ..protocol import World
 from .base import WorldWrapper
 from .camera_move import CameraMove
 from .camera_roll import CameraRoll
@@ -29,7 +29,7 @@ def check_perturbation(spec: Any, cfg: Mapping[str, Any], where: str) -> None:
     WRAPPERS[spec["wrapper"]].check(params, cfg, where)
 
 
-def perturb(world: World, specs: Sequence[Mapping[str, Any]]) -> World:
+def perturb(world: Trials, specs: Sequence[Mapping[str, Any]]) -> Trials:
     """``world`` wrapped in each perturbation of ``specs``, in order (the first innermost)."""
     for spec in specs:
         params = {k: v for k, v in spec.items() if k != "wrapper"}

@@ -6,10 +6,10 @@ from collections.abc import Mapping
 from dataclasses import replace
 from typing import Any
 
+from ...control.protocol import Trials
 from ...errors import ConfigError
 from ...robots import PlanarArm
-from ..kinematic_world import KinematicWorld
-from ..protocol import World
+from ..kinematic import KinematicTrials
 from .base import WorldWrapper, finite_number
 
 MAX_EXTRA_M = 10.0
@@ -23,10 +23,10 @@ class LongerTool(WorldWrapper):
     name = "longer_tool"
     fields = ("extra_m",)
 
-    def __init__(self, world: World, extra_m: float) -> None:
+    def __init__(self, world: Trials, extra_m: float) -> None:
         inner = world.unwrapped if isinstance(world, WorldWrapper) else world
         robot = getattr(world, "robot", None)
-        if not isinstance(inner, KinematicWorld) or not isinstance(robot, PlanarArm):
+        if not isinstance(inner, KinematicTrials) or not isinstance(robot, PlanarArm):
             raise ConfigError(
                 f"wrapper {self.name!r} lengthens a planar arm of the kinematic world; got {type(robot).__name__} "
                 f"in {type(inner).__name__}"

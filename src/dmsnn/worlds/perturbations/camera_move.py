@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
+from ...control.protocol import Trials
 from ...errors import ConfigError
-from ..protocol import World
 from .base import WorldWrapper, point
 from .camera_roll import camera_world_config, movable_camera
 
@@ -32,7 +32,7 @@ class CameraMove(WorldWrapper):
     name = "camera_move"
     fields = ("pos_m", "look_at_m")
 
-    def __init__(self, world: World, pos_m: Any, look_at_m: Any) -> None:
+    def __init__(self, world: Trials, pos_m: Any, look_at_m: Any) -> None:
         super().__init__(world)
         camera = movable_camera(world, self.name)
         self.pos_m, self.look_at_m = _pose_fields({"pos_m": pos_m, "look_at_m": look_at_m}, "")

@@ -2,7 +2,7 @@
 
 Instead of rendering each control frame and tracking the marker, the servo loop reads the
 marker's true camera-frame position from the simulator (an oracle tracker); only the targets
-are rendered once each, as in :func:`~dmsnn.experiments.ur3.make_targets`. A 40-target run
+are rendered once each, as in :func:`~.scene.make_targets`. A 40-target run
 takes seconds: fast enough to compare settings (``benchmarks/ur3_heldout.py``, ``dmsnn sweep``).
 """
 
@@ -13,16 +13,16 @@ from typing import Any
 
 import numpy as np
 
-from ..control.camera_world import CameraWorld, ServoTask
-from ..control.controllers import DmsnnController
-from ..control.protocol import run_targets
-from ..control.visual_servo import VisualServoSettings, summarize
-from ..model.trained import TrainedModel
-from ..robots import make_robot
-from ..sensing import CameraPose, Frame, Observation
-from ..training.datasets import Samples
-from ..training.trainer import train_samples
-from . import ur3
+from ...control.controllers import DmsnnController
+from ...control.protocol import run_targets
+from ...control.visual_servo import VisualServoSettings, summarize
+from ...model.trained import TrainedModel
+from ...robots import make_robot
+from ...sensing import CameraPose, Frame, Observation
+from ...training.datasets import Samples
+from ...training.trainer import train_samples
+from .scene import make_scene, make_targets
+from .world import CameraTrials, ServoTask
 
 
 class OracleCamera:
@@ -57,7 +57,7 @@ class OracleTracker:
 
 
 def retrain(cfg: Mapping[str, Any], data: Mapping[str, np.ndarray]) -> TrainedModel:
-    """Train ``cfg`` on a recorded babbling run (``theta``, ``xdot``, ``thetadot`` of :func:`ur3.load_dataset`)."""
+    """Train ``cfg`` on a recorded babbling run (``theta``, ``xdot``, ``thetadot`` of :func:`.load_dataset`)."""
     robot = make_robot(cfg["robot"])
     return train_samples(cfg, robot.joint_ranges_rad, Samples(data["theta"], data["xdot"], data["thetadot"])).model
 
@@ -70,8 +70,10 @@ def oracle_servo(cfg: Mapping[str, Any], scene: Any, model: TrainedModel) -> dic
     """
     robot = make_robot(cfg["robot"])
     settings = VisualServoSettings.from_config(cfg)
-    world = CameraWorld(scene, OracleCamera(scene), OracleTracker(scene), settings, robot.joint_ranges_rad, scene.place)
-    tasks = [ServoTask(start, target) for start, target in ur3.make_targets(cfg, scene, robot)]
+    world = CameraTrials(
+        scene, OracleCamera(scene), OracleTracker(scene), settings, robot.joint_ranges_rad, scene.place
+    )
+    tasks = [ServoTask(start, target) for start, target in make_targets(cfg, scene, robot)]
     trials = run_targets(world, {"dmsnn": DmsnnController(model)}, tasks)["dmsnn"]
     return summarize(trials, settings.spatial)
 
@@ -79,7 +81,7 @@ def oracle_servo(cfg: Mapping[str, Any], scene: Any, model: TrainedModel) -> dic
 def heldout_metrics(cfg: Mapping[str, Any], data: Mapping[str, np.ndarray]) -> dict[str, Any]:
     """Retrain ``cfg`` on ``data`` and servo with the oracle: the metrics of one UR3 run of ``dmsnn sweep``."""
     model = retrain(cfg, data)
-    scene = ur3.make_scene(cfg)
+    scene = make_scene(cfg)
     try:
         summary = oracle_servo(cfg, scene, model)
     finally:

@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 
 from ...config import CONTROLLERS
-from ...control.camera_world import CameraWorld, ServoTask
 from ...control.controllers import LinearMapController, PinvController
 from ...control.online_learning import dmsnn_controller
 from ...control.protocol import run_targets
@@ -26,6 +25,7 @@ from ...robots import Kinematics, make_robot
 from ...sensing import Camera, CameraIntrinsics, MarkerTracker, Observation, RobotArm
 from .babbling import MotionTimeout, MoveSettings, move_to
 from .dataset import consecutive_rows, require_observations
+from .world import CameraTrials, ServoTask
 
 
 def _same_intrinsics(recorded: np.ndarray, live: CameraIntrinsics) -> bool:
@@ -165,5 +165,5 @@ def run_trials(
 
     ranges = make_robot(cfg["robot"]).joint_ranges_rad
     tracker = MarkerTracker.from_config(cfg["vision"])
-    world = CameraWorld(arm, camera, tracker, settings, ranges, go_to, "dmsnn", cfg["visual_servo"]["gif_stride"])
+    world = CameraTrials(arm, camera, tracker, settings, ranges, go_to, "dmsnn", cfg["visual_servo"]["gif_stride"])
     return run_targets(world, controllers, tasks, on_trial=report if progress else None)

@@ -6,9 +6,9 @@ import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
+from ...control.controllers import Controller
+from ...control.protocol import Trials
 from ...errors import ConfigError
-from ..controllers import Controller
-from ..protocol import World
 
 
 class WorldWrapper:
@@ -22,7 +22,7 @@ class WorldWrapper:
     name: ClassVar[str]
     fields: ClassVar[tuple[str, ...]]
 
-    def __init__(self, world: World) -> None:
+    def __init__(self, world: Trials) -> None:
         self.world = world
 
     @classmethod
@@ -37,7 +37,7 @@ class WorldWrapper:
         return self.world.trial(name, controller, task, index)
 
     @property
-    def unwrapped(self) -> World:
+    def unwrapped(self) -> Trials:
         """The innermost world."""
         world = self.world
         return world.unwrapped if isinstance(world, WorldWrapper) else world

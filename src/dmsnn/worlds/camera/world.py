@@ -8,9 +8,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..sensing import Camera, MarkerTracker, Observation, RobotArm
-from .controllers import Controller
-from .visual_servo import VisualServoSettings, VisualTrial, visual_servo_trial
+from ...control.controllers import Controller
+from ...control.visual_servo import VisualServoSettings, VisualTrial, visual_servo_trial
+from ...sensing import Camera, MarkerTracker, Observation, RobotArm
 
 
 @dataclass(frozen=True)
@@ -23,12 +23,12 @@ class ServoTask:
 
 
 @dataclass
-class CameraWorld:
+class CameraTrials:
     """``arm`` seen by ``camera`` through ``tracker``, servoed with ``settings``, every command clipped at
     ``joint_ranges_rad`` (None: unclipped).
 
     ``go_to(q)`` brings the arm to a task's start: a simulator's placement (``scene.place``) or a commanded motion
-    (:func:`~dmsnn.experiments.ur3.babbling.move_to`). ``gif_of``/``gif_stride``: the first trial of that controller
+    (:func:`~dmsnn.worlds.camera.babbling.move_to`). ``gif_of``/``gif_stride``: the first trial of that controller
     keeps every ``gif_stride``-th frame (for the GIF of a reproduction)."""
 
     arm: RobotArm

@@ -6,14 +6,14 @@ from collections.abc import Mapping
 from dataclasses import replace
 from typing import Any
 
+from ...control.protocol import Trials
 from ...errors import ConfigError
-from ..protocol import World
 from .base import WorldWrapper, finite_number
 
 MAX_ROLL_DEG = 360.0
 
 
-def movable_camera(world: World, wrapper: str) -> Any:
+def movable_camera(world: Trials, wrapper: str) -> Any:
     """The world's camera when it can be moved (a simulated one: ``move_camera``, ``camera_pose``); ConfigError
     naming ``wrapper`` otherwise."""
     camera = getattr(world, "camera", None)
@@ -41,7 +41,7 @@ class CameraRoll(WorldWrapper):
     name = "camera_roll"
     fields = ("roll_deg",)
 
-    def __init__(self, world: World, roll_deg: float) -> None:
+    def __init__(self, world: Trials, roll_deg: float) -> None:
         super().__init__(world)
         camera = movable_camera(world, self.name)
         self.roll_deg = finite_number(roll_deg, f"{self.name}.roll_deg", -MAX_ROLL_DEG, MAX_ROLL_DEG)

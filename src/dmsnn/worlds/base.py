@@ -1,0 +1,76 @@
+"""What a world is to the commands: where a config's samples come from and how its servo protocol runs.
+
+A world is picked once from ``world.kind`` by :func:`dmsnn.worlds.make_world`; ``dmsnn train``, ``babble``,
+``servo``, ``sweep`` and ``reproduce`` then ask it and never branch on its kind again (as dm_control's
+``Environment`` asks its ``Task``). How one trial runs is the world's :class:`~dmsnn.control.protocol.Trials`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar, Protocol
+
+import numpy as np
+
+from ..model.trained import TrainedModel
+from ..training.trainer import TrainingRun
+
+Log = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class ServoRequest:
+    """What ``dmsnn servo`` was asked, the protocol's keys already resolved against the model's own section
+    (``targets``, ``seed``, ``repeats``; ``repeats`` is None where the world's protocol has none). The device flags
+    (``robot``, ``camera``, ``target_px``, ``dataset``, ``dry_run``) are None / False when not given."""
+
+    targets: int
+    seed: int
+    repeats: int | None = None
+    controller: str = "dmsnn"
+    robot: str | None = None
+    camera: str | None = None
+    target_px: str | None = None
+    dataset: str | Path | None = None
+    dry_run: bool = False
+
+    def device_flags(self) -> dict[str, Any]:
+        """The flags given that only a world with devices takes, by their command-line names."""
+        flags = {"--robot": self.robot, "--camera": self.camera, "--target-px": self.target_px}
+        flags |= {"--dataset": self.dataset, "--dry-run": self.dry_run or None}
+        return {k: v for k, v in flags.items() if v is not None}
+
+
+class World(Protocol):
+    """A validated config's world: ``kind`` is its ``world.kind``; ``protocol_section`` the settings section of
+    its servo protocol; ``takes_dataset`` whether it trains on a recorded babbling run (``--dataset``)."""
+
+    kind: ClassVar[str]
+    protocol_section: ClassVar[str]
+    takes_dataset: ClassVar[bool]
+    cfg: Mapping[str, Any]
+
+    def train(self, dataset: str | Path | None, record_to: Path, progress: bool, log: Log) -> TrainingRun:
+        """Babble (or read ``dataset``) and train; a world that records its babbling saves it to ``record_to``."""
+        ...
+
+    def babble(self, out: str | Path | None, robot: str | None, camera: str | None, dry_run: bool, log: Log) -> None:
+        """``dmsnn babble``: record a babbling run to ``out`` on the chosen devices."""
+        ...
+
+    def servo(self, model: TrainedModel, model_path: str | Path, request: ServoRequest, log: Log) -> dict[str, Any]:
+        """``dmsnn servo``: the protocol's summary (the JSON's fields), its table or line logged."""
+        ...
+
+    def sweep_data(
+        self, dataset: str | Path | None, loaded: dict[str, dict[str, np.ndarray]], where: str
+    ) -> dict[str, np.ndarray] | None:
+        """The arrays a sweep's run of this config trains on (each distinct setup loaded once into ``loaded``), or
+        None where the world babbles its own."""
+        ...
+
+    def sweep_run(self, data: Mapping[str, np.ndarray] | None) -> dict[str, Any]:
+        """Train and servo this config for a sweep (a task of the executor): the metrics of one row."""
+        ...
