@@ -30,6 +30,7 @@ import numpy as np
 from .config import validate, with_defaults
 from .engine import Weights
 from .errors import ConfigError, ModelFileError, OutputPathError
+from .model.from_config import coded_dim
 from .model.trained import PostureRecord, TrainedModel
 from .robots import make_robot
 from .training.trainer import network_size
@@ -379,9 +380,10 @@ def load_model(path: str | Path) -> TrainedModel:
     if (spec.n_inputs, spec.n_outputs) != spec_shape:
         raise ModelFileError(f"model file {path}: its bundle ranges do not give the network its config describes")
     task_dim = lin.shape[1]
-    if transform.shape != (task_dim, task_dim) or not np.all(np.isfinite(transform)):
+    coded = coded_dim(config, lin.shape[0], task_dim)
+    if transform.shape != (coded, task_dim) or not np.all(np.isfinite(transform)):
         raise ModelFileError(
-            f"model file {path}: xdot_transform must be a finite ({task_dim}, {task_dim}) matrix, got shape "
+            f"model file {path}: xdot_transform must be a finite ({coded}, {task_dim}) matrix, got shape "
             f"{transform.shape}"
         )
     _check_values(path, model, spec.synapses.c_e, spec.synapses.c_i)

@@ -70,6 +70,13 @@ class Network:
         [-1.0, 1.0], pair_or_data(-1e6, 1e6), "m/s", 'range of the task-velocity bundles ("data": training min/max)'
     )
     xdot_whitening: bool = param(False, BOOLEAN, "", "bundles code decorrelated xdot (not in the paper)")
+    xdot_subspace: Any = param(
+        "full",
+        number_or_choice(1, 64, "full", "joints", integer=True),
+        "",
+        'xdot coordinates coded: "full" (every task dimension), "joints" (the n_joints principal directions of the '
+        "training velocities: a task space larger than the arm's reach), or a count (not in the paper)",
+    )
     thetadot_range: Any = param(
         "data", pair_or_data(-1e6, 1e6), "rad/s", 'range of the output bundles ("data": training min/max)', paper=True
     )

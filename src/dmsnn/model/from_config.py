@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from ..errors import ConfigError
 from .layouts import Layout, Task, make_layout
 from .layouts.base import Ranges
 from .network import Bundle, DriveSpec, InhibitionSpec, NetworkSpec, SynapseSpec, TimingSpec
@@ -32,9 +33,24 @@ def layout_spec(cfg: Mapping[str, Any], layout: Layout, ranges: Ranges) -> Netwo
     return layout.adjust(spec_from_config(cfg, bundles))
 
 
+def coded_dim(cfg: Mapping[str, Any], n_joints: int, task_dim: int) -> int:
+    """How many task-velocity coordinates the xdot bundles code (``network.xdot_subspace``): all ``task_dim``
+    ("full", the paper), as many as the arm has joints ("joints": the velocities it can reach at one posture span
+    at most that many), or a given count; never more than ``task_dim``. ConfigError for a count above it."""
+    sub = cfg["network"]["xdot_subspace"]
+    if sub == "full":
+        return task_dim
+    if sub == "joints":
+        return min(n_joints, task_dim)
+    if sub > task_dim:
+        raise ConfigError(f"network.xdot_subspace = {sub} is more than the task's {task_dim} dimensions")
+    return int(sub)
+
+
 def differential_map_layout(cfg: Mapping[str, Any], n_joints: int, task_dim: int) -> Layout:
-    """The configured layout for the inverse differential map of an arm with ``n_joints`` and ``task_dim``."""
-    return make_layout(cfg["network"], Task.differential_map(n_joints, task_dim))
+    """The configured layout for the inverse differential map of an arm with ``n_joints`` and ``task_dim`` (its xdot
+    bundles code :func:`coded_dim` of them)."""
+    return make_layout(cfg["network"], Task.differential_map(n_joints, coded_dim(cfg, n_joints, task_dim)))
 
 
 def build_spec(cfg: Mapping[str, Any], ranges: Ranges, n_joints: int, task_dim: int) -> NetworkSpec:

@@ -3,7 +3,8 @@
 Three things, each fitted from the training samples alone (no kinematic model):
 
 - the xdot bundles code z = T xdot, where T whitens the task velocities (``network.xdot_whitening``; identity
-  otherwise: :func:`dmsnn.training.presentation.whitening_transform`);
+  otherwise: :func:`dmsnn.training.presentation.whitening_transform`), or maps them onto their principal
+  directions (``network.xdot_subspace``: :func:`dmsnn.training.presentation.subspace_transform`);
 - speeds: the map is linear in the velocity, so the layout may bring the training pairs to one speed
   (:meth:`Layout.speed_gain`, theta_dot scaled alike), and at control time and in online learning a velocity is
   brought to the reference speed (the median coded training speed) and the decoded theta_dot scaled back;
@@ -26,7 +27,7 @@ from .weights import Weights
 
 @dataclass(frozen=True, eq=False)
 class Presentation:
-    """The coding transform (task_dim, task_dim), the reference speed (m/s, coded), the control weight scale."""
+    """The coding transform (coded, task_dim), the reference speed (m/s, coded), the control weight scale."""
 
     xdot_transform: np.ndarray
     reference_speed_m_s: float

@@ -71,7 +71,8 @@ class TrainedModel:
     reference_speed_m_s: float
     iterations: int
     linear_map: np.ndarray  # least-squares theta_dot ≈ A xdot on the same data, shape (n_joints, task_dim)
-    xdot_transform: np.ndarray  # the xdot bundles code z = T xdot, shape (task_dim, task_dim); identity unless whitened
+    # the xdot bundles code z = T xdot, shape (coded, task_dim): identity unless whitened or a subspace is coded
+    xdot_transform: np.ndarray
     meta: dict[str, Any] = field(default_factory=dict)
     robot_object: Kinematics | None = field(default=None, repr=False)  # a robot given to train(); not saved
     postures: PostureRecord | None = field(default=None, repr=False)  # fk at training postures (attach_robot)

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..model.layouts import Task, make_layout
+from ..model.from_config import differential_map_layout
 from .datasets import Samples
 
 DECIMALS = 2  # the scales are recorded rounded: readable in the model's config, and the same on every CPU
@@ -42,7 +42,7 @@ def resolve_joint_scales(cfg: Mapping[str, Any], samples: Samples, joint_ranges_
     net = cfg["network"]
     if net["layout"] != "conjunctive" or net["conjunctive"]["joint_scales"] != "data":
         return dict(cfg)
-    layout = make_layout(net, Task.differential_map(samples.theta.shape[1], samples.xdot.shape[1]))
+    layout = differential_map_layout(cfg, samples.theta.shape[1], samples.xdot.shape[1])
     if layout.posture[0] != "centres":  # the product grid has no use for them
         return dict(cfg)
     out = deepcopy(dict(cfg))

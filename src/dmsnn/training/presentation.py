@@ -27,9 +27,33 @@ def whitening_transform(xdot: np.ndarray) -> np.ndarray:
     if not ev[0] > 1e-12 * ev[-1]:
         raise ValueError(
             f"network.xdot_whitening needs task velocities along every axis; the data's second moment has "
-            f"eigenvalues {ev.tolist()} (m/s)^2 (an axis the babbling never moves)"
+            f"eigenvalues {ev.tolist()} (m/s)^2 (an axis the babbling never moves; network.xdot_subspace = "
+            '"joints" codes only the directions it moves)'
         )
     return np.sqrt(ev.mean()) * (vec / np.sqrt(ev)) @ vec.T
+
+
+def subspace_transform(xdot: np.ndarray, dims: int, whiten: bool) -> np.ndarray:
+    """The (dims, task_dim) map onto the ``dims`` principal directions of the task velocities (largest second
+    moment first), whitened there when ``whiten`` (each coordinate at the RMS speed of the kept ones).
+
+    Where the task space has more dimensions than the arm has joints (an object's shape features), the velocities
+    the arm makes at one posture span at most n_joints directions, so the full second moment is (nearly)
+    singular: its whitening would blow up noise, and coordinates that are exact mixtures of each other break the
+    separate layout's sum of marginals. The principal directions carry the reachable velocities; decorrelated
+    there, the marginals add up to the least-squares map. Each direction's sign is fixed (its largest component
+    positive), so the same data gives the same transform on any machine."""
+    moment = xdot.T @ xdot / len(xdot)
+    ev, vec = np.linalg.eigh(moment)
+    ev, vec = ev[::-1][:dims], vec[:, ::-1][:, :dims]
+    if not ev[-1] > 1e-12 * ev[0]:
+        raise ValueError(
+            f"network.xdot_subspace = {dims} needs task velocities along {dims} directions; the data's second "
+            f"moment has only {int(np.sum(ev > 1e-12 * ev[0]))} (eigenvalues {ev.tolist()} (m/s)^2)"
+        )
+    signs = np.sign(vec[np.argmax(np.abs(vec), axis=0), np.arange(dims)])
+    basis = (vec * signs).T
+    return np.sqrt(ev.mean()) * basis / np.sqrt(ev)[:, None] if whiten else basis
 
 
 def conditioned(layout: Layout, samples: Samples, n: int) -> Samples:
@@ -43,10 +67,17 @@ def conditioned(layout: Layout, samples: Samples, n: int) -> Samples:
     return cycled(Samples(samples.theta[keep], samples.xdot[keep] * g, samples.thetadot[keep] * g), n)
 
 
-def fit_presentation(layout: Layout, samples: Samples, n: int, whiten: bool) -> tuple[Presentation, Samples]:
-    """The presentation fitted to ``n`` training samples (``whiten``: ``network.xdot_whitening``), and the samples
-    as the bundles code them: xdot transformed, conditioned by the layout."""
-    transform = whitening_transform(samples.xdot) if whiten else np.eye(samples.xdot.shape[1])
+def fit_presentation(
+    layout: Layout, samples: Samples, n: int, whiten: bool, dims: int | None = None
+) -> tuple[Presentation, Samples]:
+    """The presentation fitted to ``n`` training samples (``whiten``: ``network.xdot_whitening``; ``dims``: the
+    coordinates coded, :func:`~dmsnn.model.from_config.coded_dim`, None for all), and the samples as the bundles
+    code them: xdot transformed, conditioned by the layout."""
+    task_dim = samples.xdot.shape[1]
+    if dims is not None and dims < task_dim:
+        transform = subspace_transform(samples.xdot, dims, whiten)
+    else:
+        transform = whitening_transform(samples.xdot) if whiten else np.eye(task_dim)
     coded = conditioned(layout, Samples(samples.theta, samples.xdot @ transform.T, samples.thetadot), n)
     speed = float(np.median(np.linalg.norm(coded.xdot, axis=1)))
     return Presentation(transform, speed, layout.control_weight_scale()), coded

@@ -12,7 +12,7 @@ import numpy as np
 from ..engine import Raster, Simulator, SpikeMonitor, Weights, simulator_for
 from ..errors import ConfigError
 from ..model import NetworkSpec
-from ..model.from_config import build_spec, differential_map_layout
+from ..model.from_config import build_spec, coded_dim, differential_map_layout
 from ..model.layouts import Layout, Task, data_ranges
 from ..model.presentation import Presentation
 from ..model.trained import PostureRecord, TrainedModel
@@ -131,7 +131,9 @@ def network_size(cfg: Mapping[str, Any], n_joints: int, task_dim: int) -> tuple[
     settings alone (nothing is built)."""
     net = cfg["network"]
     layout = type(differential_map_layout(cfg, n_joints, task_dim))
-    n_inputs = layout.n_input_neurons(layout.settings(net), Task.differential_map(n_joints, task_dim))
+    n_inputs = layout.n_input_neurons(
+        layout.settings(net), Task.differential_map(n_joints, coded_dim(cfg, n_joints, task_dim))
+    )
     return int(n_inputs), int(n_joints * net["neurons_per_bundle"])
 
 
@@ -416,7 +418,8 @@ def prepare(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples: Sampl
     cfg = resolve_joint_scales(cfg, samples, joint_ranges_rad)  # network.conjunctive.joint_scales = "data"
     layout = differential_map_layout(cfg, n_joints, task_dim)
     linear = fit_linear_map(samples)
-    presentation, samples = fit_presentation(layout, samples, n_iter, cfg["network"]["xdot_whitening"])
+    dims = coded_dim(cfg, n_joints, task_dim)
+    presentation, samples = fit_presentation(layout, samples, n_iter, cfg["network"]["xdot_whitening"], dims)
     ranges = bundle_ranges(cfg, joint_ranges_rad, samples)
     spec = build_spec(cfg, ranges, n_joints, task_dim)
     return Prepared(dict(cfg), layout, spec, samples, ranges, presentation, linear)
