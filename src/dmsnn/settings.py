@@ -39,8 +39,9 @@ from .params import (
 )
 
 # Where trials happen: "kinematic", the robot's own fk and Jacobian (any [robot]); "camera", the MuJoCo arm seen by
-# the rendered RGB-D camera (or the real UR3 and RealSense), whose task space is what the camera sees.
-WORLDS = ("kinematic", "camera")
+# the rendered RGB-D camera (or the real UR3 and RealSense), whose task space is what the camera sees; "cable", a
+# deformable cable shaped by a gripper and seen by a camera, whose task space is its shape's features.
+WORLDS = ("kinematic", "camera", "cable")
 COUNT = number(1, 10_000_000, integer=True)
 SPEED = number(0.0, 100.0, lo_open=True)
 # The paper's 2-DOF arm (§III-B): the default [robot]. A robot table is checked by the robot factory, whose keys
@@ -205,7 +206,7 @@ class World:
         "kinematic",
         choice(*WORLDS),
         "",
-        '"kinematic": the robot\'s fk and Jacobian; "camera": the rendered RGB-D camera',
+        '"kinematic": the robot\'s fk and Jacobian; "camera": the rendered RGB-D camera; "cable": a cable\'s shape',
     )
 
 
@@ -262,6 +263,31 @@ class VisualServo:
 
 
 @dataclass(frozen=True)
+class ShapeServo:
+    """The cable world's shape features and servo protocol (not in the paper; docs/shape.md)."""
+
+    features: str = param(
+        "fourier", choice("fourier", "points"), "", '"fourier": the T-RO series of the centre line; "points": 3 points'
+    )
+    harmonics: int = param(2, number(0, 20, integer=True), "", "Fourier harmonics N: 2 (N + 1) features")
+    points: int = param(41, number(8, 2000, integer=True), "", "centre-line points, equally spaced in arc length")
+    sensor: str = param(
+        "vision", choice("vision", "truth"), "", '"vision": rendered image through OpenCV; "truth": the simulator\'s'
+    )
+    babble_samples: int = param(3000, COUNT, "", "babbling moves toward random poses in the gripper box")
+    targets: int = param(20, number(1, 100000, integer=True), "", "targets (shapes at random poses)")
+    seed: int = param(100, SEED, "", "targets and start poses")
+    max_steps: int = param(150, number(1, 100000, integer=True), "", "a trial fails after this many gripper moves")
+    success_rms_mm: float = param(2.0, number(0.0, 100.0, lo_open=True), "mm", "success: contour RMS below this")
+    max_step_mm: float = param(3.0, number(0.0, 50.0, lo_open=True), "mm", "largest gripper move in x and in z")
+    max_step_deg: float = param(3.0, number(0.0, 30.0, lo_open=True), "deg", "largest gripper turn")
+    gain: float = param(0.5, number(0.0, 2.0, lo_open=True), "", "each step asks for this fraction of the error")
+    period_s: float = param(
+        0.1, number(0.0001, 10.0), "s", "the time a step stands for: velocities are moves / period"
+    )
+
+
+@dataclass(frozen=True)
 class Hardware:
     """The real UR arm of ``--robot ur:HOST`` (docs/hardware.md)."""
 
@@ -291,6 +317,7 @@ SECTIONS: dict[str, type] = {
     "camera": Camera,
     "vision": Vision,
     "visual_servo": VisualServo,
+    "shape_servo": ShapeServo,
     "hardware": Hardware,
 }
 """Every config table (dotted name, ``robot`` apart) and the class that declares its settings."""
