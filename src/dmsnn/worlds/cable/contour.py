@@ -20,6 +20,7 @@ from .geometry import arc_length, resample_by_arc_length
 CABLE_RGB_LOW = (150, 0, 0)
 CABLE_RGB_HIGH = (255, 90, 90)
 MIN_PIECE_PX = 8  # smaller specks are noise, not a piece of cable
+STEP_RADII = 3.0  # the walk's step, in cable radii: with the turn predicted, bends of 6 radii stay in the profile
 FINE_PX = 3.0  # arc-length spacing of the centred points: at 1 px the edges' pixel steps add 0.1 mm of noise
 
 
@@ -39,15 +40,21 @@ def cable_mask(image: np.ndarray) -> np.ndarray:
     return (cv2.inRange(img, CABLE_RGB_LOW, CABLE_RGB_HIGH) > 0).astype(np.uint8)
 
 
-def _check_mask(mask: np.ndarray) -> None:
-    n, _, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+def _check_mask(mask: np.ndarray) -> tuple[int, int, int, int]:
+    """The bounding box (x, y, w, h) of the one piece of cable in ``mask``; ContourError if there is not one piece
+    clear of the border."""
+    x, y, w, h = cv2.boundingRect(mask)
+    if w == 0:
+        raise ContourError("nothing seen (no cable-coloured pixels)")
+    _, _, stats, _ = cv2.connectedComponentsWithStats(mask[y : y + h, x : x + w], connectivity=8)
     pieces = int(np.sum(stats[1:, cv2.CC_STAT_AREA] >= MIN_PIECE_PX))
     if pieces == 0:
         raise ContourError("nothing seen (no cable-coloured pixels)")
     if pieces > 1:
         raise ContourError(f"the cable is seen in {pieces} pieces (occluded or cut)")
-    if mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any():
+    if x == 0 or y == 0 or x + w == mask.shape[1] or y + h == mask.shape[0]:
         raise ContourError("the cable touches the image border (it leaves the image)")
+    return x, y, w, h
 
 
 def _bilinear(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -81,30 +88,40 @@ def extract_centerline(
     """The cable's centre line (n_points, 2) in m, equally spaced in arc length from the clamp at ``clamp_m``
     (leaving it along ``clamp_direction``); ContourError naming why it cannot be seen whole.
 
-    A coarse walk (steps of one cable diameter) finds and orders the tube; one vectorised pass then centres points
+    A coarse walk (steps of STEP_RADII radii) finds and orders the tube; one vectorised pass then centres points
     every FINE_PX of arc length along it."""
     mask = cable_mask(image)
-    _check_mask(mask)
+    x, y, w, h = _check_mask(mask)
     r_px = radius_m * geometry.pixels_per_m
-    step = 2.0 * r_px
-    offsets = np.arange(-np.ceil(2.5 * r_px), np.ceil(2.5 * r_px) + 1)
-    pad = int(np.ceil(3.5 * r_px + 2 * step)) + 2  # no sample can leave the padded mask
-    maskf = np.pad(mask.astype(float), pad)
+    step = STEP_RADII * r_px
+    offsets = np.arange(-np.ceil(3 * r_px), np.ceil(3 * r_px) + 1)
     p = geometry.to_px(np.asarray(clamp_m, dtype=float))
     if not (0 <= p[0] < mask.shape[1] and 0 <= p[1] < mask.shape[0]):
         raise ContourError("the clamp lies outside the image")
-    p = p + pad
+    # the cable's box in a frame of zeros wide enough that no sample leaves it; coordinates shift by `origin`
+    pad = int(np.ceil(4 * r_px + 2 * step)) + 2
+    origin = np.array([x - pad, y - pad], dtype=float)
+    maskf = np.zeros((h + 2 * pad, w + 2 * pad))
+    maskf[pad : pad + h, pad : pad + w] = mask[y : y + h, x : x + w]
+    p = p - origin
+    if not (0 <= p[0] < maskf.shape[1] - 1 and 0 <= p[1] < maskf.shape[0] - 1):
+        raise ContourError("the cable does not start at the clamp")
     d = np.array([clamp_direction[0], -clamp_direction[1]], dtype=float)  # rows grow downwards
     d /= np.linalg.norm(d)
+    turn = 0.0  # the last step's change of direction (rad): the next step is predicted to turn as much
     points = [p]
     max_steps = int(3 * length_m * geometry.pixels_per_m / step) + 10
     for _ in range(max_steps):
-        guess = points[-1] + step * d
-        new, mass = _profile_centres(maskf, guess[None], np.array([[-d[1], d[0]]]), offsets)
+        c, s = np.cos(turn), np.sin(turn)
+        ahead = np.array([c * d[0] - s * d[1], s * d[0] + c * d[1]])
+        guess = points[-1] + step * ahead
+        new, mass = _profile_centres(maskf, guess[None], np.array([[-ahead[1], ahead[0]]]), offsets)
         if mass[0] < 0.5:
             break
-        d = new[0] - points[-1]
-        d /= np.hypot(d[0], d[1])
+        new_d = new[0] - points[-1]
+        new_d /= np.hypot(new_d[0], new_d[1])
+        turn = float(np.arctan2(d[0] * new_d[1] - d[1] * new_d[0], d @ new_d)) if len(points) > 1 else 0.0
+        d = new_d
         points.append(new[0])
     else:
         raise ContourError(f"the walk along the cable did not end within {max_steps} steps (a loop?)")
@@ -128,5 +145,5 @@ def extract_centerline(
     k = int(np.searchsorted(s, tip_s))
     frac = (tip_s - s[k - 1]) / (s[k] - s[k - 1])
     tip = walk[k - 1] + frac * (walk[k] - walk[k - 1])
-    curve_px = np.vstack([walk[:k], tip]) - pad
+    curve_px = np.vstack([walk[:k], tip]) + origin
     return resample_by_arc_length(geometry.to_m(curve_px), n_points)

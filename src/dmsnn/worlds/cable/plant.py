@@ -203,14 +203,16 @@ class CablePlant:
     def _settle(self) -> tuple[int, float]:
         """Step until every hinge is slower than the tolerance or the cap is reached: (steps, fastest rad/s)."""
         m, d, tol = self.model, self.data, self.spec.settle_tol_rad_s
-        residual = float("inf")
-        for k in range(1, self.spec.settle_cap_steps + 1):
+        residual, k = float("inf"), 0
+        while k < self.spec.settle_cap_steps:
             mujoco.mj_step(m, d)
+            k += 1
             if k >= _MIN_SETTLE_STEPS:
                 residual = float(np.abs(d.qvel).max())
                 if residual < tol:
-                    return k, residual
-        return self.spec.settle_cap_steps, residual
+                    break
+        mujoco.mj_kinematics(m, d)  # a step leaves the positions of the state before it: bring them up to date
+        return k, residual
 
     def _is_snap(self, before: np.ndarray, after: np.ndarray, dpose: np.ndarray) -> bool:
         """The centre line moved more than ``snap_ratio`` times the gripper's motion (|dx, dz| plus half the

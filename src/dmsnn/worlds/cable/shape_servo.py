@@ -1,0 +1,197 @@
+"""Shape servoing of the cable: babbling, target shapes, and the closed loop that drives the gripper to them.
+
+The loop takes any controller with the package's Controller protocol, read as q = the gripper's pose (x, z, pitch;
+m, m, rad) and v_desired = the desired feature velocity (features/s): ``reset(q)`` at the start of a trial and
+``command(q, v_desired) -> qdot`` (m/s, m/s, rad/s) every step. The loop computes v_desired = -gain e / period from
+the feature error e = s - s*, moves the gripper by qdot * period (each component clipped to ``max_step_m`` /
+``max_step_rad``, then to the gripper box), and judges the shape by the contour, not the features: success is the
+sensed centre line within ``success_rms_m`` RMS of the target's (arc-length matched points). A controller that also
+has ``observe(q, features)`` (an online estimator: Broyden) is shown every reading.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ...errors import ConfigError, SensorError
+from .geometry import contour_rms_m
+from .plant import CablePlant
+from .sensor import Sensor
+
+STOP_SUCCESS = "success"
+STOP_MAX_STEPS = "max_steps"
+STOP_LOST_CONTOUR = "lost_contour"
+STOP_SNAP = "snap"
+STOP_NO_SETTLE = "no_settle"
+
+
+@dataclass(frozen=True)
+class ServoSettings:
+    """The loop's budget and limits: at most ``max_steps`` gripper moves of at most ``max_step_m`` (each of x, z)
+    and ``max_step_rad``; success below ``success_rms_m`` contour RMS; v_desired = -``gain`` e / ``period_s``."""
+
+    max_steps: int = 150
+    success_rms_m: float = 0.002
+    max_step_m: float = 0.003
+    max_step_rad: float = math.radians(3.0)
+    gain: float = 0.5
+    period_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        checks = [
+            ("max_steps", self.max_steps, 1, 100_000),
+            ("success_rms_m", self.success_rms_m, 1e-5, 0.1),
+            ("max_step_m", self.max_step_m, 1e-5, 0.05),
+            ("max_step_rad", self.max_step_rad, 1e-5, 0.5),
+            ("gain", self.gain, 1e-3, 2.0),
+            ("period_s", self.period_s, 1e-4, 10.0),
+        ]
+        for name, value, lo, hi in checks:
+            if not lo <= value <= hi:
+                raise ConfigError(f"servo settings: {name} = {value} is out of its allowed range [{lo}, {hi}]")
+
+
+@dataclass(frozen=True)
+class ShapeTask:
+    """A trial: start the gripper at ``start`` (m, m, rad) and reach the shape recorded at ``target_pose``:
+    ``target_points`` (n, 2) m and ``target_features``."""
+
+    start: np.ndarray
+    target_pose: np.ndarray
+    target_points: np.ndarray
+    target_features: np.ndarray
+
+
+@dataclass
+class TrialResult:
+    """One trial: ``stop`` (success, max_steps, lost_contour, snap, no_settle), ``steps`` gripper moves,
+    ``rms_m`` the sensed contour's RMS to the target after each move (index 0: at the start), ``poses`` (steps + 1,
+    3) and ``sim_steps`` simulation steps in all."""
+
+    stop: str
+    steps: int
+    rms_m: list[float] = field(default_factory=list)
+    poses: list[np.ndarray] = field(default_factory=list)
+    sim_steps: int = 0
+
+    @property
+    def success(self) -> bool:
+        return self.stop == STOP_SUCCESS
+
+    @property
+    def final_rms_m(self) -> float:
+        return self.rms_m[-1] if self.rms_m else math.nan
+
+
+def random_poses(plant: CablePlant, n: int, seed: int) -> np.ndarray:
+    """``n`` poses drawn uniformly in the gripper box with ``seed``: (n, 3), m, m, rad."""
+    rng = np.random.default_rng(seed)
+    return rng.uniform(plant.lo, plant.hi, size=(n, 3))
+
+
+def make_tasks(plant: CablePlant, sensor: Sensor, n: int, seed: int) -> list[ShapeTask]:
+    """``n`` tasks drawn with ``seed``: a start pose and a target pose each uniform in the box, the target's shape
+    recorded from the canonical reset (so every target is reachable); the plant is left reset."""
+    poses = random_poses(plant, 2 * n, seed)
+    tasks = []
+    for start, target in zip(poses[0::2], poses[1::2]):
+        plant.reset(target)
+        reading = sensor.read()
+        tasks.append(ShapeTask(start, target, reading.points_m, reading.features))
+    plant.reset()
+    return tasks
+
+
+def clip_step(dr: np.ndarray, settings: ServoSettings) -> np.ndarray:
+    """``dr`` (m, m, rad) with each of x, z within ``max_step_m`` and pitch within ``max_step_rad``."""
+    limit = np.array([settings.max_step_m, settings.max_step_m, settings.max_step_rad])
+    return np.clip(dr, -limit, limit)
+
+
+def shape_servo_trial(
+    plant: CablePlant, sensor: Sensor, controller: Any, task: ShapeTask, settings: ServoSettings | None = None
+) -> TrialResult:
+    """Servo the cable from ``task.start`` to ``task.target_points`` with ``controller`` (Controller protocol)."""
+    s = settings if settings is not None else ServoSettings()
+    report = plant.reset(task.start)
+    result = TrialResult(STOP_MAX_STEPS, 0, sim_steps=report.steps)
+    controller.reset(plant.pose)
+    observe = getattr(controller, "observe", None)
+    for step in range(s.max_steps + 1):
+        try:
+            reading = sensor.read()
+        except SensorError:
+            result.stop = STOP_LOST_CONTOUR
+            break
+        result.poses.append(plant.pose)
+        result.rms_m.append(contour_rms_m(reading.points_m, task.target_points))
+        if observe is not None:
+            observe(plant.pose, reading.features)
+        if result.rms_m[-1] < s.success_rms_m:
+            result.stop = STOP_SUCCESS
+            break
+        if step == s.max_steps:
+            break
+        error = reading.features - task.target_features
+        qdot = np.asarray(controller.command(plant.pose, -s.gain * error / s.period_s), dtype=float)
+        if qdot.shape != (3,) or not np.all(np.isfinite(qdot)):
+            raise SensorError(f"controller {getattr(controller, 'name', '?')!r} returned {qdot!r}; 3 finite numbers")
+        report = plant.command(clip_step(qdot * s.period_s, s))
+        result.steps += 1
+        result.sim_steps += report.steps
+        if report.snapped:
+            result.stop = STOP_SNAP
+            break
+        if not report.converged:
+            result.stop = STOP_NO_SETTLE
+            break
+    return result
+
+
+@dataclass(frozen=True)
+class Babble:
+    """Babbling samples: ``pose`` (K, 3) and ``features`` (K, d) before each move, ``dpose`` (K, 3) and
+    ``dfeatures`` (K, d) over it; ``dropped``: moves left out for a snap, a failed settle or a lost contour."""
+
+    pose: np.ndarray
+    features: np.ndarray
+    dpose: np.ndarray
+    dfeatures: np.ndarray
+    dropped: int
+
+
+def babble(
+    plant: CablePlant,
+    sensor: Sensor,
+    n_samples: int,
+    seed: int,
+    step: tuple[float, float, float] = (0.003, 0.003, math.radians(3.0)),
+) -> Babble:
+    """Random moves uniform in +-``step`` (m, m, rad) from the reset state, clipped to the box, recorded until
+    ``n_samples`` good ones are kept. A move that snaps, does not settle or loses the contour is dropped, and the
+    plant is reset (back to the canonical branch of the bistable cable)."""
+    rng = np.random.default_rng(seed)
+    plant.reset()
+    before = sensor.read().features
+    rows: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    dropped = 0
+    while len(rows) < n_samples:
+        pose = plant.pose
+        report = plant.command(rng.uniform(-1.0, 1.0, 3) * np.asarray(step))
+        try:
+            after = sensor.read().features
+        except SensorError:
+            after = None
+        if report.snapped or not report.converged or after is None:
+            dropped += 1
+            plant.reset()
+            before = sensor.read().features
+            continue
+        rows.append((pose, before, plant.pose - pose, after - before))
+        before = after
+    pose, features, dpose, dfeatures = (np.array(c) for c in zip(*rows))
+    return Babble(pose, features, dpose, dfeatures, dropped)

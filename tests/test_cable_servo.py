@@ -1,0 +1,193 @@
+"""The shape-servo loop, babbling and the baseline controllers."""
+
+import math
+
+import numpy as np
+import pytest
+
+from dmsnn.control.controllers import Controller
+from dmsnn.errors import ConfigError, SensorError
+from dmsnn.worlds.cable import (
+    SHIPPED,
+    Babble,
+    BroydenController,
+    CablePlant,
+    CableSpec,
+    FdJacobianController,
+    FourierFeatures,
+    LinearMapController,
+    ServoSettings,
+    ShapeTask,
+    TruthSensor,
+    babble,
+    clip_step,
+    fd_jacobian,
+    make_tasks,
+    plant_probe,
+    shape_servo_trial,
+)
+
+
+@pytest.fixture(scope="module")
+def world():
+    plant = CablePlant(SHIPPED)
+    return plant, TruthSensor(plant, FourierFeatures(2))
+
+
+def _task_at(plant, sensor, start, target):
+    plant.reset(target)
+    reading = sensor.read()
+    return ShapeTask(np.asarray(start), np.asarray(target), reading.points_m, reading.features)
+
+
+class Constant:
+    """A controller that always asks for the same pose velocity."""
+
+    name = "constant"
+
+    def __init__(self, qdot):
+        self.qdot = np.asarray(qdot, dtype=float)
+
+    def reset(self, q):
+        pass
+
+    def command(self, q, v_desired):
+        return self.qdot
+
+
+def test_settings_are_validated():
+    with pytest.raises(ConfigError, match="max_steps"):
+        ServoSettings(max_steps=0)
+    with pytest.raises(ConfigError, match="gain"):
+        ServoSettings(gain=5.0)
+
+
+def test_steps_are_clipped_per_component():
+    out = clip_step(np.array([0.01, -0.001, -0.2]), ServoSettings())
+    np.testing.assert_allclose(out, [0.003, -0.001, -math.radians(3)])
+
+
+def test_the_baselines_follow_the_package_controller_protocol(world):
+    plant, sensor = world
+    for controller in (
+        FdJacobianController(lambda: fd_jacobian(plant, sensor)),
+        BroydenController(plant_probe(plant, sensor), plant.lo, plant.hi),
+        LinearMapController(np.zeros((3, 6))),
+    ):
+        assert isinstance(controller, Controller)
+
+
+def test_fd_jacobian_restores_the_plant(world):
+    plant, sensor = world
+    plant.reset()
+    before = plant.centerline_m()
+    jac = fd_jacobian(plant, sensor)
+    assert jac.shape == (6, 3) and np.all(np.isfinite(jac))
+    np.testing.assert_array_equal(plant.centerline_m(), before)
+    np.testing.assert_allclose(plant.pose, SHIPPED.home)
+    # a0_x follows the gripper's x with a gain of order one
+    assert 0.1 < jac[0, 0] < 2.0
+
+
+def test_fd_oracle_reaches_a_nearby_shape(world):
+    plant, sensor = world
+    task = _task_at(plant, sensor, SHIPPED.home, np.array([0.23, -0.03, math.radians(10)]))
+    controller = FdJacobianController(lambda: fd_jacobian(plant, sensor))
+    result = shape_servo_trial(plant, sensor, controller, task)
+    assert result.success and 0 < result.steps < 40
+    assert result.final_rms_m < 2e-3 and result.rms_m[0] > 5e-3
+    assert len(result.poses) == len(result.rms_m) == result.steps + 1
+    assert np.all(np.abs(result.poses[-1] - task.target_pose) < [3e-3, 3e-3, math.radians(5)])
+
+
+def test_a_trial_at_its_target_succeeds_at_once(world):
+    plant, sensor = world
+    task = _task_at(plant, sensor, SHIPPED.home, SHIPPED.home)
+    result = shape_servo_trial(plant, sensor, Constant([0.0, 0.0, 0.0]), task)
+    assert result.success and result.steps == 0 and result.final_rms_m == 0.0
+
+
+def test_max_steps_is_a_stop(world):
+    plant, sensor = world
+    task = _task_at(plant, sensor, SHIPPED.home, np.array([0.25, -0.05, 0.0]))
+    result = shape_servo_trial(plant, sensor, Constant([0.0, 0.0, 0.0]), task, ServoSettings(max_steps=3))
+    assert result.stop == "max_steps" and result.steps == 3
+
+
+def test_a_snap_stops_the_trial(world):
+    plant, sensor = world
+    start, target = np.array([0.231, 0.017, 0.069]), np.array([0.264, 0.031, -0.781])
+    task = _task_at(plant, sensor, start, target)
+    qdot = (target - start) / 0.1 / 25  # 25 steps of at most 1.3 mm / 1.9 deg
+    result = shape_servo_trial(plant, sensor, Constant(qdot), task)
+    assert result.stop in ("snap", "no_settle") and not result.success
+
+
+def test_a_plant_that_does_not_settle_stops_the_trial():
+    plant = CablePlant(CableSpec.from_mapping({"settle_cap_steps": 10}))
+    sensor = TruthSensor(plant, FourierFeatures(1))
+    task = _task_at(plant, sensor, SHIPPED.home, np.array([0.25, -0.05, 0.0]))
+    result = shape_servo_trial(plant, sensor, Constant([0.01, 0.0, 0.0]), task)
+    assert result.stop == "no_settle" and result.steps == 1
+
+
+def test_a_lost_contour_stops_the_trial(world):
+    plant, sensor = world
+    task = _task_at(plant, sensor, SHIPPED.home, np.array([0.25, -0.05, 0.0]))
+
+    class Blind:
+        features = sensor.features
+        reads = 0
+
+        def read(self):
+            self.reads += 1
+            if self.reads > 2:
+                raise SensorError("cable contour: nothing seen")
+            return sensor.read()
+
+    result = shape_servo_trial(plant, Blind(), Constant([0.01, 0.0, 0.0]), task)
+    assert result.stop == "lost_contour" and result.steps == 2
+
+
+def test_a_bad_controller_output_is_refused(world):
+    plant, sensor = world
+    task = _task_at(plant, sensor, SHIPPED.home, np.array([0.25, -0.05, 0.0]))
+    with pytest.raises(SensorError, match="constant"):
+        shape_servo_trial(plant, sensor, Constant([np.nan, 0.0, 0.0]), task)
+
+
+def test_broyden_explores_then_keeps_the_secant_condition():
+    """On linear features s = J r the exploration finds J exactly, and each update makes Q dr = ds."""
+    true = np.arange(18.0).reshape(6, 3) / 10
+    broyden = BroydenController(lambda r: true @ r, -np.ones(3), np.ones(3))
+    broyden.reset(np.zeros(3))
+    np.testing.assert_allclose(broyden.jacobian, true, atol=1e-12)
+    assert broyden.exploration_moves == 6
+    broyden.observe(np.zeros(3), np.zeros(6))
+    dr, ds = np.array([0.001, 0.0, 0.002]), np.arange(6.0) * 1e-3
+    broyden.observe(dr, ds)
+    np.testing.assert_allclose(broyden.jacobian @ dr, ds, atol=1e-12)
+
+
+def test_the_linear_map_is_least_squares_over_babbling():
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=(3, 4))
+    ds = rng.normal(size=(50, 4))
+    data = Babble(np.zeros((50, 3)), np.zeros((50, 4)), ds @ a.T, ds, 0)
+    np.testing.assert_allclose(LinearMapController.fit(data).matrix, a, atol=1e-12)
+
+
+def test_babbling_records_moves(world):
+    plant, sensor = world
+    data = babble(plant, sensor, 30, seed=0)
+    assert data.dpose.shape == (30, 3) and data.dfeatures.shape == (30, 6) and data.dropped >= 0
+    assert np.all(np.abs(data.dpose) <= [0.003 + 1e-12, 0.003 + 1e-12, math.radians(3) + 1e-12])
+    np.testing.assert_allclose(data.pose[1:], data.pose[:-1] + data.dpose[:-1], atol=1e-12)
+
+
+def test_tasks_are_drawn_by_seed(world):
+    plant, sensor = world
+    a, b = make_tasks(plant, sensor, 2, seed=5), make_tasks(plant, sensor, 2, seed=5)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x.target_points, y.target_points)
+        assert np.all((x.start >= plant.lo) & (x.start <= plant.hi))
