@@ -1,12 +1,13 @@
 """The cable's centre line from an RGB image: colour threshold, then a walk along the tube from the clamp.
 
 The mask is the cable's red (:data:`CABLE_RGB_LOW` .. :data:`CABLE_RGB_HIGH`). It must be one piece, clear of the
-image border, starting at the clamp. The walk starts at the clamp (its pixel is known from the camera's
-calibration), steps ``step_px`` along the current direction, and moves each new point to the centroid of the mask
-across the tube (a profile along the normal): sub-pixel centre points, ordered from the clamp by construction. Where
-the profile empties the tube has ended; the exact end is found along the last direction, and the tip lies one
-cable radius before it (the last capsule's round cap). The walk is resampled to equal arc-length steps.
-"""
+image border, starting at the clamp. A coarse walk starts at the clamp (its pixel is known from the camera's
+calibration), steps :data:`STEP_RADII` cable radii ahead (turning as much as the last step turned), and moves each new
+point to the centroid of the mask across the tube (a profile along the normal): ordered from the clamp by
+construction. Where the profile empties the tube has ended; the exact end is found along the last direction, and the
+tip lies one cable radius before it (the last capsule's round cap). One vectorised pass then centres points every
+:data:`FINE_PX` along the walk, averages :data:`SMOOTH_POINTS` neighbours, and the result is resampled to equal
+arc-length steps. Against the simulator's centre line: 0.2 mm RMS, 0.5 mm at worst (1 px = 1 mm)."""
 
 from __future__ import annotations
 
@@ -21,7 +22,8 @@ CABLE_RGB_LOW = (150, 0, 0)
 CABLE_RGB_HIGH = (255, 90, 90)
 MIN_PIECE_PX = 8  # smaller specks are noise, not a piece of cable
 STEP_RADII = 3.0  # the walk's step, in cable radii: with the turn predicted, bends of 6 radii stay in the profile
-FINE_PX = 3.0  # arc-length spacing of the centred points: at 1 px the edges' pixel steps add 0.1 mm of noise
+SMOOTH_POINTS = 3  # centred points averaged along the curve: 0.48 -> 0.31 mm worst error of a point feature
+FINE_PX = 1.0  # arc-length spacing of the centred points (px)
 
 
 class ContourError(SensorError):
@@ -74,6 +76,16 @@ def _profile_centres(maskf: np.ndarray, points: np.ndarray, normals: np.ndarray,
     mass = samples.sum(axis=1)
     shift = samples @ offsets / np.maximum(mass, 1e-9)
     return points + shift[:, None] * normals, mass
+
+
+def _smooth(points: np.ndarray, width: int) -> np.ndarray:
+    """A moving average of ``width`` points along the curve (fewer at its ends): the centres' pixel noise is
+    independent from point to point, the curve's bend is not."""
+    if width <= 1 or len(points) < width:
+        return points
+    kernel = np.ones(width)
+    counts = np.convolve(np.ones(len(points)), kernel, mode="same")
+    return np.column_stack([np.convolve(points[:, k], kernel, mode="same") / counts for k in range(2)])
 
 
 def extract_centerline(
@@ -139,7 +151,7 @@ def extract_centerline(
     tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
     normals = np.column_stack([-tangent[:, 1], tangent[:, 0]])
     centred, _ = _profile_centres(maskf, fine[1:-1], normals[1:-1], offsets)
-    walk = np.vstack([fine[:1], centred, fine[-1:]])
+    walk = np.vstack([fine[:1], _smooth(centred, SMOOTH_POINTS), fine[-1:]])
     s = arc_length(walk)
     tip_s = s[-1] - r_px
     k = int(np.searchsorted(s, tip_s))
