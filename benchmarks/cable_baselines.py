@@ -100,12 +100,16 @@ def run(args: argparse.Namespace) -> None:
             pooled = []
             for seed in args.seeds:
                 start = time.perf_counter()
-                results = [shape_servo_trial(plant, sensor, controllers[name], task) for task in tasks[seed]]
+                results = [
+                    shape_servo_trial(plant, sensor, controllers[name], task.target_points, start=task.start)
+                    for task in tasks[seed]
+                ]
                 wall = time.perf_counter() - start
                 pooled += results
                 _row(feature_name, features.dim, name, str(seed), results, wall)
             if len(args.seeds) > 1:
                 _row(feature_name, features.dim, name, "all", pooled, None)
+        sensor.close()
     print("reproduce:", shlex.join([os.path.basename(sys.executable), *sys.argv]))
 
 

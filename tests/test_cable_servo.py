@@ -37,7 +37,11 @@ def world():
 def _task_at(plant, sensor, start, target):
     plant.reset(target)
     reading = sensor.read()
-    return ShapeTask(np.asarray(start), np.asarray(target), reading.points_m, reading.features)
+    return ShapeTask(np.asarray(start), np.asarray(target), reading.points_m)
+
+
+def _trial(plant, sensor, controller, task, settings=None):
+    return shape_servo_trial(plant, sensor, controller, task.target_points, settings, start=task.start)
 
 
 class Constant:
@@ -93,7 +97,7 @@ def test_fd_oracle_reaches_a_nearby_shape(world):
     plant, sensor = world
     task = _task_at(plant, sensor, SHIPPED.home, np.array([0.23, -0.03, math.radians(10)]))
     controller = FdJacobianController(lambda: fd_jacobian(plant, sensor))
-    result = shape_servo_trial(plant, sensor, controller, task)
+    result = _trial(plant, sensor, controller, task)
     assert result.success and 0 < result.steps < 40
     assert result.final_rms_m < 2e-3 and result.rms_m[0] > 5e-3
     assert len(result.poses) == len(result.rms_m) == result.steps + 1
@@ -103,14 +107,14 @@ def test_fd_oracle_reaches_a_nearby_shape(world):
 def test_a_trial_at_its_target_succeeds_at_once(world):
     plant, sensor = world
     task = _task_at(plant, sensor, SHIPPED.home, SHIPPED.home)
-    result = shape_servo_trial(plant, sensor, Constant([0.0, 0.0, 0.0]), task)
+    result = _trial(plant, sensor, Constant([0.0, 0.0, 0.0]), task)
     assert result.success and result.steps == 0 and result.final_rms_m == 0.0
 
 
 def test_max_steps_is_a_stop(world):
     plant, sensor = world
     task = _task_at(plant, sensor, SHIPPED.home, np.array([0.25, -0.05, 0.0]))
-    result = shape_servo_trial(plant, sensor, Constant([0.0, 0.0, 0.0]), task, ServoSettings(max_steps=3))
+    result = _trial(plant, sensor, Constant([0.0, 0.0, 0.0]), task, ServoSettings(max_steps=3))
     assert result.stop == "max_steps" and result.steps == 3
 
 
@@ -119,7 +123,7 @@ def test_a_snap_stops_the_trial(world):
     start, target = np.array([0.231, 0.017, 0.069]), np.array([0.264, 0.031, -0.781])
     task = _task_at(plant, sensor, start, target)
     qdot = (target - start) / 0.1 / 25  # 25 steps of at most 1.3 mm / 1.9 deg
-    result = shape_servo_trial(plant, sensor, Constant(qdot), task)
+    result = _trial(plant, sensor, Constant(qdot), task)
     assert result.stop in ("snap", "no_settle") and not result.success
 
 
@@ -127,7 +131,7 @@ def test_a_plant_that_does_not_settle_stops_the_trial():
     plant = CablePlant(CableSpec.from_mapping({"settle_cap_steps": 10}))
     sensor = TruthSensor(plant, FourierFeatures(1))
     task = _task_at(plant, sensor, SHIPPED.home, np.array([0.25, -0.05, 0.0]))
-    result = shape_servo_trial(plant, sensor, Constant([0.01, 0.0, 0.0]), task)
+    result = _trial(plant, sensor, Constant([0.01, 0.0, 0.0]), task)
     assert result.stop == "no_settle" and result.steps == 1
 
 
@@ -145,7 +149,7 @@ def test_a_lost_contour_stops_the_trial(world):
                 raise SensorError("cable contour: nothing seen")
             return sensor.read()
 
-    result = shape_servo_trial(plant, Blind(), Constant([0.01, 0.0, 0.0]), task)
+    result = _trial(plant, Blind(), Constant([0.01, 0.0, 0.0]), task)
     assert result.stop == "lost_contour" and result.steps == 2
 
 
@@ -153,7 +157,7 @@ def test_a_bad_controller_output_is_refused(world):
     plant, sensor = world
     task = _task_at(plant, sensor, SHIPPED.home, np.array([0.25, -0.05, 0.0]))
     with pytest.raises(SensorError, match="constant"):
-        shape_servo_trial(plant, sensor, Constant([np.nan, 0.0, 0.0]), task)
+        _trial(plant, sensor, Constant([np.nan, 0.0, 0.0]), task)
 
 
 def test_broyden_explores_then_keeps_the_secant_condition():

@@ -57,13 +57,12 @@ class ServoSettings:
 
 @dataclass(frozen=True)
 class ShapeTask:
-    """A trial: start the gripper at ``start`` (m, m, rad) and reach the shape recorded at ``target_pose``:
-    ``target_points`` (n, 2) m and ``target_features``."""
+    """A trial: start the gripper at ``start`` (m, m, rad) and reach ``target_points`` (n, 2), m, the shape
+    recorded at ``target_pose``."""
 
     start: np.ndarray
     target_pose: np.ndarray
     target_points: np.ndarray
-    target_features: np.ndarray
 
 
 @dataclass
@@ -101,7 +100,7 @@ def make_tasks(plant: CablePlant, sensor: Sensor, n: int, seed: int) -> list[Sha
     for start, target in zip(poses[0::2], poses[1::2]):
         plant.reset(target)
         reading = sensor.read()
-        tasks.append(ShapeTask(start, target, reading.points_m, reading.features))
+        tasks.append(ShapeTask(start, target, reading.points_m))
     plant.reset()
     return tasks
 
@@ -113,11 +112,18 @@ def clip_step(dr: np.ndarray, settings: ServoSettings) -> np.ndarray:
 
 
 def shape_servo_trial(
-    plant: CablePlant, sensor: Sensor, controller: Any, task: ShapeTask, settings: ServoSettings | None = None
+    plant: CablePlant,
+    sensor: Sensor,
+    controller: Any,
+    target_points: np.ndarray,
+    settings: ServoSettings | None = None,
+    start: np.ndarray | None = None,
 ) -> TrialResult:
-    """Servo the cable from ``task.start`` to ``task.target_points`` with ``controller`` (Controller protocol)."""
+    """Servo the cable from the canonical state at ``start`` (default: home) to the shape ``target_points`` (n, 2),
+    m, with ``controller`` (Controller protocol); the target's features are ``sensor.features(target_points)``."""
     s = settings if settings is not None else ServoSettings()
-    report = plant.reset(task.start)
+    target_features = sensor.features(target_points)
+    report = plant.reset(start)
     result = TrialResult(STOP_MAX_STEPS, 0, sim_steps=report.steps)
     controller.reset(plant.pose)
     observe = getattr(controller, "observe", None)
@@ -128,7 +134,7 @@ def shape_servo_trial(
             result.stop = STOP_LOST_CONTOUR
             break
         result.poses.append(plant.pose)
-        result.rms_m.append(contour_rms_m(reading.points_m, task.target_points))
+        result.rms_m.append(contour_rms_m(reading.points_m, target_points))
         if observe is not None:
             observe(plant.pose, reading.features)
         if result.rms_m[-1] < s.success_rms_m:
@@ -136,7 +142,7 @@ def shape_servo_trial(
             break
         if step == s.max_steps:
             break
-        error = reading.features - task.target_features
+        error = reading.features - target_features
         qdot = np.asarray(controller.command(plant.pose, -s.gain * error / s.period_s), dtype=float)
         if qdot.shape != (3,) or not np.all(np.isfinite(qdot)):
             raise SensorError(f"controller {getattr(controller, 'name', '?')!r} returned {qdot!r}; 3 finite numbers")
