@@ -68,8 +68,9 @@ class ShapeTask:
 @dataclass
 class TrialResult:
     """One trial: ``stop`` (success, max_steps, lost_contour, snap, no_settle), ``steps`` gripper moves,
-    ``rms_m`` the sensed contour's RMS to the target after each move (index 0: at the start), ``poses`` (steps + 1,
-    3) and ``sim_steps`` simulation steps in all."""
+    ``rms_m`` the sensed contour's RMS to the target after each move (index 0: at the start; also after a move that
+    snapped or did not settle, which then stops the trial unless it succeeded), ``poses`` the gripper's pose at each
+    (m, m, rad), and ``sim_steps`` simulation steps in all. A lost contour leaves one entry fewer."""
 
     stop: str
     steps: int
@@ -127,6 +128,7 @@ def shape_servo_trial(
     result = TrialResult(STOP_MAX_STEPS, 0, sim_steps=report.steps)
     controller.reset(plant.pose)
     observe = getattr(controller, "observe", None)
+    plant_stop = None  # the last move's snap or failed settle, a stop once its shape is recorded
     for step in range(s.max_steps + 1):
         try:
             reading = sensor.read()
@@ -140,6 +142,9 @@ def shape_servo_trial(
         if result.rms_m[-1] < s.success_rms_m:
             result.stop = STOP_SUCCESS
             break
+        if plant_stop is not None:
+            result.stop = plant_stop
+            break
         if step == s.max_steps:
             break
         error = reading.features - target_features
@@ -150,11 +155,9 @@ def shape_servo_trial(
         result.steps += 1
         result.sim_steps += report.steps
         if report.snapped:
-            result.stop = STOP_SNAP
-            break
-        if not report.converged:
-            result.stop = STOP_NO_SETTLE
-            break
+            plant_stop = STOP_SNAP
+        elif not report.converged:
+            plant_stop = STOP_NO_SETTLE
     return result
 
 
