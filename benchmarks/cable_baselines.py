@@ -3,6 +3,8 @@
     python benchmarks/cable_baselines.py [--seeds 100 200] [--targets 20] [--features fourier2 fourier1 points]
         [--controllers fd broyden linear] [--babble 300] [--sensor vision] [--timing]
 
+``--timing`` first times one servo step part by part (``--timing --features`` with no feature set: only that).
+
 For each feature set and target seed: ``--targets`` tasks (start and target poses uniform in the gripper box, the
 target's shape recorded from the canonical reset), each controller servoing every task from its start. Success: the
 sensed contour within 2 mm RMS of the target's within 150 steps of at most 3 mm / 3 deg. The linear map is fitted on
@@ -82,6 +84,8 @@ def run(args: argparse.Namespace) -> None:
     plant = CablePlant(SHIPPED)
     if args.timing:
         time_servo_step(plant)
+    if not args.features:
+        return
     header = f"{'features':<9} {'dim':>3} {'controller':<11} {'seeds':<9} {'success':>8} {'median steps':>12} "
     header += f"{'median final mm':>15} {'ms/step':>7}  stops"
     print(header)
@@ -130,7 +134,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[100, 200])
     parser.add_argument("--targets", type=int, default=20)
-    parser.add_argument("--features", nargs="+", choices=sorted(FEATURES), default=["fourier2", "fourier1", "points"])
+    parser.add_argument("--features", nargs="*", choices=sorted(FEATURES), default=["fourier2", "fourier1", "points"])
     parser.add_argument(
         "--controllers", nargs="+", choices=["fd", "broyden", "linear"], default=["fd", "broyden", "linear"]
     )
