@@ -12,7 +12,7 @@ from dmsnn.config import load_config
 from dmsnn.errors import ConfigError, DmsnnError
 from dmsnn.settings import WORLDS as DECLARED_WORLDS
 from dmsnn.training.trainer import train
-from dmsnn.worlds import WORLDS, CameraWorld, KinematicWorld, ServoRequest, World, make_world
+from dmsnn.worlds import WORLDS, CableWorld, CameraWorld, KinematicWorld, ServoRequest, World, make_world
 
 
 def test_every_declared_world_kind_has_a_world():
@@ -21,7 +21,11 @@ def test_every_declared_world_kind_has_a_world():
 
 @pytest.mark.parametrize(
     ("preset", "cls", "section", "takes_dataset"),
-    [("planar2dof", KinematicWorld, "servo", False), ("ur3-planar", CameraWorld, "visual_servo", True)],
+    [
+        ("planar2dof", KinematicWorld, "servo", False),
+        ("ur3-planar", CameraWorld, "visual_servo", True),
+        ("cable-shape", CableWorld, "shape_servo", True),
+    ],
 )
 def test_make_world_picks_the_configs_world(preset, cls, section, takes_dataset):
     world = make_world(load_config(preset))
@@ -30,7 +34,7 @@ def test_make_world_picks_the_configs_world(preset, cls, section, takes_dataset)
     assert section in world.cfg
 
 
-@pytest.mark.parametrize("cls", [KinematicWorld, CameraWorld])
+@pytest.mark.parametrize("cls", [KinematicWorld, CameraWorld, CableWorld])
 def test_each_world_answers_every_command_with_the_protocols_signature(cls):
     for name in ("train", "babble", "servo", "sweep_data", "sweep_run"):
         expected = list(inspect.signature(getattr(World, name)).parameters)
@@ -39,7 +43,7 @@ def test_each_world_answers_every_command_with_the_protocols_signature(cls):
 
 def test_an_unknown_kind_is_refused_naming_the_choices():
     cfg = {**load_config("planar2dof"), "world": {"kind": "fluid"}}
-    with pytest.raises(ConfigError, match=r"world.kind must be one of \['camera', 'kinematic'\]; got 'fluid'"):
+    with pytest.raises(ConfigError, match=r"world.kind must be one of \['cable', 'camera', 'kinematic'\]; got 'fluid'"):
         make_world(cfg)
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
-from .config import CONTROLLERS, load_config, preset_names
+from .config import CONTROLLERS, SHAPE_CONTROLLERS, load_config, preset_names
 from .errors import DmsnnError
 
 DEFAULT_CONFIG = "planar2dof"  # of the commands whose CONFIG may be left out (None until resolved: given or not)
@@ -114,7 +114,6 @@ def cmd_servo(args: argparse.Namespace) -> int:
     from .worlds import ServoRequest, make_world
 
     model = load_model(args.model)
-    model.robot  # noqa: B018 -- a model trained on a custom robot is refused here, before any work
     if args.json:
         check_output_file(args.json, "--json")
     world = make_world(model.config)
@@ -158,6 +157,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             reproduce_adaptation(args.out, args.overrides, args.quick, args.dataset, protocol=protocol)
         elif args.protocol:
             raise DmsnnError("--protocol is the adaptation experiment's (reproduce adaptation --protocol FILE)")
+        elif args.experiment == "shape":
+            from .experiments.shape import reproduce as reproduce_shape
+
+            cfg = load_config(args.config or "cable-shape", args.overrides)
+            reproduce_shape(cfg, args.out, args.quick, args.dataset)
         elif args.experiment == "all":
             if args.config or args.overrides or args.dataset:
                 raise DmsnnError(
@@ -381,7 +385,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--repeats", type=int, help="runs per target, planar models (default: the model's servo protocol)")
     p.add_argument("--seed", type=int, help="seed of the targets (default: the model's servo protocol)")
-    p.add_argument("--controller", default="dmsnn", choices=list(CONTROLLERS))
+    p.add_argument("--controller", default="dmsnn", choices=list(dict.fromkeys(CONTROLLERS + SHAPE_CONTROLLERS)))
     p.add_argument("--json", help="write the metrics as JSON here")
     p.add_argument(
         "--dataset", help="UR3: the babbling run (targets, camera rotation; default: the one saved beside MODEL)"
@@ -392,15 +396,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reproduce", help="reproduce a paper experiment (figures, results.json, report.md)")
     p.add_argument(
         "experiment",
-        help="planar2dof, summation, ur3-planar, ur3-spatial, all (each with its preset, and tune), or adaptation "
-        "(online learning after the camera or the tool changes; not in the paper)",
+        help="planar2dof, summation, ur3-planar, ur3-spatial, all (each with its preset, and tune), adaptation "
+        "(online learning after the camera or the tool changes; not in the paper), or shape (servoing a cable's "
+        "shape, preset cable-shape; not in the paper)",
     )
     p.add_argument("--config", help="config file or preset (default: the experiment's preset)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--quick", action="store_true", help="reduced run (minutes → seconds)")
     _add_executor_args(p, 2, "planar2dof's training runs and the tuning steps (all)")
-    p.add_argument("--dataset", help="ur3-*: reuse a recorded babbling.npz instead of babbling again")
+    p.add_argument("--dataset", help="ur3-*, shape: reuse a recorded babbling run instead of babbling again")
     p.add_argument(
         "--protocol", help="adaptation: a protocol TOML in the format of the shipped experiments/adaptation.toml"
     )

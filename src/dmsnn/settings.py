@@ -263,6 +263,40 @@ class VisualServo:
 
 
 @dataclass(frozen=True)
+class Cable:
+    """The cable world's object (not in the paper): a planar cable of capsule links in the vertical x-z plane,
+    clamped at the origin pointing +x and welded at its other end to a gripper at pose (x, z, pitch), seen along +y
+    by an orthographic camera (docs/shape.md). The defaults are the shipped cable; preset cable-shape-soft is a
+    softer, heavier, longer one. Declared here, checked as a whole by :class:`dmsnn.worlds.cable.CableSpec`."""
+
+    length_m: float = param(0.30, number(0.05, 2.0), "m", "cable length")
+    n_links: int = param(20, number(4, 200, integer=True), "", "capsule links joined by spring hinges")
+    radius_m: float = param(0.004, number(1e-4, 0.1), "m", "capsule radius (at most half a link)")
+    mass_kg: float = param(0.030, number(1e-4, 5.0), "kg", "mass of the whole cable")
+    bend_stiffness_nm_per_rad: float = param(0.35, number(1e-4, 100.0), "N m/rad", "spring of each hinge")
+    damping_nms_per_rad: float = param(0.02, number(1e-5, 10.0), "N m s/rad", "damping of each hinge")
+    armature_kgm2: float = param(2e-5, number(0.0, 1.0), "kg m^2", "hinge armature: stable springs at timestep_s")
+    timestep_s: float = param(0.002, number(1e-4, 0.01), "s", "physics time step")
+    weld_timeconst_s: float = param(0.004, number(2e-4, 1.0), "s", "the soft weld to the gripper (>= 2 time steps)")
+    gravity_m_s2: float = param(9.81, number(0.0, 50.0), "m/s^2", "gravity, along -z")
+    x_range_m: list[float] = param([0.17, 0.27], pair(0.0, 2.0), "m", "gripper box: x")
+    z_range_m: list[float] = param([-0.10, 0.06], pair(-2.0, 2.0), "m", "gripper box: z")
+    pitch_range_rad: list[float] = param(
+        [-math.pi / 4, math.pi / 4], pair(-math.pi / 2, math.pi / 2), "rad", "gripper box: pitch from +x towards +z"
+    )
+    home: list[float] = param([0.22, -0.02, 0.0], numbers(-2.0, 2.0), "m, m, rad", "the pose of the reset")
+    settle_tol_rad_s: float = param(2e-3, number(1e-6, 1.0), "rad/s", "settled: every hinge slower than this")
+    settle_cap_steps: int = param(1500, number(5, 1_000_000, integer=True), "steps", "a move that has not settled")
+    max_submove_m: float = param(0.004, number(1e-4, 0.05), "m", "moves are cut into settled sub-moves of this")
+    max_submove_rad: float = param(math.radians(4.0), number(1e-4, 0.5), "rad", "... and of this turn")
+    snap_ratio: float = param(5.0, number(1.0, 1000.0), "", "a snap: the shape moved this many times the gripper")
+    image_width_px: int = param(400, number(16, 4096, integer=True), "px", "camera image width")
+    image_height_px: int = param(320, number(16, 4096, integer=True), "px", "camera image height")
+    pixels_per_m: float = param(1000.0, number(10.0, 1e5), "px/m", "orthographic scale")
+    camera_center_m: list[float] = param([0.14, -0.05], numbers(-2.0, 2.0), "m", "image centre (x, z)")
+
+
+@dataclass(frozen=True)
 class ShapeServo:
     """The cable world's shape features and servo protocol (not in the paper; docs/shape.md)."""
 
@@ -282,9 +316,7 @@ class ShapeServo:
     max_step_mm: float = param(3.0, number(0.0, 50.0, lo_open=True), "mm", "largest gripper move in x and in z")
     max_step_deg: float = param(3.0, number(0.0, 30.0, lo_open=True), "deg", "largest gripper turn")
     gain: float = param(0.5, number(0.0, 2.0, lo_open=True), "", "each step asks for this fraction of the error")
-    period_s: float = param(
-        0.1, number(0.0001, 10.0), "s", "the time a step stands for: velocities are moves / period"
-    )
+    period_s: float = param(0.1, number(0.0001, 10.0), "s", "the time a step stands for: velocities are moves / period")
 
 
 @dataclass(frozen=True)
@@ -317,6 +349,7 @@ SECTIONS: dict[str, type] = {
     "camera": Camera,
     "vision": Vision,
     "visual_servo": VisualServo,
+    "cable": Cable,
     "shape_servo": ShapeServo,
     "hardware": Hardware,
 }

@@ -2,6 +2,7 @@
 
 - :mod:`.kinematic`: a robot's own forward kinematics and Jacobian (any ``[robot]``);
 - :mod:`.camera`: an arm seen by an RGB-D camera, rendered in MuJoCo or real (UR3 + RealSense);
+- :mod:`.cable`: a deformable cable shaped by a gripper and seen by a camera, servoed by its shape (docs/shape.md);
 - :mod:`.perturbations`: changes to a world after training (the camera turned or moved, a longer tool).
 
 Each world answers the commands (:class:`~.base.World`) and runs its trials through
@@ -15,6 +16,7 @@ from typing import Any
 
 from ..errors import ConfigError
 from .base import ServoRequest, World
+from .cable.world import CableWorld
 from .camera import CameraTrials, CameraWorld, ServoTask
 from .kinematic import (
     KinematicTrials,
@@ -26,7 +28,9 @@ from .kinematic import (
     train_and_servo,
 )
 
-WORLDS: dict[str, type[KinematicWorld] | type[CameraWorld]] = {w.kind: w for w in (KinematicWorld, CameraWorld)}
+WORLDS: dict[str, type[KinematicWorld] | type[CameraWorld] | type[CableWorld]] = {
+    w.kind: w for w in (KinematicWorld, CameraWorld, CableWorld)
+}
 
 
 def make_world(cfg: Mapping[str, Any]) -> World:
@@ -39,6 +43,7 @@ def make_world(cfg: Mapping[str, Any]) -> World:
 
 __all__ = [
     "WORLDS",
+    "CableWorld",
     "CameraTrials",
     "CameraWorld",
     "KinematicTrials",

@@ -72,7 +72,7 @@ def make_controller(model: TrainedModel, kind: str = "dmsnn") -> Controller:
         return PinvController(model.robot)
     if kind == "linear":
         return LinearMapController(model.linear_map)
-    raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {kind!r}")
+    raise ConfigError(f"--controller for an arm's model must be one of {list(CONTROLLERS)}, got {kind!r}")
 
 
 def servo_report(
@@ -134,6 +134,7 @@ class KinematicWorld:
         )
 
     def servo(self, model: TrainedModel, model_path: str | Path, request: ServoRequest, log: Log) -> dict[str, Any]:
+        model.robot  # noqa: B018 -- a model trained on a custom robot is refused here, before any work
         if request.device_flags():
             raise DmsnnError(
                 f"{', '.join(request.device_flags())}: --robot, --camera, --target-px, --dataset and --dry-run apply "

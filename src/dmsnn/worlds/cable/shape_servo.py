@@ -179,18 +179,28 @@ def babble(
     n_samples: int,
     seed: int,
     step: tuple[float, float, float] = (0.003, 0.003, math.radians(3.0)),
+    speed_fraction: tuple[float, float] = (0.2, 1.0),
 ) -> Babble:
-    """Random moves uniform in +-``step`` (m, m, rad) from the reset state, clipped to the box, recorded until
-    ``n_samples`` good ones are kept. A move that snaps, does not settle or loses the contour is dropped, and the
-    plant is reset (back to the canonical branch of the bistable cable)."""
+    """Motor babbling in the gripper box, as the paper babbles in joint space: moves toward a random pose (uniform in
+    the box), each at most ``step`` (m, m, rad) times a speed fraction drawn per pose in ``speed_fraction``, a new
+    pose once it is reached; recorded from the reset state until ``n_samples`` good moves are kept.
+
+    Toward random poses, not a random walk: a walk of small moves from the reset state stays near it (measured
+    over 3000 moves: no sample in the top tenth of the pitch range), and the network's cells that no sample
+    reaches stay silent. A move that snaps, does not settle or loses the contour is dropped, and the plant is reset
+    (back to the canonical branch of the bistable cable)."""
     rng = np.random.default_rng(seed)
+    limit = np.asarray(step, dtype=float)
     plant.reset()
     before = sensor.read().features
     rows: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
     dropped = 0
+    goal, reach = None, limit
     while len(rows) < n_samples:
         pose = plant.pose
-        report = plant.command(rng.uniform(-1.0, 1.0, 3) * np.asarray(step))
+        if goal is None or np.all(np.abs(goal - pose) < 0.5 * reach):
+            goal, reach = rng.uniform(plant.lo, plant.hi), limit * rng.uniform(*speed_fraction)
+        report = plant.command(np.clip(goal - pose, -reach, reach))
         try:
             after = sensor.read().features
         except SensorError:
@@ -199,6 +209,7 @@ def babble(
             dropped += 1
             plant.reset()
             before = sensor.read().features
+            goal = None
             continue
         rows.append((pose, before, plant.pose - pose, after - before))
         before = after

@@ -121,7 +121,7 @@ def controllers_for(
         elif name == "linear":
             out[name] = LinearMapController(model.linear_map)
         else:
-            raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {name!r}")
+            raise ConfigError(f"--controller for an arm's model must be one of {list(CONTROLLERS)}, got {name!r}")
     return out
 
 

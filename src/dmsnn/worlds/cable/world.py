@@ -1,0 +1,234 @@
+"""The cable world the commands see (``world.kind = "cable"``): babble the gripper, train on the shape's feature
+velocities, servo shapes with the DMSNN or a baseline (docs/shape.md).
+
+The network's "joints" are the gripper's pose (x, z, pitch; m, m, rad), its task velocities the features' (their
+unit per s: m/s for the Fourier coefficients and the points); a training sample is one babbling move over
+``shape_servo.period_s``. The controllers are the trained network (``dmsnn``), the least-squares map of the same
+babbling (``linear``), Broyden's estimate from three exploratory moves (``broyden``) and the finite-difference
+Jacobian, an oracle that probes a saved copy of the simulation at every step (``fd-jacobian``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ...config import SHAPE_CONTROLLERS
+from ...control.controllers import Controller, LinearMapController
+from ...control.online_learning import dmsnn_controller
+from ...errors import ConfigError, DmsnnError
+from ...model.trained import TrainedModel
+from ...progress import progress_bar
+from ...settings import ShapeServo, section
+from ...training.datasets import Samples
+from ...training.trainer import TrainingRun, train_samples
+from ..base import Log, ServoRequest
+from .baselines import BroydenController, FdJacobianController, fd_jacobian, plant_probe
+from .dataset import load_babbling, save_babbling
+from .features import FourierFeatures, PointFeatures
+from .plant import CablePlant
+from .sensor import Sensor, TruthSensor, VisionSensor
+from .shape_servo import Babble, ServoSettings, ShapeTask, TrialResult, babble, make_tasks, shape_servo_trial
+from .spec import CableSpec
+
+Features = FourierFeatures | PointFeatures
+
+
+def shape_features(settings: ShapeServo) -> Features:
+    """The feature map of ``[shape_servo]``."""
+    if settings.features == "fourier":
+        if settings.harmonics + 1 > settings.points:
+            raise ConfigError(
+                f"shape_servo.harmonics = {settings.harmonics} needs at least {settings.harmonics + 1} centre-line "
+                f"points; shape_servo.points = {settings.points}"
+            )
+        return FourierFeatures(settings.harmonics)
+    return PointFeatures()
+
+
+def servo_settings(settings: ShapeServo) -> ServoSettings:
+    """The loop's settings in SI units."""
+    return ServoSettings(
+        max_steps=settings.max_steps,
+        success_rms_m=settings.success_rms_mm / 1e3,
+        max_step_m=settings.max_step_mm / 1e3,
+        max_step_rad=math.radians(settings.max_step_deg),
+        gain=settings.gain,
+        period_s=settings.period_s,
+    )
+
+
+def babbling_samples(data: Babble, period_s: float) -> Samples:
+    """Training samples of a babbling run: pose, feature velocity (per s), pose velocity (per s)."""
+    return Samples(data.pose, data.dfeatures / period_s, data.dpose / period_s)
+
+
+def summarize(name: str, trials: list[TrialResult]) -> dict[str, Any]:
+    """The JSON of ``dmsnn servo`` for a cable model: success rate, median final contour RMS (mm), median steps of
+    the successful trials, and one row per trial."""
+    ok = [t for t in trials if t.success]
+    return {
+        "controller": name,
+        "success_rate": len(ok) / len(trials),
+        "n_targets": len(trials),
+        "final_contour_rms_mm": float(np.median([1e3 * t.final_rms_m for t in trials])),
+        "median_steps": float(np.median([t.steps for t in ok])) if ok else math.nan,
+        "stops": {stop: sum(t.stop == stop for t in trials) for stop in sorted({t.stop for t in trials})},
+        "trials": [
+            {"success": t.success, "stop": t.stop, "steps": t.steps, "final_contour_rms_mm": 1e3 * t.final_rms_m}
+            for t in trials
+        ],
+    }
+
+
+@dataclass(frozen=True)
+class CableWorld:
+    """``world.kind = "cable"``: the ``[cable]`` object shaped by its gripper, seen through ``[shape_servo]``'s
+    sensor and features; training samples come from babbling the gripper (recorded beside the model, or read from
+    ``--dataset``), and the servo protocol is ``[shape_servo]``'s."""
+
+    cfg: Mapping[str, Any]
+    kind: ClassVar[str] = "cable"
+    protocol_section: ClassVar[str] = "shape_servo"
+    takes_dataset: ClassVar[bool] = True
+
+    @property
+    def settings(self) -> ShapeServo:
+        return section(self.cfg, "shape_servo")
+
+    @contextmanager
+    def opened(self) -> Iterator[tuple[CablePlant, Sensor]]:
+        """The plant and its sensor, closed on leaving the block."""
+        s = self.settings
+        features = shape_features(s)
+        plant = CablePlant(CableSpec.from_mapping(self.cfg["cable"]))
+        try:
+            kind = VisionSensor if s.sensor == "vision" else TruthSensor
+            sensor = kind(plant, features, s.points)
+            try:
+                yield plant, sensor
+            finally:
+                sensor.close()
+        finally:
+            plant.close()
+
+    def _babbling(self, dataset: str | Path | None, record_to: Path | None, log: Log) -> tuple[Babble, np.ndarray]:
+        """A babbling run (recorded, and saved to ``record_to``; or read from ``dataset``) and the gripper box."""
+        with self.opened() as (plant, sensor):
+            box = np.column_stack([plant.lo, plant.hi])
+            if dataset is not None:
+                return load_babbling(dataset, self.cfg, shape_features(self.settings).dim), box
+            n = self.settings.babble_samples
+            log(f"babbling: {n} gripper moves on the {self.settings.sensor}-sensed cable ...")
+            data = babble(plant, sensor, n, seed=self.cfg["training"]["seed"])
+        if record_to is not None:
+            save_babbling(record_to, data, self.cfg)
+            log(f"babbling run written to {record_to} ({data.dropped} moves dropped: snaps or no settle)")
+        return data, box
+
+    def train(self, dataset: str | Path | None, record_to: Path, progress: bool, log: Log) -> TrainingRun:
+        data, box = self._babbling(dataset, None if dataset is not None else record_to, log)
+        record = {"kind": "cable gripper (x, z, pitch)", "n_joints": 3, "box": box.tolist()}
+        return train_samples(
+            self.cfg, box, babbling_samples(data, self.settings.period_s), progress=progress, robot_record=record
+        )
+
+    def babble(self, out: str | Path | None, robot: str | None, camera: str | None, dry_run: bool, log: Log) -> None:
+        if robot not in (None, "sim") or camera not in (None, "sim") or dry_run:
+            raise DmsnnError("the cable world is simulated: --robot, --camera and --dry-run do not apply to it")
+        if out is None:
+            raise DmsnnError("dmsnn babble needs --out DATA.npz")
+        self._babbling(None, Path(out), log)
+
+    def controller(self, model: TrainedModel, name: str, plant: CablePlant, sensor: Sensor) -> Controller:
+        """The one controller factory of this world (:data:`~dmsnn.config.SHAPE_CONTROLLERS`)."""
+        if name == "dmsnn":
+            return dmsnn_controller(model)
+        if name == "linear":
+            return LinearMapController(model.linear_map)
+        if name == "broyden":
+            return BroydenController(plant_probe(plant, sensor), plant.lo, plant.hi)
+        if name == "fd-jacobian":
+            return FdJacobianController(lambda: fd_jacobian(plant, sensor))
+        raise ConfigError(f"--controller for a cable model must be one of {list(SHAPE_CONTROLLERS)}, got {name!r}")
+
+    def tasks(self, plant: CablePlant, sensor: Sensor, n: int, seed: int) -> list[ShapeTask]:
+        """``n`` shapes at random poses (seeded) and a start pose for each."""
+        return make_tasks(plant, sensor, n, seed)
+
+    def run(
+        self,
+        model: TrainedModel,
+        names: list[str],
+        targets: int,
+        seed: int,
+        progress: bool = False,
+        on_trial: Callable[[str, ShapeTask, TrialResult], None] | None = None,
+    ) -> dict[str, list[TrialResult]]:
+        """Every controller of ``names`` over the same ``targets`` tasks (``seed``)."""
+        settings = servo_settings(self.settings)
+        out: dict[str, list[TrialResult]] = {}
+        with self.opened() as (plant, sensor):
+            tasks = self.tasks(plant, sensor, targets, seed)
+            for name in names:
+                ctl = self.controller(model, name, plant, sensor)
+                out[name] = []
+                with progress_bar(show=progress, desc=name, unit="trial", total=len(tasks)) as bar:
+                    for task in tasks:
+                        result = shape_servo_trial(plant, sensor, ctl, task.target_points, settings, start=task.start)
+                        out[name].append(result)
+                        if on_trial is not None:
+                            on_trial(name, task, result)
+                        bar.update(1)
+        return out
+
+    def servo(self, model: TrainedModel, model_path: str | Path, request: ServoRequest, log: Log) -> dict[str, Any]:
+        flags = {k: v for k, v in request.device_flags().items() if k != "--dataset"}
+        if flags:
+            raise DmsnnError(f"{', '.join(flags)}: the cable world is simulated; these flags do not apply to it")
+        if request.controller not in SHAPE_CONTROLLERS:
+            raise ConfigError(
+                f"--controller for a cable model must be one of {list(SHAPE_CONTROLLERS)}, got {request.controller!r}"
+            )
+        trials = self.run(model, [request.controller], request.targets, request.seed, progress=True)
+        summary = summarize(request.controller, trials[request.controller])
+        log(
+            f"{request.controller} shape servoing: success {summary['success_rate']:.0%} of {summary['n_targets']} "
+            f"targets, median final contour RMS {summary['final_contour_rms_mm']:.2f} mm, median steps "
+            f"{summary['median_steps']:.0f}"
+        )
+        return summary
+
+    def sweep_data(
+        self, dataset: str | Path | None, loaded: dict[str, dict[str, np.ndarray]], where: str
+    ) -> dict[str, np.ndarray] | None:
+        if dataset is None:
+            return None  # each run babbles its own (seconds)
+        key = repr((self.cfg["cable"], {k: self.cfg["shape_servo"][k] for k in ("features", "harmonics", "points")}))
+        if key not in loaded:
+            data = load_babbling(dataset, self.cfg, shape_features(self.settings).dim)
+            loaded[key] = {
+                "pose": data.pose,
+                "features": data.features,
+                "dpose": data.dpose,
+                "dfeatures": data.dfeatures,
+            }
+        return loaded[key]
+
+    def sweep_run(self, data: Mapping[str, np.ndarray] | None) -> dict[str, Any]:
+        if data is None:
+            babbled, box = self._babbling(None, None, lambda line: None)
+        else:
+            babbled = Babble(data["pose"], data["features"], data["dpose"], data["dfeatures"], 0)
+            with self.opened() as (plant, _):
+                box = np.column_stack([plant.lo, plant.hi])
+        model = train_samples(self.cfg, box, babbling_samples(babbled, self.settings.period_s)).model
+        s = self.settings
+        summary = summarize("dmsnn", self.run(model, ["dmsnn"], s.targets, s.seed)["dmsnn"])
+        return {k: v for k, v in summary.items() if k not in ("trials", "stops")}

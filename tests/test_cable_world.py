@@ -1,0 +1,162 @@
+"""The cable world through the commands (make_world, dmsnn train / babble / servo): its settings, its babbling run on
+disk, its four controllers, the refusals, and the network learning the shape map end to end on a small case."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from dmsnn.cli import main  # noqa: E402
+from dmsnn.config import SHAPE_CONTROLLERS, load_config  # noqa: E402
+from dmsnn.errors import ConfigError, ModelFileError  # noqa: E402
+from dmsnn.modelio import load_model  # noqa: E402
+from dmsnn.settings import section  # noqa: E402
+from dmsnn.worlds import CableWorld, make_world  # noqa: E402
+from dmsnn.worlds.cable import SHIPPED, SOFT, CableSpec  # noqa: E402
+from dmsnn.worlds.cable.dataset import load_babbling, save_babbling  # noqa: E402
+from dmsnn.worlds.cable.world import babbling_samples, shape_features  # noqa: E402
+
+SMALL = ["shape_servo.babble_samples=120", "training.iterations=300", 'shape_servo.sensor="truth"']
+
+
+def test_the_presets_are_the_shipped_object_and_its_soft_variant():
+    assert CableSpec.from_mapping(load_config("cable-shape")["cable"]) == SHIPPED
+    assert CableSpec.from_mapping(load_config("cable-shape-soft")["cable"]) == SOFT
+    world = make_world(load_config("cable-shape"))
+    assert isinstance(world, CableWorld) and world.protocol_section == "shape_servo" and world.takes_dataset
+
+
+def test_a_bad_cable_value_is_refused_naming_the_field():
+    with pytest.raises(ConfigError, match=r"cable.mass_kg must be a number in \[0.0001, 5.0\], got -1"):
+        load_config("cable-shape", ["cable.mass_kg=-1"])
+    cfg = load_config("cable-shape", ["cable.x_range_m=[0.17, 0.299]"])
+    with pytest.raises(ConfigError, match="gripper box reaches"):
+        CableSpec.from_mapping(cfg["cable"])
+
+
+def test_more_harmonics_than_points_are_refused():
+    cfg = load_config("cable-shape", ["shape_servo.harmonics=12", "shape_servo.points=10"])
+    with pytest.raises(ConfigError, match=r"harmonics = 12 needs at least 13 centre-line points; .*points = 10"):
+        shape_features(section(cfg, "shape_servo"))
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("cable") / "m.npz"
+    assert main(["train", "cable-shape", "--out", str(out), "--quiet", *[a for s in SMALL for a in ("--set", s)]]) == 0
+    return out
+
+
+def test_train_records_the_babbling_run_beside_the_model(trained: Path):
+    cfg = load_config("cable-shape", SMALL)
+    data = load_babbling(trained.with_name("m.babbling.npz"), cfg, 6)
+    assert data.pose.shape == (120, 3) and data.dfeatures.shape == (120, 6)
+    model = load_model(trained)
+    assert (model.n_joints, model.task_dim) == (3, 6) and model.xdot_transform.shape == (3, 6)
+    samples = babbling_samples(data, 0.1)
+    np.testing.assert_allclose(samples.xdot, data.dfeatures / 0.1)
+
+
+@pytest.mark.parametrize("controller", SHAPE_CONTROLLERS)
+def test_servo_writes_the_json_of_each_controller(trained: Path, tmp_path: Path, controller: str, capsys):
+    out = tmp_path / "s.json"
+    assert (
+        main(["servo", str(trained), "--targets", "2", "--seed", "7", "--controller", controller, "--json", str(out)])
+        == 0
+    )
+    summary = json.loads(out.read_text())
+    assert summary["controller"] == controller and summary["n_targets"] == 2 and len(summary["trials"]) == 2
+    assert 0.0 <= summary["success_rate"] <= 1.0 and summary["final_contour_rms_mm"] > 0
+    assert {"layout", "n_neurons", "median_steps", "stops"} <= set(summary)
+    assert f"{controller} shape servoing: success" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        (["--controller", "pinv"], r"for a cable model must be one of \['dmsnn', 'broyden', 'fd-jacobian', 'linear'\]"),
+        (["--robot", "ur:10.0.0.1"], "--robot: the cable world is simulated"),
+        (["--dry-run"], "--dry-run: the cable world is simulated"),
+    ],
+)
+def test_servo_refuses_what_the_cable_world_does_not_take(trained: Path, args, match, capsys):
+    assert main(["servo", str(trained), "--targets", "1", *args]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and re.search(match, err)
+
+
+def test_a_babbling_run_of_another_object_is_refused(trained: Path, tmp_path: Path, capsys):
+    args = ["train", "cable-shape-soft", "--out", str(tmp_path / "soft.npz"), "--dataset"]
+    assert main([*args, str(trained.with_name("m.babbling.npz")), *[a for s in SMALL for a in ("--set", s)]]) == 2
+    err = capsys.readouterr().err
+    assert "was recorded with other [cable] settings" in err and "length_m" in err and "mass_kg" in err
+    assert not (tmp_path / "soft.npz").exists()
+
+
+def test_a_corrupt_babbling_run_is_refused(tmp_path: Path):
+    bad = tmp_path / "b.npz"
+    bad.write_bytes(b"PK\x03\x04 not a zip")
+    with pytest.raises(ModelFileError, match="is corrupt"):
+        load_babbling(bad, load_config("cable-shape"), 6)
+
+
+def test_a_babbling_run_round_trips_and_a_misshapen_one_is_refused(trained: Path, tmp_path: Path):
+    cfg = load_config("cable-shape", SMALL)
+    data = load_babbling(trained.with_name("m.babbling.npz"), cfg, 6)
+    again = load_babbling(save_babbling(tmp_path / "again.npz", data, cfg), cfg, 6)
+    np.testing.assert_array_equal(again.dfeatures, data.dfeatures)
+    with pytest.raises(ModelFileError, match=r"features must be a finite array of shape \(120, 8\)"):
+        load_babbling(tmp_path / "again.npz", cfg, 8)
+
+
+def test_babble_command_writes_a_run_and_refuses_devices(tmp_path: Path, capsys):
+    out = tmp_path / "b.npz"
+    sets = [a for s in SMALL for a in ("--set", s)]
+    assert main(["babble", "cable-shape", "--out", str(out), *sets]) == 0
+    assert load_babbling(out, load_config("cable-shape", SMALL), 6).pose.shape == (120, 3)
+    assert main(["babble", "cable-shape", "--out", str(tmp_path / "c.npz"), "--robot", "ur:10.0.0.1", *sets]) == 2
+    assert "the cable world is simulated" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_the_network_learns_to_shape_the_cable():
+    """End to end on a small but real case (ground-truth centre line, 3000 babbling moves, the preset's network):
+    the network reaches most shapes of a development target seed within the step budget. Measured: 14 and 17 of
+    these 20 with training seeds 0 and 1; the threshold sits two standard errors below."""
+    cfg = load_config(
+        "cable-shape", ["shape_servo.babble_samples=3000", 'shape_servo.sensor="truth"', "training.seed=0"]
+    )
+    world = make_world(cfg)
+    data, box = world._babbling(None, None, lambda line: None)
+    from dmsnn.training.trainer import train_samples
+
+    model = train_samples(cfg, box, babbling_samples(data, 0.1)).model
+    trials = world.run(model, ["dmsnn"], targets=20, seed=3)["dmsnn"]
+    assert sum(t.success for t in trials) >= 10
+
+
+@pytest.mark.slow
+def test_reproduce_shape_quick_writes_its_table_and_figures(tmp_path: Path):
+    """The reproduction's contract on a quick run: a row per object x controller x target seed, the figures drawn
+    from the trials (the RMS curves start at each trial's start error), and the report."""
+    from dmsnn.experiments.shape import BASELINES, TARGET_SEEDS, reproduce
+
+    cfg = load_config("cable-shape", ['shape_servo.sensor="truth"'])
+    res = reproduce(cfg, tmp_path, quick=True, progress=False)
+    shipped = [(r["controller"], r["target_seed"]) for r in res["rows"] if r["object"] == "shipped"]
+    assert shipped == [(c, t) for t in TARGET_SEEDS for c in ("dmsnn", *BASELINES)]
+    soft = {r["controller"] for r in res["rows"] if r["object"].startswith("soft")}
+    assert soft == {"dmsnn", "broyden", "linear"}
+    assert all(r["n_targets"] == 3 and 0 <= r["success_rate"] <= 1 for r in res["rows"])
+    saved = json.loads((tmp_path / "results.json").read_text())
+    assert saved["rows"] == json.loads(json.dumps(res["rows"]))
+    assert (tmp_path / "report.md").read_text().count("| shipped |") == len(shipped)
+    for name in ("rms_vs_step.png", "contours.png", "model_seed0.npz", "babbling_seed0.npz"):
+        assert (tmp_path / name).stat().st_size > 1000
