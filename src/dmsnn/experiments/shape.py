@@ -132,6 +132,7 @@ def rms_figure(curves: Mapping[str, list[list[float]]], success_mm: float, path:
     ax.axhline(success_mm, color="k", lw=0.8, ls="--", label=f"success {success_mm:g} mm")
     ax.set(yscale="log", xlabel="gripper moves", ylabel="contour RMS to the target (mm)")
     ax.legend(fontsize=7)
+    fig.tight_layout()
     return save_figure(fig, path)
 
 
@@ -165,6 +166,7 @@ def contours_figure(world: CableWorld, kept: list[tuple[ShapeTask, TrialResult]]
                     ax.legend(fontsize=7)
         finally:
             camera.close()
+    fig.tight_layout()
     return save_figure(fig, path)
 
 
