@@ -134,10 +134,7 @@ def test_the_network_learns_to_shape_the_cable():
         "cable-shape", ["shape_servo.babble_samples=3000", 'shape_servo.sensor="truth"', "training.seed=0"]
     )
     world = make_world(cfg)
-    data, box = world._babbling(None, None, lambda line: None)
-    from dmsnn.training.trainer import train_samples
-
-    model = train_samples(cfg, box, babbling_samples(data, 0.1)).model
+    model = world._train_on(world._babbling(None, None, lambda line: None)).model
     trials = world.run(model, ["dmsnn"], targets=20, seed=3)["dmsnn"]
     assert sum(t.success for t in trials) >= 10
 

@@ -17,6 +17,7 @@ import time
 import numpy as np
 import pytest
 from test_hardware_ur import HOME_RAD, JOINTS, LIMIT, RANGES_DEG, RANGES_RAD, FakeControl, FakeReceive, _patch_rtde
+from test_hardware_ur import make_arm as make_fake_arm
 
 from dmsnn import deadline as deadline_module
 from dmsnn.deadline import DeadlinePassed, call_within
@@ -40,20 +41,9 @@ class FakeClock:
 
 
 def make_arm(receive: FakeReceive | None = None, **options):
+    """test_hardware_ur's arm on a fake clock: also the clock."""
     clock = FakeClock()
-    ctrl, recv = FakeControl(), receive or FakeReceive()
-    arm = URArm(
-        "ur3.test",
-        JOINTS,
-        max_joint_speed_rad_s=LIMIT,
-        joint_ranges_deg=RANGES_DEG,
-        control=ctrl,
-        receive=recv,
-        clock=clock,
-        sleep=clock.sleep,
-        **options,
-    )
-    return arm, ctrl, recv, clock
+    return (*make_fake_arm(receive, clock=clock, sleep=clock.sleep, **options), clock)
 
 
 def test_a_frozen_stream_stops_the_arm_within_stale_after_s():

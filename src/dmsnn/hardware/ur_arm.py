@@ -449,8 +449,8 @@ class URArm:
 
     def _read(self) -> np.ndarray:
         """The controlled joints' angles (rad) from a fresh, possible sample; SensorError naming what is wrong."""
-        where = f"UR at {self.host}"
-        self._check_fresh(where)
+        where, now = f"UR at {self.host}", self._clock()
+        self._check_fresh(where, now)
         raw = self._receive.getActualQ()
         try:
             q = np.asarray(raw, dtype=float)
@@ -473,7 +473,6 @@ class URArm:
                 f"{where}: joint angle of joint index(es) {bad} is outside the joint's span of +-365 deg: "
                 f"{sel.tolist()} rad; the reading is impossible"
             )
-        now = self._clock()
         if self._last_q is not None:
             reach = MAX_PHYSICAL_SPEED_RAD_S * max(now - self._last_q_s, 0.0) + JUMP_SLACK_RAD
             bad = [j for j, d in zip(self.joints, np.abs(sel - self._last_q)) if d > reach]
@@ -486,10 +485,10 @@ class URArm:
         self._last_q, self._last_q_s = sel, now
         return sel
 
-    def _check_fresh(self, where: str) -> None:
+    def _check_fresh(self, where: str, now: float) -> None:
         """SensorError unless the receive link is up and its newest sample's timestamp moves forward: ur_rtde keeps
         serving its last sample when the stream stops, and that sample would guard the ranges against a frozen
-        angle."""
+        angle. ``now``: this read's time on the local clock (s)."""
         if not self._receive.isConnected():
             raise SensorError(
                 f"{where}: the RTDE receive link is down (isConnected() is False); its last sample is stale"
@@ -497,7 +496,6 @@ class URArm:
         stamp = self._receive.getTimestamp()
         if not isinstance(stamp, int | float) or isinstance(stamp, bool) or not math.isfinite(stamp):
             raise SensorError(f"{where}: getTimestamp returned {stamp!r}; expected a finite time (s)")
-        now = self._clock()
         if self._stamp is not None:
             if stamp < self._stamp:
                 raise SensorError(

@@ -67,14 +67,12 @@ def conditioned(layout: Layout, samples: Samples, n: int) -> Samples:
     return cycled(Samples(samples.theta[keep], samples.xdot[keep] * g, samples.thetadot[keep] * g), n)
 
 
-def fit_presentation(
-    layout: Layout, samples: Samples, n: int, whiten: bool, dims: int | None = None
-) -> tuple[Presentation, Samples]:
+def fit_presentation(layout: Layout, samples: Samples, n: int, whiten: bool, dims: int) -> tuple[Presentation, Samples]:
     """The presentation fitted to ``n`` training samples (``whiten``: ``network.xdot_whitening``; ``dims``: the
-    coordinates coded, :func:`~dmsnn.model.from_config.coded_dim`, None for all), and the samples as the bundles
-    code them: xdot transformed, conditioned by the layout."""
+    coordinates coded, :func:`~dmsnn.model.from_config.coded_dim`), and the samples as the bundles code them: xdot
+    transformed, conditioned by the layout."""
     task_dim = samples.xdot.shape[1]
-    if dims is not None and dims < task_dim:
+    if dims < task_dim:
         transform = subspace_transform(samples.xdot, dims, whiten)
     else:
         transform = whitening_transform(samples.xdot) if whiten else np.eye(task_dim)

@@ -115,8 +115,7 @@ class CablePlant:
         self._grip = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "grip")
         self._state_kind = mujoco.mjtState.mjSTATE_INTEGRATION
         self._pose = np.array([self.spec.length_m, 0.0, 0.0])
-        self.lo = np.array([self.spec.x_range_m[0], self.spec.z_range_m[0], self.spec.pitch_range_rad[0]])
-        self.hi = np.array([self.spec.x_range_m[1], self.spec.z_range_m[1], self.spec.pitch_range_rad[1]])
+        self.lo, self.hi = self.spec.gripper_box.T
         self.reset()
 
     @property

@@ -13,6 +13,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from ...errors import ConfigError
 from ...params import params_of
 from ...settings import Cable
@@ -44,6 +46,11 @@ class CableSpec(Cable):
     @property
     def link_length_m(self) -> float:
         return self.length_m / self.n_links
+
+    @property
+    def gripper_box(self) -> np.ndarray:
+        """The gripper's box as (3, 2) [low, high] rows for x, z, pitch (m, m, rad)."""
+        return np.array([self.x_range_m, self.z_range_m, self.pitch_range_rad], dtype=float)
 
     def gravity_number(self) -> float:
         """w L^3 / EI (dimensionless): the cable's weight per length times L^3 over its bending stiffness."""

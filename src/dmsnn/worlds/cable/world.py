@@ -102,12 +102,16 @@ class CableWorld:
     def settings(self) -> ShapeServo:
         return section(self.cfg, "shape_servo")
 
+    @property
+    def spec(self) -> CableSpec:
+        return CableSpec.from_mapping(self.cfg["cable"])
+
     @contextmanager
     def opened(self) -> Iterator[tuple[CablePlant, Sensor]]:
         """The plant and its sensor, closed on leaving the block."""
         s = self.settings
         features = shape_features(s)
-        plant = CablePlant(CableSpec.from_mapping(self.cfg["cable"]))
+        plant = CablePlant(self.spec)
         try:
             kind = VisionSensor if s.sensor == "vision" else TruthSensor
             sensor = kind(plant, features, s.points)
@@ -118,26 +122,28 @@ class CableWorld:
         finally:
             plant.close()
 
-    def _babbling(self, dataset: str | Path | None, record_to: Path | None, log: Log) -> tuple[Babble, np.ndarray]:
-        """A babbling run (recorded, and saved to ``record_to``; or read from ``dataset``) and the gripper box."""
+    def _babbling(self, dataset: str | Path | None, record_to: Path | None, log: Log) -> Babble:
+        """A babbling run: read from ``dataset``, or recorded (and saved to ``record_to``)."""
+        if dataset is not None:
+            return load_babbling(dataset, self.cfg, shape_features(self.settings).dim)
         with self.opened() as (plant, sensor):
-            box = np.column_stack([plant.lo, plant.hi])
-            if dataset is not None:
-                return load_babbling(dataset, self.cfg, shape_features(self.settings).dim), box
             n = self.settings.babble_samples
             log(f"babbling: {n} gripper moves on the {self.settings.sensor}-sensed cable ...")
             data = babble(plant, sensor, n, seed=self.cfg["training"]["seed"])
         if record_to is not None:
             save_babbling(record_to, data, self.cfg)
             log(f"babbling run written to {record_to} ({data.dropped} moves dropped: snaps or no settle)")
-        return data, box
+        return data
+
+    def _train_on(self, data: Babble, progress: bool = False) -> TrainingRun:
+        """The network trained on a babbling run; its pose bundles span the gripper box."""
+        box = self.spec.gripper_box
+        record = {"kind": "cable gripper (x, z, pitch)", "n_joints": 3, "box": box.tolist()}
+        samples = babbling_samples(data, self.settings.period_s)
+        return train_samples(self.cfg, box, samples, progress=progress, robot_record=record)
 
     def train(self, dataset: str | Path | None, record_to: Path, progress: bool, log: Log) -> TrainingRun:
-        data, box = self._babbling(dataset, None if dataset is not None else record_to, log)
-        record = {"kind": "cable gripper (x, z, pitch)", "n_joints": 3, "box": box.tolist()}
-        return train_samples(
-            self.cfg, box, babbling_samples(data, self.settings.period_s), progress=progress, robot_record=record
-        )
+        return self._train_on(self._babbling(dataset, record_to, log), progress)
 
     def babble(self, out: str | Path | None, robot: str | None, camera: str | None, dry_run: bool, log: Log) -> None:
         if robot not in (None, "sim") or camera not in (None, "sim") or dry_run:
@@ -223,12 +229,10 @@ class CableWorld:
 
     def sweep_run(self, data: Mapping[str, np.ndarray] | None) -> dict[str, Any]:
         if data is None:
-            babbled, box = self._babbling(None, None, lambda line: None)
+            babbled = self._babbling(None, None, lambda line: None)
         else:
             babbled = Babble(data["pose"], data["features"], data["dpose"], data["dfeatures"], 0)
-            with self.opened() as (plant, _):
-                box = np.column_stack([plant.lo, plant.hi])
-        model = train_samples(self.cfg, box, babbling_samples(babbled, self.settings.period_s)).model
+        model = self._train_on(babbled).model
         s = self.settings
         summary = summarize("dmsnn", self.run(model, ["dmsnn"], s.targets, s.seed)["dmsnn"])
         return {k: v for k, v in summary.items() if k not in ("trials", "stops")}
