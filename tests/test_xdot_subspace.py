@@ -15,8 +15,9 @@ from dmsnn.errors import ConfigError, ModelFileError
 from dmsnn.model.from_config import coded_dim
 from dmsnn.modelio import load_model, save_model
 from dmsnn.robots import PlanarArm
-from dmsnn.training.presentation import subspace_transform, whitening_transform
-from dmsnn.training.trainer import network_size, train
+from dmsnn.training.datasets import Samples
+from dmsnn.training.presentation import regression_transform, subspace_transform, whitening_transform
+from dmsnn.training.trainer import fit_linear_map, network_size, train
 
 
 class PointsArm(PlanarArm):
@@ -90,6 +91,53 @@ def test_a_subspace_the_velocities_do_not_fill_is_refused():
 def test_full_whitening_of_such_velocities_is_refused_and_points_to_the_subspace():
     with pytest.raises(ValueError, match='network.xdot_subspace = "joints"'):
         whitening_transform(_rank3(500))
+
+
+def _weak_joint_babbling(n: int = 4000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Joint velocities and task velocities of an arm whose task Jacobian turns with posture: joints 1 and 2 move
+    the task along unit directions that turn by up to 0.15 rad over 4 postures (within e1-e2 and e3-e4), joint 3
+    along e6 only, 100x less (as a gripper's pitch moves a cable's shape). Returns (thetadot, xdot, weak column)."""
+    rng = np.random.default_rng(3)
+    eye = np.eye(6)
+    weak = 0.01 * eye[5]
+    phi = rng.choice(np.linspace(-0.15, 0.15, 4), n)
+    thetadot = rng.standard_normal((n, 3))
+    strong1 = np.cos(phi)[:, None] * eye[0] + np.sin(phi)[:, None] * eye[1]
+    strong2 = np.cos(phi)[:, None] * eye[2] + np.sin(phi)[:, None] * eye[3]
+    xdot = thetadot[:, :1] * strong1 + thetadot[:, 1:2] * strong2 + thetadot[:, 2:] * weak
+    return thetadot, xdot, weak
+
+
+def test_principal_directions_miss_a_weak_joint_that_the_regression_basis_codes_as_itself():
+    """The principal directions after the first two follow how the strong joints' directions turn (variance about
+    1e-2), not the weak joint's (1e-4): the weak joint's task motion is coded as nothing. The regression basis
+    (the rows of the least-squares map) codes it exactly as the weak joint's own velocity."""
+    thetadot, xdot, weak = _weak_joint_babbling()
+    principal = subspace_transform(xdot, 3, whiten=False)
+    assert np.linalg.norm(principal @ weak) < 1e-3 * np.linalg.norm(weak)  # sampling leaves a trace of it
+    linear = fit_linear_map(Samples(np.zeros_like(thetadot), xdot, thetadot))
+    np.testing.assert_allclose(regression_transform(linear, xdot, whiten=False) @ weak, [0, 0, 1], atol=1e-3)
+
+
+def test_the_whitened_regression_basis_decorrelates_the_coded_velocities_at_their_rms_speed():
+    thetadot, xdot, weak = _weak_joint_babbling()
+    linear = fit_linear_map(Samples(np.zeros_like(thetadot), xdot, thetadot))
+    t = regression_transform(linear, xdot, whiten=True)
+    z = xdot @ t.T
+    moment = z.T @ z / len(z)
+    np.testing.assert_allclose(moment, moment[0, 0] * np.eye(3), atol=1e-12 * moment[0, 0])
+    unwhitened = xdot @ linear.T
+    np.testing.assert_allclose(np.mean(np.sum(z**2, axis=1)), np.mean(np.sum(unwhitened**2, axis=1)), rtol=1e-12)
+    assert np.linalg.norm(t @ weak) > 0.5 * np.linalg.norm(t @ np.eye(6)[0])  # the weak joint seen as strongly
+
+
+def test_the_regression_basis_codes_one_coordinate_per_joint():
+    cfg = load_config("planar3link", ['network.xdot_subspace="joints"', 'network.xdot_basis="regression"'])
+    assert coded_dim(cfg, 3, 6) == 3
+    for sub in ('"full"', "2"):
+        cfg = load_config("planar3link", [f"network.xdot_subspace={sub}", 'network.xdot_basis="regression"'])
+        with pytest.raises(ConfigError, match=r'xdot_basis = "regression" codes one coordinate per joint \(3\)'):
+            coded_dim(cfg, 3, 6)
 
 
 @pytest.mark.parametrize(("value", "expected"), [("full", 6), ("joints", 3), (2, 2), (6, 6)])

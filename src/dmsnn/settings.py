@@ -78,6 +78,13 @@ class Network:
         'xdot coordinates coded: "full" (every task dimension), "joints" (the n_joints principal directions of the '
         "training velocities: a task space larger than the arm's reach), or a count (not in the paper)",
     )
+    xdot_basis: str = param(
+        "principal",
+        choice("principal", "regression"),
+        "",
+        'the coded subspace when smaller than the task: "principal" directions of the training velocities, or '
+        '"regression": the rows of the least-squares map theta_dot ~ A xdot, one per joint (not in the paper)',
+    )
     thetadot_range: Any = param(
         "data", pair_or_data(-1e6, 1e6), "rad/s", 'range of the output bundles ("data": training min/max)', paper=True
     )

@@ -36,15 +36,23 @@ def layout_spec(cfg: Mapping[str, Any], layout: Layout, ranges: Ranges) -> Netwo
 def coded_dim(cfg: Mapping[str, Any], n_joints: int, task_dim: int) -> int:
     """How many task-velocity coordinates the xdot bundles code (``network.xdot_subspace``): all ``task_dim``
     ("full", the paper), as many as the arm has joints ("joints": the velocities it can reach at one posture span
-    at most that many), or a given count; never more than ``task_dim``. ConfigError for a count above it."""
+    at most that many), or a given count; never more than ``task_dim``. ConfigError for a count above it, and for a
+    ``network.xdot_basis = "regression"`` that would code other than ``n_joints``."""
     sub = cfg["network"]["xdot_subspace"]
     if sub == "full":
-        return task_dim
-    if sub == "joints":
-        return min(n_joints, task_dim)
-    if sub > task_dim:
+        dims = task_dim
+    elif sub == "joints":
+        dims = min(n_joints, task_dim)
+    elif sub > task_dim:
         raise ConfigError(f"network.xdot_subspace = {sub} is more than the task's {task_dim} dimensions")
-    return int(sub)
+    else:
+        dims = int(sub)
+    if cfg["network"]["xdot_basis"] == "regression" and dims != n_joints:
+        raise ConfigError(
+            f'network.xdot_basis = "regression" codes one coordinate per joint ({n_joints}); network.xdot_subspace '
+            f"= {sub!r} codes {dims} of the task's {task_dim}"
+        )
+    return dims
 
 
 def differential_map_layout(cfg: Mapping[str, Any], n_joints: int, task_dim: int) -> Layout:

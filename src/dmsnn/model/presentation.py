@@ -3,8 +3,10 @@
 Three things, each fitted from the training samples alone (no kinematic model):
 
 - the xdot bundles code z = T xdot, where T whitens the task velocities (``network.xdot_whitening``; identity
-  otherwise: :func:`dmsnn.training.presentation.whitening_transform`), or maps them onto their principal
-  directions (``network.xdot_subspace``: :func:`dmsnn.training.presentation.subspace_transform`);
+  otherwise: :func:`dmsnn.training.presentation.whitening_transform`), or maps them onto a subspace
+  (``network.xdot_subspace``): their principal directions (:func:`dmsnn.training.presentation.subspace_transform`)
+  or the rows of their least-squares map to the joint velocities (``network.xdot_basis = "regression"``:
+  :func:`dmsnn.training.presentation.regression_transform`);
 - speeds: the map is linear in the velocity, so the layout may bring the training pairs to one speed
   (:meth:`Layout.speed_gain`, theta_dot scaled alike), and at control time and in online learning a velocity is
   brought to the reference speed (the median coded training speed) and the decoded theta_dot scaled back;

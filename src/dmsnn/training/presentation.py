@@ -56,6 +56,18 @@ def subspace_transform(xdot: np.ndarray, dims: int, whiten: bool) -> np.ndarray:
     return np.sqrt(ev.mean()) * basis / np.sqrt(ev)[:, None] if whiten else basis
 
 
+def regression_transform(linear: np.ndarray, xdot: np.ndarray, whiten: bool) -> np.ndarray:
+    """The (n_joints, task_dim) map onto the rows of the least-squares map theta_dot ≈ A xdot (``linear``), whitened
+    there when ``whiten``: z = A xdot is the babbling's linear estimate of each joint's velocity.
+
+    The principal directions are the ones along which the task velocities vary most; where one joint moves the
+    task far less than the others (a gripper's pitch moves a cable's shape about 100x less than its x or z), the
+    principal directions after the first ones follow how the strong joints' directions turn over the workspace,
+    not the weak joint, and the coded velocity barely sees it. A's rows are the task directions that predict each
+    joint's velocity, the weak one included."""
+    return whitening_transform(xdot @ linear.T) @ linear if whiten else linear
+
+
 def conditioned(layout: Layout, samples: Samples, n: int) -> Samples:
     """``samples`` scaled as ``layout`` presents them (:meth:`Layout.speed_gain`), cycled back to ``n`` if any
     were dropped."""
@@ -67,12 +79,17 @@ def conditioned(layout: Layout, samples: Samples, n: int) -> Samples:
     return cycled(Samples(samples.theta[keep], samples.xdot[keep] * g, samples.thetadot[keep] * g), n)
 
 
-def fit_presentation(layout: Layout, samples: Samples, n: int, whiten: bool, dims: int) -> tuple[Presentation, Samples]:
+def fit_presentation(
+    layout: Layout, samples: Samples, n: int, whiten: bool, dims: int, basis: str, linear: np.ndarray
+) -> tuple[Presentation, Samples]:
     """The presentation fitted to ``n`` training samples (``whiten``: ``network.xdot_whitening``; ``dims``: the
-    coordinates coded, :func:`~dmsnn.model.from_config.coded_dim`), and the samples as the bundles code them: xdot
-    transformed, conditioned by the layout."""
+    coordinates coded, :func:`~dmsnn.model.from_config.coded_dim`; ``basis``: ``network.xdot_basis``, with
+    ``linear`` the least-squares map of the samples), and the samples as the bundles code them: xdot transformed,
+    conditioned by the layout."""
     task_dim = samples.xdot.shape[1]
-    if dims < task_dim:
+    if basis == "regression":
+        transform = regression_transform(linear, samples.xdot, whiten)
+    elif dims < task_dim:
         transform = subspace_transform(samples.xdot, dims, whiten)
     else:
         transform = whitening_transform(samples.xdot) if whiten else np.eye(task_dim)

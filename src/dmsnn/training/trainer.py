@@ -419,7 +419,10 @@ def prepare(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples: Sampl
     layout = differential_map_layout(cfg, n_joints, task_dim)
     linear = fit_linear_map(samples)
     dims = coded_dim(cfg, n_joints, task_dim)
-    presentation, samples = fit_presentation(layout, samples, n_iter, cfg["network"]["xdot_whitening"], dims)
+    net = cfg["network"]
+    presentation, samples = fit_presentation(
+        layout, samples, n_iter, net["xdot_whitening"], dims, net["xdot_basis"], linear
+    )
     ranges = bundle_ranges(cfg, joint_ranges_rad, samples)
     spec = build_spec(cfg, ranges, n_joints, task_dim)
     return Prepared(dict(cfg), layout, spec, samples, ranges, presentation, linear)
