@@ -4,13 +4,16 @@ import math
 
 import numpy as np
 import pytest
+from PIL import Image
 
 from dmsnn.control.controllers import Controller
 from dmsnn.errors import ConfigError, SensorError
+from dmsnn.plotting import save_gif
 from dmsnn.worlds.cable import (
     SHIPPED,
     Babble,
     BroydenController,
+    CableCamera,
     CablePlant,
     CableSpec,
     FdJacobianController,
@@ -24,8 +27,11 @@ from dmsnn.worlds.cable import (
     fd_jacobian,
     make_tasks,
     plant_probe,
+    random_poses,
     shape_servo_trial,
 )
+from dmsnn.worlds.cable.film import FilmingSensor, pick_frames, trial_frames
+from dmsnn.worlds.cable.shape_servo import FAR_DRAWS_PER_TASK, start_rms_m
 
 
 @pytest.fixture(scope="module")
@@ -195,3 +201,49 @@ def test_tasks_are_drawn_by_seed(world):
     for x, y in zip(a, b):
         np.testing.assert_array_equal(x.target_points, y.target_points)
         assert np.all((x.start >= plant.lo) & (x.start <= plant.hi))
+
+
+FAR_M = 0.065  # the default shape_servo.far_min_rms_mm, m
+
+
+def test_far_tasks_start_far_from_their_targets_in_the_order_of_the_random_draws(world):
+    plant, sensor = world
+    far = make_tasks(plant, sensor, 3, seed=1, min_start_rms_m=FAR_M)
+    assert all(start_rms_m(plant, sensor, t) >= FAR_M for t in far)
+    trial = _trial(plant, sensor, Constant([0.0, 0.0, 0.0]), far[0], ServoSettings(max_steps=1))
+    assert trial.rms_m[0] >= FAR_M  # the loop sees the same start
+    again = make_tasks(plant, sensor, 3, seed=1, min_start_rms_m=FAR_M)
+    for x, y in zip(far, again):
+        np.testing.assert_array_equal(x.start, y.start)
+        np.testing.assert_array_equal(x.target_points, y.target_points)
+    starts = random_poses(plant, 2 * 3 * FAR_DRAWS_PER_TASK, seed=1)[0::2]
+    drawn_at = [int(np.flatnonzero(np.all(starts == t.start, axis=1))[0]) for t in far]
+    assert drawn_at == sorted(drawn_at) and len(set(drawn_at)) == 3
+
+
+def test_a_far_threshold_out_of_reach_is_refused_naming_the_field(world):
+    plant, sensor = world
+    with pytest.raises(ConfigError, match=r"shape_servo.far_min_rms_mm = 290 mm: only 0 of the 25 pairs drawn"):
+        make_tasks(plant, sensor, 1, seed=1, min_start_rms_m=0.29)
+
+
+def test_frames_are_picked_evenly_with_the_first_and_the_last():
+    assert pick_frames(3, 60) == [0, 1, 2]
+    picked = pick_frames(151, 60)
+    assert len(picked) == 60 and picked[0] == 0 and picked[-1] == 150
+
+
+def test_a_filmed_trial_has_a_frame_per_reading_and_makes_a_gif(world, tmp_path):
+    plant, sensor = world
+    task = _task_at(plant, sensor, [0.22, -0.02, 0.0], [0.232, -0.02, 0.0])
+    camera = CableCamera(plant)
+    try:
+        filming = FilmingSensor(sensor, camera)
+        result = _trial(plant, filming, Constant([0.01, 0.0, 0.0]), task, ServoSettings(max_steps=3))
+    finally:
+        camera.close()
+    assert result.stop == "max_steps" and len(filming.frames) == len(result.rms_m) == 4
+    assert filming.frames[0].shape == (320, 400, 3)
+    path = save_gif(trial_frames(filming.frames, result.rms_m, camera.geometry, task.target_points), tmp_path / "t.gif")
+    with Image.open(path) as gif:
+        assert gif.n_frames == 4 and gif.size == (200, 160)

@@ -12,6 +12,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from PIL import Image  # noqa: E402
 
 from dmsnn.cli import main  # noqa: E402
 from dmsnn.config import SHAPE_CONTROLLERS, load_config  # noqa: E402
@@ -21,6 +22,7 @@ from dmsnn.settings import section  # noqa: E402
 from dmsnn.worlds import CableWorld, make_world  # noqa: E402
 from dmsnn.worlds.cable import SHIPPED, SOFT, CableSpec  # noqa: E402
 from dmsnn.worlds.cable.dataset import load_babbling, save_babbling  # noqa: E402
+from dmsnn.worlds.cable.shape_servo import start_rms_m  # noqa: E402
 from dmsnn.worlds.cable.world import babbling_samples, shape_features  # noqa: E402
 
 SMALL = ["shape_servo.babble_samples=120", "training.iterations=300", 'shape_servo.sensor="truth"']
@@ -74,7 +76,7 @@ def test_servo_writes_the_json_of_each_controller(trained: Path, tmp_path: Path,
     summary = json.loads(out.read_text())
     assert summary["controller"] == controller and summary["n_targets"] == 2 and len(summary["trials"]) == 2
     assert 0.0 <= summary["success_rate"] <= 1.0 and summary["final_contour_rms_mm"] > 0
-    assert {"layout", "n_neurons", "median_steps", "stops"} <= set(summary)
+    assert {"layout", "n_neurons", "median_steps", "stops"} <= set(summary) and summary["target_set"] == "random"
     assert f"{controller} shape servoing: success" in capsys.readouterr().out
 
 
@@ -90,6 +92,38 @@ def test_servo_refuses_what_the_cable_world_does_not_take(trained: Path, args, m
     assert main(["servo", str(trained), "--targets", "1", *args]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and re.search(match, err)
+
+
+def test_the_target_set_settings_are_refused_out_of_range_naming_the_field():
+    with pytest.raises(ConfigError, match=r"shape_servo.target_set must be one of \['random', 'far'\], got 'near'"):
+        load_config("cable-shape", ['shape_servo.target_set="near"'])
+    with pytest.raises(ConfigError, match=r"shape_servo.far_min_rms_mm must be a number in \(0.0, 300.0\], got 0"):
+        load_config("cable-shape", ["shape_servo.far_min_rms_mm=0"])
+
+
+def test_the_far_target_set_starts_each_trial_far_from_its_target():
+    world = make_world(load_config("cable-shape", [*SMALL, 'shape_servo.target_set="far"']))
+    with world.opened() as (plant, sensor):
+        tasks = world.tasks(plant, sensor, 2, seed=2)
+        assert all(start_rms_m(plant, sensor, t) >= 0.065 for t in tasks)
+
+
+def test_servo_takes_the_target_set_and_refuses_a_bad_one(trained: Path, tmp_path: Path, capsys):
+    out = tmp_path / "far.json"
+    args = ["--targets", "1", "--seed", "7", "--target-set", "far", "--json", str(out)]
+    assert main(["servo", str(trained), *args]) == 0
+    assert json.loads(out.read_text())["target_set"] == "far"
+    assert "of 1 far targets" in capsys.readouterr().out
+    assert main(["servo", str(trained), "--targets", "1", "--target-set", "near"]) == 2
+    assert "--target-set must be one of ['random', 'far'], got 'near'" in capsys.readouterr().err
+
+
+def test_servo_refuses_the_target_set_for_a_model_of_another_world(tmp_path: Path, capsys):
+    model = tmp_path / "arm.npz"
+    assert main(["train", "planar2dof", "--set", "training.iterations=20", "--out", str(model), "--quiet"]) == 0
+    assert main(["servo", str(model), "--targets", "1", "--target-set", "far"]) == 2
+    err = capsys.readouterr().err
+    assert "--target-set applies to cable-world models only" in err and "'kinematic'" in err
 
 
 def test_a_babbling_run_of_another_object_is_refused(trained: Path, tmp_path: Path, capsys):
@@ -143,17 +177,22 @@ def test_the_network_learns_to_shape_the_cable():
 def test_reproduce_shape_quick_writes_its_table_and_figures(tmp_path: Path):
     """The reproduction's contract on a quick run: a row per object x controller x target seed, the figures drawn
     from the trials (the RMS curves start at each trial's start error), and the report."""
-    from dmsnn.experiments.shape import BASELINES, TARGET_SEEDS, reproduce
+    from dmsnn.experiments.shape import BASELINES, FAR_OBJECT, TARGET_SEEDS, reproduce
 
     cfg = load_config("cable-shape", ['shape_servo.sensor="truth"'])
     res = reproduce(cfg, tmp_path, quick=True, progress=False)
     shipped = [(r["controller"], r["target_seed"]) for r in res["rows"] if r["object"] == "shipped"]
     assert shipped == [(c, t) for t in TARGET_SEEDS for c in ("dmsnn", *BASELINES)]
+    far = [(r["controller"], r["target_seed"]) for r in res["rows"] if r["object"] == FAR_OBJECT]
+    assert far == shipped
     soft = {r["controller"] for r in res["rows"] if r["object"].startswith("soft")}
     assert soft == {"dmsnn", "broyden", "linear"}
     assert all(r["n_targets"] == 3 and 0 <= r["success_rate"] <= 1 for r in res["rows"])
     saved = json.loads((tmp_path / "results.json").read_text())
     assert saved["rows"] == json.loads(json.dumps(res["rows"]))
     assert (tmp_path / "report.md").read_text().count("| shipped |") == len(shipped)
-    for name in ("rms_vs_step.png", "contours.png", "model_seed0.npz", "babbling_seed0.npz"):
+    assert (tmp_path / "report.md").read_text().count(f"| {FAR_OBJECT} |") == len(far)
+    for name in ("rms_vs_step.png", "contours.png", "camera.gif", "model_seed0.npz", "babbling_seed0.npz"):
         assert (tmp_path / name).stat().st_size > 1000
+    with Image.open(tmp_path / "camera.gif") as gif:
+        assert gif.n_frames > 1 and gif.size == (200, 160)

@@ -76,3 +76,13 @@ def test_the_kinematic_world_servoes_with_the_request_and_logs_the_table():
     assert summary["controller"] == "pinv" and summary["n_trials"] == 3
     assert lines[0].splitlines()[0].split()[:2] == ["controller", "success"]
     assert lines[0].splitlines()[1].split()[0] == "pinv"
+
+
+def test_the_arm_worlds_refuse_the_cable_worlds_target_set():
+    cfg = load_config("planar2dof", ["training.iterations=20"])
+    request = ServoRequest(targets=2, seed=1, repeats=1, target_set="far")
+    match = r"^--target-set applies to cable-world models only .*world.kind is '{}'"
+    with pytest.raises(DmsnnError, match=match.format("kinematic")):
+        make_world(cfg).servo(train(cfg).model, "m.npz", request, log=print)
+    with pytest.raises(DmsnnError, match=match.format("camera")):
+        make_world(load_config("ur3-planar")).servo(None, "m.npz", request, log=print)

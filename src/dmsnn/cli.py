@@ -14,7 +14,9 @@ from typing import Any
 from . import __version__
 from .config import CONTROLLERS, SHAPE_CONTROLLERS, load_config, preset_names
 from .errors import DmsnnError
+from .settings import TARGET_SETS
 
+TARGET_SET_KEY = ("shape_servo", "target_set")  # --target-set is checked as this config key
 DEFAULT_CONFIG = "planar2dof"  # of the commands whose CONFIG may be left out (None until resolved: given or not)
 
 
@@ -133,6 +135,7 @@ def cmd_servo(args: argparse.Namespace) -> int:
         target_px=args.target_px,
         dataset=args.dataset,
         dry_run=args.dry_run,
+        target_set=None if args.target_set is None else _flag("--target-set", args.target_set, *TARGET_SET_KEY),
     )
     summary = world.servo(model, args.model, request, log=print)
     summary = {**summary, "layout": model.layout.name, "n_neurons": model.spec.n_neurons}  # the trained model's
@@ -385,6 +388,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--repeats", type=int, help="runs per target, planar models (default: the model's servo protocol)")
     p.add_argument("--seed", type=int, help="seed of the targets (default: the model's servo protocol)")
+    p.add_argument(
+        "--target-set",
+        metavar="|".join(TARGET_SETS),
+        help="cable: random start / target pairs, or only those that start far from the target (default: the "
+        "model's shape_servo.target_set)",
+    )
     p.add_argument("--controller", default="dmsnn", choices=list(dict.fromkeys(CONTROLLERS + SHAPE_CONTROLLERS)))
     p.add_argument("--json", help="write the metrics as JSON here")
     p.add_argument(

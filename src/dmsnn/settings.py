@@ -42,6 +42,7 @@ from .params import (
 # the rendered RGB-D camera (or the real UR3 and RealSense), whose task space is what the camera sees; "cable", a
 # deformable cable shaped by a gripper and seen by a camera, whose task space is its shape's features.
 WORLDS = ("kinematic", "camera", "cable")
+TARGET_SETS = ("random", "far")  # [shape_servo] target_set: the cable world's start / target pairs
 COUNT = number(1, 10_000_000, integer=True)
 SPEED = number(0.0, 100.0, lo_open=True)
 # The paper's 2-DOF arm (§III-B): the default [robot]. A robot table is checked by the robot factory, whose keys
@@ -311,6 +312,20 @@ class ShapeServo:
     babble_samples: int = param(3000, COUNT, "", "babbling moves toward random poses in the gripper box")
     targets: int = param(20, number(1, 100000, integer=True), "", "targets (shapes at random poses)")
     seed: int = param(100, SEED, "", "targets and start poses")
+    target_set: str = param(
+        "random",
+        choice(*TARGET_SETS),
+        "",
+        '"random": start and target poses uniform in the gripper box; "far": only the pairs of the same draws whose '
+        "start shape is at least far_min_rms_mm (contour RMS) from the target's",
+    )
+    far_min_rms_mm: float = param(
+        65.0,
+        number(0.0, 300.0, lo_open=True),
+        "mm",
+        'the "far" set\'s least start contour RMS: the top quarter of random pairs (75th percentile 63-66 mm, '
+        "truth sensor, 200 pairs each of seeds 1 and 2)",
+    )
     max_steps: int = param(150, number(1, 100000, integer=True), "", "a trial fails after this many gripper moves")
     success_rms_mm: float = param(2.0, number(0.0, 100.0, lo_open=True), "mm", "success: contour RMS below this")
     max_step_mm: float = param(3.0, number(0.0, 50.0, lo_open=True), "mm", "largest gripper move in x and in z")

@@ -2,10 +2,13 @@
 
 The network is trained on the preset's own babbling for each training seed and servoes the shipped cable to the
 shapes of target seeds 100 and 200 (20 each), beside the three baselines in the same loop (Broyden, the
-finite-difference Jacobian oracle, the least-squares map of the babbling). The first model then servoes the soft
-variant, a changed map it was not trained on, beside Broyden and its own linear map. Writes ``results.json``,
-``report.md``, ``rms_vs_step.png`` (median contour RMS per step of each controller) and ``contours.png`` (start,
-path and target of a few trials over the camera's image).
+finite-difference Jacobian oracle, the least-squares map of the babbling). The first model then servoes the far
+target set of the same target seeds (``shape_servo.target_set = "far"``: starts at least ``far_min_rms_mm`` from
+their target, where a local estimate is weakest) beside the three baselines, and the soft variant, a changed map it
+was not trained on, beside Broyden and its own linear map. Writes ``results.json``, ``report.md``,
+``rms_vs_step.png`` (median contour RMS per step of each controller), ``contours.png`` (start, path and target of a
+few trials over the camera's image) and ``camera.gif`` (the camera's frames of the first model's first trial on the
+first target seed, the target contour drawn over them).
 """
 
 from __future__ import annotations
@@ -18,16 +21,19 @@ from typing import Any
 import numpy as np
 
 from ..config import SHAPE_CONTROLLERS, load_config
+from ..model.trained import TrainedModel
 from ..modelio import save_model, write_json, write_text
-from ..plotting import new_figure, save_figure
+from ..plotting import new_figure, save_figure, save_gif
 from ..worlds import make_world
-from ..worlds.cable import CableCamera, ShapeTask, TrialResult
+from ..worlds.cable import CableCamera, OrthoGeometry, ShapeTask, TrialResult
+from ..worlds.cable.film import trial_frames
 from ..worlds.cable.world import CableWorld, summarize
 
 TARGET_SEEDS = (100, 200)
 TRAINING_SEEDS = (0, 1, 2)
 VARIANT_PRESET = "cable-shape-soft"
 BASELINES = tuple(c for c in SHAPE_CONTROLLERS if c != "dmsnn")
+FAR_OBJECT = "shipped, far targets"  # the rows of the far target set (the first model and every baseline)
 QUICK = ["shape_servo.babble_samples=600", "training.iterations=1500", "shape_servo.targets=3"]
 
 
@@ -75,12 +81,17 @@ def reproduce(
                 first = {"world": world, "trials": kept}
         if seed == seeds[0]:
             first["model"] = run.model
+    far = first["world"].with_target_set("far")
+    for target_seed in TARGET_SEEDS:
+        trials = far.run(first["model"], ["dmsnn", *BASELINES], n, target_seed, progress)
+        rows += [_row(FAR_OBJECT, name, seeds[0], target_seed, r) for name, r in trials.items()]
     variant = make_world(load_config(VARIANT_PRESET, QUICK if quick else []))
     for target_seed in TARGET_SEEDS:
         trials = variant.run(first["model"], ["dmsnn", "broyden", "linear"], n, target_seed, progress)
         rows += [_row("soft (trained on shipped)", name, seeds[0], target_seed, r) for name, r in trials.items()]
     figures = [rms_figure(curves, cfg["shape_servo"]["success_rms_mm"], out / "rms_vs_step.png")]
     figures.append(contours_figure(first["world"], first["trials"], out / "contours.png"))
+    figures.append(camera_gif(first["world"], first["model"], first["trials"][0][0], out / "camera.gif"))
     results = {
         "experiment": "shape",
         "quick": quick,
@@ -170,6 +181,13 @@ def contours_figure(world: CableWorld, kept: list[tuple[ShapeTask, TrialResult]]
     return save_figure(fig, path)
 
 
+def camera_gif(world: CableWorld, model: TrainedModel, task: ShapeTask, path: Path) -> Path:
+    """The network's trial on ``task`` run again through the camera (the moves are deterministic from the reset):
+    at most 60 of its frames, evenly spaced, at half size, with the target contour and each step's contour RMS."""
+    result, frames = world.filmed_trial(model, "dmsnn", task)
+    return save_gif(trial_frames(frames, result.rms_m, OrthoGeometry.of(world.spec), task.target_points), path)
+
+
 def report_markdown(results: Mapping[str, Any]) -> str:
     """The experiment's table, one row per object x controller x training seed x target seed."""
     protocol = results["config"]["shape_servo"]
@@ -178,7 +196,8 @@ def report_markdown(results: Mapping[str, Any]) -> str:
         "",
         f"{'Quick run. ' if results['quick'] else ''}Success: contour RMS below "
         f"{protocol['success_rms_mm']:g} mm within {protocol['max_steps']} "
-        "moves; median steps over the successful trials.",
+        "moves; median steps over the successful trials. Far targets: the pairs of the same draws whose start is at "
+        f"least {protocol['far_min_rms_mm']:g} mm contour RMS from the target.",
         "",
         "| object | controller | training seed | target seed | success | median steps | median final RMS mm |",
         "|---|---|---|---|---|---|---|",

@@ -14,6 +14,7 @@ from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
+from ..errors import DmsnnError
 from ..model.trained import TrainedModel
 from ..training.trainer import TrainingRun
 
@@ -24,7 +25,8 @@ Log = Callable[[str], None]
 class ServoRequest:
     """What ``dmsnn servo`` was asked, the protocol's keys already resolved against the model's own section
     (``targets``, ``seed``, ``repeats``; ``repeats`` is None where the world's protocol has none). The device flags
-    (``robot``, ``camera``, ``target_px``, ``dataset``, ``dry_run``) are None / False when not given."""
+    (``robot``, ``camera``, ``target_px``, ``dataset``, ``dry_run``) and the cable world's ``target_set`` are None /
+    False when not given."""
 
     targets: int
     seed: int
@@ -35,12 +37,21 @@ class ServoRequest:
     target_px: str | None = None
     dataset: str | Path | None = None
     dry_run: bool = False
+    target_set: str | None = None
 
     def device_flags(self) -> dict[str, Any]:
         """The flags given that only a world with devices takes, by their command-line names."""
         flags = {"--robot": self.robot, "--camera": self.camera, "--target-px": self.target_px}
         flags |= {"--dataset": self.dataset, "--dry-run": self.dry_run or None}
         return {k: v for k, v in flags.items() if v is not None}
+
+    def refuse_cable_flags(self, kind: str) -> None:
+        """DmsnnError where a flag only the cable world takes (``--target-set``) was given to a ``kind`` model."""
+        if self.target_set is not None:
+            raise DmsnnError(
+                f'--target-set applies to cable-world models only (world.kind = "cable"); this model\'s world.kind is '
+                f"{kind!r}"
+            )
 
 
 class World(Protocol):

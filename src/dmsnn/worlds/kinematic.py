@@ -135,6 +135,7 @@ class KinematicWorld:
 
     def servo(self, model: TrainedModel, model_path: str | Path, request: ServoRequest, log: Log) -> dict[str, Any]:
         model.robot  # noqa: B018 -- a model trained on a custom robot is refused here, before any work
+        request.refuse_cable_flags(self.kind)
         if request.device_flags():
             raise DmsnnError(
                 f"{', '.join(request.device_flags())}: --robot, --camera, --target-px, --dataset and --dry-run apply "

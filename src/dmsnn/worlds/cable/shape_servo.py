@@ -93,17 +93,48 @@ def random_poses(plant: CablePlant, n: int, seed: int) -> np.ndarray:
     return rng.uniform(plant.lo, plant.hi, size=(n, 3))
 
 
-def make_tasks(plant: CablePlant, sensor: Sensor, n: int, seed: int) -> list[ShapeTask]:
+FAR_DRAWS_PER_TASK = 25
+"""The most start / target pairs :func:`make_tasks` draws per task asked for when it keeps only far starts: about
+one random pair in four is far at the default threshold, so 25 per task fails only when the threshold is set out of
+reach of the box."""
+
+
+def make_tasks(plant: CablePlant, sensor: Sensor, n: int, seed: int, min_start_rms_m: float = 0.0) -> list[ShapeTask]:
     """``n`` tasks drawn with ``seed``: a start pose and a target pose each uniform in the box, the target's shape
-    recorded from the canonical reset (so every target is reachable); the plant is left reset."""
-    poses = random_poses(plant, 2 * n, seed)
-    tasks = []
-    for start, target in zip(poses[0::2], poses[1::2]):
-        plant.reset(target)
-        reading = sensor.read()
-        tasks.append(ShapeTask(start, target, reading.points_m))
+    recorded from the canonical reset (so every target is reachable); the plant is left reset.
+
+    With ``min_start_rms_m`` > 0 (m) only the pairs whose start shape (sensed at the canonical reset to the start
+    pose, as the trial's first reading) is at least that contour RMS from the target's are kept, in draw order, from
+    the same stream of pairs: the random set's first pairs are the stream's first. ConfigError when fewer than ``n``
+    are found in :data:`FAR_DRAWS_PER_TASK` · ``n`` pairs."""
+    far = min_start_rms_m > 0.0
+    pairs = random_poses(plant, 2 * n * (FAR_DRAWS_PER_TASK if far else 1), seed).reshape(-1, 2, 3)
+    tasks: list[ShapeTask] = []
+    for start, target in pairs:
+        task = _task(plant, sensor, start, target)
+        if not far or start_rms_m(plant, sensor, task) >= min_start_rms_m:
+            tasks.append(task)
+        if len(tasks) == n:
+            break
     plant.reset()
+    if len(tasks) < n:
+        raise ConfigError(
+            f"shape_servo.far_min_rms_mm = {1e3 * min_start_rms_m:g} mm: only {len(tasks)} of the {len(pairs)} pairs "
+            f"drawn with seed {seed} start that far from their target, fewer than the {n} targets asked for; lower it"
+        )
     return tasks
+
+
+def _task(plant: CablePlant, sensor: Sensor, start: np.ndarray, target: np.ndarray) -> ShapeTask:
+    """The task from ``start`` to the shape sensed at ``target`` (both m, m, rad) after the canonical reset."""
+    plant.reset(target)
+    return ShapeTask(start, target, sensor.read().points_m)
+
+
+def start_rms_m(plant: CablePlant, sensor: Sensor, task: ShapeTask) -> float:
+    """The contour RMS (m) of ``task``'s start shape (sensed after the canonical reset to its start) to its target."""
+    plant.reset(task.start)
+    return contour_rms_m(sensor.read().points_m, task.target_points)
 
 
 def clip_step(dr: np.ndarray, settings: ServoSettings) -> np.ndarray:

@@ -13,13 +13,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 
-from ...config import SHAPE_CONTROLLERS
+from ...config import SHAPE_CONTROLLERS, load_config
 from ...control.controllers import Controller, LinearMapController
 from ...control.online_learning import dmsnn_controller
 from ...errors import ConfigError, DmsnnError
@@ -30,8 +30,10 @@ from ...training.datasets import Samples
 from ...training.trainer import TrainingRun, train_samples
 from ..base import Log, ServoRequest
 from .baselines import BroydenController, FdJacobianController, fd_jacobian, plant_probe
+from .camera import CableCamera
 from .dataset import load_babbling, save_babbling
 from .features import FourierFeatures, PointFeatures
+from .film import FilmingSensor
 from .plant import CablePlant
 from .sensor import Sensor, TruthSensor, VisionSensor
 from .shape_servo import Babble, ServoSettings, ShapeTask, TrialResult, babble, make_tasks, shape_servo_trial
@@ -165,8 +167,14 @@ class CableWorld:
         raise ConfigError(f"--controller for a cable model must be one of {list(SHAPE_CONTROLLERS)}, got {name!r}")
 
     def tasks(self, plant: CablePlant, sensor: Sensor, n: int, seed: int) -> list[ShapeTask]:
-        """``n`` shapes at random poses (seeded) and a start pose for each."""
-        return make_tasks(plant, sensor, n, seed)
+        """``n`` shapes at random poses (seeded) and a start pose for each; with ``shape_servo.target_set = "far"``
+        only the starts at least ``far_min_rms_mm`` (contour RMS) from their target."""
+        s = self.settings
+        return make_tasks(plant, sensor, n, seed, s.far_min_rms_mm / 1e3 if s.target_set == "far" else 0.0)
+
+    def with_target_set(self, name: str) -> CableWorld:
+        """This world with ``shape_servo.target_set = name`` (checked: "random" or "far")."""
+        return replace(self, cfg=load_config(self.cfg, [f'shape_servo.target_set="{name}"']))
 
     def run(
         self,
@@ -194,6 +202,20 @@ class CableWorld:
                         bar.update(1)
         return out
 
+    def filmed_trial(self, model: TrainedModel, name: str, task: ShapeTask) -> tuple[TrialResult, list[np.ndarray]]:
+        """One trial of controller ``name`` on ``task`` and the camera's frame (H, W, 3) uint8 of each of its
+        readings (frame i: the shape of ``rms_m[i]``), rendered beside the sensor, whichever it is."""
+        with self.opened() as (plant, sensor):
+            camera = CableCamera(plant)
+            try:
+                filming = FilmingSensor(sensor, camera)
+                ctl = self.controller(model, name, plant, sensor)
+                settings = servo_settings(self.settings)
+                result = shape_servo_trial(plant, filming, ctl, task.target_points, settings, start=task.start)
+            finally:
+                camera.close()
+        return result, filming.frames
+
     def servo(self, model: TrainedModel, model_path: str | Path, request: ServoRequest, log: Log) -> dict[str, Any]:
         flags = {k: v for k, v in request.device_flags().items() if k != "--dataset"}
         if flags:
@@ -202,11 +224,13 @@ class CableWorld:
             raise ConfigError(
                 f"--controller for a cable model must be one of {list(SHAPE_CONTROLLERS)}, got {request.controller!r}"
             )
-        trials = self.run(model, [request.controller], request.targets, request.seed, progress=True)
-        summary = summarize(request.controller, trials[request.controller])
+        world = self if request.target_set is None else self.with_target_set(request.target_set)
+        trials = world.run(model, [request.controller], request.targets, request.seed, progress=True)
+        target_set = world.settings.target_set
+        summary = {**summarize(request.controller, trials[request.controller]), "target_set": target_set}
         log(
             f"{request.controller} shape servoing: success {summary['success_rate']:.0%} of {summary['n_targets']} "
-            f"targets, median final contour RMS {summary['final_contour_rms_mm']:.2f} mm, median steps "
+            f"{target_set} targets, median final contour RMS {summary['final_contour_rms_mm']:.2f} mm, median steps "
             f"{summary['median_steps']:.0f}"
         )
         return summary

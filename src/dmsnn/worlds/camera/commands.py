@@ -226,6 +226,7 @@ class CameraWorld:
         babble_command(self.cfg, out, robot, camera, dry_run, log)
 
     def servo(self, model: TrainedModel, model_path: str | Path, request: ServoRequest, log: Log) -> dict[str, Any]:
+        request.refuse_cable_flags(self.kind)
         model.robot  # noqa: B018 -- a model trained on a custom robot is refused here, before any work
         summary = servo_command(model, model_path, request, log=log)
         log(
