@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import signal
 import sys
 import threading
@@ -18,6 +19,20 @@ from .settings import TARGET_SETS
 
 TARGET_SET_KEY = ("shape_servo", "target_set")  # --target-set is checked as this config key
 DEFAULT_CONFIG = "planar2dof"  # of the commands whose CONFIG may be left out (None until resolved: given or not)
+
+
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")  # C0, DEL and C1: what a terminal may act on instead of show
+
+
+def _shown(text: str, keep: str = "") -> str:
+    """``text`` for the terminal: each control character but those in ``keep`` as its Python escape (``\\x1b``),
+    so that a path or value printed cannot move the cursor, recolour the screen or forge a line of output."""
+    return _CONTROL.sub(lambda m: m[0] if m[0] in keep else m[0].encode("unicode_escape").decode(), text)
+
+
+def _say(text: str) -> None:
+    """Print a message (lines: newlines kept) with its other control characters escaped (:func:`_shown`)."""
+    print(_shown(text, keep="\n"))
 
 
 def _add_config_args(p: argparse.ArgumentParser, required: bool = True) -> None:
@@ -89,9 +104,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     check_output_file(args.out, "--out")
     out = Path(args.out)
     record_to = out.with_name(f"{out.stem}.babbling.npz")  # where a world that records its babbling saves it
-    run = make_world(cfg).train(args.dataset, record_to, progress=not args.quiet, log=print)
+    run = make_world(cfg).train(args.dataset, record_to, progress=not args.quiet, log=_say)
     save_model(run.model, args.out)
-    print(
+    _say(
         f"trained {run.model.iterations} iterations in {run.wall_s:.1f} s "
         f"({run.ms_per_iteration:.3f} ms per iteration); model written to {args.out}"
     )
@@ -107,7 +122,7 @@ def cmd_babble(args: argparse.Namespace) -> int:
         raise DmsnnError("dmsnn babble needs --out DATA.npz (or --dry-run, which writes nothing)")
     if args.out is not None:
         check_output_file(args.out, "--out")
-    make_world(cfg).babble(args.out, args.robot, args.camera, args.dry_run, log=print)
+    make_world(cfg).babble(args.out, args.robot, args.camera, args.dry_run, log=_say)
     return 0
 
 
@@ -137,7 +152,7 @@ def cmd_servo(args: argparse.Namespace) -> int:
         dry_run=args.dry_run,
         target_set=None if args.target_set is None else _flag("--target-set", args.target_set, *TARGET_SET_KEY),
     )
-    summary = world.servo(model, args.model, request, log=print)
+    summary = world.servo(model, args.model, request, log=_say)
     summary = {**summary, "layout": model.layout.name, "n_neurons": model.spec.n_neurons}  # the trained model's
     if args.json:
         write_json(args.json, summary)
@@ -175,8 +190,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         else:
             cfg = load_config(args.config or args.experiment, args.overrides)
             run_experiment(args.experiment, cfg, args.out, args.quick, executor, args.dataset)
-    print((Path(args.out) / "report.md").read_text())
-    print(f"results written to {args.out}/results.json")
+    _say((Path(args.out) / "report.md").read_text())
+    _say(f"results written to {args.out}/results.json")
     return 0
 
 
@@ -190,9 +205,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     check_output_dir(args.out, "--out")
     with _executor(args) as executor:
         rows = run_sweep(sweep, args.out, executor)
-    print((Path(args.out) / "summary.md").read_text())
+    _say((Path(args.out) / "summary.md").read_text())
     failed = sum(r["status"] != "ok" for r in rows)
-    print(
+    _say(
         f"results written to {args.out}/results.csv"
         + (f" ({failed} failed runs: see the error column)" if failed else "")
     )
@@ -297,9 +312,10 @@ def cmd_config(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps([{"key": k, "value": v, "from": w} for k, v, w in rows], indent=2))
         return 0
-    width = max(len(f"{k} = {toml_value(v)}") for k, v, _ in rows)
-    for key, value, where in rows:
-        print(f"{f'{key} = {toml_value(value)}':<{width}}  # {where}")
+    lines = [(_shown(f"{k} = {toml_value(v)}"), _shown(where)) for k, v, where in rows]
+    width = max(len(setting) for setting, _ in lines)
+    for setting, where in lines:
+        print(f"{setting:<{width}}  # {where}")
     return 0
 
 
@@ -311,7 +327,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     cfg = load_config("planar2dof", args.overrides)
     out = check_output_dir(args.out, "--out")
     print(servo_table(run_demo(cfg, out)))
-    print(f"models, results.json, weights.png and servo_2d.png written to {out}/")
+    _say(f"models, results.json, weights.png and servo_2d.png written to {out}/")
     return 0
 
 
@@ -350,7 +366,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     )
     with _executor(args) as executor:
         result = run_tune(cfg, args.out, settings, executor=executor)
-    print((Path(args.out) / "report.md").read_text())
+    _say((Path(args.out) / "report.md").read_text())
     if args.json:
         print(json.dumps({"best": result["log"][result["best_step"]], "comparison": result["comparison"]}, indent=2))
     return 0
@@ -500,7 +516,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except DmsnnError as exc:
-        print(f"dmsnn: error: {exc}", file=sys.stderr)
+        print(f"dmsnn: error: {_shown(str(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("dmsnn: interrupted; files already written are complete (writes are atomic)", file=sys.stderr)
@@ -515,7 +531,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         print(
-            f"dmsnn: unexpected error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback)",
+            f"dmsnn: unexpected error: {type(exc).__name__}: {_shown(str(exc))} (rerun with --debug for the traceback)",
             file=sys.stderr,
         )
         return 1

@@ -16,6 +16,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import tomli_w
+
 from .errors import ConfigError
 from .model.layouts import Task, make_layout
 from .model.neurons import DEFAULT_MODEL
@@ -332,24 +334,21 @@ def effective_settings(source: str | Path | None = None, overrides: Iterable[str
 
 
 def dumps_toml(cfg: Mapping[str, Any]) -> str:
-    """A validated config as TOML that :func:`load_config` reads back to the same dict (None → false)."""
-    lines: list[str] = []
-
-    def section(name: str, node: Mapping[str, Any]) -> None:
-        scalars = {
-            k: v for k, v in node.items() if not (isinstance(v, Mapping) and f"{name}.{k}".lstrip(".") in _TABLES)
-        }
-        if scalars:
-            lines.append(f"[{name}]")
-            lines.extend(f"{k} = {toml_value(v)}" for k, v in scalars.items())
-            lines.append("")
-        for k, v in node.items():
-            if k not in scalars:
-                section(f"{name}.{k}", v)
-
-    for top, node in cfg.items():
-        section(top, node)
-    return "\n".join(lines)
+    """A validated config as TOML that :func:`load_config` reads back to the same dict (None → false), written by
+    ``tomli_w``: every string escaped as TOML requires (newlines, quotes, control characters), so that no value
+    can end its line and add keys of its own."""
+    try:
+        return tomli_w.dumps(_without_none(cfg))
+    except (TypeError, ValueError) as exc:  # a value TOML has no type for (tomli_w raises TypeError)
+        raise ConfigError(f"cannot write the config as TOML: {exc}") from exc
 
 
-_TABLES = set(SCHEMA) | {"robot", "experiment"}
+def _without_none(node: Any) -> Any:
+    """``node`` with each None (a setting that is off) as False, as a config file says it."""
+    if node is None:
+        return False
+    if isinstance(node, Mapping):
+        return {k: _without_none(v) for k, v in node.items()}
+    if isinstance(node, (list, tuple)):
+        return [_without_none(v) for v in node]
+    return node

@@ -10,6 +10,7 @@ read back completely raises :class:`~dmsnn.errors.ModelFileError`.
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import json
 import os
@@ -100,13 +101,31 @@ def check_output_dir(path: str | Path, what: str = "output directory") -> Path:
     return path
 
 
+# what a write that ran out of room raises, and how the refusal says it
+DISK_FULL = {errno.ENOSPC: "the disk is full", errno.EDQUOT: "the disk quota is used up"}
+
+
 def atomic_write(path: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
     """Write via a temporary file in the same directory, fsync, then rename over ``path``.
 
     The file gets the mode a plain ``open`` would give it (0666 less the umask), not the
-    temporary file's 0600.
+    temporary file's 0600. A disk that fills (ENOSPC, EDQUOT) is an :class:`OutputPathError` naming ``path``;
+    as on any failure, the old file is left as it was and the temporary file removed.
     """
     path = Path(path)
+    try:
+        return _write_and_rename(path, write)
+    except OSError as exc:
+        if exc.errno not in DISK_FULL:
+            raise
+        raise OutputPathError(
+            f"cannot write {path}: {DISK_FULL[exc.errno]} ({exc.strerror}); any older {path.name} is "
+            "unchanged: free some space or write elsewhere"
+        ) from exc
+
+
+def _write_and_rename(path: Path, write: Callable[[IO[bytes]], None]) -> Path:
+    """:func:`atomic_write`'s steps, removing the temporary file on any failure."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:

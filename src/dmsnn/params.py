@@ -17,6 +17,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -213,16 +214,34 @@ SEED = number(0, 2**32 - 1, integer=True)
 SEEDS = numbers(0, 2**32 - 1, integer=True)
 
 
+_TOML_ESCAPES = {"\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r", '"': '\\"', "\\": "\\\\"}
+
+
+def _toml_char(c: str) -> str:
+    """One character inside a TOML basic string: the short escapes, ``\\uXXXX`` for the other control characters
+    (U+0000-U+001F, U+007F: TOML allows none of them raw), else itself."""
+    if c in _TOML_ESCAPES:
+        return _TOML_ESCAPES[c]
+    return f"\\u{ord(c):04x}" if c < " " or c == "\x7f" else c
+
+
+def _toml_key(key: str) -> str:
+    """A key as TOML writes it: bare when it is one (letters, digits, ``_`` and ``-``), else quoted."""
+    return key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else toml_value(key)
+
+
 def toml_value(value: Any) -> str:
-    """A setting's value as TOML writes it; None (a setting that is off) as ``false``, as a config file says it."""
+    """A setting's value as TOML writes it, on one line (for tables a person reads: ``dmsnn config``,
+    docs/settings.md; files are written by ``tomli_w``, :func:`dmsnn.config.dumps_toml`); None (a setting that is
+    off) as ``false``, as a config file says it."""
     if value is None or isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, (int, float)):
         return repr(value)
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return '"' + "".join(map(_toml_char, value)) + '"'
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(toml_value(v) for v in value) + "]"
     if isinstance(value, Mapping):
-        return "{ " + ", ".join(f"{k} = {toml_value(v)}" for k, v in value.items()) + " }"
+        return "{ " + ", ".join(f"{_toml_key(str(k))} = {toml_value(v)}" for k, v in value.items()) + " }"
     raise ConfigError(f"cannot write {value!r} to TOML")
