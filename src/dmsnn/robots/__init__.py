@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from dmsnn.robots.arm_file import ArmFile, arm_file_of
-from dmsnn.robots.base import Kinematics, box_around, joint_numbers, regularized_pinv
+from dmsnn.robots.base import Kinematics, box_around, check_moves, joint_numbers, regularized_pinv
 from dmsnn.robots.dh import DHArm, DHTable, dh_model, dh_model_names
 from dmsnn.robots.planar import PlanarArm
 from dmsnn.robots.ur3 import UR3, JointSubset
@@ -174,7 +174,7 @@ def make_robot(section: Mapping[str, Any]) -> Kinematics:
     Returns
     -------
     Kinematics
-        The constructed robot.
+        The constructed robot, checked to move its tool with finite kinematics (:func:`check_moves`).
     """
     kind = section.get("kind")
     if kind is None:
@@ -184,4 +184,6 @@ def make_robot(section: Mapping[str, Any]) -> Kinematics:
     if not isinstance(kind, str) or kind not in _BUILDERS:
         raise ValueError(f"robot.kind must be one of {sorted(_BUILDERS)}; got {kind!r}")
     params = {key: value for key, value in section.items() if key != "kind"}
-    return _BUILDERS[kind](params)
+    robot = _BUILDERS[kind](params)
+    check_moves(robot, f"robot.file {params['file']!r}" if "file" in params else f"robot.kind {kind!r}")
+    return robot

@@ -128,3 +128,49 @@ class JointRanges:
             raise ValueError(f"q must have shape ({self.n_joints},); got {q.shape}")
         lo, hi = self._ranges_rad[:, 0], self._ranges_rad[:, 1]
         return bool(np.all((q >= lo) & (q <= hi)))
+
+
+MIN_GAIN_M_PER_RAD = 1e-6  # the Jacobian's largest singular value at each checked posture must be above this
+MIN_TRAVEL_M = 1e-6  # the tool's positions at the checked postures must spread wider than this along some axis
+MAX_REACH_M = 100.0  # the tool's distance from the base origin (m) and its speed about any joint (m/rad), at most
+
+
+def check_postures(ranges_rad: np.ndarray) -> np.ndarray:
+    """The postures a built robot is checked at (rad), deterministic and 2 n + 3 of them for n joints: the joint
+    box's centre, each joint alone at either end of its range (the others at the centre), and the two corners
+    with every joint at its low or at its high end. Shape (2 n + 3, n)."""
+    lo, hi = ranges_rad[:, 0], ranges_rad[:, 1]
+    centre = (lo + hi) / 2
+    one_at = [np.where(np.arange(len(lo)) == k, end, centre) for k in range(len(lo)) for end in (lo, hi)]
+    return np.array([centre, *one_at, lo, hi])
+
+
+def check_moves(robot: Kinematics, what: str) -> None:
+    """Refuse a robot (``what`` names it) whose forward kinematics or Jacobian is not finite at a posture of
+    :func:`check_postures`, whose tool lies or moves beyond MAX_REACH_M there (a body at 1e308 is finite, and
+    overflows in training), or whose tool does not move with its joints: such an arm (links of zero length, a
+    body at NaN) would fail deep in training, or train and servo to a perfect score without moving."""
+    points = []
+    for q in check_postures(robot.joint_ranges_rad):
+        x, jac = robot.fk(q), robot.jacobian(q)
+        at = f"at joints {np.rad2deg(q).round(3).tolist()} deg"
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(jac))):
+            raise ValueError(f"{what}: its forward kinematics or Jacobian is not finite {at} (a length of NaN?)")
+        if max(np.abs(x).max(), np.abs(jac).max()) > MAX_REACH_M:
+            raise ValueError(
+                f"{what}: the tool lies {np.abs(x).max():.3g} m from the base along an axis and moves up to "
+                f"{np.abs(jac).max():.3g} m/rad {at}, beyond the {MAX_REACH_M:g} m of a robot arm (a huge length?)"
+            )
+        gain = float(np.linalg.norm(jac, 2))  # the largest singular value, m/rad
+        if not gain > MIN_GAIN_M_PER_RAD:
+            raise ValueError(
+                f"{what}: the tool does not move when the joints move {at} (the Jacobian's largest singular value "
+                f"is {gain:.3g} m/rad, must be above {MIN_GAIN_M_PER_RAD:g}): links of zero length?"
+            )
+        points.append(x)
+    travel = float(np.ptp(points, axis=0).max())
+    if not travel > MIN_TRAVEL_M:
+        raise ValueError(
+            f"{what}: the tool stays within {travel:.3g} m over the joint ranges (must move more than "
+            f"{MIN_TRAVEL_M:g} m): links of zero length or ranges too narrow?"
+        )

@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import hashlib
 import os
+import stat
 from collections.abc import Sequence
 from functools import cached_property
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 
 import numpy as np
 
@@ -30,14 +32,76 @@ from .base import JointRanges, box_around, check_joint_ranges  # noqa: E402
 __all__ = ["MujocoArm"]
 
 
-def _compile(path: Path) -> mujoco.MjModel:
-    if not path.is_file():
-        raise ValueError(f"robot.file {str(path)!r} does not exist")
+MAX_ROBOT_FILE_BYTES = 16 << 20  # a robot model file or one it includes; the largest shipped is 20 kB
+MAX_INCLUDES = 256  # files one model may include, all levels together
+
+
+def _read_model_file(path: Path, what: str) -> bytes:
+    """The bytes of a robot model file that is a regular file of at most MAX_ROBOT_FILE_BYTES, checked before it is
+    read: a FIFO would block the read for ever (it is opened non-blocking, and refused), a device never end, and
+    a huge file be read whole into memory."""
+    try:
+        st = os.stat(path)
+        _check_model_file(st.st_mode, st.st_size, what)
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    except FileNotFoundError:
+        raise ValueError(f"{what} does not exist") from None
+    except OSError as exc:
+        raise ValueError(f"{what} cannot be read: {exc.strerror}") from None
+    with os.fdopen(fd, "rb") as fh:
+        st = os.fstat(fh.fileno())  # the file opened: a rename since the stat above may have swapped it
+        _check_model_file(st.st_mode, st.st_size, what)
+        data = fh.read(MAX_ROBOT_FILE_BYTES + 1)
+    _check_model_file(stat.S_IFREG, len(data), what)  # it may have grown while read
+    return data
+
+
+def _check_model_file(mode: int, size: int, what: str) -> None:
+    """Refuse a robot file (``mode`` and ``size`` in bytes, as stat gives them) that is not a small regular file."""
+    if not stat.S_ISREG(mode):
+        raise ValueError(f"{what} is not a regular file (a pipe, a device or a directory): give an MJCF or URDF file")
+    if size > MAX_ROBOT_FILE_BYTES:
+        raise ValueError(
+            f"{what} is larger than {MAX_ROBOT_FILE_BYTES >> 20} MiB ({size} bytes): not a robot model file"
+        )
+
+
+def _check_includes(path: Path, data: bytes) -> None:
+    """Check every file ``path``'s MJCF ``<include>``s name, at every level, as :func:`_read_model_file` does, before
+    MuJoCo reads them: a name is tried beside the main file and beside the file that includes it (MuJoCo's
+    releases differ); a name found at neither is left to MuJoCo to report."""
+    todo, seen = [(path, data)], {path}
+    while todo:
+        source, text = todo.pop()
+        for name in _include_names(text):
+            for candidate in dict.fromkeys([path.parent / name, source.parent / name]):
+                if candidate in seen or not os.path.lexists(candidate):
+                    continue
+                if len(seen) > MAX_INCLUDES:
+                    raise ValueError(f"robot.file {str(path)!r} includes more than {MAX_INCLUDES} files")
+                seen.add(candidate)
+                what = f"robot.file {str(path)!r}: its include {str(candidate)!r}"
+                todo.append((candidate, _read_model_file(candidate, what)))
+
+
+def _include_names(data: bytes) -> list[str]:
+    """The ``file`` of each ``<include>`` element of an XML text ([] if it is not XML: MuJoCo then says why)."""
+    try:
+        root = ElementTree.fromstring(data)
+    except ElementTree.ParseError:
+        return []
+    return [el.get("file", "") for el in root.iter("include") if el.get("file")]
+
+
+def _compile(path: Path) -> tuple[mujoco.MjModel, bytes]:
+    """The model of robot file ``path`` (its files checked and bounded first), and the file's bytes."""
+    data = _read_model_file(path, f"robot.file {str(path)!r}")
+    _check_includes(path, data)
     try:
         spec = mujoco.MjSpec.from_file(str(path))
         spec.compiler.fusestatic = False
         _kinematics_only(spec)
-        return spec.compile()
+        return spec.compile(), data
     except Exception as exc:  # MuJoCo's parse and compile errors are plain Exceptions (ValueError in newer releases)
         raise ValueError(f"robot.file {str(path)!r} is not a model MuJoCo can load: {exc}") from exc
 
@@ -95,8 +159,8 @@ class MujocoArm(JointRanges):
     ) -> None:
         self.file = Path(file).resolve()
         self._args = (str(self.file), tuple(joints), site, body, keyframe, half_range_deg, joint_ranges_deg, home_deg)
-        self.model = _compile(self.file)
-        self.sha256 = hashlib.sha256(self.file.read_bytes()).hexdigest()
+        self.model, data = _compile(self.file)
+        self.sha256 = hashlib.sha256(data).hexdigest()
         m = self.model
         if (site is None) == (body is None):
             raise ValueError("robot.site or robot.body (the end effector) is required, one of them")
