@@ -19,6 +19,7 @@ from dmsnn.worlds.cable import (
     ServoSettings,
     ShapeTask,
     TruthSensor,
+    VisionSensor,
     babble,
     clip_step,
     fd_jacobian,
@@ -167,9 +168,9 @@ def test_broyden_explores_then_keeps_the_secant_condition():
     broyden.reset(np.zeros(3))
     np.testing.assert_allclose(broyden.jacobian, true, atol=1e-12)
     assert broyden.exploration_moves == 6
-    broyden.observe(np.zeros(3), np.zeros(6))
+    broyden.observe(np.zeros(3), np.zeros(6), 0.0)
     dr, ds = np.array([0.001, 0.0, 0.002]), np.arange(6.0) * 1e-3
-    broyden.observe(dr, ds)
+    broyden.observe(dr, ds, 0.1)
     np.testing.assert_allclose(broyden.jacobian @ dr, ds, atol=1e-12)
 
 
@@ -195,3 +196,54 @@ def test_tasks_are_drawn_by_seed(world):
     for x, y in zip(a, b):
         np.testing.assert_array_equal(x.target_points, y.target_points)
         assert np.all((x.start >= plant.lo) & (x.start <= plant.hi))
+
+
+class Recording(Constant):
+    """A Constant that records what the loop shows a learner: (q, features, time_s) and the moves carried out."""
+
+    def __init__(self, qdot):
+        super().__init__(qdot)
+        self.seen, self.done = [], []
+
+    def observe(self, q, features, time_s):
+        self.seen.append((np.array(q), np.array(features), time_s))
+
+    def carried_out(self, qdot):
+        self.done.append(np.array(qdot))
+
+
+def test_the_loop_shows_a_learner_the_trial_clock_and_the_moves_carried_out(world):
+    """observe(q, features, time_s) at every reading, time_s = moves so far x period_s (the Learner protocol), and
+    carried_out(qdot) with each command after the step limits."""
+    plant, sensor = world
+    plant.reset()
+    at_home = sensor.read().features
+    task = _task_at(plant, sensor, SHIPPED.home, np.array([0.25, -0.05, 0.0]))
+    controller = Recording([0.1, -0.01, 0.0])  # x asks for 20 mm per move: clipped to 3
+    result = _trial(plant, sensor, controller, task, ServoSettings(max_steps=3, period_s=0.2))
+    assert [t for _, _, t in controller.seen] == pytest.approx([0.0, 0.2, 0.4, 0.6])
+    np.testing.assert_allclose(controller.seen[0][1], at_home)
+    np.testing.assert_allclose(controller.seen[-1][0], result.poses[-1])
+    assert len(controller.done) == 3
+    np.testing.assert_allclose(controller.done[0], [0.003 / 0.2, -0.01, 0.0])
+
+
+def test_a_rolled_camera_turns_the_sensed_shape_about_the_image_centre():
+    """camera_roll_deg: the truth sensor's centre line is the unrolled one turned about camera_center_m, and the
+    rendered camera sees the same (within the vision's sub-millimetre error)."""
+    rolled = CableSpec.from_mapping({"camera_roll_deg": 90.0})
+    plain, turned = CablePlant(SHIPPED), CablePlant(rolled)
+    pose = np.array([0.24, -0.04, math.radians(15)])
+    plain.reset(pose)
+    turned.reset(pose)
+    a = TruthSensor(plain, FourierFeatures(2)).read().points_m
+    b = TruthSensor(turned, FourierFeatures(2)).read().points_m
+    centre = np.array(SHIPPED.camera_center_m)
+    np.testing.assert_allclose(b - centre, (a - centre) @ np.array([[0.0, 1.0], [-1.0, 0.0]]), atol=1e-12)
+    seen = VisionSensor(turned, FourierFeatures(2))
+    try:
+        assert np.sqrt(((seen.read().points_m - b) ** 2).sum(1).mean()) < 1e-3
+    finally:
+        seen.close()
+    for p in (plain, turned):
+        p.close()

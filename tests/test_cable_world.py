@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import os
 import re
+from dataclasses import replace
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -15,13 +16,19 @@ import pytest  # noqa: E402
 
 from dmsnn.cli import main  # noqa: E402
 from dmsnn.config import SHAPE_CONTROLLERS, load_config  # noqa: E402
+from dmsnn.control import AdaptiveDmsnnController  # noqa: E402
 from dmsnn.errors import ConfigError, ModelFileError  # noqa: E402
 from dmsnn.modelio import load_model  # noqa: E402
 from dmsnn.settings import section  # noqa: E402
 from dmsnn.worlds import CableWorld, make_world  # noqa: E402
-from dmsnn.worlds.cable import SHIPPED, SOFT, CableSpec  # noqa: E402
+from dmsnn.worlds.cable import (  # noqa: E402
+    SHIPPED,
+    SOFT,
+    CableSpec,
+    shape_servo_trial,  # noqa: E402
+)
 from dmsnn.worlds.cable.dataset import load_babbling, save_babbling  # noqa: E402
-from dmsnn.worlds.cable.world import babbling_samples, shape_features  # noqa: E402
+from dmsnn.worlds.cable.world import babbling_samples, servo_settings, shape_features, with_cable  # noqa: E402
 
 SMALL = ["shape_servo.babble_samples=120", "training.iterations=300", 'shape_servo.sensor="truth"']
 
@@ -81,7 +88,7 @@ def test_servo_writes_the_json_of_each_controller(trained: Path, tmp_path: Path,
 @pytest.mark.parametrize(
     ("args", "match"),
     [
-        (["--controller", "pinv"], r"for a cable model must be one of \['dmsnn', 'broyden', 'fd-jacobian', 'linear'\]"),
+        (["--controller", "pinv"], r"must be one of \['dmsnn', 'dmsnn-adapting', 'broyden', 'fd-jacobian', 'linear'\]"),
         (["--robot", "ur:10.0.0.1"], "--robot: the cable world is simulated"),
         (["--dry-run"], "--dry-run: the cable world is simulated"),
     ],
@@ -157,3 +164,59 @@ def test_reproduce_shape_quick_writes_its_table_and_figures(tmp_path: Path):
     assert (tmp_path / "report.md").read_text().count("| shipped |") == len(shipped)
     for name in ("rms_vs_step.png", "contours.png", "model_seed0.npz", "babbling_seed0.npz"):
         assert (tmp_path / name).stat().st_size > 1000
+
+
+def test_the_adapting_network_learns_in_the_shape_loop(trained: Path):
+    """dmsnn-adapting is the AdaptiveDmsnnController at the loop's period (plain dmsnn stays frozen: the preset
+    leaves control.online_learning off); it learns from the moves of a short run, and the weights it learned carry
+    over to the next trial."""
+    model = load_model(trained)
+    world = make_world(model.config)
+    settings = replace(servo_settings(world.settings), max_steps=15)
+    with world.opened() as (plant, sensor):
+        assert not isinstance(world.controller(model, "dmsnn", plant, sensor), AdaptiveDmsnnController)
+        ctl = world.controller(model, "dmsnn-adapting", plant, sensor)
+        assert isinstance(ctl, AdaptiveDmsnnController) and ctl.pairs.period_s == world.settings.period_s
+        learned = []
+        for task in world.tasks(plant, sensor, 3, seed=7):
+            shape_servo_trial(plant, sensor, ctl, task.target_points, settings, start=task.start)
+            learned.append(ctl.iterations_learned)
+    assert learned == sorted(learned) and learned[-1] > 0, learned
+    assert not np.array_equal(ctl.adapted_model().weights.exc, model.weights.exc)
+
+
+def test_servo_takes_another_cable_table(trained: Path, tmp_path: Path):
+    """--cable PRESET_OR_TOML: the model servoes that [cable] (object and camera); the rest stays the model's."""
+    out = tmp_path / "s.json"
+    args = ["servo", str(trained), "--targets", "1", "--seed", "7", "--cable", "cable-shape-rolled", "--json", str(out)]
+    assert main(args) == 0
+    assert json.loads(out.read_text())["cable"] == "cable-shape-rolled"
+    cfg = load_model(trained).config
+    rolled = with_cable(cfg, "cable-shape-rolled")
+    assert rolled["cable"]["camera_roll_deg"] == 90.0 and rolled["shape_servo"] == cfg["shape_servo"]
+    assert CableSpec.from_mapping(with_cable(cfg, "cable-shape-soft")["cable"]) == SOFT
+
+
+def test_another_cable_table_is_refused_naming_why(trained: Path, tmp_path: Path, capsys):
+    cfg = load_model(trained).config
+    with pytest.raises(ConfigError, match=r"--cable applies to cable models .* this model's is 'kinematic'"):
+        with_cable(load_config("planar2dof"), "cable-shape-soft")
+    with pytest.raises(ConfigError, match=r"--cable planar2dof: its world.kind is 'kinematic'; it must be \"cable\""):
+        with_cable(cfg, "planar2dof")
+    wider = tmp_path / "wider.toml"
+    wider.write_text('[world]\nkind = "cable"\n[cable]\nz_range_m = [-0.12, 0.06]\n')
+    with pytest.raises(ConfigError, match=r"cable.z_range_m = \[-0.12, 0.06\] must equal the model's \[-0.1, 0.06\]"):
+        with_cable(cfg, wider)
+    assert main(["servo", str(trained), "--targets", "1", "--cable", str(wider)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "cable.z_range_m" in err
+
+
+def test_a_babbling_run_recorded_before_the_camera_roll_reads_it_as_zero(trained: Path, tmp_path: Path):
+    cfg = load_config("cable-shape", SMALL)
+    data = load_babbling(trained.with_name("m.babbling.npz"), cfg, 6)
+    older = {**cfg, "cable": {k: v for k, v in cfg["cable"].items() if k != "camera_roll_deg"}}
+    path = save_babbling(tmp_path / "older.npz", data, older)
+    assert load_babbling(path, cfg, 6).pose.shape == (120, 3)
+    with pytest.raises(ModelFileError, match="camera_roll_deg differ"):
+        load_babbling(path, load_config("cable-shape", [*SMALL, "cable.camera_roll_deg=90"]), 6)

@@ -92,13 +92,18 @@ def planar_model():
     return train(cfg).model
 
 
-def _moving(ctrl: AdaptiveDmsnnController, q: np.ndarray, step: np.ndarray, periods: int = 6) -> None:
-    """Observe + command 0.1 m/s along x for ``periods``, the sensor moving by ``step`` (m) per period."""
+def _moving(
+    ctrl: AdaptiveDmsnnController, q: np.ndarray, step: np.ndarray, periods: int = 6, done: np.ndarray | None = None
+) -> None:
+    """Observe + command 0.1 m/s along x for ``periods``, the sensor moving by ``step`` (m) per period; ``done``:
+    the loop carried out that part of each returned joint velocity (per joint; default: all of it, untold)."""
     x = np.zeros(2)
     v = np.array([0.1, 0.0])
     for k in range(periods):
         ctrl.observe(q, x, 0.02 * k)
-        ctrl.command(q, v)
+        qdot = ctrl.command(q, v)
+        if done is not None:
+            ctrl.carried_out(done * qdot)
         x = x + step
 
 
@@ -122,6 +127,18 @@ def test_gates_skip_still_slow_obeyed_and_out_of_range_samples(planar_model) -> 
         _moving(ctrl, q, step)
         learned[name] = ctrl.iterations_learned
     assert learned == {"still": 0, "slow": 0, "obeyed": 0, "outside": 0, "wrong": 5}
+
+
+def test_the_gates_compare_with_the_command_carried_out(planar_model) -> None:
+    """A loop that shrinks the command to a quarter: 0.03 m/s seen is slow against the 0.1 m/s asked for, not
+    against the 0.025 m/s carried out (learned)."""
+    q = np.deg2rad([45.0, 75.0])
+    learned = {}
+    for name, done in {"untold": None, "quarter": np.full(2, 0.25)}.items():
+        ctrl = AdaptiveDmsnnController(planar_model)
+        _moving(ctrl, q, _turned(30.0, 0.0006), done=done)
+        learned[name] = ctrl.iterations_learned
+    assert learned == {"untold": 0, "quarter": 5}
 
 
 def test_learning_changes_the_control_weights_and_survives_reset(planar_model) -> None:

@@ -111,12 +111,12 @@ def cmd_babble(args: argparse.Namespace) -> int:
 
 def cmd_servo(args: argparse.Namespace) -> int:
     from .modelio import check_output_file, load_model, write_json
-    from .worlds import ServoRequest, make_world
+    from .worlds import ServoRequest, make_world, with_cable
 
     model = load_model(args.model)
     if args.json:
         check_output_file(args.json, "--json")
-    world = make_world(model.config)
+    world = make_world(model.config if args.cable is None else with_cable(model.config, args.cable))
     section = world.protocol_section  # defaults: the model's own protocol
 
     def protocol(key: str, value: object) -> Any:
@@ -136,6 +136,8 @@ def cmd_servo(args: argparse.Namespace) -> int:
     )
     summary = world.servo(model, args.model, request, log=print)
     summary = {**summary, "layout": model.layout.name, "n_neurons": model.spec.n_neurons}  # the trained model's
+    if args.cable is not None:
+        summary["cable"] = args.cable
     if args.json:
         write_json(args.json, summary)
     return 0
@@ -387,6 +389,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, help="seed of the targets (default: the model's servo protocol)")
     p.add_argument("--controller", default="dmsnn", choices=list(dict.fromkeys(CONTROLLERS + SHAPE_CONTROLLERS)))
     p.add_argument("--json", help="write the metrics as JSON here")
+    p.add_argument(
+        "--cable",
+        metavar="PRESET_OR_TOML",
+        help="cable models: servo the [cable] table (object and camera) of this config, e.g. cable-shape-rolled",
+    )
     p.add_argument(
         "--dataset", help="UR3: the babbling run (targets, camera rotation; default: the one saved beside MODEL)"
     )

@@ -269,7 +269,9 @@ def _leaves(node: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 # camera rotation estimated from babbling), the reference linear map. Here, not in dmsnn.control, so that the command
 # line's parser gets them without importing the controllers (0.16 s of its start-up).
 CONTROLLERS = ("dmsnn", "pinv", "linear")  # the arms' worlds: the network and the two references
-SHAPE_CONTROLLERS = ("dmsnn", "broyden", "fd-jacobian", "linear")  # the cable world: no model to take pinv(J) from
+# the cable world: no model to take pinv(J) from; "dmsnn-adapting" learns online even where
+# control.online_learning.enabled is false
+SHAPE_CONTROLLERS = ("dmsnn", "dmsnn-adapting", "broyden", "fd-jacobian", "linear")
 
 # servo.path_gain_per_s and servo.integral_gain_per_s = "auto" on an arm with spare joints (1/s): chosen on the
 # UR5e's and the Panda's held-out servo seeds 300-700 (docs/layouts.md)

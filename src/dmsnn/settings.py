@@ -267,7 +267,8 @@ class Cable:
     """The cable world's object (not in the paper): a planar cable of capsule links in the vertical x-z plane,
     clamped at the origin pointing +x and welded at its other end to a gripper at pose (x, z, pitch), seen along +y
     by an orthographic camera (docs/shape.md). The defaults are the shipped cable; preset cable-shape-soft is a
-    softer, heavier, longer one. Declared here, checked as a whole by :class:`dmsnn.worlds.cable.CableSpec`."""
+    softer, heavier, longer one, preset cable-shape-rolled the shipped one seen by a camera rolled 90 degrees.
+    Declared here, checked as a whole by :class:`dmsnn.worlds.cable.CableSpec`."""
 
     length_m: float = param(0.30, number(0.05, 2.0), "m", "cable length")
     n_links: int = param(20, number(4, 200, integer=True), "", "capsule links joined by spring hinges")
@@ -294,6 +295,12 @@ class Cable:
     image_height_px: int = param(320, number(16, 4096, integer=True), "px", "camera image height")
     pixels_per_m: float = param(1000.0, number(10.0, 1e5), "px/m", "orthographic scale")
     camera_center_m: list[float] = param([0.14, -0.05], numbers(-2.0, 2.0), "m", "image centre (x, z)")
+    camera_roll_deg: float = param(
+        0.0,
+        number(-180.0, 180.0),
+        "deg",
+        "the camera turned about its axis after calibration: the sensed shape turns by this about the image centre",
+    )
 
 
 @dataclass(frozen=True)

@@ -97,7 +97,7 @@ class VelocityPairs:
 
 
 class ReplayBuffer:
-    """The ``capacity`` most recent samples (θ, ẋ, θ̇), overwritten oldest first."""
+    """The ``capacity`` most recent samples (θ, ẋ as the bundles code it, θ̇), overwritten oldest first."""
 
     def __init__(self, capacity: int, n_joints: int, task_dim: int) -> None:
         self.theta = np.zeros((capacity, n_joints))
@@ -143,7 +143,8 @@ class AdaptiveDmsnnController(DmsnnController):
         self.settings = settings if settings is not None else OnlineLearningSettings.from_config(model.config)
         period = period_s if period_s is not None else section(model.config, "control").period_ms / 1e3
         self.pairs = VelocityPairs(period, filter_lambda)
-        self.buffer = ReplayBuffer(self.settings.buffer_size, self.n_joints, self.task_dim)
+        coded = self.presentation.xdot_transform.shape[0]  # a coded subspace has fewer dimensions than the task
+        self.buffer = ReplayBuffer(self.settings.buffer_size, self.n_joints, coded)
         drive = replace(self.spec.drive, teacher_current=self.settings.teacher_current)
         self.learner_spec = replace(self.spec, drive=drive)
         self.learner = simulator_for(model.config["engine"], self.learner_spec, model.weights)
@@ -156,12 +157,29 @@ class AdaptiveDmsnnController(DmsnnController):
         ranges = np.array([model.ranges[theta_name(k)] for k in range(self.n_joints)])
         self._theta_lo, self._theta_hi = ranges[:, 0], ranges[:, 1]
         self._commanded: np.ndarray | None = None  # task velocity (m/s) whose period ends at the next observation
+        self._returned = np.zeros(self.n_joints)  # the joint velocity the last command returned
         self._cos_max = np.cos(np.radians(self.settings.min_error_deg))
 
     def command(self, q: np.ndarray, v_desired: np.ndarray) -> np.ndarray:
         out = super().command(q, v_desired)
         self._commanded = np.array(v_desired, dtype=float)
+        self._returned = np.array(out, dtype=float)
         return out
+
+    def carried_out(self, qdot: np.ndarray) -> None:
+        """What a loop that limits its moves did with the last command: ``qdot`` (rad/s, or the joints' units/s).
+
+        The gates compare the observed task velocity with the command carried out, taken as k x v_desired with k the
+        least-squares fraction of the returned joint velocity in ``qdot``. That is exact for a command shrunk
+        uniformly (the map is linear in the velocity). A command the limits turned (clipped in some joints only)
+        differs from its part k by that turn, so the direction gate lets it through: it is a true sample of a
+        move the network did not ask for."""
+        if self._commanded is None:
+            return
+        ret = self._returned
+        norm2 = float(ret @ ret)
+        if norm2 > 0:
+            self._commanded = float(np.asarray(qdot, dtype=float) @ ret) / norm2 * self._commanded
 
     def reset(self, q: np.ndarray) -> None:
         """A new trial: fresh control-network state and sample pairing; the learned weights and buffer stay."""
@@ -208,11 +226,15 @@ class AdaptiveDmsnnController(DmsnnController):
         return replace(self.model, weights=self.learner.weights.copy(), meta=meta)
 
 
-def dmsnn_controller(model: TrainedModel, filter_lambda: float = 1.0) -> DmsnnController:
-    """The model's controller: adapting when its ``control.online_learning.enabled`` is true, else frozen.
+def dmsnn_controller(
+    model: TrainedModel, filter_lambda: float = 1.0, period_s: float | None = None, adapting: bool = False
+) -> DmsnnController:
+    """The model's controller: adapting when ``adapting`` or its ``control.online_learning.enabled`` is true (with
+    that table's settings), else frozen.
 
-    ``filter_lambda``: the sensor's first-order filter (the visual loop's ``vision.filter_lambda``)."""
+    ``filter_lambda``: the sensor's first-order filter (the visual loop's ``vision.filter_lambda``); ``period_s``:
+    the loop's period (s; default ``control.period_ms``)."""
     settings = OnlineLearningSettings.from_config(model.config)
-    if settings.enabled:
-        return AdaptiveDmsnnController(model, settings, filter_lambda=filter_lambda)
+    if adapting or settings.enabled:
+        return AdaptiveDmsnnController(model, settings, period_s, filter_lambda)
     return DmsnnController(model)

@@ -27,7 +27,7 @@ from ..worlds.cable.world import CableWorld, summarize
 TARGET_SEEDS = (100, 200)
 TRAINING_SEEDS = (0, 1, 2)
 VARIANT_PRESET = "cable-shape-soft"
-BASELINES = tuple(c for c in SHAPE_CONTROLLERS if c != "dmsnn")
+BASELINES = tuple(c for c in SHAPE_CONTROLLERS if not c.startswith("dmsnn"))
 QUICK = ["shape_servo.babble_samples=600", "training.iterations=1500", "shape_servo.targets=3"]
 
 

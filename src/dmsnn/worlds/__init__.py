@@ -16,7 +16,7 @@ from typing import Any
 
 from ..errors import ConfigError
 from .base import ServoRequest, World
-from .cable.world import CableWorld
+from .cable.world import CableWorld, with_cable
 from .camera import CameraTrials, CameraWorld, ServoTask
 from .kinematic import (
     KinematicTrials,
@@ -57,4 +57,5 @@ __all__ = [
     "servo_report",
     "servo_table",
     "train_and_servo",
+    "with_cable",
 ]

@@ -101,7 +101,9 @@ class BroydenController:
         self.jacobian = np.column_stack(columns)
         self._last = None
 
-    def observe(self, q: np.ndarray, features: np.ndarray) -> None:
+    def observe(self, q: np.ndarray, features: np.ndarray, time_s: float) -> None:
+        """Broyden's update from the move that ends at pose ``q`` (m, m, rad) with ``features`` (the Learner
+        protocol; ``time_s`` is not needed: the update uses the move, not its speed)."""
         q, s = np.asarray(q, dtype=float), np.asarray(features, dtype=float)
         if self._last is not None and self.jacobian is not None:
             dr, ds = q - self._last[0], s - self._last[1]

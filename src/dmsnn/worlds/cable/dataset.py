@@ -16,6 +16,8 @@ import numpy as np
 
 from ...errors import ModelFileError
 from ...modelio import NPZ_READ_ERRORS, Member, atomic_write, check_members, npz_members
+from ...params import params_of
+from ...settings import Cable
 from .shape_servo import Babble
 
 DATASET_VERSION = 1
@@ -55,6 +57,8 @@ def load_babbling(path: str | Path, cfg: Mapping[str, Any], n_features: int) -> 
     if not isinstance(meta, dict) or meta.get("version") != DATASET_VERSION:
         raise ModelFileError(f"{where} has an unknown format (this dmsnn reads format {DATASET_VERSION})")
     want = json.loads(recording_meta(cfg))
+    if isinstance(meta.get("cable"), dict):  # a key declared after the run was recorded reads as its default
+        meta["cable"] = {**{k: p.default for k, p in params_of(Cable).items()}, **meta["cable"]}
     for key in ("cable", "features"):
         if meta.get(key) != want[key]:
             diff = sorted(

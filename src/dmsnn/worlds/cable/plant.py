@@ -34,6 +34,8 @@ def cable_mjcf(spec: CableSpec) -> str:
     mass = spec.mass_kg / n
     w, h, ppm = spec.image_width_px, spec.image_height_px, spec.pixels_per_m
     cx, cz = spec.camera_center_m
+    roll = math.radians(spec.camera_roll_deg)  # image axes turned by -roll: the scene appears turned by +roll
+    cos_r, sin_r = math.cos(roll), math.sin(roll)
     depth = spec.length_m + 1.0  # the orthographic camera's distance from the plane: anything beyond the cable
     links = []
     for k in range(n):
@@ -63,7 +65,7 @@ def cable_mjcf(spec: CableSpec) -> str:
   </default>
   <worldbody>
     <camera name="{CAMERA}" projection="orthographic" fovy="{h / ppm}" pos="{cx} {-depth} {cz}"
-            xyaxes="1 0 0 0 0 1"/>
+            xyaxes="{cos_r} 0 {-sin_r} {sin_r} 0 {cos_r}"/>
     <geom name="clamp" type="box" pos="{-2 * r} 0 0" size="{2 * r} {3 * r} {3 * r}" rgba="{clamp}"/>
     {chain}
     <body name="gripper" mocap="true" pos="{spec.length_m} 0 0"><site name="grip" size="{r / 2}"/></body>

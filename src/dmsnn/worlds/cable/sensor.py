@@ -50,7 +50,11 @@ class VisionSensor:
     def read(self) -> Reading:
         spec = self.plant.spec
         image = self.camera.render()
-        points = extract_centerline(image, self.camera.geometry, spec.radius_m, spec.length_m, self.n_points)
+        clamp, ahead = spec.camera_turn(np.array([[0.0, 0.0], [1.0, 0.0]]))  # where the clamp and +x show
+        geometry = self.camera.geometry
+        points = extract_centerline(
+            image, geometry, spec.radius_m, spec.length_m, self.n_points, tuple(clamp), tuple(ahead - clamp)
+        )
         return Reading(points, self.features(points))
 
     def close(self) -> None:
@@ -58,14 +62,14 @@ class VisionSensor:
 
 
 class TruthSensor:
-    """The plant's ground-truth centre line, resampled, and its features: no camera (tests, and a check of what
-    vision costs)."""
+    """The plant's ground-truth centre line, resampled and turned as the camera sees it (``camera_roll_deg``), and
+    its features: no camera (tests, and a check of what vision costs)."""
 
     def __init__(self, plant: CablePlant, features: ShapeFeatures, n_points: int = 41) -> None:
         self.plant, self.features, self.n_points = plant, features, n_points
 
     def read(self) -> Reading:
-        points = resample_by_arc_length(self.plant.centerline_m(), self.n_points)
+        points = self.plant.spec.camera_turn(resample_by_arc_length(self.plant.centerline_m(), self.n_points))
         return Reading(points, self.features(points))
 
     def close(self) -> None:

@@ -6,7 +6,10 @@ m, m, rad) and v_desired = the desired feature velocity (features/s): ``reset(q)
 the feature error e = s - s*, moves the gripper by qdot * period (each component clipped to ``max_step_m`` /
 ``max_step_rad``, then to the gripper box), and judges the shape by the contour, not the features: success is the
 sensed centre line within ``success_rms_m`` RMS of the target's (arc-length matched points). A controller that also
-has ``observe(q, features)`` (an online estimator: Broyden) is shown every reading.
+has ``observe(q, features, time_s)`` (the :class:`~dmsnn.control.online_learning.Learner` protocol: Broyden's
+estimate, the adapting network) is shown every reading, at the trial's clock: moves so far x ``period_s``; one
+with ``carried_out(qdot)`` is told the pose velocity each move carried out after the limits (the adapting network
+compares what it saw with that).
 """
 
 from __future__ import annotations
@@ -128,6 +131,7 @@ def shape_servo_trial(
     result = TrialResult(STOP_MAX_STEPS, 0, sim_steps=report.steps)
     controller.reset(plant.pose)
     observe = getattr(controller, "observe", None)
+    carried_out = getattr(controller, "carried_out", None)
     plant_stop = None  # the last move's snap or failed settle, a stop once its shape is recorded
     for step in range(s.max_steps + 1):
         try:
@@ -138,7 +142,7 @@ def shape_servo_trial(
         result.poses.append(plant.pose)
         result.rms_m.append(contour_rms_m(reading.points_m, target_points))
         if observe is not None:
-            observe(plant.pose, reading.features)
+            observe(plant.pose, reading.features, result.steps * s.period_s)
         if result.rms_m[-1] < s.success_rms_m:
             result.stop = STOP_SUCCESS
             break
@@ -151,7 +155,10 @@ def shape_servo_trial(
         qdot = np.asarray(controller.command(plant.pose, -s.gain * error / s.period_s), dtype=float)
         if qdot.shape != (3,) or not np.all(np.isfinite(qdot)):
             raise SensorError(f"controller {getattr(controller, 'name', '?')!r} returned {qdot!r}; 3 finite numbers")
-        report = plant.command(clip_step(qdot * s.period_s, s))
+        move = clip_step(qdot * s.period_s, s)
+        if carried_out is not None:
+            carried_out(move / s.period_s)
+        report = plant.command(move)
         result.steps += 1
         result.sim_steps += report.steps
         if report.snapped:

@@ -52,6 +52,17 @@ class CableSpec(Cable):
         """The gripper's box as (3, 2) [low, high] rows for x, z, pitch (m, m, rad)."""
         return np.array([self.x_range_m, self.z_range_m, self.pitch_range_rad], dtype=float)
 
+    def camera_turn(self, points_m: np.ndarray) -> np.ndarray:
+        """``points_m`` (..., 2) (x, z), m, as the camera sees them: turned by ``camera_roll_deg`` (from +x towards
+        +z) about ``camera_center_m``; the identity for an unrolled camera."""
+        pts = np.asarray(points_m, dtype=float)
+        if self.camera_roll_deg == 0.0:
+            return pts
+        t = math.radians(self.camera_roll_deg)
+        turn = np.array([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
+        centre = np.asarray(self.camera_center_m)
+        return (pts - centre) @ turn.T + centre
+
     def gravity_number(self) -> float:
         """w L^3 / EI (dimensionless): the cable's weight per length times L^3 over its bending stiffness."""
         ei = self.bend_stiffness_nm_per_rad * self.link_length_m

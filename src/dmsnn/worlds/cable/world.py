@@ -3,9 +3,10 @@ velocities, servo shapes with the DMSNN or a baseline (docs/shape.md).
 
 The network's "joints" are the gripper's pose (x, z, pitch; m, m, rad), its task velocities the features' (their
 unit per s: m/s for the Fourier coefficients and the points); a training sample is one babbling move over
-``shape_servo.period_s``. The controllers are the trained network (``dmsnn``), the least-squares map of the same
-babbling (``linear``), Broyden's estimate from three exploratory moves (``broyden``) and the finite-difference
-Jacobian, an oracle that probes a saved copy of the simulation at every step (``fd-jacobian``).
+``shape_servo.period_s``. The controllers are the trained network (``dmsnn``; ``dmsnn-adapting`` learns online, with
+the model's ``[control.online_learning]``, its weights carried from trial to trial of a run), the least-squares map
+of the same babbling (``linear``), Broyden's estimate from three exploratory moves (``broyden``) and the
+finite-difference Jacobian, an oracle that probes a saved copy of the simulation at every step (``fd-jacobian``).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ...config import SHAPE_CONTROLLERS
+from ...config import SHAPE_CONTROLLERS, load_config
 from ...control.controllers import Controller, LinearMapController
 from ...control.online_learning import dmsnn_controller
 from ...errors import ConfigError, DmsnnError
@@ -50,6 +51,27 @@ def shape_features(settings: ShapeServo) -> Features:
             )
         return FourierFeatures(settings.harmonics)
     return PointFeatures()
+
+
+def with_cable(cfg: Mapping[str, Any], source: str | Path) -> dict[str, Any]:
+    """A cable model's config ``cfg`` with the ``[cable]`` table (object and camera) of ``source``, a preset name or
+    TOML file: what ``dmsnn servo --cable`` servoes. The rest (sensor, features, protocol, the network's online
+    learning) stays the model's. ConfigError if either is not a cable config, or if the gripper box differs from
+    the model's (its pose bundles span the box it was trained in)."""
+    kind = cfg["world"]["kind"]
+    if kind != "cable":
+        raise ConfigError(f'--cable applies to cable models (world.kind = "cable"); this model\'s is {kind!r}')
+    other = load_config(source)
+    if other["world"]["kind"] != "cable":
+        raise ConfigError(f'--cable {source}: its world.kind is {other["world"]["kind"]!r}; it must be "cable"')
+    spec, trained = CableSpec.from_mapping(other["cable"]), CableSpec.from_mapping(cfg["cable"])
+    for key in ("x_range_m", "z_range_m", "pitch_range_rad"):
+        if getattr(spec, key) != getattr(trained, key):
+            raise ConfigError(
+                f"--cable {source}: cable.{key} = {list(getattr(spec, key))} must equal the model's "
+                f"{list(getattr(trained, key))} (the network's pose bundles span the gripper box it was trained in)"
+            )
+    return {**cfg, "cable": dict(other["cable"])}
 
 
 def servo_settings(settings: ShapeServo) -> ServoSettings:
@@ -154,8 +176,8 @@ class CableWorld:
 
     def controller(self, model: TrainedModel, name: str, plant: CablePlant, sensor: Sensor) -> Controller:
         """The one controller factory of this world (:data:`~dmsnn.config.SHAPE_CONTROLLERS`)."""
-        if name == "dmsnn":
-            return dmsnn_controller(model)
+        if name in ("dmsnn", "dmsnn-adapting"):
+            return dmsnn_controller(model, period_s=self.settings.period_s, adapting=name == "dmsnn-adapting")
         if name == "linear":
             return LinearMapController(model.linear_map)
         if name == "broyden":
