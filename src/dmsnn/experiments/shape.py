@@ -32,7 +32,7 @@ from ..worlds.cable.world import CableWorld, summarize
 TARGET_SEEDS = (100, 200)
 TRAINING_SEEDS = (0, 1, 2)
 VARIANT_PRESET = "cable-shape-soft"
-BASELINES = tuple(c for c in SHAPE_CONTROLLERS if c != "dmsnn")
+BASELINES = tuple(c for c in SHAPE_CONTROLLERS if not c.startswith("dmsnn"))
 FAR_OBJECT = "shipped, far targets"  # the rows of the far target set (the first model and every baseline)
 QUICK = ["shape_servo.babble_samples=600", "training.iterations=1500", "shape_servo.targets=3"]
 
