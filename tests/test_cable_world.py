@@ -192,8 +192,9 @@ def test_reproduce_shape_quick_writes_its_table_and_figures(tmp_path: Path):
     assert shipped == [(c, t) for t in TARGET_SEEDS for c in ("dmsnn", *BASELINES)]
     far = [(r["controller"], r["target_seed"]) for r in res["rows"] if r["object"] == FAR_OBJECT]
     assert far == shipped
-    soft = {r["controller"] for r in res["rows"] if r["object"].startswith("soft")}
-    assert soft == {"dmsnn", "broyden", "linear"}
+    for variant in ("soft", "rolled camera"):
+        rows = {r["controller"] for r in res["rows"] if r["object"] == f"{variant} (trained on shipped)"}
+        assert rows == {"dmsnn", "dmsnn-adapting", "broyden", "linear"}
     assert all(r["n_targets"] == 3 and 0 <= r["success_rate"] <= 1 for r in res["rows"])
     saved = json.loads((tmp_path / "results.json").read_text())
     assert saved["rows"] == json.loads(json.dumps(res["rows"]))

@@ -4,8 +4,9 @@ The network is trained on the preset's own babbling for each training seed and s
 shapes of target seeds 100 and 200 (20 each), beside the three baselines in the same loop (Broyden, the
 finite-difference Jacobian oracle, the least-squares map of the babbling). The first model then servoes the far
 target set of the same target seeds (``shape_servo.target_set = "far"``: starts at least ``far_min_rms_mm`` from
-their target, where a local estimate is weakest) beside the three baselines, and the soft variant, a changed map it
-was not trained on, beside Broyden and its own linear map. Writes ``results.json``, ``report.md``,
+their target, where a local estimate is weakest) beside the three baselines, and two changed worlds it was not
+trained on (:data:`VARIANTS`: the soft cable, the camera rolled 90°), frozen and adapting, beside Broyden and its own
+linear map. Writes ``results.json``, ``report.md``,
 ``rms_vs_step.png`` (median contour RMS per step of each controller), ``contours.png`` (start, path and target of a
 few trials over the camera's image) and ``camera.gif`` (the camera's frames of the first model's first trial on the
 first target seed, the target contour drawn over them).
@@ -27,11 +28,14 @@ from ..plotting import new_figure, save_figure, save_gif
 from ..worlds import make_world
 from ..worlds.cable import CableCamera, OrthoGeometry, ShapeTask, TrialResult
 from ..worlds.cable.film import trial_frames
-from ..worlds.cable.world import CableWorld, summarize
+from ..worlds.cable.world import CableWorld, summarize, with_cable
 
 TARGET_SEEDS = (100, 200)
 TRAINING_SEEDS = (0, 1, 2)
-VARIANT_PRESET = "cable-shape-soft"
+VARIANTS = {"soft": "cable-shape-soft", "rolled camera": "cable-shape-rolled"}
+"""The changed worlds the first model servoes (row object "<name> (trained on shipped)"): the soft cable, which
+moves the shapes but hardly the map, and the camera rolled 90 degrees, which turns the map."""
+VARIANT_CONTROLLERS = ("dmsnn", "dmsnn-adapting", "broyden", "linear")
 BASELINES = tuple(c for c in SHAPE_CONTROLLERS if not c.startswith("dmsnn"))
 FAR_OBJECT = "shipped, far targets"  # the rows of the far target set (the first model and every baseline)
 QUICK = ["shape_servo.babble_samples=600", "training.iterations=1500", "shape_servo.targets=3"]
@@ -85,10 +89,11 @@ def reproduce(
     for target_seed in TARGET_SEEDS:
         trials = far.run(first["model"], ["dmsnn", *BASELINES], n, target_seed, progress)
         rows += [_row(FAR_OBJECT, name, seeds[0], target_seed, r) for name, r in trials.items()]
-    variant = make_world(load_config(VARIANT_PRESET, QUICK if quick else []))
-    for target_seed in TARGET_SEEDS:
-        trials = variant.run(first["model"], ["dmsnn", "broyden", "linear"], n, target_seed, progress)
-        rows += [_row("soft (trained on shipped)", name, seeds[0], target_seed, r) for name, r in trials.items()]
+    for label, preset in VARIANTS.items():
+        variant = make_world(with_cable(first["model"].config, preset))
+        for target_seed in TARGET_SEEDS:
+            trials = variant.run(first["model"], list(VARIANT_CONTROLLERS), n, target_seed, progress)
+            rows += [_row(f"{label} (trained on shipped)", name, seeds[0], target_seed, r) for name, r in trials.items()]
     figures = [rms_figure(curves, cfg["shape_servo"]["success_rms_mm"], out / "rms_vs_step.png")]
     figures.append(contours_figure(first["world"], first["trials"], out / "contours.png"))
     figures.append(camera_gif(first["world"], first["model"], first["trials"][0][0], out / "camera.gif"))
