@@ -498,11 +498,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-_MARKDOWN = re.compile(r"([\\`*_<\[\]])")  # what Markdown would read as markup in a help text
+_MARKDOWN = re.compile(r"([\\`*_\[\]])")  # what Markdown would read as markup in a help text
+_TAG = re.compile(r"<(?=[A-Za-z/!?])")  # a "<" that would open an HTML tag
 
 
 def _md(text: str) -> str:
-    return _MARKDOWN.sub(r"\\\1", text)
+    return _TAG.sub("&lt;", _MARKDOWN.sub(r"\\\1", text))
 
 
 def _option_line(parser: argparse.ArgumentParser, action: argparse.Action, exclusive: dict[int, list[str]]) -> str:
