@@ -32,7 +32,7 @@ from dmsnn.worlds.cable import (
     shape_servo_trial,
 )
 from dmsnn.worlds.cable.film import FilmingSensor, pick_frames, trial_frames
-from dmsnn.worlds.cable.shape_servo import FAR_DRAWS_PER_TASK, start_rms_m
+from dmsnn.worlds.cable.shape_servo import DRAWS_PER_TASK, start_rms_m
 
 
 @pytest.fixture(scope="module")
@@ -217,14 +217,36 @@ def test_far_tasks_start_far_from_their_targets_in_the_order_of_the_random_draws
     for x, y in zip(far, again):
         np.testing.assert_array_equal(x.start, y.start)
         np.testing.assert_array_equal(x.target_points, y.target_points)
-    starts = random_poses(plant, 2 * 3 * FAR_DRAWS_PER_TASK, seed=1)[0::2]
+    starts = random_poses(plant, 2 * 3 * DRAWS_PER_TASK, seed=1)[0::2]
     drawn_at = [int(np.flatnonzero(np.all(starts == t.start, axis=1))[0]) for t in far]
     assert drawn_at == sorted(drawn_at) and len(set(drawn_at)) == 3
 
 
+def test_a_target_the_sensor_cannot_see_whole_is_passed_over_in_draw_order(world):
+    """A target shape whose contour is lost (the cable crossing itself in the image) is no target: the next pair of
+    the same stream takes its place, and the others are the ones drawn without it."""
+    plant, sensor = world
+
+    class BlindOnce:
+        features = sensor.features
+        reads = 0
+
+        def read(self):
+            self.reads += 1
+            if self.reads == 1:
+                raise SensorError("cable contour: the cable is seen in 2 pieces (occluded or cut)")
+            return sensor.read()
+
+    seen = make_tasks(plant, sensor, 3, seed=5)
+    passed = make_tasks(plant, BlindOnce(), 2, seed=5)
+    for x, y in zip(passed, seen[1:]):
+        np.testing.assert_array_equal(x.start, y.start)
+        np.testing.assert_array_equal(x.target_points, y.target_points)
+
+
 def test_a_far_threshold_out_of_reach_is_refused_naming_the_field(world):
     plant, sensor = world
-    with pytest.raises(ConfigError, match=r"shape_servo.far_min_rms_mm = 290 mm: only 0 of the 25 pairs drawn"):
+    with pytest.raises(ConfigError, match=r"only 0 of the 25 pairs drawn with seed 1 start at least shape_servo.far"):
         make_tasks(plant, sensor, 1, seed=1, min_start_rms_m=0.29)
 
 

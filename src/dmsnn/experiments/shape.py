@@ -93,7 +93,8 @@ def reproduce(
         variant = make_world(with_cable(first["model"].config, preset))
         for target_seed in TARGET_SEEDS:
             trials = variant.run(first["model"], list(VARIANT_CONTROLLERS), n, target_seed, progress)
-            rows += [_row(f"{label} (trained on shipped)", name, seeds[0], target_seed, r) for name, r in trials.items()]
+            obj = f"{label} (trained on shipped)"
+            rows += [_row(obj, name, seeds[0], target_seed, r) for name, r in trials.items()]
     figures = [rms_figure(curves, cfg["shape_servo"]["success_rms_mm"], out / "rms_vs_step.png")]
     figures.append(contours_figure(first["world"], first["trials"], out / "contours.png"))
     figures.append(camera_gif(first["world"], first["model"], first["trials"][0][0], out / "camera.gif"))

@@ -96,34 +96,44 @@ def random_poses(plant: CablePlant, n: int, seed: int) -> np.ndarray:
     return rng.uniform(plant.lo, plant.hi, size=(n, 3))
 
 
-FAR_DRAWS_PER_TASK = 25
-"""The most start / target pairs :func:`make_tasks` draws per task asked for when it keeps only far starts: about
-one random pair in four is far at the default threshold, so 25 per task fails only when the threshold is set out of
-reach of the box."""
+DRAWS_PER_TASK = 25
+"""The most start / target pairs :func:`make_tasks` draws per task asked for: about one random pair in four is far at
+the default threshold, and few targets are shapes the camera cannot see whole, so 25 per task fails only when the
+threshold is set out of reach of the box."""
 
 
 def make_tasks(plant: CablePlant, sensor: Sensor, n: int, seed: int, min_start_rms_m: float = 0.0) -> list[ShapeTask]:
     """``n`` tasks drawn with ``seed``: a start pose and a target pose each uniform in the box, the target's shape
     recorded from the canonical reset (so every target is reachable); the plant is left reset.
 
-    With ``min_start_rms_m`` > 0 (m) only the pairs whose start shape (sensed at the canonical reset to the start
-    pose, as the trial's first reading) is at least that contour RMS from the target's are kept, in draw order, from
-    the same stream of pairs: the random set's first pairs are the stream's first. ConfigError when fewer than ``n``
-    are found in :data:`FAR_DRAWS_PER_TASK` · ``n`` pairs."""
+    A pair whose target shape the sensor cannot see whole (the cable crossing itself in the image, say) is passed
+    over: it is no target. With ``min_start_rms_m`` > 0 (m) only the pairs whose start shape (sensed at the canonical
+    reset to the start pose, as the trial's first reading) is at least that contour RMS from the target's are kept.
+    Either way pairs are kept in draw order from the same stream, so the random set's pairs are the stream's first
+    seen ones. ConfigError when fewer than ``n`` are found in :data:`DRAWS_PER_TASK` · ``n`` pairs."""
     far = min_start_rms_m > 0.0
-    pairs = random_poses(plant, 2 * n * (FAR_DRAWS_PER_TASK if far else 1), seed).reshape(-1, 2, 3)
+    pairs = random_poses(plant, 2 * n * DRAWS_PER_TASK, seed).reshape(-1, 2, 3)
     tasks: list[ShapeTask] = []
     for start, target in pairs:
-        task = _task(plant, sensor, start, target)
-        if not far or start_rms_m(plant, sensor, task) >= min_start_rms_m:
+        try:
+            task = _task(plant, sensor, start, target)
+            keep = not far or start_rms_m(plant, sensor, task) >= min_start_rms_m
+        except SensorError:  # a target (or a far start, which must be seen to be judged) the camera cannot see whole
+            continue
+        if keep:
             tasks.append(task)
         if len(tasks) == n:
             break
     plant.reset()
     if len(tasks) < n:
+        what = (
+            f"start at least shape_servo.far_min_rms_mm = {1e3 * min_start_rms_m:g} mm from their target"
+            if far
+            else "have a target shape the sensor sees whole"
+        )
         raise ConfigError(
-            f"shape_servo.far_min_rms_mm = {1e3 * min_start_rms_m:g} mm: only {len(tasks)} of the {len(pairs)} pairs "
-            f"drawn with seed {seed} start that far from their target, fewer than the {n} targets asked for; lower it"
+            f"only {len(tasks)} of the {len(pairs)} pairs drawn with seed {seed} {what}, fewer than the {n} targets "
+            "asked for" + ("; lower it" if far else "")
         )
     return tasks
 
