@@ -188,6 +188,35 @@ def test_the_linear_map_is_least_squares_over_babbling():
     np.testing.assert_allclose(LinearMapController.fit(data).matrix, a, atol=1e-12)
 
 
+class Probing(Constant):
+    """A controller that reads the sensor itself, as Broyden's first moves and the fd oracle's probes do, and loses
+    the contour there: at ``reset`` or at its ``fail_at``-th command."""
+
+    def __init__(self, fail_at):
+        super().__init__([0.01, 0.0, 0.0])
+        self.fail_at, self.commands = fail_at, 0
+
+    def reset(self, q):
+        if self.fail_at == 0:
+            raise SensorError("cable contour: the cable is seen in 2 pieces (occluded or cut)")
+
+    def command(self, q, v_desired):
+        self.commands += 1
+        if self.commands == self.fail_at:
+            raise SensorError("cable contour: the cable touches the image border (it leaves the image)")
+        return self.qdot
+
+
+@pytest.mark.parametrize(("fail_at", "steps"), [(0, 0), (3, 2)])
+def test_a_controller_whose_own_reading_loses_the_contour_stops_the_trial(world, fail_at, steps):
+    plant, sensor = world
+    task = _task_at(plant, sensor, SHIPPED.home, np.array([0.25, -0.05, 0.0]))
+    result = _trial(plant, sensor, Probing(fail_at), task)
+    assert result.stop == "lost_contour" and result.steps == steps
+    assert len(result.rms_m) == steps + 1 and np.isfinite(result.final_rms_m)  # the shapes seen before are kept
+    np.testing.assert_allclose(result.poses[0], SHIPPED.home, atol=1e-12)  # a failed reset restarts at the start
+
+
 def test_babbling_records_moves(world):
     plant, sensor = world
     data = babble(plant, sensor, 30, seed=0)

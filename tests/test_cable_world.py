@@ -4,6 +4,7 @@ disk, its four controllers, the refusals, and the network learning the shape map
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 from dataclasses import replace
@@ -29,8 +30,14 @@ from dmsnn.worlds.cable import (  # noqa: E402
     shape_servo_trial,  # noqa: E402
 )
 from dmsnn.worlds.cable.dataset import load_babbling, save_babbling  # noqa: E402
-from dmsnn.worlds.cable.shape_servo import start_rms_m  # noqa: E402
-from dmsnn.worlds.cable.world import babbling_samples, servo_settings, shape_features, with_cable  # noqa: E402
+from dmsnn.worlds.cable.shape_servo import TrialResult, start_rms_m  # noqa: E402
+from dmsnn.worlds.cable.world import (  # noqa: E402
+    babbling_samples,
+    servo_settings,
+    shape_features,
+    summarize,
+    with_cable,
+)
 
 SMALL = ["shape_servo.babble_samples=120", "training.iterations=300", 'shape_servo.sensor="truth"']
 
@@ -260,3 +267,15 @@ def test_a_babbling_run_recorded_before_the_camera_roll_reads_it_as_zero(trained
     assert load_babbling(path, cfg, 6).pose.shape == (120, 3)
     with pytest.raises(ModelFileError, match="camera_roll_deg differ"):
         load_babbling(path, load_config("cable-shape", [*SMALL, "cable.camera_roll_deg=90"]), 6)
+
+
+def test_the_summary_takes_the_median_final_rms_over_the_trials_that_saw_their_shape():
+    trials = [
+        TrialResult("success", 3, [0.01, 0.001]),
+        TrialResult("max_steps", 150, [0.02, 0.004]),
+        TrialResult("lost_contour", 0, []),  # the start never seen whole: no final RMS
+    ]
+    s = summarize("dmsnn", trials)
+    assert s["final_contour_rms_mm"] == pytest.approx(2.5) and s["success_rate"] == pytest.approx(1 / 3)
+    assert s["median_steps"] == 3 and s["stops"] == {"lost_contour": 1, "max_steps": 1, "success": 1}
+    assert math.isnan(s["trials"][2]["final_contour_rms_mm"])

@@ -9,7 +9,8 @@ sensed centre line within ``success_rms_m`` RMS of the target's (arc-length matc
 has ``observe(q, features, time_s)`` (the :class:`~dmsnn.control.online_learning.Learner` protocol: Broyden's
 estimate, the adapting network) is shown every reading, at the trial's clock: moves so far x ``period_s``; one
 with ``carried_out(qdot)`` is told the pose velocity each move carried out after the limits (the adapting network
-compares what it saw with that).
+compares what it saw with that). A controller that reads the sensor itself (Broyden's first moves, the fd oracle's
+probes) and loses the contour stops the trial as a lost contour, as the loop's own reading would.
 """
 
 from __future__ import annotations
@@ -73,7 +74,8 @@ class TrialResult:
     """One trial: ``stop`` (success, max_steps, lost_contour, snap, no_settle), ``steps`` gripper moves,
     ``rms_m`` the sensed contour's RMS to the target after each move (index 0: at the start; also after a move that
     snapped or did not settle, which then stops the trial unless it succeeded), ``poses`` the gripper's pose at each
-    (m, m, rad), and ``sim_steps`` simulation steps in all. A lost contour leaves one entry fewer."""
+    (m, m, rad), and ``sim_steps`` simulation steps in all. A lost contour leaves one entry fewer (none when the
+    start itself is not seen whole: ``final_rms_m`` is then NaN)."""
 
     stop: str
     steps: int
@@ -170,10 +172,14 @@ def shape_servo_trial(
     target_features = sensor.features(target_points)
     report = plant.reset(start)
     result = TrialResult(STOP_MAX_STEPS, 0, sim_steps=report.steps)
-    controller.reset(plant.pose)
+    plant_stop = None  # the last move's snap or failed settle, a stop once its shape is recorded
+    try:
+        controller.reset(plant.pose)
+    except SensorError:  # a controller that reads the sensor itself (Broyden's first moves) lost the contour
+        plant.reset(start)
+        plant_stop = STOP_LOST_CONTOUR
     observe = getattr(controller, "observe", None)
     carried_out = getattr(controller, "carried_out", None)
-    plant_stop = None  # the last move's snap or failed settle, a stop once its shape is recorded
     for step in range(s.max_steps + 1):
         try:
             reading = sensor.read()
@@ -193,7 +199,11 @@ def shape_servo_trial(
         if step == s.max_steps:
             break
         error = reading.features - target_features
-        qdot = np.asarray(controller.command(plant.pose, -s.gain * error / s.period_s), dtype=float)
+        try:
+            qdot = np.asarray(controller.command(plant.pose, -s.gain * error / s.period_s), dtype=float)
+        except SensorError:  # its own probes (the fd oracle's) lost the contour
+            result.stop = STOP_LOST_CONTOUR
+            break
         if qdot.shape != (3,) or not np.all(np.isfinite(qdot)):
             raise SensorError(f"controller {getattr(controller, 'name', '?')!r} returned {qdot!r}; 3 finite numbers")
         move = clip_step(qdot * s.period_s, s)

@@ -93,6 +93,13 @@ def babbling_samples(data: Babble, period_s: float) -> Samples:
     return Samples(data.pose, data.dfeatures / period_s, data.dpose / period_s)
 
 
+def _median_mm(rms_m: list[float]) -> float:
+    """The median (mm) of the trials' final contour RMS that were seen (a trial whose start was never seen whole has
+    none); NaN when none was."""
+    seen = [1e3 * r for r in rms_m if math.isfinite(r)]
+    return float(np.median(seen)) if seen else math.nan
+
+
 def summarize(name: str, trials: list[TrialResult]) -> dict[str, Any]:
     """The JSON of ``dmsnn servo`` for a cable model: success rate, median final contour RMS (mm), median steps of
     the successful trials, and one row per trial."""
@@ -101,7 +108,7 @@ def summarize(name: str, trials: list[TrialResult]) -> dict[str, Any]:
         "controller": name,
         "success_rate": len(ok) / len(trials),
         "n_targets": len(trials),
-        "final_contour_rms_mm": float(np.median([1e3 * t.final_rms_m for t in trials])),
+        "final_contour_rms_mm": _median_mm([t.final_rms_m for t in trials]),
         "median_steps": float(np.median([t.steps for t in ok])) if ok else math.nan,
         "stops": {stop: sum(t.stop == stop for t in trials) for stop in sorted({t.stop for t in trials})},
         "trials": [
