@@ -81,25 +81,39 @@ def _rewrite(src, dst, change):
     np.savez(dst, **arrays)
 
 
-def test_an_old_format_model_still_loads_and_attaches_with_the_size_check_only(model, tmp_path):
+def test_an_old_format_model_without_its_posture_record_is_refused_naming_the_dmsnn_that_reads_it(model, tmp_path):
     path = save_model(model, tmp_path / "m.npz")
 
-    def as_old(arrays):  # a file written before the posture record existed (and, further back, format version 2)
-        del arrays["posture_theta"], arrays["posture_x"]
+    def as_old(arrays, keep_record):  # format version 2: before the posture record (and network.layout) existed
+        if not keep_record:
+            del arrays["posture_theta"], arrays["posture_x"]
         header = json.loads(bytes(arrays["header"]).decode())
         header["format_version"] = 2
         del header["config"]["network"]["layout"]
         arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
 
-    _rewrite(path, tmp_path / "old.npz", as_old)
-    old = load_model(tmp_path / "old.npz")
-    assert old.postures is None
+    _rewrite(path, tmp_path / "old.npz", lambda a: as_old(a, False))
+    with pytest.raises(ModelFileError, match=r"format version 2\) has no posture record .*dmsnn 0\.17 reads it"):
+        load_model(tmp_path / "old.npz")
+    _rewrite(path, tmp_path / "kept.npz", lambda a: as_old(a, True))  # an older header with a record: read
+    old = load_model(tmp_path / "kept.npz")
     np.testing.assert_array_equal(old.weights.exc, model.weights.exc)
-    other = PlanarArm([0.35, 0.3], RANGES)
-    assert old.attach_robot(other).robot is other  # no record: sizes only
+    with pytest.raises(ConfigError, match=r"differs by up to"):
+        old.attach_robot(PlanarArm([0.35, 0.3], RANGES))
     with pytest.raises(ConfigError, match="3 joints"):
         old.attach_robot(PlanarArm([0.2, 0.2, 0.2], [[0, 60], [20, 80], [20, 80]]))
-    assert save_model(old, tmp_path / "again.npz") and load_model(tmp_path / "again.npz").postures is None
+
+
+def test_a_kinematic_model_without_its_posture_record_is_neither_saved_nor_loaded(model, cfg, tmp_path):
+    path = save_model(model, tmp_path / "m.npz")
+    _rewrite(path, tmp_path / "gone.npz", lambda a: (a.pop("posture_theta"), a.pop("posture_x")))
+    with pytest.raises(ModelFileError, match="no posture record .* format version 4 must have: it was removed"):
+        load_model(tmp_path / "gone.npz")
+    robot = make_robot(cfg["robot"])
+    plain = train_samples(cfg, robot.joint_ranges_rad, paper_samples(robot, 20, np.random.default_rng(3))).model
+    with pytest.raises(ConfigError, match="saved with its posture record"):
+        save_model(plain, tmp_path / "plain.npz")
+    assert not (tmp_path / "plain.npz").exists()
 
 
 def test_a_damaged_posture_record_is_refused(model, tmp_path):

@@ -15,6 +15,7 @@ import fcntl
 import json
 import os
 import stat
+import struct
 import tempfile
 import tokenize
 import zipfile
@@ -38,11 +39,17 @@ from .training.trainer import network_size
 
 LOCK_NAME = ".dmsnn.lock"
 FORMAT = "dmsnn-model"
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 # version 1 had no xdot_transform (its bundles coded xdot itself: identity); versions 1 and 2 had
-# no network.layout (the paper's separate layout, which the config defaults fill in). The posture record is optional
-# in version 3 (files written before it existed, or by train_samples, have none: attach_robot then checks sizes only)
-READABLE_VERSIONS = (1, 2, 3)
+# no network.layout (the paper's separate layout, which the config defaults fill in). The posture record was
+# optional up to version 3 (files written before it existed, or by train_samples, have none); since version 4 a model
+# of the kinematic world must have one (its task space is its robot's fk: a record deleted would let it servo another
+# arm unchecked). A kinematic-world file of an older version without one is refused, naming the dmsnn that reads it;
+# camera and cable models (task spaces that are no fk) need none
+READABLE_VERSIONS = (1, 2, 3, 4)
+LAST_READER_WITHOUT_POSTURES = "0.17"  # the last dmsnn that reads a kinematic-world model without a posture record
+MAX_HEADER_DEPTH = 32  # nesting of the JSON header (a config and provenance nest 4 or 5 deep)
+MAX_RANGE = 1e6  # |value| of a bundle range in a model header (the bound of the settings' xdot_range)
 # Conjunctive settings added since 0.6, each with the value that reproduces a file written before it existed (not
 # today's default): dmsnn < 0.7 kept every input current (input_floor 0); dmsnn < 0.10 spread the centres over the
 # joint box itself and drew training postures uniformly over it (centres_margin and edge_margin 0)
@@ -225,7 +232,13 @@ def _jsonable(obj: Any) -> Any:
 
 
 def save_model(model: TrainedModel, path: str | Path) -> Path:
-    """Write ``model`` to ``path`` (``.npz``) atomically."""
+    """Write ``model`` to ``path`` (``.npz``) atomically. A kinematic-world model without its posture record is
+    refused (ConfigError): :func:`load_model` would refuse the file."""
+    if model.postures is None and model.config.get("world", {}).get("kind") == "kinematic":
+        raise ConfigError(
+            "a kinematic-world model is saved with its posture record (PostureRecord: the robot's fk at training "
+            "postures, which load_model requires); train it with train(), or give train_samples postures="
+        )
     header = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
@@ -251,6 +264,47 @@ def save_model(model: TrainedModel, path: str | Path) -> Path:
 MAX_HEADER_BYTES = 16 << 20  # the JSON header: a config and provenance, never near this
 MAX_MEMBER_BYTES = 4 << 30  # any array of a model file, as its .npy header declares it (the weights of 20M synapses)
 FLOAT_KINDS = "f"  # weights, maps and postures: real floating point (complex or integer arrays are refused)
+
+
+MAX_DIRECTORY_BYTES = 64 << 10  # the zip directory of a model or dataset file: a few members of short names
+MAX_LISTED = 64  # members a zip directory may list before its names are read (the names then say which is extra)
+
+
+def check_directory(where: str, path: str | Path, allowed: Mapping[str, Member], holds: str) -> None:
+    """ModelFileError, from the zip's end record alone (before its directory is parsed or any member opened), for
+    an archive that lists more members than ``allowed`` names or a directory larger than a few members need; then,
+    from the directory's names, for a member ``allowed`` does not name. A file that is no zip is left to the
+    reader (its error)."""
+    with open(path, "rb") as fh:
+        size = fh.seek(0, os.SEEK_END)
+        fh.seek(max(0, size - (22 + 0xFFFF)))  # the end record: 22 bytes and a comment of at most 64 KiB
+        tail = fh.read()
+        at = tail.rfind(b"PK\x05\x06")
+        if at < 0 or at + 22 > len(tail):
+            return
+        _, _, _, _, entries, dir_bytes, _, _ = struct.unpack("<4s4H2LH", tail[at : at + 22])
+        locator = tail[at - 20 : at] if at >= 20 else b""
+        if (entries == 0xFFFF or dir_bytes == 0xFFFFFFFF) and locator[:4] == b"PK\x06\x07":  # zip64: the real counts
+            fh.seek(struct.unpack("<Q", locator[8:16])[0])
+            record = fh.read(56)
+            if len(record) == 56 and record[:4] == b"PK\x06\x06":
+                entries, dir_bytes = struct.unpack("<QQ", record[32:48])
+    names = ", ".join(f"{n}.npy" for n in allowed)
+    if entries > MAX_LISTED:
+        raise ModelFileError(f"{where} lists {entries} members; {holds} holds at most {len(allowed)} ({names})")
+    if dir_bytes > MAX_DIRECTORY_BYTES:
+        raise ModelFileError(
+            f"{where}: its zip directory is {dir_bytes} bytes; {holds} needs at most {MAX_DIRECTORY_BYTES} "
+            f"({len(allowed)} members: {names})"
+        )
+    with zipfile.ZipFile(path) as zf:
+        listed = zf.namelist()
+    for name in listed:
+        stem = name[: -len(".npy")] if name.endswith(".npy") else name
+        if stem not in allowed or stem == name:
+            raise ModelFileError(f"{where} is not {holds}: unexpected array {stem[:80]!r} ({holds} holds only {names})")
+    if len(listed) != len(set(listed)):
+        raise ModelFileError(f"{where} lists a member twice ({holds} holds each of {names} at most once)")
 
 
 def npz_members(path: str | Path) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
@@ -334,6 +388,12 @@ def _header(path: Path, raw: np.ndarray) -> dict[str, Any]:
         raise ModelFileError(f"model file {path}: its header is not JSON text ({exc})") from exc
     except RecursionError as exc:
         raise ModelFileError(f"model file {path}: its header nests too deeply to be a dmsnn header") from exc
+    deep = _nesting_beyond(header, MAX_HEADER_DEPTH)
+    if deep:
+        raise ModelFileError(
+            f"model file {path}: its header nests {deep} deeper than {MAX_HEADER_DEPTH} levels (a dmsnn header nests "
+            "5 or 6)"
+        )
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         what = header.get("format") if isinstance(header, dict) else type(header).__name__
         raise ModelFileError(f"model file {path} is not a dmsnn model (format {what!r})")
@@ -349,7 +409,34 @@ def _header(path: Path, raw: np.ndarray) -> dict[str, Any]:
             raise ModelFileError(f"model file {path}: header field {key!r} has the wrong type ({type(value).__name__})")
     if not 0 <= header["iterations"] <= 10**9 or not abs(header["reference_speed_m_s"]) < 1e300:
         raise ModelFileError(f"model file {path}: header iterations or reference_speed_m_s out of range")
+    for name, pair in header["ranges"].items():
+        _range_ok(path, name, pair)
     return header
+
+
+def _nesting_beyond(value: Any, limit: int) -> str:
+    """Where ``value`` (parsed JSON) nests deeper than ``limit`` lists and objects ("" nowhere), walked without
+    recursion: a deep header must not make the checks after it recurse past Python's limit."""
+    stack = [(value, 0)]
+    while stack:
+        item, depth = stack.pop()
+        if isinstance(item, (dict, list)):
+            if depth >= limit:
+                return "arrays or objects"
+            stack.extend((v, depth + 1) for v in (item.values() if isinstance(item, dict) else item))
+    return ""
+
+
+def _range_ok(path: Path, name: str, pair: Any) -> None:
+    """A bundle range of the header: two numbers (not strings or booleans), lo < hi, within ±MAX_RANGE."""
+    numbers = isinstance(pair, list) and len(pair) == 2
+    numbers = numbers and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in pair)
+    if not (numbers and -MAX_RANGE <= pair[0] < pair[1] <= MAX_RANGE):
+        shown = json.dumps(pair)[:80] if _nesting_beyond(pair, 4) == "" else "(nested)"
+        raise ModelFileError(
+            f"model file {path}: header ranges.{name[:40]} must be two numbers lo < hi in "
+            f"[{-MAX_RANGE:g}, {MAX_RANGE:g}], got {shown}"
+        )
 
 
 def load_model(path: str | Path) -> TrainedModel:
@@ -364,12 +451,14 @@ def load_model(path: str | Path) -> TrainedModel:
     if not path.is_file():
         raise ModelFileError(f"model file {path} does not exist")
     try:
+        check_directory(f"model file {path}", path, MODEL_MEMBERS, "a dmsnn model")
         members = npz_members(path)
         _declared_ok(path, members)
         with np.load(path, allow_pickle=False) as z:
             header = _header(path, z["header"])
             older = _world_of_older_files(_conjunctive_of_older_files(header["config"]), "posture_theta" in members)
             config = validate(with_defaults(older))
+            _posture_record_present(path, header, config, "posture_theta" in members or "posture_x" in members)
             spec_shape = _network_shape(path, config, header, members)
             w_exc, w_inh, lin = z["w_exc"], z["w_inh"], z["linear_map"]
             transform = z["xdot_transform"] if "xdot_transform" in z.files else np.eye(lin.shape[1])
@@ -396,6 +485,7 @@ def load_model(path: str | Path) -> TrainedModel:
         spec = model.spec
     except (ConfigError, KeyError, TypeError, ValueError) as exc:
         raise ModelFileError(f"model file {path} holds an invalid model: {exc}") from exc
+    _robot_record_matches(path, config, model.meta, lin.shape[0])
     if (spec.n_inputs, spec.n_outputs) != spec_shape:
         raise ModelFileError(f"model file {path}: its bundle ranges do not give the network its config describes")
     task_dim = lin.shape[1]
@@ -425,6 +515,47 @@ def _network_shape(
                 f"{n_outputs})"
             )
     return n_inputs, n_outputs
+
+
+def _posture_record_present(path: Path, header: dict[str, Any], config: dict[str, Any], present: bool) -> None:
+    """A kinematic-world model must carry its posture record (its task space is its robot's fk, which attach_robot
+    checks against the record); a file of version 3 or older without one is refused naming the dmsnn that reads
+    it."""
+    if present or config["world"]["kind"] != "kinematic":
+        return
+    version = header["format_version"]
+    if version < FORMAT_VERSION:
+        raise ModelFileError(
+            f"model file {path} (format version {version}) has no posture record (posture_theta, posture_x), which "
+            f"this dmsnn requires of a kinematic-world model; dmsnn {LAST_READER_WITHOUT_POSTURES} reads it "
+            f"(pip install 'dmsnn=={LAST_READER_WITHOUT_POSTURES}.*'), or train it again"
+        )
+    raise ModelFileError(
+        f"model file {path} has no posture record (posture_theta, posture_x), which a kinematic-world model of "
+        f"format version {version} must have: it was removed; train the model again"
+    )
+
+
+def _robot_record_matches(path: Path, config: dict[str, Any], meta: dict[str, Any], n_joints: int) -> None:
+    """The header's record of the training robot (``meta.robot``) names the config's robot kind (unless a custom
+    robot) and the model's joint count. The cable world's record is of its gripper, which no ``[robot]`` builds."""
+    record = meta.get("robot")
+    if record is None or config["world"]["kind"] == "cable":
+        return
+    if not isinstance(record, dict):
+        raise ModelFileError(f"model file {path}: header meta.robot must be an object, got {type(record).__name__}")
+    kind, config_kind = record.get("kind"), config["robot"]["kind"]
+    custom = isinstance(kind, str) and kind.startswith("custom")
+    if not custom and kind != config_kind:
+        raise ModelFileError(
+            f"model file {path}: header meta.robot.kind {str(kind)[:40]!r} is not its config's robot.kind "
+            f"{config_kind!r}"
+        )
+    if record.get("n_joints", n_joints) != n_joints:
+        raise ModelFileError(
+            f"model file {path}: header meta.robot.n_joints {str(record.get('n_joints'))[:20]} is not the model's "
+            f"{n_joints} joints"
+        )
 
 
 def _world_of_older_files(config: Any, has_postures: bool) -> Any:

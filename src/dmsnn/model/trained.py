@@ -101,6 +101,10 @@ class TrainedModel:
                     "model.attach_robot(robot)"
                 )
             robot = self.robot_factory(self.config["robot"])
+            if robot.n_joints != self.n_joints:  # (its task may be no fk of it: a camera's image coordinates)
+                raise ConfigError(
+                    f"its config's robot has {robot.n_joints} joints; the model was trained for {self.n_joints}"
+                )
             self._check_geometry(robot)
             self._config_robot = robot
         return self._config_robot

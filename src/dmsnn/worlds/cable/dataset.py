@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ...errors import ModelFileError
-from ...modelio import NPZ_READ_ERRORS, Member, atomic_write, check_members, npz_members
+from ...modelio import NPZ_READ_ERRORS, Member, atomic_write, check_directory, check_members, npz_members
 from .shape_servo import Babble
 
 DATASET_VERSION = 1
@@ -43,9 +43,12 @@ def load_babbling(path: str | Path, cfg: Mapping[str, Any], n_features: int) -> 
     if not Path(path).is_file():
         raise ModelFileError(f"{where} does not exist")
     try:
+        check_directory(where, path, MEMBERS, "a recording")
         check_members(where, npz_members(path), MEMBERS, "a recording")
         with np.load(path, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}
+    except ModelFileError:
+        raise
     except NPZ_READ_ERRORS as exc:
         raise ModelFileError(f"{where} is corrupt ({type(exc).__name__}: {exc})") from exc
     try:

@@ -21,7 +21,7 @@ import numpy as np
 
 from ...control.visual_servo import VisualServoSettings
 from ...errors import ModelFileError
-from ...modelio import NPZ_READ_ERRORS, Member, atomic_write, check_members, npz_members
+from ...modelio import NPZ_READ_ERRORS, Member, atomic_write, check_directory, check_members, npz_members
 from ...robots import make_robot
 
 DATASET_VERSION = 2
@@ -109,9 +109,12 @@ def load_dataset(path: str | Path, cfg: Mapping[str, Any]) -> dict[str, np.ndarr
     if not Path(path).is_file():
         raise ModelFileError(f"babbling dataset {path} does not exist")
     try:
+        check_directory(f"babbling dataset {path}", path, DATASET_MEMBERS, "a recording")
         check_members(f"babbling dataset {path}", npz_members(path), DATASET_MEMBERS, "a recording")
         with np.load(path, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}
+    except ModelFileError:
+        raise
     except NPZ_READ_ERRORS as exc:
         raise ModelFileError(f"babbling dataset {path} is corrupt ({type(exc).__name__}: {exc})") from exc
     meta = bytes(data.pop("meta", b"")).decode(errors="replace")
