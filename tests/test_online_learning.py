@@ -273,3 +273,28 @@ def test_reproduce_adaptation_takes_a_protocol_file_and_names_a_bad_one(tmp_path
     assert "no.toml" in capsys.readouterr().err
     assert main(["reproduce", "planar2dof", "--protocol", str(good), "--out", str(tmp_path / "p")]) == 2
     assert "--protocol" in capsys.readouterr().err
+
+
+def test_reproduce_adaptation_refuses_an_adapting_condition_that_cannot_learn(tmp_path, capsys) -> None:
+    """iterations_per_period 0 is a servo setting (buffer, never replay); for the experiment's adapting condition it
+    would be a second frozen run: refused before any training, naming the field and its range."""
+    from dmsnn.cli import main
+    from dmsnn.experiments.adaptation import load_protocol, reproduce
+
+    protocol = load_protocol(
+        'targets = 2\nlast = 1\ndrift_targets = 1\nlayout = "separate"\nur3_sensing = "oracle"\n'
+        '[[cases]]\nname = "none"\npreset = "planar2dof"\nperturb = []\n'
+    )
+    zero = ["control.online_learning.iterations_per_period=0"]
+    message = (
+        r"reproduce adaptation \(planar2dof\): control\.online_learning\.iterations_per_period must be an integer "
+        r"in \[1, 1000\] .*got 0"
+    )
+    with pytest.raises(ConfigError, match=message):
+        reproduce(tmp_path / "out", zero, protocol=protocol, progress=False)
+    assert not (tmp_path / "out").exists()
+    assert main(["reproduce", "adaptation", "--quick", "--set", zero[0], "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "ur3-planar" in err and "iterations_per_period" in err
+    with pytest.raises(ConfigError, match="layout must be a string naming network.layout, got None"):
+        load_protocol('targets = 2\nlast = 1\ndrift_targets = 1\nur3_sensing = "oracle"\n')

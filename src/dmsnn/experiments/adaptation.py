@@ -90,6 +90,8 @@ def load_protocol(text: str | None = None, where: str = PROTOCOL_FILE) -> Protoc
             raise ConfigError(f"{where}: {key} must be an integer in [1, {MAX_TARGETS}], got {value!r}")
     if raw["last"] > raw["targets"]:
         raise ConfigError(f"{where}: last ({raw['last']}) must be at most targets ({raw['targets']})")
+    if not isinstance(raw.get("layout"), str):
+        raise ConfigError(f"{where}: layout must be a string naming network.layout, got {raw.get('layout')!r}")
     if raw.get("ur3_sensing") not in ("oracle", "rendered"):
         raise ConfigError(f"{where}: ur3_sensing must be 'oracle' or 'rendered', got {raw.get('ur3_sensing')!r}")
     cases = []
@@ -145,6 +147,20 @@ def _model_config(preset: str, protocol: Protocol, overrides: Sequence[str], qui
         extra.append(f"training.iterations={QUICK['iterations']}")
         extra.append(f"training.checkpoint_every={QUICK['iterations']}")
     return load_config(preset, extra)
+
+
+def check_model_configs(protocol: Protocol, overrides: Sequence[str], quick: bool) -> None:
+    """Each case preset's model config, built before any work (ConfigError naming the field otherwise). The adapting
+    condition must learn: ``control.online_learning.iterations_per_period`` 0 (which servoing alone allows: it
+    buffers and never replays) would make it a second frozen run."""
+    for preset in dict.fromkeys(case.preset for case in protocol.cases):
+        cfg = _model_config(preset, protocol, overrides, quick)
+        count = cfg["control"]["online_learning"]["iterations_per_period"]
+        if count < 1:
+            raise ConfigError(
+                f"reproduce adaptation ({preset}): control.online_learning.iterations_per_period must be an integer "
+                f"in [1, 1000] (the STDP iterations the adapting condition replays per control period), got {count}"
+            )
 
 
 def train_world(
@@ -299,9 +315,10 @@ def reproduce(
 
     ``overrides`` (``--set``) apply to the models of both presets; ``dataset``: a recorded UR3 babbling run."""
     t0 = time.perf_counter()
+    protocol = protocol or load_protocol()
+    check_model_configs(protocol, overrides, quick)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    protocol = protocol or load_protocol()
     n, last, n_drift = (
         (QUICK["targets"], QUICK["last"], QUICK["drift_targets"])
         if quick
