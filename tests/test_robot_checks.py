@@ -112,3 +112,37 @@ def test_a_regular_include_is_read_as_before(tmp_path: Path) -> None:
     (tmp_path / "options.xml").write_text('<mujoco><option timestep="0.001"/></mujoco>')
     path = _mjcf(tmp_path, extra='<include file="options.xml"/>')
     assert make_robot(_arm(path)).model.opt.timestep == 0.001
+
+
+def test_mujocos_error_comes_out_on_one_line_naming_the_file(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    path = _mjcf(tmp_path, extra="<bogus/>")  # MuJoCo: "...unrecognized element\nElement 'bogus', line 1\n"
+    with pytest.raises(ValueError, match=r"arm.xml' is not a model MuJoCo can load: .*unrecognized element; "
+                       r"Element 'bogus', line 1$") as caught:  # fmt: skip
+        make_robot(_arm(path))
+    assert "\n" not in str(caught.value)
+    cfg = tmp_path / "cfg.toml"
+    cfg.write_text(
+        f'[robot]\nkind = "mjcf"\nfile = "{path}"\nbody = "tool"\njoints = ["a", "b"]\nhalf_range_deg = 45\n'
+    )
+    assert main(["config", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "arm.xml" in err and "Element 'bogus'" in err
+
+
+def test_a_robot_file_or_include_that_is_not_utf8_is_refused_naming_the_element(tmp_path: Path, capsys) -> None:
+    path = _mjcf(tmp_path)
+    path.write_bytes(path.read_bytes().replace(b'name="fore"', b'name="f\xe9re"'))
+    at = path.read_bytes().index(b"\xe9")
+    with pytest.raises(ValueError, match=rf"arm.xml' is not UTF-8 text: byte 0xe9 at offset {at} \(line 2, in element "
+                       r"<body>\)"):  # fmt: skip
+        make_robot(_arm(path))
+    (tmp_path / "latin.xml").write_bytes(b'<mujoco><option timestep="0.001"/><!-- caf\xe9 --></mujoco>')
+    inc = _mjcf(tmp_path, extra='<include file="latin.xml"/>')
+    with pytest.raises(
+        ValueError, match=r"its include '.*latin.xml' is not UTF-8 text: byte 0xe9 at offset 42 \(line 1\)"
+    ):
+        make_robot(_arm(inc))
+    cfg = tmp_path / "cfg.toml"
+    cfg.write_text(f'[robot]\nkind = "mjcf"\nfile = "{inc}"\nbody = "tool"\njoints = ["a", "b"]\nhalf_range_deg = 45\n')
+    assert main(["config", str(cfg)]) == 2
+    assert capsys.readouterr().err.count("\n") == 1

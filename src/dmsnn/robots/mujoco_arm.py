@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import stat
 from collections.abc import Sequence
 from functools import cached_property
@@ -29,7 +30,7 @@ import mujoco  # noqa: E402
 from .arm_file import ArmFile  # noqa: E402
 from .base import JointRanges, box_around, check_joint_ranges  # noqa: E402
 
-__all__ = ["MujocoArm"]
+__all__ = ["MujocoArm", "mujoco_error_text"]
 
 
 MAX_ROBOT_FILE_BYTES = 16 << 20  # a robot model file or one it includes; the largest shipped is 20 kB
@@ -53,7 +54,30 @@ def _read_model_file(path: Path, what: str) -> bytes:
         _check_model_file(st.st_mode, st.st_size, what)
         data = fh.read(MAX_ROBOT_FILE_BYTES + 1)
     _check_model_file(stat.S_IFREG, len(data), what)  # it may have grown while read
+    _check_utf8(data, what)
     return data
+
+
+def _check_utf8(data: bytes, what: str) -> None:
+    """Refuse a model file that is not UTF-8 text (MuJoCo reads its XML as UTF-8 whatever it declares, and a name
+    of other bytes fails later, far from the file, as a bare UnicodeDecodeError), naming the byte offset, the line
+    and the element it is in."""
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        at = exc.start
+        line = data.count(b"\n", 0, at) + 1
+        tag = re.match(rb"<\s*/?\s*([A-Za-z_][\w.:-]*)", data[data.rfind(b"<", 0, at) :] if b"<" in data[:at] else b"")
+        element = f", in element <{tag.group(1).decode()}>" if tag else ""
+        raise ValueError(
+            f"{what} is not UTF-8 text: byte 0x{data[at]:02x} at offset {at} (line {line}{element}); MuJoCo reads "
+            "model files as UTF-8: save it as UTF-8"
+        ) from None
+
+
+def mujoco_error_text(exc: BaseException) -> str:
+    """MuJoCo's error message on one line (its parse errors put the element and line on a second one)."""
+    return "; ".join(line.strip() for line in str(exc).splitlines() if line.strip()) or type(exc).__name__
 
 
 def _check_model_file(mode: int, size: int, what: str) -> None:
@@ -103,7 +127,7 @@ def _compile(path: Path) -> tuple[mujoco.MjModel, bytes]:
         _kinematics_only(spec)
         return spec.compile(), data
     except Exception as exc:  # MuJoCo's parse and compile errors are plain Exceptions (ValueError in newer releases)
-        raise ValueError(f"robot.file {str(path)!r} is not a model MuJoCo can load: {exc}") from exc
+        raise ValueError(f"robot.file {str(path)!r} is not a model MuJoCo can load: {mujoco_error_text(exc)}") from exc
 
 
 def _kinematics_only(spec: mujoco.MjSpec) -> None:

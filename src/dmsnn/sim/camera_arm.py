@@ -25,6 +25,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 
 from ..robots import ArmFile  # noqa: E402
+from ..robots.mujoco_arm import mujoco_error_text  # noqa: E402
 from ..sensing.camera import CameraIntrinsics, CameraPose, Frame  # noqa: E402
 
 # MuJoCo cameras look along -z with y up; OpenCV cameras look along +z with y down.
@@ -136,7 +137,9 @@ class MujocoCameraArm:
         try:
             spec = mujoco.MjSpec.from_file(str(arm.file))
         except Exception as exc:  # MuJoCo's parse errors are plain Exceptions (ValueError in newer releases)
-            raise ValueError(f"robot.file {str(arm.file)!r}: the camera world cannot load it: {exc}") from exc
+            raise ValueError(
+                f"robot.file {str(arm.file)!r}: the camera world cannot load it: {mujoco_error_text(exc)}"
+            ) from exc
         spec.compiler.fusestatic = False  # as the kinematic model reads it: a fixed-joint tool link keeps its body
         spec.compiler.discardvisual = False  # a URDF's default would drop the marker (a geom without contacts)
         _velocity_servos(spec)
