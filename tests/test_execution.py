@@ -70,3 +70,82 @@ def test_tune_steps_in_parallel_keep_the_sequential_log(executor):
     assert parallel.best_step == sequential.best_step
     stop_at_first = TuneSettings(b_start=0.05, b_step=0.1, max_steps=3, e_th=10.0, servo_targets=2)
     assert [e["step"] for e in tune(cfg, stop_at_first, progress=False, executor=executor).log] == [0]
+
+
+def _refused(address: str) -> str:
+    """What a plain client (no certificate) gets at ``address``: the exception's name, or "" when it connected."""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def attempt() -> str:
+        try:
+            comm = await connect(address, timeout=2)
+        except Exception as exc:  # noqa: BLE001 -- any refusal will do; a connection is the failure
+            return type(exc).__name__
+        try:
+            await comm.write({"op": "identity"})
+            await asyncio.wait_for(comm.read(), 2)
+        except Exception as exc:  # noqa: BLE001
+            return type(exc).__name__
+        finally:
+            comm.abort()
+        return ""
+
+    return asyncio.run(attempt())
+
+
+def test_the_embedded_cluster_refuses_a_client_without_its_certificate(executor):
+    """Another local process cannot reach the sweep's scheduler or workers, so it cannot run code on them as this
+    user: each listener speaks mutual TLS with the cluster's own temporary certificate."""
+    from distributed import Client
+
+    assert executor.submit(abs, -4).result() == 4  # the cluster itself is up and its client connected
+    scheduler = executor.client.scheduler.address
+    workers = list(executor.client.scheduler_info(n_workers=-1)["workers"])
+    nannies = [w.address for w in executor._cluster.workers.values()]
+    assert scheduler.startswith("tls://127.0.0.1:") and all(a.startswith("tls://") for a in workers + nannies)
+    for address in [scheduler, *workers, *nannies]:
+        assert _refused(address.replace("tls://", "tcp://", 1)), address  # plain TCP: reset at the handshake
+    t0 = time.perf_counter()
+    with pytest.raises(Exception):  # noqa: B017 -- plain TCP to a TLS listener: the reset, whatever Dask calls it
+        Client(scheduler.replace("tls://", "tcp://", 1), timeout=2)
+    assert time.perf_counter() - t0 < 10
+
+
+@pytest.mark.parametrize(("frame", "error"), [(2**63, "ValueError"), (2**45, "MemoryError")])
+def test_a_peer_at_scheduler_that_declares_a_huge_frame_is_refused(tmp_path, capsys, frame, error):
+    """A broken or hostile --scheduler that answers the handshake with a 2^63- or 2^45-byte frame: exit 2 and one
+    line naming the address, not a MemoryError, exit 1 (Dask allocates the declared size before it reads)."""
+    import socket
+    import struct
+    import threading
+
+    from dmsnn.cli import main
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(8)
+    held: list[socket.socket] = []
+
+    def serve() -> None:
+        while True:
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            held.append(conn)
+            conn.sendall(struct.pack("Q", frame))
+
+    threading.Thread(target=serve, daemon=True).start()
+    address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    args = ["sweep", "planar2dof", "--grid", "network.layout=separate", "--scheduler", address, "--out"]
+    try:
+        assert main([*args, str(tmp_path / "s")]) == 2
+    finally:
+        server.close()
+        for conn in held:
+            conn.close()
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert f"--scheduler {address}: the peer sent what no Dask scheduler sends ({error}" in err

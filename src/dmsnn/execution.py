@@ -4,8 +4,11 @@
 an embedded :class:`~distributed.LocalCluster` of worker processes with one thread each, or,
 given ``scheduler="tcp://HOST:PORT"``, a running cluster (``dask scheduler`` + ``dask worker``,
 or dask-jobqueue). The cluster starts on the first submit, so an executor that is never used
-costs nothing. A task that raises is rerun ``retries`` times; a task whose worker dies is rerun
-on another worker by the scheduler itself. Closing (or leaving the ``with`` block, Ctrl-C
+costs nothing. The embedded cluster speaks TLS with a certificate made for it alone, in memory
+(:meth:`distributed.security.Security.temporary`), and its scheduler, nannies and workers each require that
+certificate of whoever connects: another process of this machine cannot submit code to its workers.
+A task that raises is rerun ``retries`` times; a task whose worker dies is rerun on another worker by the
+scheduler itself. Closing (or leaving the ``with`` block, Ctrl-C
 included) cancels what is still running and stops an embedded cluster's processes.
 """
 
@@ -13,6 +16,7 @@ from __future__ import annotations
 
 import logging
 import os
+import struct
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
@@ -40,6 +44,12 @@ class SchedulerError(DmsnnError, ConnectionError):
     """No Dask scheduler answered at the given address, or the connection to it was lost."""
 
 
+def _dask_version() -> str:
+    import distributed
+
+    return str(distributed.__version__)
+
+
 def default_workers() -> int:
     """The number of cores this process may use (the embedded cluster's default size)."""
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
@@ -63,6 +73,7 @@ class Executor:
         if self._client is None:
             import dask
             from distributed import Client, LocalCluster
+            from distributed.security import Security
 
             if self.scheduler is None:
                 with dask.config.set(LEAN_WORKERS):
@@ -70,10 +81,14 @@ class Executor:
                         n_workers=self.workers,
                         threads_per_worker=1,
                         processes=True,
+                        host="127.0.0.1",
                         dashboard_address="127.0.0.1:0",  # its HTTP server (health, metrics) on a free local port
                         silence_logs=logging.ERROR,
+                        # mutual TLS with a key and self-signed certificate made now, held in memory and passed to
+                        # the worker processes: a plain or foreign client is refused at the handshake
+                        security=Security.temporary(),
                     )
-                self._client = Client(self._cluster)
+                self._client = Client(self._cluster)  # the cluster's security
             else:
                 self._client = self._connect(Client)
         return self._client
@@ -93,10 +108,18 @@ class Executor:
                 f"--scheduler {self.scheduler}: the address accepted the connection but no Dask scheduler answered "
                 f"within {deadline} s (is it a Dask scheduler?); {hint}"
             ) from exc
-        except (OSError, ValueError, TypeError) as exc:
+        except OSError as exc:
             raise SchedulerError(
                 f"--scheduler {self.scheduler}: no Dask scheduler answered within {CONNECT_TIMEOUT_S} s "
                 f"({type(exc).__name__}: {exc}); {hint}"
+            ) from exc
+        except (ValueError, TypeError, MemoryError, OverflowError, EOFError, struct.error) as exc:
+            # what reading a peer's garbled handshake raises: Dask allocates whatever frame size the peer declares
+            # before it reads the frame (2^63 bytes: a ValueError from NumPy, 2^45 a MemoryError)
+            raise SchedulerError(
+                f"--scheduler {self.scheduler}: the peer sent what no Dask scheduler sends ({type(exc).__name__}: "
+                f"{str(exc)[:200] or 'a frame larger than memory'}); is it a Dask scheduler of Dask "
+                f"{_dask_version()}? {hint}"
             ) from exc
 
     def lost_scheduler(self, exc: BaseException) -> bool:
