@@ -62,6 +62,7 @@ class SoftwareD415:
         self.depth_profile.register_extrinsics_to(self.color_profile, shift)
         self.device.create_matcher(rs.matchers.default)
         self.timestamps_ms: list[float] = []
+        self.n_pushed = 0
         self._pair: tuple[np.ndarray, np.ndarray] | None = None
         self._running = False
         self._thread: threading.Thread | None = None
@@ -101,11 +102,10 @@ class SoftwareD415:
     def __enter__(self) -> SoftwareD415:
         self._running = True
 
-        def stream() -> None:
-            k = 0
+        def stream() -> None:  # frame numbers go on across streaming blocks, as a running D415's do
             while self._running:
-                self._push(k)
-                k += 1
+                self._push(self.n_pushed)
+                self.n_pushed += 1
                 time.sleep(1.0 / self.fps)
 
         self._thread = threading.Thread(target=stream, daemon=True)
@@ -146,7 +146,10 @@ def test_mujoco_frames_through_librealsense_match_the_rendered_ones(rs, preset):
                 soft.show(direct.rgb, direct.depth)
                 first_push = len(soft.timestamps_ms)
                 with soft:
-                    cam.capture()  # may be the last pair of the previous pose, still in the syncer
+                    try:
+                        cam.capture()  # may be the last pair of the previous pose, still in the syncer
+                    except SensorError as exc:  # if so, refused as stale
+                        assert "is stale: taken" in str(exc)
                     frame = cam.capture()
                 assert frame.intrinsics == sim.intrinsics
                 np.testing.assert_array_equal(frame.rgb, direct.rgb)

@@ -10,8 +10,11 @@ clipped at them first (:mod:`.joint_limits`): a joint the command would take pas
 is sent the velocity that stops it at the limit, one already beyond it only moves back in.
 Success: the raw measurement within ``success_px`` of the target in each image coordinate
 (and ``success_depth_m`` in depth), with every joint in its range (within
-:data:`RANGE_TOLERANCE_DEG`). A marker lost for ``max_lost_frames`` periods stops the arm
-and ends the trial, flagged.
+:data:`RANGE_TOLERANCE_DEG`). A period without a usable marker stops the arm: the marker lost, a
+frame the camera or the tracker refuses (:class:`~dmsnn.errors.SensorError`: stale, impossible, none
+in time), or a marker that moved farther since it was last seen than the arm can carry it
+(:data:`MAX_MARKER_SPEED_M_S`); ``max_lost_frames`` such periods in a row end the trial, flagged lost
+with the last reason. Any other exception stops the arm before it propagates.
 This module imports no simulator: a real UR3 driver and a D415 plug in unchanged.
 """
 
@@ -23,8 +26,9 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import SensorError
 from ..params import default_of
-from ..sensing import Camera, FirstOrderFilter, MarkerLost, MarkerTracker, Observation, RobotArm
+from ..sensing import Camera, FirstOrderFilter, MarkerTracker, Observation, RobotArm
 from ..settings import Control, Vision, VisualServo, section
 from .controllers import Controller
 from .gain_schedule import approach_velocity
@@ -32,6 +36,9 @@ from .joint_limits import clip_to_ranges, outside_ranges
 from .online_learning import Learner
 
 RANGE_TOLERANCE_DEG = 0.5  # a real or simulated velocity servo may carry a joint this far past where it was stopped
+MAX_MARKER_SPEED_M_S = 1.0  # a UR3's tool speed limit: the marker cannot move faster between two frames (or
+# twice the commanded max_speed_m_s, where that is faster)
+MARKER_JUMP_SLACK_M = 0.05  # plus this (tracking noise, depth holes at the blob's edge)
 
 
 @dataclass(frozen=True)
@@ -74,7 +81,8 @@ class VisualTrial:
 
     ``clipped_steps``: the periods whose command was clipped at the joint ranges; ``started_outside`` /
     ``ended_outside``: a joint read more than :data:`RANGE_TOLERANCE_DEG` outside its range at the start / the
-    end (such a trial is no success). All three stay 0 / False when the loop was given no ranges."""
+    end (such a trial is no success). All three stay 0 / False when the loop was given no ranges.
+    ``lost_reason``: why the last period without a usable marker had none (the SensorError's message)."""
 
     times_s: np.ndarray
     pixel_error: np.ndarray
@@ -87,6 +95,7 @@ class VisualTrial:
     clipped_steps: int = 0
     started_outside: bool = False
     ended_outside: bool = False
+    lost_reason: str = ""
 
     @property
     def final_error_px(self) -> float:
@@ -132,44 +141,52 @@ def visual_servo_trial(
     ranges = None if joint_ranges_rad is None else np.asarray(joint_ranges_rad, dtype=float)
     started_outside = ranges is not None and bool(outside_ranges(q_start, ranges, tolerance_rad=tol))
     times, pix, dep, frames = [], [], [], []
-    lost_run, success, lost, clipped = 0, False, False, 0
+    lost_run, success, lost, clipped, reason = 0, False, False, 0, ""
+    seen: tuple[np.ndarray, int] | None = None  # the last accepted marker position (m) and its period
     n_periods = int(round(settings.max_time_s / settings.period_s))
-    for k in range(n_periods + 1):
-        frame = camera.capture()
-        try:
-            obs = tracker.detect(frame)
-            lost_run = 0
-        except MarkerLost:
-            lost_run += 1
-            arm.stop()
-            if lost_run >= settings.max_lost_frames:
-                lost = True
+    try:
+        for k in range(n_periods + 1):
+            try:
+                frame = camera.capture()
+                obs = tracker.detect(frame)
+                if seen is not None:
+                    fastest = max(MAX_MARKER_SPEED_M_S, 2 * settings.max_speed_m_s)
+                    _check_jump(seen[0], obs.position_m, (k - seen[1]) * settings.period_s, fastest)
+                lost_run, seen = 0, (obs.position_m, k)
+            except SensorError as exc:  # a lost marker, a stale or impossible frame, no frame in time: hold still
+                lost_run, reason = lost_run + 1, str(exc)
+                arm.stop()
+                if lost_run >= settings.max_lost_frames:
+                    lost = True
+                    break
+                arm.wait(settings.period_s)
+                continue
+            if gif_stride and k % gif_stride == 0:
+                frames.append(frame.rgb)
+            times.append(k * settings.period_s)
+            pix.append((obs.u - target.u, obs.v - target.v))
+            dep.append(obs.depth_m - target.depth_m)
+            if reached(obs, target, settings):
+                success = True
                 break
+            if k == n_periods:
+                break
+            s_f = filt(obs.position_m)
+            z_goal = target.depth_m if settings.spatial else s_f[2]
+            goal = frame.intrinsics.back_project(target.u, target.v, z_goal)
+            v_d = approach_velocity((goal - s_f)[:dims], settings.max_speed_m_s, settings.gain_per_s)
+            q = arm.read_joints()
+            if learner is not None:
+                learner.observe(q, obs.position_m[:dims], k * settings.period_s)
+            qdot = controller.command(q, v_d)
+            if ranges is not None:
+                _, qdot, hit = clip_to_ranges(q, qdot, settings.period_s, ranges)
+                clipped += bool(hit.any())
+            arm.send_velocity(qdot)
             arm.wait(settings.period_s)
-            continue
-        if gif_stride and k % gif_stride == 0:
-            frames.append(frame.rgb)
-        times.append(k * settings.period_s)
-        pix.append((obs.u - target.u, obs.v - target.v))
-        dep.append(obs.depth_m - target.depth_m)
-        if reached(obs, target, settings):
-            success = True
-            break
-        if k == n_periods:
-            break
-        s_f = filt(obs.position_m)
-        z_goal = target.depth_m if settings.spatial else s_f[2]
-        goal = frame.intrinsics.back_project(target.u, target.v, z_goal)
-        v_d = approach_velocity((goal - s_f)[:dims], settings.max_speed_m_s, settings.gain_per_s)
-        q = arm.read_joints()
-        if learner is not None:
-            learner.observe(q, obs.position_m[:dims], k * settings.period_s)
-        qdot = controller.command(q, v_d)
-        if ranges is not None:
-            _, qdot, hit = clip_to_ranges(q, qdot, settings.period_s, ranges)
-            clipped += bool(hit.any())
-        arm.send_velocity(qdot)
-        arm.wait(settings.period_s)
+    except BaseException:
+        arm.stop()
+        raise
     arm.stop()
     ended_outside = ranges is not None and bool(outside_ranges(arm.read_joints(), ranges, tolerance_rad=tol))
     success = success and not ended_outside
@@ -186,7 +203,20 @@ def visual_servo_trial(
         clipped,
         started_outside,
         ended_outside,
+        reason if lost else "",
     )
+
+
+def _check_jump(before_m: np.ndarray, now_m: np.ndarray, elapsed_s: float, fastest_m_s: float) -> None:
+    """SensorError if the marker moved farther than the arm can carry it at ``fastest_m_s`` in ``elapsed_s``
+    (another green object, a depth outlier)."""
+    dist = float(np.linalg.norm(now_m - before_m))
+    reach = fastest_m_s * elapsed_s + MARKER_JUMP_SLACK_M
+    if dist > reach:
+        raise SensorError(
+            f"the marker jumped {dist:.3f} m in {elapsed_s:.3f} s, more than the arm carries it "
+            f"({fastest_m_s:g} m/s + {MARKER_JUMP_SLACK_M:g} m = {reach:.3f} m); the observation is implausible"
+        )
 
 
 def summarize(trials: list[VisualTrial], spatial: bool) -> dict[str, Any]:

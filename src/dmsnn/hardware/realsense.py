@@ -6,6 +6,17 @@ depth pixel (u, v) lies behind colour pixel (u, v), as the marker tracker assume
 are the colour stream's, the depth scale (m per z16 unit) the depth sensor's, both read from the
 device. The same path streams from an ``rs.software_device`` (``device=``), which the tests feed
 with MuJoCo-rendered frames.
+
+Every pair is checked before it is returned, as :class:`~dmsnn.hardware.URArm` checks its joint readings
+(docs/hardware.md); one that fails raises :class:`~dmsnn.errors.SensorError` naming what was wrong:
+
+- **Possible:** colour (H, W, 3) and depth (H, W) z16 of the intrinsics' width x height, a finite timestamp;
+  the device's depth scale (at construction) in (0, 0.01] m per unit.
+- **Fresh:** the colour frame's timestamp moves forward and its frame number is not the last one again (a
+  repeated frame is stale); one that goes back is refused. It may not run ahead of this computer's clock
+  by more than :data:`MAX_AHEAD_S` since the last pair, and a system-time stamp not more than that ahead
+  of the wall clock nor more than :data:`MAX_AGE_S` behind it (a pair left in the syncer when the stream
+  stopped).
 """
 
 from __future__ import annotations
@@ -20,6 +31,10 @@ import numpy as np
 from ..errors import ConfigError, SensorError
 from ..sensing.camera import CameraIntrinsics, Frame
 from .errors import DeviceNotFound, import_extra
+
+MAX_AHEAD_S = 1.0  # a timestamp this far ahead of this computer's clock is impossible
+MAX_AGE_S = 0.5  # a system-time stamp older than this is a stale pair (15 frames at 30 fps)
+DEPTH_SCALE_RANGE_M = (0.0, 0.01)  # m per z16 unit: D400s report 1e-3 (D405 1e-4); 65535 units = 655 m at most
 
 
 def _info(rs: ModuleType, device: Any, key: Any) -> str:
@@ -101,6 +116,14 @@ class RealSenseCamera:
         k = color.get_intrinsics()
         self.intrinsics = CameraIntrinsics(k.width, k.height, k.fx, k.fy, k.ppx, k.ppy)
         self.depth_scale_m = float(depth_sensor.as_depth_sensor().get_depth_scale())
+        lo, hi = DEPTH_SCALE_RANGE_M
+        if not lo < self.depth_scale_m <= hi:  # NaN fails too
+            raise SensorError(
+                f"RealSense {self.serial} reports a depth scale of {self.depth_scale_m:g} m per unit; expected "
+                f"({lo:g}, {hi:g}] m (D400s: 0.001)"
+            )
+        self._rs = rs
+        self._last: tuple[float, int, float] | None = None  # the last pair's timestamp (ms), frame number, monotonic
         name = rs.camera_info.name
         if _info(rs, depth_sensor, name) == _info(rs, color_sensor, name):  # one sensor streams both (e.g. D405)
             plan = [(depth_sensor, [depth, color])]
@@ -122,7 +145,8 @@ class RealSenseCamera:
 
     def capture(self) -> Frame:
         """The next depth + colour pair: rgb (H, W, 3) uint8, depth (H, W) float32 m (0 = no return), colour
-        frame's timestamp (s, in the device's timestamp domain)."""
+        frame's timestamp (s, in the device's timestamp domain). SensorError if none comes within ``timeout_ms``,
+        or the pair is stale or impossible (see the module's docstring)."""
         deadline = time.monotonic() + self.timeout_ms / 1e3
         while (left_ms := int((deadline - time.monotonic()) * 1e3)) > 0:
             ok, frames = self._syncer.try_wait_for_frames(left_ms)
@@ -134,9 +158,62 @@ class RealSenseCamera:
 
     def _to_frame(self, aligned: Any) -> Frame:
         color, depth = aligned.get_color_frame(), aligned.get_depth_frame()
-        rgb = np.array(color.get_data(), dtype=np.uint8)  # copies: librealsense recycles the frame buffers
-        z = np.asarray(depth.get_data()).astype(np.float32) * np.float32(self.depth_scale_m)
-        return Frame(rgb, z, self.intrinsics, color.get_timestamp() / 1e3)
+        where, k = f"RealSense {self.serial}", self.intrinsics
+        stamp_ms, number = self._check_fresh(where, color)
+        rgb = np.array(color.get_data())  # copies: librealsense recycles the frame buffers
+        raw = np.asarray(depth.get_data())
+        if rgb.dtype != np.uint8 or rgb.shape != (k.height, k.width, 3):
+            raise SensorError(
+                f"{where}: colour frame {number} is {rgb.dtype} of shape {rgb.shape}; expected rgb8 of shape "
+                f"({k.height}, {k.width}, 3), the stream's {k.width} x {k.height} px"
+            )
+        if raw.dtype != np.uint16 or raw.shape != (k.height, k.width):
+            raise SensorError(
+                f"{where}: depth frame is {raw.dtype} of shape {raw.shape}; expected z16 (uint16) of shape "
+                f"({k.height}, {k.width}), the colour frame's {k.width} x {k.height} px"
+            )
+        z = raw.astype(np.float32) * np.float32(self.depth_scale_m)
+        return Frame(rgb, z, self.intrinsics, stamp_ms / 1e3)
+
+    def _check_fresh(self, where: str, color: Any) -> tuple[float, int]:
+        """The colour frame's timestamp (ms) and frame number, if it is fresh (see the module's docstring)."""
+        now = time.monotonic()
+        stamp, number = color.get_timestamp(), color.get_frame_number()
+        if not isinstance(stamp, int | float) or isinstance(stamp, bool) or not np.isfinite(stamp):
+            raise SensorError(f"{where}: colour frame {number!r} has timestamp {stamp!r}; expected a finite time (ms)")
+        if color.get_frame_timestamp_domain() == self._rs.timestamp_domain.system_time:
+            age_s = time.time() - stamp / 1e3
+            if age_s < -MAX_AHEAD_S:
+                raise SensorError(
+                    f"{where}: colour frame {number} is stamped {-age_s:.3f} s in the future (more than "
+                    f"{MAX_AHEAD_S:g} s ahead of this computer's clock); the timestamp is impossible"
+                )
+            if age_s > MAX_AGE_S:
+                raise SensorError(
+                    f"{where}: colour frame {number} is stale: taken {age_s:.3f} s ago (more than {MAX_AGE_S:g} s; "
+                    "the stream stopped and this pair waited in the queue)"
+                )
+        if self._last is not None:
+            last_stamp, last_number, last_now = self._last
+            if stamp < last_stamp:
+                raise SensorError(
+                    f"{where}: the frame timestamp went back from {last_stamp / 1e3:.3f} s to {stamp / 1e3:.3f} s "
+                    f"(frame {number}; the camera restarted, or the stream is corrupt)"
+                )
+            if stamp == last_stamp or number == last_number:
+                raise SensorError(
+                    f"{where}: colour frame {number} at {stamp / 1e3:.3f} s repeats the last one (frame "
+                    f"{last_number} at {last_stamp / 1e3:.3f} s): it is stale"
+                )
+            ahead_s = (stamp - last_stamp) / 1e3 - (now - last_now)
+            if ahead_s > MAX_AHEAD_S:
+                raise SensorError(
+                    f"{where}: the frame timestamp jumped {(stamp - last_stamp) / 1e3:.3f} s ahead in "
+                    f"{now - last_now:.3f} s of this computer's clock (at most {MAX_AHEAD_S:g} s more allowed); "
+                    "the timestamp is impossible"
+                )
+        self._last = (float(stamp), number, now)
+        return float(stamp), number
 
     def close(self) -> None:
         """Stop streaming and release the sensors (idempotent)."""

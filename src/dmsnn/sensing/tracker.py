@@ -4,7 +4,9 @@ Gaussian blur → HSV → inRange mask → morphological open and close → larg
 image moments (rho_x = M10/M00, rho_y = M01/M00) → depth at the centroid (median over the
 marker's pixels next to the centroid, corrected from the front surface the camera sees to
 the sphere's centre along the viewing ray) → back-projection (paper eq. 20). A frame without a
-large enough blob raises :class:`MarkerLost`; nothing is silently replaced.
+large enough blob, or with no depth in the camera's range under it, raises :class:`MarkerLost`; a frame
+that cannot be one (wrong shape or dtype, colour and depth of different sizes, not the camera's size, a time
+that is not finite) raises :class:`~dmsnn.errors.SensorError` naming what was wrong; nothing is silently replaced.
 """
 
 from __future__ import annotations
@@ -41,7 +43,8 @@ class MarkerTracker:
 
     ``hsv_lo``/``hsv_hi``: OpenCV HSV bounds (H in 0..179); ``blur_ksize`` and
     ``morph_ksize`` odd kernel sizes (px); ``min_area_px`` below which the marker counts
-    as lost; ``depth_window_px`` half-size of the depth sampling window.
+    as lost; ``depth_window_px`` half-size of the depth sampling window; ``max_depth_m`` the farthest depth
+    the camera measures (a D415's 10 m), beyond which depth counts as no return.
     """
 
     hsv_lo: tuple[int, int, int] = (40, 80, 40)
@@ -51,6 +54,7 @@ class MarkerTracker:
     min_area_px: float = 20.0
     radius_m: float = 0.02
     depth_window_px: int = 1
+    max_depth_m: float = 10.0
 
     @classmethod
     def from_config(cls, section: Mapping[str, Any]) -> MarkerTracker:
@@ -75,6 +79,7 @@ class MarkerTracker:
 
     def detect(self, frame: Frame) -> Observation:
         """Locate the marker; MarkerLost if no blob of at least ``min_area_px`` or no valid depth under it."""
+        check_frame(frame)
         m = self.mask(frame.rgb)
         contours, _ = cv2.findContours(m, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
         if not contours:
@@ -89,14 +94,42 @@ class MarkerTracker:
         r = self.depth_window_px
         iu, iv = int(round(u)), int(round(v))
         win = (slice(max(iv - r, 0), iv + r + 1), slice(max(iu - r, 0), iu + r + 1))
-        d = frame.depth[win][(blob[win] > 0) & np.isfinite(frame.depth[win]) & (frame.depth[win] > 0)]
+        dw = frame.depth[win]
+        d = dw[(blob[win] > 0) & np.isfinite(dw) & (dw > 0)]
         if d.size == 0:
             raise MarkerLost(f"no valid depth under the marker at ({u:.1f}, {v:.1f}) px")
+        if np.all(d > self.max_depth_m):  # a saturated sensor or a wrong depth scale (65535 z16 units = 65.5 m)
+            raise MarkerLost(
+                f"depth under the marker at ({u:.1f}, {v:.1f}) px is {float(np.median(d)):.3g} m, beyond the camera's "
+                f"range (0, {self.max_depth_m:g}] m: no valid depth (a saturated sensor or a wrong depth scale)"
+            )
+        d = d[d <= self.max_depth_m]
         # the ray through the centroid meets the sphere r / |p| before its centre: z_c = z_seen + r cos(ray angle)
         k = frame.intrinsics
         cos_ray = 1.0 / np.sqrt(1.0 + ((u - k.cx) / k.fx) ** 2 + ((v - k.cy) / k.fy) ** 2)
         z = float(np.median(d)) + self.radius_m * cos_ray
         return Observation(u, v, z, frame.intrinsics.back_project(u, v, z), float(mom["m00"]))
+
+
+def check_frame(frame: Frame) -> None:
+    """SensorError naming what is wrong unless ``frame`` is one its camera can take: rgb (H, W, 3) uint8, depth
+    (H, W) float (m), both of the intrinsics' width W x height H, and a finite time."""
+    k = frame.intrinsics
+    size = f"{k.width} x {k.height} px (the camera's intrinsics)"
+    rgb, depth = frame.rgb, frame.depth
+    if not isinstance(rgb, np.ndarray) or rgb.dtype != np.uint8 or rgb.shape != (k.height, k.width, 3):
+        raise SensorError(
+            f"colour frame of shape {getattr(rgb, 'shape', None)} and dtype {getattr(rgb, 'dtype', type(rgb).__name__)}"
+            f"; expected ({k.height}, {k.width}, 3) uint8 RGB, {size}"
+        )
+    if not isinstance(depth, np.ndarray) or depth.dtype.kind != "f" or depth.shape != (k.height, k.width):
+        raise SensorError(
+            f"depth frame of shape {getattr(depth, 'shape', None)} and dtype "
+            f"{getattr(depth, 'dtype', type(depth).__name__)}; expected ({k.height}, {k.width}) float metres, "
+            f"the colour frame's size, {size}"
+        )
+    if not isinstance(frame.time_s, int | float | np.floating) or not np.isfinite(frame.time_s):
+        raise SensorError(f"frame time {frame.time_s!r} is not a finite time (s)")
 
 
 @dataclass

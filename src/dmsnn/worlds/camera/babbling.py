@@ -130,37 +130,41 @@ def record_babbling(
     keys = ["theta", "xdot", "thetadot", "raw", "filtered", "time", "marker_px", "marker_m"]
     rows: dict[str, list] = {k: [] for k in keys + (["enc_xdot"] if camera_rotation is not None else [])}
     lost = 0
-    while len(rows["theta"]) < n:
-        q_now = arm.read_joints()
-        err = target - q_now
-        dist = float(np.linalg.norm(err))
-        if dist < 1e-2:
-            target, kappa = draw_postures(robot, rng, 1, margin)[0], rng.uniform(*bab["kappa_range_rad_s"])
-            continue
-        arm.send_velocity(kappa * err / dist if kappa * dt < dist else err / dt)
-        arm.wait(dt)
-        q_next = np.clip(arm.read_joints(), lo - 0.05, hi + 0.05)
-        frame = camera.capture()
-        try:
-            obs = tracker.detect(frame)
-        except MarkerLost:
-            lost += 1
-            filt.reset()
-            continue
-        prev = filt.state
-        s_f = filt(obs.position_m)
-        if prev is not None:
-            enc = (q_next - q_now) / dt
-            rows["theta"].append(q_now)
-            rows["xdot"].append(((s_f - prev) / dt)[:dims])
-            rows["thetadot"].append(enc)
-            rows["raw"].append(obs.position_m[:dims])
-            rows["filtered"].append(s_f[:dims])
-            rows["time"].append(frame.time_s)
-            rows["marker_px"].append((obs.u, obs.v))
-            rows["marker_m"].append(obs.position_m)
-            if camera_rotation is not None:
-                rows["enc_xdot"].append((camera_rotation.T @ robot.jacobian(q_now) @ enc)[:dims])
+    try:  # a refused frame (SensorError) or any other exception stops the arm before it propagates
+        while len(rows["theta"]) < n:
+            q_now = arm.read_joints()
+            err = target - q_now
+            dist = float(np.linalg.norm(err))
+            if dist < 1e-2:
+                target, kappa = draw_postures(robot, rng, 1, margin)[0], rng.uniform(*bab["kappa_range_rad_s"])
+                continue
+            arm.send_velocity(kappa * err / dist if kappa * dt < dist else err / dt)
+            arm.wait(dt)
+            q_next = np.clip(arm.read_joints(), lo - 0.05, hi + 0.05)
+            frame = camera.capture()
+            try:
+                obs = tracker.detect(frame)
+            except MarkerLost:
+                lost += 1
+                filt.reset()
+                continue
+            prev = filt.state
+            s_f = filt(obs.position_m)
+            if prev is not None:
+                enc = (q_next - q_now) / dt
+                rows["theta"].append(q_now)
+                rows["xdot"].append(((s_f - prev) / dt)[:dims])
+                rows["thetadot"].append(enc)
+                rows["raw"].append(obs.position_m[:dims])
+                rows["filtered"].append(s_f[:dims])
+                rows["time"].append(frame.time_s)
+                rows["marker_px"].append((obs.u, obs.v))
+                rows["marker_m"].append(obs.position_m)
+                if camera_rotation is not None:
+                    rows["enc_xdot"].append((camera_rotation.T @ robot.jacobian(q_now) @ enc)[:dims])
+    except BaseException:
+        arm.stop()
+        raise
     arm.stop()
     out = {k: np.asarray(v, dtype=float) for k, v in rows.items()}
     k = camera.intrinsics

@@ -161,6 +161,7 @@ def run_trials(
             f" in {trial.times_s[-1] if len(trial.times_s) else 0:.2f} s, final error {trial.final_error_px:.1f} px"
             + (f", held at a joint limit for {trial.clipped_steps} periods" if trial.clipped_steps else "")
             + (", ended outside the joint ranges" if trial.ended_outside else "")
+            + (f" (last: {trial.lost_reason})" if trial.lost and trial.lost_reason else "")
         )
 
     ranges = make_robot(cfg["robot"]).joint_ranges_rad
