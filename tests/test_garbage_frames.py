@@ -348,3 +348,19 @@ def test_any_other_error_stops_the_arm_before_it_propagates():
             arm, Script([_frame(), RuntimeError("driver crashed")]), MarkerTracker(), Controller(), TARGET, SETTINGS
         )
     assert arm.log == ["send", "wait", "stop"]
+
+
+def test_babbling_stops_the_arm_when_the_camera_fails():
+    from dmsnn.config import load_config
+    from dmsnn.robots import make_robot
+    from dmsnn.worlds.camera import record_babbling
+
+    cfg = load_config("ur3-planar")
+    robot = make_robot(cfg["robot"])
+    arm = Arm()
+    arm.n_joints = robot.n_joints
+    arm.read_joints = lambda: robot.joint_ranges_rad.mean(axis=1)
+    timeout = SensorError("RealSense x: no depth + colour pair within 1000 ms (is the camera on USB 3?)")
+    with pytest.raises(SensorError, match="no depth"):
+        record_babbling(cfg, arm, Script([timeout]), robot, 10, np.random.default_rng(0))
+    assert arm.log == ["send", "wait", "stop"]
