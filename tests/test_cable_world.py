@@ -204,7 +204,7 @@ def test_reproduce_shape_quick_writes_its_table_and_figures(tmp_path: Path):
         assert rows == {"dmsnn", "dmsnn-adapting", "broyden", "linear"}
     assert all(r["n_targets"] == 3 and 0 <= r["success_rate"] <= 1 for r in res["rows"])
     saved = json.loads((tmp_path / "results.json").read_text())
-    assert saved["rows"] == json.loads(json.dumps(res["rows"]))
+    assert saved["rows"] == json.loads(json.dumps(res["rows"]).replace("NaN", "null"))  # no success: no median
     assert (tmp_path / "report.md").read_text().count("| shipped |") == len(shipped)
     assert (tmp_path / "report.md").read_text().count(f"| {FAR_OBJECT} |") == len(far)
     for name in ("rms_vs_step.png", "contours.png", "camera.gif", "model_seed0.npz", "babbling_seed0.npz"):
