@@ -2,9 +2,11 @@
 
 import json
 import os
+import struct
 import time
 
 import pytest
+from test_hostile_input import fake_scheduler, sweep_at
 
 from dmsnn.config import load_config
 from dmsnn.execution import Executor
@@ -117,35 +119,8 @@ def test_the_embedded_cluster_refuses_a_client_without_its_certificate(executor)
 def test_a_peer_at_scheduler_that_declares_a_huge_frame_is_refused(tmp_path, capsys, frame, error):
     """A broken or hostile --scheduler that answers the handshake with a 2^63- or 2^45-byte frame: exit 2 and one
     line naming the address, not a MemoryError, exit 1 (Dask allocates the declared size before it reads)."""
-    import socket
-    import struct
-    import threading
-
-    from dmsnn.cli import main
-
-    server = socket.socket()
-    server.bind(("127.0.0.1", 0))
-    server.listen(8)
-    held: list[socket.socket] = []
-
-    def serve() -> None:
-        while True:
-            try:
-                conn, _ = server.accept()
-            except OSError:
-                return
-            held.append(conn)
-            conn.sendall(struct.pack("Q", frame))
-
-    threading.Thread(target=serve, daemon=True).start()
-    address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
-    args = ["sweep", "planar2dof", "--grid", "network.layout=separate", "--scheduler", address, "--out"]
-    try:
-        assert main([*args, str(tmp_path / "s")]) == 2
-    finally:
-        server.close()
-        for conn in held:
-            conn.close()
+    with fake_scheduler(lambda conn: conn.sendall(struct.pack("Q", frame))) as address:
+        assert sweep_at(address, tmp_path) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1, err
     assert f"--scheduler {address}: the peer sent what no Dask scheduler sends ({error}" in err

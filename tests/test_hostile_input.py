@@ -3,19 +3,24 @@ any work, instead of a traceback, exit 1, a hang or a lost row. Fuzzed where the
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import os
 import signal
+import socket
 import struct
 import subprocess
 import sys
+import threading
 import time
 import zipfile
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import npz_arrays as _arrays
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -23,22 +28,9 @@ from dmsnn.cli import main
 from dmsnn.config import MAX_CONFIG_BYTES, load_config
 from dmsnn.errors import ConfigError, ModelFileError, OutputPathError
 from dmsnn.experiments.sweep import MAX_RUNS, Sweep, parse_seeds, run_sweep
-from dmsnn.modelio import atomic_write, load_model, locked_dir, save_model
-from dmsnn.training import train
+from dmsnn.modelio import atomic_write, load_model, locked_dir
 
 HUGE = int("9" * 400)  # beyond float range: TOML integers are unbounded
-
-
-@pytest.fixture(scope="module")
-def model_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    path = tmp_path_factory.mktemp("model") / "m.npz"
-    save_model(train(load_config("planar2dof", ["training.iterations=30"])).model, path)
-    return path
-
-
-def _arrays(path: Path) -> dict[str, np.ndarray]:
-    with np.load(path) as z:
-        return {k: z[k] for k in z.files}
 
 
 def _header(path: Path) -> dict:
@@ -364,29 +356,48 @@ def test_options_that_would_be_ignored_are_refused(model_file: Path, tmp_path: P
     assert "give a CONFIG or --model MODEL, not both" in capsys.readouterr().err
 
 
-def test_a_scheduler_address_that_accepts_and_never_answers(tmp_path: Path, capsys, monkeypatch) -> None:
-    """The deadline covers the registration after the TCP connect, which Dask's own timeout does not."""
-    import socket
-    import threading
-
-    from dmsnn import execution
-
+@contextlib.contextmanager
+def fake_scheduler(greet: Callable[[socket.socket], None] = lambda conn: None) -> Iterator[str]:
+    """A TCP server on localhost that accepts every connection, keeps it open and ``greet``s it (says nothing by
+    default); yields its address as ``tcp://127.0.0.1:PORT`` and closes everything on leaving."""
     server = socket.socket()
     server.bind(("127.0.0.1", 0))
     server.listen(8)
     held: list[socket.socket] = []
-    threading.Thread(target=lambda: held.append(server.accept()[0]), daemon=True).start()
-    monkeypatch.setattr(execution, "CONNECT_TIMEOUT_S", 1)
-    monkeypatch.setattr(execution, "HANDSHAKE_GRACE_S", 1)
-    address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
-    t0 = time.perf_counter()
-    args = ["sweep", "planar2dof", "--grid", "network.layout=separate", "--scheduler", address, "--out"]
+
+    def serve() -> None:
+        while True:
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            held.append(conn)
+            greet(conn)
+
+    threading.Thread(target=serve, daemon=True).start()
     try:
-        assert main([*args, str(tmp_path / "s")]) == 2
+        yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
     finally:
         server.close()
         for conn in held:
             conn.close()
+
+
+def sweep_at(address: str, tmp_path: Path) -> int:
+    """The exit code of a one-run sweep sent to ``--scheduler address``."""
+    args = ["sweep", "planar2dof", "--grid", "network.layout=separate", "--scheduler", address, "--out"]
+    return main([*args, str(tmp_path / "s")])
+
+
+def test_a_scheduler_address_that_accepts_and_never_answers(tmp_path: Path, capsys, monkeypatch) -> None:
+    """The deadline covers the registration after the TCP connect, which Dask's own timeout does not."""
+    from dmsnn import execution
+
+    monkeypatch.setattr(execution, "CONNECT_TIMEOUT_S", 1)
+    monkeypatch.setattr(execution, "HANDSHAKE_GRACE_S", 1)
+    t0 = time.perf_counter()
+    with fake_scheduler() as address:
+        assert sweep_at(address, tmp_path) == 2
     assert time.perf_counter() - t0 < 30
     err = capsys.readouterr().err
     assert "accepted the connection but no Dask scheduler answered within 2 s" in err

@@ -9,24 +9,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import npz_arrays as _arrays
 
 from dmsnn.cli import main
 from dmsnn.config import load_config
 from dmsnn.errors import ConfigError, ModelFileError
-from dmsnn.modelio import MAX_HEADER_DEPTH, load_model, save_model
-from dmsnn.training import train
-
-
-@pytest.fixture(scope="module")
-def model_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    path = tmp_path_factory.mktemp("model") / "m.npz"
-    save_model(train(load_config("planar2dof", ["training.iterations=30"])).model, path)
-    return path
-
-
-def _arrays(path: Path) -> dict[str, np.ndarray]:
-    with np.load(path) as z:
-        return {k: z[k] for k in z.files}
+from dmsnn.modelio import MAX_HEADER_DEPTH, load_model
 
 
 def _with_header(src: Path, dst: Path, change) -> Path:
