@@ -439,6 +439,23 @@ def _range_ok(path: Path, name: str, pair: Any) -> None:
         )
 
 
+def read_checked_npz(where: str, path: str | Path, allowed: Mapping[str, Member], holds: str) -> dict[str, np.ndarray]:
+    """Every array of the npz file at ``path``, once :func:`check_directory` and :func:`check_members` passed
+    (``where`` starts each message, e.g. "babbling run PATH"; ``holds`` ends the size one); ModelFileError if it
+    does not exist or is corrupt (a recording: the babbling runs of the camera and cable worlds)."""
+    if not Path(path).is_file():
+        raise ModelFileError(f"{where} does not exist")
+    try:
+        check_directory(where, path, allowed, holds)
+        check_members(where, npz_members(path), allowed, holds)
+        with np.load(path, allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except ModelFileError:
+        raise
+    except NPZ_READ_ERRORS as exc:
+        raise ModelFileError(f"{where} is corrupt ({type(exc).__name__}: {exc})") from exc
+
+
 def load_model(path: str | Path) -> TrainedModel:
     """Read a model file; ModelFileError if it is missing, corrupt, or of another format version.
 

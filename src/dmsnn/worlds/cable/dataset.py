@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from ...errors import ModelFileError
-from ...modelio import NPZ_READ_ERRORS, Member, atomic_write, check_directory, check_members, npz_members
+from ...modelio import Member, atomic_write, read_checked_npz
 from ...params import params_of
 from ...settings import Cable
 from .shape_servo import Babble
@@ -42,17 +42,7 @@ def load_babbling(path: str | Path, cfg: Mapping[str, Any], n_features: int) -> 
     """A recorded babbling run; ModelFileError if it is missing, corrupt, of another format, recorded with another
     object or features, or holds arrays of the wrong shape or not finite."""
     where = f"babbling run {path}"
-    if not Path(path).is_file():
-        raise ModelFileError(f"{where} does not exist")
-    try:
-        check_directory(where, path, MEMBERS, "a recording")
-        check_members(where, npz_members(path), MEMBERS, "a recording")
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except ModelFileError:
-        raise
-    except NPZ_READ_ERRORS as exc:
-        raise ModelFileError(f"{where} is corrupt ({type(exc).__name__}: {exc})") from exc
+    data = read_checked_npz(where, path, MEMBERS, "a recording")
     try:
         meta = json.loads(bytes(data.pop("meta", b"")).decode())
     except (UnicodeDecodeError, json.JSONDecodeError):

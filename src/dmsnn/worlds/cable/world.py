@@ -93,6 +93,11 @@ def babbling_samples(data: Babble, period_s: float) -> Samples:
     return Samples(data.pose, data.dfeatures / period_s, data.dpose / period_s)
 
 
+def _unknown_controller(name: str) -> ConfigError:
+    """The refusal of a controller this world does not have (:data:`~dmsnn.config.SHAPE_CONTROLLERS`)."""
+    return ConfigError(f"--controller for a cable model must be one of {list(SHAPE_CONTROLLERS)}, got {name!r}")
+
+
 def _median_mm(rms_m: list[float]) -> float:
     """The median (mm) of the trials' final contour RMS that were seen (a trial whose start was never seen whole has
     none); NaN when none was."""
@@ -193,7 +198,7 @@ class CableWorld:
             return BroydenController(plant_probe(plant, sensor), plant.lo, plant.hi)
         if name == "fd-jacobian":
             return FdJacobianController(lambda: fd_jacobian(plant, sensor))
-        raise ConfigError(f"--controller for a cable model must be one of {list(SHAPE_CONTROLLERS)}, got {name!r}")
+        raise _unknown_controller(name)
 
     def tasks(self, plant: CablePlant, sensor: Sensor, n: int, seed: int) -> list[ShapeTask]:
         """``n`` shapes at random poses (seeded) and a start pose for each; with ``shape_servo.target_set = "far"``
@@ -249,10 +254,8 @@ class CableWorld:
         flags = {k: v for k, v in request.device_flags().items() if k != "--dataset"}
         if flags:
             raise DmsnnError(f"{', '.join(flags)}: the cable world is simulated; these flags do not apply to it")
-        if request.controller not in SHAPE_CONTROLLERS:
-            raise ConfigError(
-                f"--controller for a cable model must be one of {list(SHAPE_CONTROLLERS)}, got {request.controller!r}"
-            )
+        if request.controller not in SHAPE_CONTROLLERS:  # before any work; the factory refuses it alike
+            raise _unknown_controller(request.controller)
         world = self if request.target_set is None else self.with_target_set(request.target_set)
         trials = world.run(model, [request.controller], request.targets, request.seed, progress=True)
         target_set = world.settings.target_set

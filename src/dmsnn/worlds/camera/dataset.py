@@ -21,7 +21,7 @@ import numpy as np
 
 from ...control.visual_servo import VisualServoSettings
 from ...errors import ModelFileError
-from ...modelio import NPZ_READ_ERRORS, Member, atomic_write, check_directory, check_members, npz_members
+from ...modelio import Member, atomic_write, read_checked_npz
 from ...robots import make_robot
 
 DATASET_VERSION = 2
@@ -106,17 +106,7 @@ DATASET_MEMBERS = dict.fromkeys(
 def load_dataset(path: str | Path, cfg: Mapping[str, Any]) -> dict[str, np.ndarray]:
     """A recorded babbling dataset, with ``format_version`` added; ModelFileError if it is missing, corrupt,
     of an unknown format, or recorded with another robot/camera/vision setup."""
-    if not Path(path).is_file():
-        raise ModelFileError(f"babbling dataset {path} does not exist")
-    try:
-        check_directory(f"babbling dataset {path}", path, DATASET_MEMBERS, "a recording")
-        check_members(f"babbling dataset {path}", npz_members(path), DATASET_MEMBERS, "a recording")
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except ModelFileError:
-        raise
-    except NPZ_READ_ERRORS as exc:
-        raise ModelFileError(f"babbling dataset {path} is corrupt ({type(exc).__name__}: {exc})") from exc
+    data = read_checked_npz(f"babbling dataset {path}", path, DATASET_MEMBERS, "a recording")
     meta = bytes(data.pop("meta", b"")).decode(errors="replace")
     setup = _setup(cfg)  # once: it may hash a model file
     version = next((v for v in READABLE_VERSIONS if meta == _meta(setup, v)), None)
