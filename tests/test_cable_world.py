@@ -215,8 +215,8 @@ def test_reproduce_shape_quick_writes_its_table_and_figures(tmp_path: Path):
 
 def test_the_adapting_network_learns_in_the_shape_loop(trained: Path):
     """dmsnn-adapting is the AdaptiveDmsnnController at the loop's period (plain dmsnn stays frozen: the preset
-    leaves control.online_learning off); it learns from the moves of a short run, and the weights it learned carry
-    over to the next trial."""
+    leaves control.online_learning off); with the preset's settings it refits its coding from the moves of a short
+    run (no STDP: iterations_per_period 0), and the coding it learned carries over to the next trial."""
     model = load_model(trained)
     world = make_world(model.config)
     settings = replace(servo_settings(world.settings), max_steps=15)
@@ -227,9 +227,12 @@ def test_the_adapting_network_learns_in_the_shape_loop(trained: Path):
         learned = []
         for task in world.tasks(plant, sensor, 3, seed=7):
             shape_servo_trial(plant, sensor, ctl, task.target_points, settings, start=task.start)
-            learned.append(ctl.iterations_learned)
+            learned.append(ctl.coding_refits)
     assert learned == sorted(learned) and learned[-1] > 0, learned
-    assert not np.array_equal(ctl.adapted_model().weights.exc, model.weights.exc)
+    adapted = ctl.adapted_model()
+    assert ctl.iterations_learned == 0 and adapted.meta["online_coding_refits"] == learned[-1]
+    assert not np.allclose(adapted.xdot_transform, model.xdot_transform)
+    np.testing.assert_array_equal(adapted.weights.exc, model.weights.exc)
 
 
 def test_servo_takes_another_cable_table(trained: Path, tmp_path: Path):

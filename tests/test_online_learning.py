@@ -17,7 +17,7 @@ from dmsnn.control import (
     servo_trial,
     trial_pairs,
 )
-from dmsnn.control.online_learning import ReplayBuffer, VelocityPairs
+from dmsnn.control.online_learning import ReplayBuffer, VelocityPairs, refit_coding_inverse
 from dmsnn.errors import ConfigError
 from dmsnn.robots import make_robot
 from dmsnn.training.trainer import train
@@ -35,6 +35,7 @@ def test_settings_defaults_match_the_default_config() -> None:
         "control.online_learning.buffer_size=0",
         "control.online_learning.min_speed_ratio=-1",
         "control.online_learning.min_error_deg=200",
+        "control.online_learning.coding_rate=1.5",
     ],
 )
 def test_bad_online_learning_settings_name_the_key(override: str) -> None:
@@ -167,6 +168,79 @@ def test_the_config_switch_chooses_the_controller(planar_model) -> None:
     assert isinstance(dmsnn_controller(replace(planar_model, config=on)), AdaptiveDmsnnController)
 
 
+def _rotation(deg: float) -> np.ndarray:
+    a = np.deg2rad(deg)
+    return np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+
+
+def test_the_coding_refit_moves_the_inverse_toward_what_the_code_did() -> None:
+    rng = np.random.default_rng(0)
+    inverse, z, xdot = rng.normal(size=(6, 3)), rng.normal(size=3), rng.normal(size=6)
+    new = refit_coding_inverse(inverse, z, xdot, 1.0)
+    np.testing.assert_allclose(new @ z, xdot, atol=1e-12)
+    across = rng.normal(size=3)
+    across -= (across @ z) / (z @ z) * z
+    np.testing.assert_allclose(new @ across, inverse @ across, atol=1e-12)  # codes orthogonal to z: as they were
+    half = refit_coding_inverse(inverse, z, xdot, 0.5)
+    np.testing.assert_allclose(half @ z, 0.5 * (inverse @ z + xdot), atol=1e-12)
+
+
+@pytest.mark.parametrize("deg", [30.0, 90.0, 170.0])
+def test_the_coding_refit_in_a_closed_loop_finds_the_coding_of_a_turned_sensor(deg: float) -> None:
+    """Ground truth in closed form: a network that inverts the trained coding T0 (the code z moves the task by
+    pinv(T0) z) and a sensor turned by M after training. The network is asked z = T v and the sensor sees
+    M pinv(T0) z; the refit converges to T0 M^T, with which the turned sensor's velocities code as the trained ones
+    did. In the plane (T0 2 x 2, any angle) and for 6 features coded on 3 axes (M a rotation of the 6)."""
+    rng = np.random.default_rng(1)
+    cases = [(np.array([[2.0, 0.3], [0.1, 0.7]]), _rotation(deg))]  # a whitening-like coding, not the identity
+    q6, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+    cases.append((rng.normal(size=(3, 6)), q6))
+    for t0, turn in cases:
+        inverse = np.linalg.pinv(t0)
+        for _ in range(400):
+            z = np.linalg.pinv(inverse) @ rng.normal(size=t0.shape[1])
+            inverse = refit_coding_inverse(inverse, z, turn @ np.linalg.pinv(t0) @ z, 0.5)
+        np.testing.assert_allclose(np.linalg.pinv(inverse), t0 @ turn.T, atol=1e-9)
+
+
+def test_the_adapting_controller_refits_its_coding_from_the_moves_it_sees(planar_model) -> None:
+    """The controller applies the rule to every period past the speed gate, at its coding_rate, weights untouched
+    when no STDP iterations are set; the adapted model carries the refitted coding; the given model is left alone."""
+    on = load_config(
+        planar_model.config,
+        ["control.online_learning.coding_rate=0.5", "control.online_learning.iterations_per_period=0"],
+    )
+    from dataclasses import replace
+
+    trained = planar_model.xdot_transform.copy()
+    ctrl = AdaptiveDmsnnController(replace(planar_model, config=on))
+    rng, turn = np.random.default_rng(2), _rotation(80.0)
+    q, x, inverse = np.deg2rad([45.0, 75.0]), np.zeros(2), np.linalg.pinv(trained)
+    ctrl.reset(q)
+    asked = None
+    for k in range(13):
+        ctrl.observe(q, x, 0.02 * k)
+        if asked is not None and np.linalg.norm(turn @ asked) >= 0.02:  # the period that ended here, past the gate
+            inverse = refit_coding_inverse(inverse, np.linalg.pinv(inverse) @ asked, turn @ asked, 0.5)
+        asked = 0.1 * rng.normal(size=2) / np.sqrt(2)
+        ctrl.command(q, asked)
+        x = x + 0.02 * turn @ asked
+    np.testing.assert_allclose(ctrl.presentation.xdot_transform, np.linalg.pinv(inverse), atol=1e-12)
+    assert not np.allclose(ctrl.presentation.xdot_transform, trained) and ctrl.iterations_learned == 0
+    np.testing.assert_array_equal(planar_model.xdot_transform, trained)
+    np.testing.assert_array_equal(ctrl.adapted_model().xdot_transform, ctrl.presentation.xdot_transform)
+
+
+def test_without_a_coding_rate_the_coding_stays_the_trained_one(planar_model) -> None:
+    ctrl = AdaptiveDmsnnController(planar_model)
+    assert ctrl.settings.coding_rate == 0.0  # off by default
+    q = np.deg2rad([45.0, 75.0])
+    ctrl.reset(q)
+    _moving(ctrl, q, _turned(90.0), periods=20)
+    assert ctrl.iterations_learned > 0
+    np.testing.assert_array_equal(ctrl.presentation.xdot_transform, planar_model.xdot_transform)
+
+
 class RotatedTask:
     """The planar arm seen by a sensor rotated by ``angle_deg``: a camera bumped after training."""
 
@@ -187,23 +261,32 @@ class RotatedTask:
 
 def test_adapting_recovers_what_a_rotated_sensor_takes_from_the_frozen_network() -> None:
     """End to end, fixed seeds (servo seed 300, held out): an 80 deg sensor rotation defeats the frozen network;
-    learning from its own motion, the same network reaches most later targets.
+    learning from its own motion, the same network reaches most later targets, by STDP on its weights or by
+    refitting its coding (coding_rate 0.25, no STDP), which also reaches the first ones.
 
-    Measured over 48 targets (frozen: all 48; adapting: the 40 after the first 8), training seeds 0 / 1 / 2: frozen
-    2/48, 2/48, 2/48; adapting 28/40, 33/40, 36/40; seed 0 with OpenBLAS forced to its Prescott kernels (another
-    CPU's rounding): 2/48 and 38/40. The thresholds sit several standard errors from the lowest measured rate
-    (adapting 0.45: 3.5 SE below 0.70 with 40 trials; frozen 0.2: 5 SE above 0.04), where 8 trials had left the
-    threshold one trial from failing."""
+    Measured over 48 targets (frozen: all 48; adapting: the first 8, then the 40 after them), training seeds 0 / 1 /
+    2 (0.19.0): frozen 2/48 each; STDP 3/8 and 39/40, 3/8 and 36/40, 3/8 and 38/40; the coding refit 8/8 and 39/40
+    on each. 0.13.0's STDP measured 28/40, 33/40, 36/40, and with OpenBLAS forced to its Prescott kernels (another
+    CPU's rounding) 38/40 on seed 0. The thresholds sit several standard errors below the lowest measured rates
+    (STDP 0.45 against 0.70 with 40 trials; the refit 0.6 against 1.0 with 8 and 0.7 against 0.975 with 40; frozen
+    0.2: 5 SE above 0.04)."""
     cfg = load_config("planar2dof", ["network.layout=conjunctive", "servo.max_steps=600"])
     model = train(cfg).model
     world = RotatedTask(make_robot(cfg["robot"]), 80.0)
     settings = ServoSettings.from_config(cfg)
     pairs = trial_pairs(world, 48, 300)
+    refit = ["control.online_learning.coding_rate=0.25", "control.online_learning.iterations_per_period=0"]
+    from dataclasses import replace
+
+    refitting = AdaptiveDmsnnController(replace(model, config=load_config(model.config, refit)))
+    controllers = [("frozen", DmsnnController(model)), ("adapting", AdaptiveDmsnnController(model))]
     results = {}
-    for name, ctrl in [("frozen", DmsnnController(model)), ("adapting", AdaptiveDmsnnController(model))]:
+    for name, ctrl in [*controllers, ("refit", refitting)]:
         results[name] = [servo_trial(world, ctrl, q0, xd, settings, k).success for k, (q0, xd) in enumerate(pairs)]
     assert np.mean(results["frozen"]) <= 0.2
     assert np.mean(results["adapting"][8:]) >= 0.45
+    assert np.mean(results["refit"][:8]) >= 0.6 and np.mean(results["refit"][8:]) >= 0.7
+    assert refitting.iterations_learned == 0 and refitting.coding_refits > 0
 
 
 def test_the_shipped_adaptation_protocol_loads_and_bad_ones_name_the_key() -> None:
@@ -293,10 +376,11 @@ def test_reproduce_adaptation_takes_a_protocol_file_and_names_a_bad_one(tmp_path
 
 
 def test_reproduce_adaptation_refuses_an_adapting_condition_that_cannot_learn(tmp_path, capsys) -> None:
-    """iterations_per_period 0 is a servo setting (buffer, never replay); for the experiment's adapting condition it
-    would be a second frozen run: refused before any training, naming the field and its range."""
+    """iterations_per_period 0 with no coding refit is a servo setting (buffer, never replay); for the experiment's
+    adapting condition it would be a second frozen run: refused before any training, naming the fields and ranges.
+    With a coding refit it learns, and is taken."""
     from dmsnn.cli import main
-    from dmsnn.experiments.adaptation import load_protocol, reproduce
+    from dmsnn.experiments.adaptation import check_model_configs, load_protocol, reproduce
 
     protocol = load_protocol(
         'targets = 2\nlast = 1\ndrift_targets = 1\nlayout = "separate"\nur3_sensing = "oracle"\n'
@@ -305,11 +389,12 @@ def test_reproduce_adaptation_refuses_an_adapting_condition_that_cannot_learn(tm
     zero = ["control.online_learning.iterations_per_period=0"]
     message = (
         r"reproduce adaptation \(planar2dof\): control\.online_learning\.iterations_per_period must be an integer "
-        r"in \[1, 1000\] .*got 0"
+        r"in \[1, 1000\] .*or control\.online_learning\.coding_rate in \(0, 1\]; got 0 and 0"
     )
     with pytest.raises(ConfigError, match=message):
         reproduce(tmp_path / "out", zero, protocol=protocol, progress=False)
     assert not (tmp_path / "out").exists()
+    check_model_configs(protocol, [*zero, "control.online_learning.coding_rate=0.25"], quick=True)  # it learns
     assert main(["reproduce", "adaptation", "--quick", "--set", zero[0], "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "ur3-planar" in err and "iterations_per_period" in err

@@ -149,6 +149,9 @@ class OnlineLearningSettings:
         15.0, number(0.0, 180.0), "deg", "nor those moving within this angle of the commanded direction"
     )
     teacher_current: float = param(8.0, number(0.0, 1000.0), "x I*", "peak teaching current while learning online")
+    coding_rate: float = param(
+        0.0, number(0.0, 1.0), "", "step of the input coding's rank-1 refit per period past the speed gates (0: kept)"
+    )
     seed: int = param(0, SEED, "", "replay draws and mirror signs")
 
     @classmethod

@@ -28,6 +28,14 @@ Four gates keep what the network teaches itself honest (each measured, docs/adap
 The learner's teaching current is ``teacher_current`` (training uses
 ``network.drive.teacher_current``): a trained network's own input drive competes with the
 teacher, and a stronger teacher restores the balance that training from zero had.
+
+With ``coding_rate`` > 0 the coding T in front of the bundles is refitted too, from the same
+periods (past the speed and range gates): the code z = T ẋ_cmd the network was asked, and the ẋ
+the sensor saw, correct T's inverse by Broyden's rank-1 rule (:func:`refit_coding_inverse`). A
+sensor turned or rescaled after training changes the map by a linear transform of ẋ, which STDP on
+the posture-coded weights must relearn cell by cell; the refit absorbs it in T, and the trained
+weights stay right (docs/shape.md, "Adaptation"). The samples are coded when they are replayed, so
+STDP always learns in the current coding.
 No model, no teacher beyond the robot's own motion: only the encoders and the sensor.
 """
 
@@ -97,7 +105,7 @@ class VelocityPairs:
 
 
 class ReplayBuffer:
-    """The ``capacity`` most recent samples (θ, ẋ as the bundles code it, θ̇), overwritten oldest first."""
+    """The ``capacity`` most recent samples (θ, ẋ, θ̇ as observed), overwritten oldest first."""
 
     def __init__(self, capacity: int, n_joints: int, task_dim: int) -> None:
         self.theta = np.zeros((capacity, n_joints))
@@ -119,6 +127,15 @@ class ReplayBuffer:
         idx = rng.integers(0, len(self), k)
         sign = np.where(rng.random(k) < 0.5, -1.0, 1.0)[:, None]
         return self.theta[idx], sign * self.xdot[idx], sign * self.thetadot[idx]
+
+
+def refit_coding_inverse(inverse: np.ndarray, z: np.ndarray, xdot: np.ndarray, rate: float) -> np.ndarray:
+    """The coding's inverse D (task_dim, coded) corrected after one period: the network was asked the code ``z``
+    (the command carried out, as the bundles coded it) and the sensor saw ``xdot`` (m/s). D + rate (xdot - D z)
+    z^T / |z|^2 (Broyden's rank-1 rule, the forward way) moves D z toward what the code made the task do, and leaves
+    codes orthogonal to z alone. The coding is pinv(D): trained, D = pinv(T); for a sensor turned by an orthogonal
+    M after training, D converges to M pinv(T) and the coding to T M^T, the trained coding of the new sensor."""
+    return inverse + rate / float(z @ z) * np.outer(xdot - inverse @ z, z)
 
 
 class AdaptiveDmsnnController(DmsnnController):
@@ -143,8 +160,7 @@ class AdaptiveDmsnnController(DmsnnController):
         self.settings = settings if settings is not None else OnlineLearningSettings.from_config(model.config)
         period = period_s if period_s is not None else section(model.config, "control").period_ms / 1e3
         self.pairs = VelocityPairs(period, filter_lambda)
-        coded = self.presentation.xdot_transform.shape[0]  # a coded subspace has fewer dimensions than the task
-        self.buffer = ReplayBuffer(self.settings.buffer_size, self.n_joints, coded)
+        self.buffer = ReplayBuffer(self.settings.buffer_size, self.n_joints, self.task_dim)
         drive = replace(self.spec.drive, teacher_current=self.settings.teacher_current)
         self.learner_spec = replace(self.spec, drive=drive)
         self.learner = simulator_for(model.config["engine"], self.learner_spec, model.weights)
@@ -154,11 +170,13 @@ class AdaptiveDmsnnController(DmsnnController):
         self._steps = self.spec.timing.steps_per_iteration
         self._rng = np.random.default_rng(self.settings.seed)
         self.iterations_learned = 0
+        self.coding_refits = 0  # periods that refitted the coding (coding_rate > 0)
         ranges = np.array([model.ranges[theta_name(k)] for k in range(self.n_joints)])
         self._theta_lo, self._theta_hi = ranges[:, 0], ranges[:, 1]
         self._commanded: np.ndarray | None = None  # task velocity (m/s) whose period ends at the next observation
         self._returned = np.zeros(self.n_joints)  # the joint velocity the last command returned
         self._cos_max = np.cos(np.radians(self.settings.min_error_deg))
+        self._coding_inverse = np.linalg.pinv(self.presentation.xdot_transform)  # refitted when coding_rate > 0
 
     def command(self, q: np.ndarray, v_desired: np.ndarray) -> np.ndarray:
         out = super().command(q, v_desired)
@@ -200,30 +218,43 @@ class AdaptiveDmsnnController(DmsnnController):
         floor = max(self.settings.min_speed_m_s, 1e-12)
         if observed < floor or observed < self.settings.min_speed_ratio * wanted:
             return
-        if self.settings.min_error_deg > 0 and xdot @ commanded > self._cos_max * observed * wanted:
-            return
         if np.any(theta < self._theta_lo) or np.any(theta > self._theta_hi):
             return
-        self.buffer.add(theta, *self.presentation.taught(xdot, thetadot))
+        if self.settings.coding_rate > 0:
+            self._refit_coding(xdot, commanded)
+        if self.settings.min_error_deg > 0 and xdot @ commanded > self._cos_max * observed * wanted:
+            return
+        self.buffer.add(theta, xdot, thetadot)
         self._learn(self.settings.iterations_per_period)
+
+    def _refit_coding(self, xdot: np.ndarray, commanded: np.ndarray) -> None:
+        z = self.presentation.xdot_transform @ commanded
+        if not float(z @ z) > 0:
+            return
+        self._coding_inverse = refit_coding_inverse(self._coding_inverse, z, xdot, self.settings.coding_rate)
+        self.presentation = replace(self.presentation, xdot_transform=np.linalg.pinv(self._coding_inverse))
+        self.coding_refits += 1
 
     def _learn(self, k: int) -> None:
         if k == 0:
             return
-        theta, z, thetadot = self.buffer.draw(self._rng, k)
+        theta, xdot, thetadot = self.buffer.draw(self._rng, k)
         ext = np.empty((k, self.learner_spec.n_neurons))
         n_in = self.learner_spec.n_inputs
-        for row, t, x, td in zip(ext, theta, z, thetadot):  # spec.input_currents / teacher_currents, bit for bit
-            row[:n_in], row[n_in:] = self._inputs(t, x), self._teacher(td, None)
+        for row, t, x, td in zip(ext, theta, xdot, thetadot):  # spec.input_currents / teacher_currents, bit for bit
+            z, taught = self.presentation.taught(x, td)  # coded now: the coding may have been refitted since
+            row[:n_in], row[n_in:] = self._inputs(t, z), self._teacher(taught, None)
         counts = self.learner.train(ext, self._steps)
         self.iterations_learned += k
         rows, cols = self.learner.lines_changed_by(counts)  # the control network gets just the changed weights
         self.sim.copy_weight_lines(self.learner, rows, cols, self.presentation.weight_scale)
 
     def adapted_model(self) -> TrainedModel:
-        """The model with the weights learned so far (unscaled, as training stores them)."""
-        meta = {**self.model.meta, "online_iterations": self.iterations_learned}
-        return replace(self.model, weights=self.learner.weights.copy(), meta=meta)
+        """The model with the weights (unscaled, as training stores them) and the coding learned so far."""
+        learned = {"online_iterations": self.iterations_learned, "online_coding_refits": self.coding_refits}
+        meta = {**self.model.meta, **learned}
+        transform = self.presentation.xdot_transform.copy()
+        return replace(self.model, weights=self.learner.weights.copy(), xdot_transform=transform, meta=meta)
 
 
 def dmsnn_controller(

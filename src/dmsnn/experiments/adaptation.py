@@ -151,15 +151,17 @@ def _model_config(preset: str, protocol: Protocol, overrides: Sequence[str], qui
 
 def check_model_configs(protocol: Protocol, overrides: Sequence[str], quick: bool) -> None:
     """Each case preset's model config, built before any work (ConfigError naming the field otherwise). The adapting
-    condition must learn: ``control.online_learning.iterations_per_period`` 0 (which servoing alone allows: it
-    buffers and never replays) would make it a second frozen run."""
+    condition must learn: ``control.online_learning.iterations_per_period`` 0 with ``coding_rate`` 0 (which servoing
+    alone allows: it buffers and never replays, and keeps its coding) would make it a second frozen run."""
     for preset in dict.fromkeys(case.preset for case in protocol.cases):
         cfg = _model_config(preset, protocol, overrides, quick)
-        count = cfg["control"]["online_learning"]["iterations_per_period"]
-        if count < 1:
+        online = cfg["control"]["online_learning"]
+        count = online["iterations_per_period"]
+        if count < 1 and online["coding_rate"] == 0:
             raise ConfigError(
                 f"reproduce adaptation ({preset}): control.online_learning.iterations_per_period must be an integer "
-                f"in [1, 1000] (the STDP iterations the adapting condition replays per control period), got {count}"
+                f"in [1, 1000] (the STDP iterations the adapting condition replays per control period), or "
+                f"control.online_learning.coding_rate in (0, 1]; got {count} and 0"
             )
 
 
