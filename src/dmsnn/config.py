@@ -10,6 +10,8 @@ name and allowed range.
 from __future__ import annotations
 
 import copy
+import os
+import stat
 import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from importlib import resources
@@ -54,18 +56,24 @@ MAX_CONFIG_BYTES = 1 << 20  # a config is a page of TOML; a larger file is not o
 
 def read_text_file(path: str | Path, what: str) -> str:
     """The UTF-8 text of a small regular file (at most MAX_CONFIG_BYTES), ConfigError naming ``what`` otherwise:
-    a pipe or a device would block the read or never end, and nothing dmsnn reads as text is large."""
+    a pipe or a device would block the read or never end, and nothing dmsnn reads as text is large. The file is
+    opened without blocking and checked on its open descriptor, so a name swapped for a pipe after a check of the
+    name cannot block the read."""
     path = Path(path)
     try:
         if path.is_dir():
             raise ConfigError(f"{what} {path} is a directory, not a TOML file")
         if not path.exists():
             raise ConfigError(f"{what} {path}: no such file")
-        if not path.is_file():
-            raise ConfigError(f"{what} {path} is not a regular file (a pipe or a device): give a TOML file")
-        if path.stat().st_size > MAX_CONFIG_BYTES:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0))
+        with os.fdopen(fd, "rb") as f:
+            info = os.fstat(f.fileno())
+            if not stat.S_ISREG(info.st_mode):
+                raise ConfigError(f"{what} {path} is not a regular file (a pipe or a device): give a TOML file")
+            data = f.read(MAX_CONFIG_BYTES + 1)
+        if len(data) > MAX_CONFIG_BYTES:
             raise ConfigError(f"{what} {path} is larger than {MAX_CONFIG_BYTES >> 20} MiB: not a config file")
-        return path.read_bytes().decode("utf-8")
+        return data.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{what} {path} is not UTF-8 text (byte {exc.start}): a TOML file is UTF-8") from exc
     except OSError as exc:  # a name the file system refuses (too long), no permission, ...
