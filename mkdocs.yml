@@ -25,6 +25,7 @@ nav:
       - Input layouts: layouts.md
       - Engine: engine.md
       - Online adaptation: adaptation.md
+      - Export to NIR: export.md
   - Sweeps: sweeps.md
   - Robots and hardware:
       - Robots: robots.md

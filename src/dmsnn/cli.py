@@ -1,4 +1,5 @@
-"""The ``dmsnn`` command line (train, babble, servo, reproduce, sweep, tune, bench, crosscheck, demo)."""
+"""The ``dmsnn`` command line (train, babble, servo, reproduce, sweep, tune, bench, crosscheck, export, import,
+deploycheck, demo)."""
 
 from __future__ import annotations
 
@@ -299,6 +300,53 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    from .export import export_nir, refuse_unexportable, sidecar_path
+    from .export.nir_export import approximations, nir_module
+    from .modelio import check_output_file, load_model
+
+    nir_module()
+    check_output_file(args.nir, "--nir")
+    check_output_file(sidecar_path(args.nir), "--nir's sidecar")
+    model = load_model(args.model)
+    refuse_unexportable(model.spec)
+    graph, side = export_nir(model, args.nir)
+    _say(f"NIR graph written to {graph}, its sidecar to {side}; not carried exactly (docs/export.md):")
+    for line in approximations(model.spec):
+        _say(f"  - {line}")
+    return 0
+
+
+def cmd_import(args: argparse.Namespace) -> int:
+    from .export import read_nir_model
+    from .modelio import check_output_file, save_model
+
+    check_output_file(args.out, "--out")
+    model = read_nir_model(args.nir, args.sidecar)
+    save_model(model, args.out)
+    _say(f"model written to {args.out} ({model.spec.n_neurons} neurons, layout {model.layout.name})")
+    return 0
+
+
+def cmd_deploycheck(args: argparse.Namespace) -> int:
+    from .export.spyx_runner import spyx_modules
+    from .modelio import check_output_file, write_json
+
+    spyx_modules()
+    from .experiments.deployment import deployment_check, summary_lines
+
+    if args.json:
+        check_output_file(args.json, "--json")
+    targets = None if args.targets is None else _flag("--targets", args.targets, "servo", "targets")
+    seed = None if args.seed is None else _flag("--seed", args.seed, "servo", "seed")
+    repeats = _flag("--repeats", args.repeats, "servo", "repeats")
+    result = deployment_check(args.nir, args.sidecar, targets, repeats, seed, progress=True)
+    _say("\n".join(summary_lines(result)))
+    if args.json:
+        write_json(args.json, result)
+    return 0
+
+
 def cmd_config(args: argparse.Namespace) -> int:
     from .config import effective_settings
     from .params import toml_value
@@ -497,6 +545,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--targets", type=int, default=3, help="servo targets with each backend's weights")
     p.add_argument("--target", default="numpy", help="Brian2 code generation target: numpy or cython")
     p.set_defaults(func=cmd_crosscheck)
+
+    p = sub.add_parser("export", help="write a trained LIF model as a NIR graph and its sidecar (docs/export.md)")
+    p.add_argument("model", help="model file written by 'dmsnn train' (LIF neurons: planar2dof-lif, ur3-kinematic-lif)")
+    p.add_argument("--nir", required=True, help="NIR file to write (.nir); the sidecar goes beside it (.nir.json)")
+    p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("import", help="read a NIR file and its sidecar back into a model file dmsnn servos")
+    p.add_argument("nir", help="NIR file (dmsnn export's, or another tool's graph of the same shape)")
+    p.add_argument("--out", required=True, help="model file to write (.npz)")
+    p.add_argument("--sidecar", help="the sidecar to use (default: NIR + .json, which must be written for it)")
+    p.set_defaults(func=cmd_import)
+
+    p = sub.add_parser(
+        "deploycheck", help="servo with a NIR file run by Spyx beside dmsnn's own run of it, spikes compared"
+    )
+    p.add_argument("nir", help="NIR file written by 'dmsnn export'")
+    p.add_argument("--sidecar", help="the sidecar to use (default: NIR + .json)")
+    p.add_argument("--targets", type=int, help="number of targets (default: the model's servo protocol)")
+    p.add_argument("--repeats", type=int, default=1, help="runs per target (each a copy: the network is reset)")
+    p.add_argument("--seed", type=int, help="seed of the targets (default: the model's servo protocol)")
+    p.add_argument("--json", help="write the comparison as JSON here")
+    p.set_defaults(func=cmd_deploycheck)
 
     p = sub.add_parser("demo", help="train the 2-DOF map, servo, print the table, write figures (about a minute)")
     p.add_argument("--out", default="dmsnn-demo", help="output directory (default ./dmsnn-demo)")

@@ -12,12 +12,13 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..engine import simulator_for
+from ..engine import Raster, simulator_for
 from ..errors import SensorError
 from ..model.layouts import VotingDecoder
 from ..model.trained import TrainedModel
 from ..robots import Kinematics, regularized_pinv
 from ..settings import Control, section
+from .activity import Activity, synaptic_fanout
 
 
 def check_reading(name: str, value: np.ndarray, dim: int) -> np.ndarray:
@@ -28,6 +29,18 @@ def check_reading(name: str, value: np.ndarray, dim: int) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise SensorError(f"{name} contains NaN or inf: {arr.tolist()}")
     return arr
+
+
+@runtime_checkable
+class NetworkRunner(Protocol):
+    """What the controller needs of a simulator: a fresh state, and runs under a constant current. A
+    :class:`~dmsnn.engine.Simulator` is one; so is another simulator's run of an exported file (:mod:`dmsnn.export`)."""
+
+    def reset(self) -> None:
+        """Every neuron at rest, no pending synaptic current."""
+
+    def run(self, external: np.ndarray, n_steps: int) -> Raster:
+        """``n_steps`` steps under ``external`` (n_neurons,) current (mV/ms); the spikes, steps from the run's start."""
 
 
 @runtime_checkable
@@ -99,11 +112,14 @@ class DmsnnController:
     theta_dot is decoded (central-neuron voting) from the output spikes of the last
     ``control.readout_ms``. A silent output bundle gives 0. Before the first command of a trial the network settles
     ``control.warmup_ms`` on the reset posture (see :attr:`Layout.settles_on_command`).
+
+    ``runner``: the simulator to run the network on (default: the model's ``[engine]`` with its control weights).
+    :attr:`activity` counts the spikes and synaptic events of the current trial (:mod:`.activity`).
     """
 
     name = "dmsnn"
 
-    def __init__(self, model: TrainedModel) -> None:
+    def __init__(self, model: TrainedModel, runner: NetworkRunner | None = None) -> None:
         self.model = model
         self.layout = model.layout
         self.spec = model.spec
@@ -113,7 +129,10 @@ class DmsnnController:
         self.warmup_steps = int(round(ctrl.warmup_ms / dt))
         self.readout_periods = max(1, int(round(ctrl.readout_ms / ctrl.period_ms)))
         self.presentation = model.presentation
-        self.sim = simulator_for(model.config["engine"], self.spec, self.presentation.control_weights(model.weights))
+        weights = self.presentation.control_weights(model.weights)
+        self.sim = runner if runner is not None else simulator_for(model.config["engine"], self.spec, weights)
+        fanout = synaptic_fanout(weights.exc, weights.inh, self.spec.lateral_matrix())
+        self.activity = Activity(self.spec.n_inputs, fanout, dt)
         self.encoder = self.layout.encoder(self.spec)
         self.decoder = VotingDecoder(self.spec)
         self.bias = self.spec.bias_currents()
@@ -123,13 +142,16 @@ class DmsnnController:
         self._warmup_q: np.ndarray | None = None
         self.silent_steps = 0
 
-    def _external(self, q: np.ndarray, x_in: np.ndarray) -> np.ndarray:
+    def external_currents(self, q: np.ndarray, x_in: np.ndarray) -> np.ndarray:
+        """The current of every neuron (mV/ms) for posture ``q`` and the presented velocity ``x_in``: the encoded
+        inputs, then the outputs' tonic bias."""
         return np.concatenate([self.encoder(q, x_in), self.bias])
 
     def reset(self, q: np.ndarray) -> None:
         """Fresh network state; the warm-up (if any) runs at the first command, on this posture."""
         self.sim.reset()
         self._window.clear()
+        self.activity.clear()
         self.silent_steps = 0
         q = check_reading("q", q, self.n_joints)
         self._warmup_q = q if self.warmup_steps else None
@@ -138,11 +160,14 @@ class DmsnnController:
         """The warm-up: on (q, 0), or on (q, first command) with its spikes in the readout window (layout's choice)."""
         self._warmup_q = None
         if not self.layout.settles_on_command:
-            self.sim.run(self._external(q, np.zeros_like(x_in)), self.warmup_steps)
+            raster = self.sim.run(self.external_currents(q, np.zeros_like(x_in)), self.warmup_steps)
+            self.activity.add(raster, self.warmup_steps, warmup=True)
             return
-        ext = self._external(q, x_in)
+        ext = self.external_currents(q, x_in)
         for start in range(0, self.warmup_steps, self.period_steps):
-            raster = self.sim.run(ext, min(self.period_steps, self.warmup_steps - start))
+            n_steps = min(self.period_steps, self.warmup_steps - start)
+            raster = self.sim.run(ext, n_steps)
+            self.activity.add(raster, n_steps, warmup=True)
             self._window.append(raster.counts(self.spec.n_neurons)[self._out])
 
     def command(self, q: np.ndarray, v_desired: np.ndarray) -> np.ndarray:
@@ -150,7 +175,8 @@ class DmsnnController:
         x_in, back = self.presentation.command(check_reading("v_desired", v_desired, self.task_dim))
         if self._warmup_q is not None:
             self._settle(self._warmup_q, x_in)
-        raster = self.sim.run(self._external(q, x_in), self.period_steps)
+        raster = self.sim.run(self.external_currents(q, x_in), self.period_steps)
+        self.activity.add(raster, self.period_steps)
         self._window.append(raster.counts(self.spec.n_neurons)[self._out])
         out, silent = self.decoder(np.sum(self._window, axis=0))
         self.silent_steps += int(silent.sum())

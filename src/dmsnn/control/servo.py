@@ -24,6 +24,7 @@ from ..errors import SensorError, WorkspaceError
 from ..params import default_of
 from ..robots import Kinematics, joint_numbers
 from ..settings import Control, Servo, section
+from .activity import Activity, activity_summary
 from .controllers import Controller
 from .gain_schedule import ShortfallIntegral, approach_velocity, line_pull
 from .joint_limits import clip_to_ranges, outside_ranges, require_in_ranges
@@ -37,7 +38,8 @@ class Trial:
 
     ``clipped``: per period, whether a joint was stopped at its range (the command would have taken it past);
     ``ended_outside``: a joint ended outside its range (cannot happen: starts outside are refused and
-    commands are clipped; checked anyway, and such a trial is no success)."""
+    commands are clipped; checked anyway, and such a trial is no success); ``activity``: a spiking controller's
+    spikes and synaptic events in the trial (None for the others)."""
 
     target_index: int
     start_q: np.ndarray
@@ -50,6 +52,7 @@ class Trial:
     steps: int
     clipped: np.ndarray  # (steps,) bool
     ended_outside: bool = False
+    activity: Activity | None = None
 
     @property
     def clipped_steps(self) -> int:
@@ -168,6 +171,7 @@ def servo_trial(
     final = float(np.linalg.norm(x_target - path[-1]))
     outside = bool(outside_ranges(q, ranges, numbers))
     dim = robot.task_dim
+    activity = getattr(controller, "activity", None)
     return Trial(
         target_index,
         np.array(q_start, dtype=float),
@@ -180,6 +184,7 @@ def servo_trial(
         steps,
         np.array(clipped, dtype=bool),
         outside,
+        activity.snapshot() if isinstance(activity, Activity) else None,
     )
 
 
@@ -200,7 +205,8 @@ class ServoReport:
 
     def summary(self) -> dict[str, Any]:
         """success_rate, e_mean/sigma over successful trials (Algorithm 2), xi, direction error, ...,
-        ``clipped_trial_fraction`` (trials in which a joint was stopped at its range).
+        ``clipped_trial_fraction`` (trials in which a joint was stopped at its range), and for a spiking controller
+        ``activity`` (:func:`~.activity.activity_summary`: spikes and synaptic events per control period and reach).
 
         xi and the direction error are over the periods in which no joint was held at its range: there the limit,
         not the controller, sets the direction (``clipped_period_fraction`` says how many periods were left out).
@@ -214,6 +220,8 @@ class ServoReport:
         per_target: dict[int, list[float]] = {}
         for t in ok:
             per_target.setdefault(t.target_index, []).append(t.max_deviation_m)
+        reaches = [t.activity for t in self.trials if t.activity is not None]
+        activity = {"activity": activity_summary(reaches)} if reaches else {}
         return {
             "controller": self.controller,
             "n_trials": len(self.trials),
@@ -238,4 +246,5 @@ class ServoReport:
                 }
                 for k, v in sorted(per_target.items())
             },
+            **activity,
         }
