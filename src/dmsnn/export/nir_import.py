@@ -209,15 +209,14 @@ def _split(path: Path, ff: tuple[tuple[str, Any], ...], jump: np.ndarray) -> tup
     if len(mats) == 1:
         w = mats[0][1]
         return np.maximum(w, 0.0), np.minimum(w, 0.0), bias
-    pos = [m for m in mats if np.all(m[1] >= 0)]
-    neg = [m for m in mats if np.all(m[1] <= 0) and m not in pos]
-    if len(pos) != 1 or len(neg) != 1:
-        raise _problem(
-            path,
-            mats[0][0],
-            f"and {mats[1][0]!r}: of two weight nodes one must be excitatory (all >= 0) and one inhibitory (all <= 0)",
-        )
-    return pos[0][1], neg[0][1], bias
+    for (_, a), (_, b) in (mats, mats[::-1]):
+        if np.all(a >= 0) and np.all(b <= 0):
+            return a, b, bias
+    raise _problem(
+        path,
+        mats[0][0],
+        f"and {mats[1][0]!r}: of two weight nodes one must be excitatory (all >= 0) and one inhibitory (all <= 0)",
+    )
 
 
 def read_nir_model(path: str | Path, sidecar: str | Path | None = None) -> TrainedModel:
