@@ -86,7 +86,10 @@ def test_bench_json(tmp_path, capsys):
 def test_bench_times_only_the_sizes_asked_for(tmp_path):
     out = tmp_path / "bench.json"
     assert main(["bench", "--iterations", "20", "--sizes", "2dof-conjunctive,2dof", "--json", str(out)]) == 0
-    assert list(json.loads(out.read_text())) == ["2dof", "2dof-conjunctive"]  # in the bench's own order
+    data = json.loads(out.read_text())
+    assert list(data) == ["2dof", "2dof-conjunctive"]  # in the bench's own order
+    for r in data.values():  # activity as a cost: an input spike reaches up to 2 synapses of each output
+        assert 0 < r["control_spikes_per_period"] < r["control_synaptic_events_per_period"]
 
 
 @pytest.mark.slow

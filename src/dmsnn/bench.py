@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from .config import load_config
+from .control.activity import activity_summary
 from .control.controllers import DmsnnController
 from .control.online_learning import AdaptiveDmsnnController
 from .engine import Simulator, backend_class, make_simulator, simulator_for
@@ -89,6 +90,7 @@ def bench_network(
     control = dict(zip(trained, _interleaved_control_ms(list(trained.values()), ranges, n_joints, task_dim, seed + 1)))
     (dense_ms, _), (ms, counts), (floor_ms, _) = train["dense"], train["default"], train["silent"]
     (control_ms, learning_ms) = control["default"]
+    activity = control_activity(cfg, ranges, variants["default"][0], n_joints, task_dim, seed + 1)
     extra: dict[str, Any] = {"threads": threads}
     if "rest_snap" in train:
         extra["rest_snap_mv"] = BENCH_REST_SNAP_MV
@@ -122,6 +124,8 @@ def bench_network(
         "control_ms_per_period": control_ms,
         "control_realtime_factor": period / control_ms,
         "control_learning_ms_per_period": learning_ms,
+        "control_spikes_per_period": activity["spikes"],
+        "control_synaptic_events_per_period": activity["synaptic_events"],
         **extra,
         **peers,
     }
@@ -202,11 +206,7 @@ def control_period_ms(
     """Wall ms of one control period with trained weights: ``DmsnnController.command`` (encode, run one period,
     decode); with ``learning``, :class:`AdaptiveDmsnnController`'s ``observe`` (pair, replay
     ``iterations_per_period`` STDP iterations, copy the changed weights) + ``command``, every period learned."""
-    model = TrainedModel(cfg, ranges, sim.weights.copy(), 0.5, 0, np.zeros((n_joints, task_dim)), np.eye(task_dim))
-    ctrl = AdaptiveDmsnnController(model, filter_lambda=0.5) if learning else DmsnnController(model)
-    q = rng.uniform(-1, 1, n_joints)
-    ctrl.reset(q)
-    commands = rng.uniform(-1, 1, (periods, task_dim))
+    ctrl, q, commands = _control_run(cfg, ranges, sim, n_joints, task_dim, rng, periods, learning)
     period_s = cfg["control"]["period_ms"] / 1e3
     x = np.zeros(task_dim)
     t0 = time.perf_counter()
@@ -216,6 +216,43 @@ def control_period_ms(
             x = x - v * period_s  # the sensor sees the opposite of the command: every period passes the gates
         ctrl.command(q, v)
     return 1e3 * (time.perf_counter() - t0) / periods
+
+
+def _control_run(
+    cfg: dict[str, Any],
+    ranges: dict[str, list[float]],
+    sim: Simulator,
+    n_joints: int,
+    task_dim: int,
+    rng: np.random.Generator,
+    periods: int,
+    learning: bool,
+) -> tuple[DmsnnController, np.ndarray, np.ndarray]:
+    """A controller of ``sim``'s weights reset at a random posture, and ``periods`` random commands (rng)."""
+    model = TrainedModel(cfg, ranges, sim.weights.copy(), 0.5, 0, np.zeros((n_joints, task_dim)), np.eye(task_dim))
+    ctrl = AdaptiveDmsnnController(model, filter_lambda=0.5) if learning else DmsnnController(model)
+    q = rng.uniform(-1, 1, n_joints)
+    ctrl.reset(q)
+    return ctrl, q, rng.uniform(-1, 1, (periods, task_dim))
+
+
+def control_activity(
+    cfg: dict[str, Any],
+    ranges: dict[str, list[float]],
+    sim: Simulator,
+    n_joints: int,
+    task_dim: int,
+    seed: int,
+    periods: int = 200,
+) -> dict[str, float]:
+    """Spikes and synaptic events per control period (:mod:`dmsnn.control.activity`) on the commands that
+    :func:`control_period_ms` times, untimed; the first period (after the warm-up) is left out."""
+    ctrl, q, commands = _control_run(cfg, ranges, sim, n_joints, task_dim, np.random.default_rng(seed), periods, False)
+    ctrl.command(q, commands[0])
+    ctrl.activity.clear()
+    for v in commands[1:]:
+        ctrl.command(q, v)
+    return activity_summary([ctrl.activity])["per_control_period"]
 
 
 def run_bench(iterations: int = 2000, peers: bool = False, sizes: tuple[str, ...] | None = None) -> dict[str, Any]:

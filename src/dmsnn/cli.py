@@ -234,7 +234,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
             f"{r['realtime_factor']:.0f}x real time); control: {r['control_ms_per_period']:.3f} ms per "
             f"{r['control_period_ms']:g} ms period ({r['control_realtime_factor']:.0f}x real time); with online "
             f"learning {r['control_learning_ms_per_period']:.3f} ms per period (budget "
-            f"{r['control_learning_budget_ms']:g} ms)"
+            f"{r['control_learning_budget_ms']:g} ms); {r['control_spikes_per_period']:.0f} spikes and "
+            f"{r['control_synaptic_events_per_period']:.0f} synaptic events per period"
         )
         print(
             f"  dense loop {r['dense_ms_per_iteration']:.4f} ms ({r['speedup_vs_dense']:.1f}x); input floor "

@@ -5,16 +5,21 @@ Both runs read the one NIR file: dmsnn through :func:`~dmsnn.export.read_nir_mod
 sidecar's refractory period), Spyx through :class:`~dmsnn.export.spyx_runner.SpyxRunner`. Both servo the model's
 arm to the same targets with the same encoder, decoder and loop, so a difference comes from the simulators alone.
 Reported: each run's servo summary (success, e_mean, activity) and, for the same inputs (each target's first
-command, from rest, for the warm-up and one control period), the spike counts of every bundle in both.
+command, from rest, for the warm-up and one control period), the spike counts of every bundle in both. A third run,
+dmsnn's engine with the refractory period set to 0 (NIR's LIF has none), splits the gap into what NIR cannot carry
+and what Spyx's stepping adds.
 """
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..config import validate
 from ..control.controllers import DmsnnController
 from ..control.gain_schedule import approach_velocity
 from ..control.servo import ServoSettings, trial_pairs
@@ -26,6 +31,15 @@ from ..model.trained import TrainedModel
 from ..worlds import run_protocol
 
 SPYX = "spyx"
+NO_REFRACTORY = "dmsnn-t_ref-0"
+
+
+def without_refractory(model: TrainedModel) -> TrainedModel:
+    """``model`` with t_ref = 0 in both layers: dmsnn's engine on the LIF neuron NIR describes."""
+    cfg = copy.deepcopy(model.config)
+    for key in ("input_neuron", "output_neuron"):
+        cfg["network"][key] = {**cfg["network"][key], "t_ref": 0.0}
+    return dataclasses.replace(model, config=validate(cfg))
 
 
 def spyx_controller(model: TrainedModel, runner: SpyxRunner) -> DmsnnController:
@@ -71,13 +85,20 @@ def deployment_check(
     n_targets = servo["targets"] if targets is None else targets
     seed = servo["seed"] if seed is None else seed
     settings = ServoSettings.from_config(model.config)
+    plain = without_refractory(model)
+    no_ref = DmsnnController(plain)
+    no_ref.name = NO_REFRACTORY
+    controllers = {"dmsnn": DmsnnController(model), NO_REFRACTORY: no_ref, SPYX: spyx_controller(model, runner)}
     reports = {
         name: run_protocol(model.robot, controller, settings, n_targets, repeats, seed, progress).summary()
-        for name, controller in (("dmsnn", DmsnnController(model)), (SPYX, spyx_controller(model, runner)))
+        for name, controller in controllers.items()
     }
     tasks = trial_pairs(model.robot, n_targets, seed)
-    own = DmsnnController(model).sim
-    counts = {"dmsnn": bundle_counts(model, own, tasks), SPYX: bundle_counts(model, runner, tasks)}
+    counts = {
+        "dmsnn": bundle_counts(model, DmsnnController(model).sim, tasks),
+        NO_REFRACTORY: bundle_counts(plain, DmsnnController(plain).sim, tasks),
+        SPYX: bundle_counts(model, runner, tasks),
+    }
     return {
         "nir_file": str(path),
         "layout": model.layout.name,
@@ -88,13 +109,12 @@ def deployment_check(
         "servo": reports,
         "bundle_spikes_same_input": {
             b.name: {
-                "dmsnn": counts["dmsnn"][b.name],
-                SPYX: counts[SPYX][b.name],
+                **{name: c[b.name] for name, c in counts.items()},
                 "relative_difference": _relative(counts[SPYX][b.name], counts["dmsnn"][b.name]),
             }
             for b in spec.bundles
         },
-        "gaps": {
+        "gaps": {  # Spyx's run against dmsnn's own (the refractory period kept)
             "success_rate": reports[SPYX]["success_rate"] - reports["dmsnn"]["success_rate"],
             "e_mean_relative": _relative(reports[SPYX]["e_mean_mm"], reports["dmsnn"]["e_mean_mm"]),
         },
@@ -108,14 +128,16 @@ def _relative(value: float, reference: float) -> float:
 
 def summary_lines(result: dict[str, Any]) -> list[str]:
     """The check as the command prints it: the two servo rows, then the spikes per bundle."""
-    lines = [f"{'simulator':<10} {'success':>8} {'e_mean mm':>10} {'spikes/period':>14} {'syn events/period':>18}"]
+    lines = [f"{'simulator':<14} {'success':>8} {'e_mean mm':>10} {'spikes/period':>14} {'syn events/period':>18}"]
     for name, s in result["servo"].items():
-        act = s.get("activity", {}).get("per_control_period", {})
+        act = s["activity"]["per_control_period"]
         lines.append(
-            f"{name:<10} {s['success_rate']:>8.0%} {s['e_mean_mm']:>10.2f} {act.get('spikes', float('nan')):>14.1f}"
-            f" {act.get('synaptic_events', float('nan')):>18.0f}"
+            f"{name:<14} {s['success_rate']:>8.0%} {s['e_mean_mm']:>10.2f} {act['spikes']:>14.1f}"
+            f" {act['synaptic_events']:>18.0f}"
         )
-    lines.append(f"{'bundle':<16} {'dmsnn':>8} {SPYX:>8} {'diff':>7}   (spikes, same input)")
+    lines.append(f"{'bundle':<12} {'dmsnn':>8} {'t_ref 0':>8} {SPYX:>8} {'spyx/dmsnn':>11}   (spikes, same input)")
     for name, c in result["bundle_spikes_same_input"].items():
-        lines.append(f"{name:<16} {c['dmsnn']:>8} {c[SPYX]:>8} {c['relative_difference']:>+7.1%}")
+        lines.append(
+            f"{name:<12} {c['dmsnn']:>8} {c[NO_REFRACTORY]:>8} {c[SPYX]:>8} {c['relative_difference']:>+11.1%}"
+        )
     return lines
