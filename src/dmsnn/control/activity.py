@@ -3,7 +3,9 @@
 Neuromorphic chips spend energy per spike and per synaptic event (a spike delivered to one synapse), so these counts
 are the figure their energy is reported from (docs/export.md). A synaptic event here is a spike reaching a synapse of
 nonzero weight: an input spike reaches each output through its excitatory and its inhibitory synapse where that
-weight is not 0, an output spike the other neurons of its bundle through the lateral kernel where it is not 0.
+weight is not 0, an output spike the other neurons of its bundle through the lateral kernel where it is not 0. The
+fan-out is taken from the weights a controller starts with (an adapting controller's weights change as it learns;
+its count keeps the starting fan-out).
 """
 
 from __future__ import annotations

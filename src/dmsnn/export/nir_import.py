@@ -200,11 +200,11 @@ def _gain(node: Any) -> np.ndarray:
     return np.asarray(node.r, dtype=float) / np.asarray(node.tau, dtype=float)
 
 
-def _split(path: Path, ff: tuple[tuple[str, Any], ...], jump: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _split(path: Path, ff: tuple[tuple[str, Any], ...], n_out: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(excitatory, inhibitory) weights (n_out, n_in) in mV per spike and the bias (mV/s) of the feed-forward nodes:
     two nodes are the excitatory (all >= 0) and the inhibitory (all <= 0) synapses; one node's weights are split by
     sign (the same net weight, which is what the network runs on)."""
-    bias = sum((np.asarray(n.bias, dtype=float) for _, n in ff if hasattr(n, "bias")), np.zeros(len(jump)))
+    bias = sum((np.asarray(n.bias, dtype=float) for _, n in ff if hasattr(n, "bias")), np.zeros(n_out))
     mats = [(name, np.asarray(n.weight, dtype=float)) for name, n in ff]
     if len(mats) == 1:
         w = mats[0][1]
@@ -239,7 +239,7 @@ def read_nir_model(path: str | Path, sidecar: str | Path | None = None) -> Train
         postures = None
         if record.get("posture_theta") is not None:
             postures = PostureRecord(np.array(record["posture_theta"], float), np.array(record["posture_x"], float))
-        model = TrainedModel(
+        model = TrainedModel(  # its weights are the graph's, set once the graph is checked against its network
             cfg,
             record["ranges"],
             Weights(np.zeros((0, 0)), np.zeros((0, 0))),
@@ -280,7 +280,7 @@ def _with_graph_weights(path: Path, model: TrainedModel, spec: Any, parts: MapGr
             )
     gain = _gain(lif_out)[:, None]  # the jump in v a NIR weight of 1 causes, per output neuron
     dt = spec.timing.dt_ms
-    exc, inh, bias = _split(path, parts.feedforward, gain[:, 0])
+    exc, inh, bias = _split(path, parts.feedforward, spec.n_outputs)
     bias_per_ms = gain[:, 0] * bias / PER_MS_TO_PER_S
     if not np.allclose(bias_per_ms, spec.bias_currents(), rtol=SAME_VALUE_RTOL, atol=1e-12):
         raise _problem(
