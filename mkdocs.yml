@@ -15,6 +15,7 @@ nav:
   - Command line: cli.md
   - Python API: api.md
   - Results: results.md
+  - Watching a run (Rerun): viewer.md
   - Worlds:
       - Kinematic: kinematic.md
       - Camera: camera.md

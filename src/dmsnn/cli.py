@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import re
 import signal
 import sys
 import threading
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -86,6 +88,33 @@ def _add_executor_args(p: argparse.ArgumentParser, workers: int | None, runs: st
     )
 
 
+def _add_view_args(p: argparse.ArgumentParser, what: str) -> None:
+    """``--view`` and ``--record FILE.rrd``: watch ``what`` in the Rerun viewer, live or later (docs/viewer.md)."""
+    p.add_argument(
+        "--view",
+        action="store_true",
+        help=f'watch {what} live in the Rerun viewer (spawned; the optional extra: pip install -e ".[viewer]")',
+    )
+    p.add_argument(
+        "--record",
+        metavar="FILE.rrd",
+        help=f"save a Rerun recording of {what} here, written whole at the end (open it with: rerun FILE.rrd)",
+    )
+
+
+def _recording(args: argparse.Namespace, name: str) -> contextlib.AbstractContextManager[Any]:
+    """The Rerun :class:`~dmsnn.viewer.Recording` of ``--view`` / ``--record`` (None without either), opened before
+    any work so that a missing extra or an unwritable file is refused first."""
+    if not args.view and args.record is None:
+        return contextlib.nullcontext()
+    from .modelio import check_output_file
+    from .viewer import Recording
+
+    if args.record is not None:
+        check_output_file(args.record, "--record")
+    return Recording(name, view=args.view, record_to=args.record)
+
+
 def _executor(args: argparse.Namespace) -> Any:
     """The :class:`~dmsnn.execution.Executor` of --workers / --scheduler (connected on first use)."""
     from .execution import Executor, default_workers
@@ -104,7 +133,13 @@ def cmd_train(args: argparse.Namespace) -> int:
     check_output_file(args.out, "--out")
     out = Path(args.out)
     record_to = out.with_name(f"{out.stem}.babbling.npz")  # where a world that records its babbling saves it
-    run = make_world(cfg).train(args.dataset, record_to, progress=not args.quiet, log=_say)
+    with _recording(args, f"train {out.name}") as recording:
+        on_checkpoint = None
+        if recording is not None:
+            from .viewer import TrainingLog
+
+            on_checkpoint = TrainingLog(recording)
+        run = make_world(cfg).train(args.dataset, record_to, not args.quiet, _say, on_checkpoint)
     save_model(run.model, args.out)
     _say(
         f"trained {run.model.iterations} iterations in {run.wall_s:.1f} s "
@@ -130,6 +165,7 @@ def cmd_servo(args: argparse.Namespace) -> int:
     from .modelio import check_output_file, load_model, write_json
     from .worlds import ServoRequest, make_world, with_cable
 
+    watched = _recording(args, f"servo {Path(args.model).name}")
     model = load_model(args.model)
     if args.json:
         check_output_file(args.json, "--json")
@@ -152,7 +188,12 @@ def cmd_servo(args: argparse.Namespace) -> int:
         dry_run=args.dry_run,
         target_set=None if args.target_set is None else _flag("--target-set", args.target_set, *TARGET_SET_KEY),
     )
-    summary = world.servo(model, args.model, request, log=_say)
+    with watched as recording:
+        if recording is not None:
+            from .viewer import ServoLog
+
+            request = replace(request, observer=ServoLog(recording, model))
+        summary = world.servo(model, args.model, request, log=_say)
     summary = {**summary, "layout": model.layout.name, "n_neurons": model.spec.n_neurons}  # the trained model's
     if args.cable is not None:
         summary["cable"] = args.cable
@@ -389,6 +430,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--dataset", help="UR3 configs: train on a recorded babbling.npz instead of babbling (rendered) again"
     )
     p.add_argument("--quiet", action="store_true")
+    _add_view_args(p, "the weights at each training checkpoint")
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("babble", help="UR3: record a babbling dataset (camera + encoders) on an arm and camera")
@@ -423,6 +465,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--dataset", help="UR3: the babbling run (targets, camera rotation; default: the one saved beside MODEL)"
     )
     _add_device_args(p)
+    _add_view_args(p, "every control period (the arm or the camera image or the cable, errors, commands, spikes)")
     p.set_defaults(func=cmd_servo)
 
     p = sub.add_parser("reproduce", help="reproduce a paper experiment (figures, results.json, report.md)")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -89,6 +90,18 @@ class LinearMapController:
         return self.matrix @ check_reading("v_desired", v_desired, self.matrix.shape[1])
 
 
+@dataclass(frozen=True)
+class PeriodActivity:
+    """The network during one control period, for an observer: each spike's time ``spike_ms`` (ms since the
+    period started) and global neuron index ``neurons`` (inputs first: indices below ``n_inputs``), and the value
+    decoded from each output bundle ``decoded`` (the bundles' own units, before the presentation's rescaling)."""
+
+    spike_ms: np.ndarray
+    neurons: np.ndarray
+    n_inputs: int
+    decoded: np.ndarray
+
+
 class DmsnnController:
     """The trained spiking network in the loop.
 
@@ -98,7 +111,8 @@ class DmsnnController:
     layout says; output neurons get their tonic bias; the network runs ``control.period_ms`` and
     theta_dot is decoded (central-neuron voting) from the output spikes of the last
     ``control.readout_ms``. A silent output bundle gives 0. Before the first command of a trial the network settles
-    ``control.warmup_ms`` on the reset posture (see :attr:`Layout.settles_on_command`).
+    ``control.warmup_ms`` on the reset posture (see :attr:`Layout.settles_on_command`). ``last_period``: the
+    spikes and decoded values of the last command's period (:class:`PeriodActivity`; None before the first).
     """
 
     name = "dmsnn"
@@ -122,6 +136,7 @@ class DmsnnController:
         self._window: deque[np.ndarray] = deque(maxlen=self.readout_periods)
         self._warmup_q: np.ndarray | None = None
         self.silent_steps = 0
+        self.last_period: PeriodActivity | None = None
 
     def _external(self, q: np.ndarray, x_in: np.ndarray) -> np.ndarray:
         return np.concatenate([self.encoder(q, x_in), self.bias])
@@ -131,6 +146,7 @@ class DmsnnController:
         self.sim.reset()
         self._window.clear()
         self.silent_steps = 0
+        self.last_period = None
         q = check_reading("q", q, self.n_joints)
         self._warmup_q = q if self.warmup_steps else None
 
@@ -154,4 +170,6 @@ class DmsnnController:
         self._window.append(raster.counts(self.spec.n_neurons)[self._out])
         out, silent = self.decoder(np.sum(self._window, axis=0))
         self.silent_steps += int(silent.sum())
+        dt = self.spec.timing.dt_ms
+        self.last_period = PeriodActivity(raster.steps * dt, raster.neurons, self.spec.n_inputs, out)
         return out * back

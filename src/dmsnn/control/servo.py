@@ -28,6 +28,7 @@ from .controllers import Controller
 from .gain_schedule import ShortfallIntegral, approach_velocity, line_pull
 from .joint_limits import clip_to_ranges, outside_ranges, require_in_ranges
 from .metrics import algorithm2_max_deviation, direction_error_deg, e_mean_sigma, straight_reference, xi
+from .observer import KinematicStep, ServoObserver
 from .online_learning import Learner
 
 
@@ -122,19 +123,23 @@ def servo_trial(
     x_target: np.ndarray,
     settings: ServoSettings,
     target_index: int = 0,
+    observer: ServoObserver | None = None,
 ) -> Trial:
     """Drive from ``q_start`` toward ``x_target`` with ``controller``; never runs past ``max_steps``.
 
     Each command is clipped at the joint ranges (:func:`~.joint_limits.clip_to_ranges`): the achieved task
     velocity is that of the applied command, and the trial counts the clipped periods. A ``q_start`` outside the
     ranges is refused (WorkspaceError naming the joint, its angle and its range in degrees). A
-    :class:`~.online_learning.Learner` observes (q, x) at the start of every period."""
+    :class:`~.online_learning.Learner` observes (q, x) at the start of every period; an ``observer``
+    (:class:`~.observer.ServoObserver`) is shown every period (:class:`~.observer.KinematicStep`) and the trial."""
     x_target = check_target(robot, x_target)
     q = np.array(q_start, dtype=float)
     ranges = robot.joint_ranges_rad
     numbers = joint_numbers(robot)
     require_in_ranges(q, ranges, "servo start posture", numbers)
     controller.reset(q)
+    if observer is not None:
+        observer.trial_started(controller, target_index)
     learner = controller if isinstance(controller, Learner) else None
     path, vds, vas, clipped = [robot.fk(q)], [], [], []
     path_gain, integral_gain = settings.loop_gains(robot)
@@ -159,7 +164,11 @@ def servo_trial(
         qdot = controller.command(q, v_d)
         if not np.all(np.isfinite(qdot)):
             raise SensorError(f"controller {controller.name} returned a non-finite joint velocity {qdot.tolist()}")
-        q_next, qdot, hit = clip_to_ranges(q, qdot, settings.period_s, ranges)
+        q_next, applied, hit = clip_to_ranges(q, qdot, settings.period_s, ranges)
+        if observer is not None:
+            time_s = (steps - 1) * settings.period_s
+            observer.step(KinematicStep(steps - 1, time_s, q, v_d, qdot, applied, position_m=x, target_m=x_target))
+        qdot = applied
         clipped.append(bool(hit.any()))
         vds.append(v_d)
         vas.append(robot.jacobian(q) @ qdot)
@@ -168,7 +177,7 @@ def servo_trial(
     final = float(np.linalg.norm(x_target - path[-1]))
     outside = bool(outside_ranges(q, ranges, numbers))
     dim = robot.task_dim
-    return Trial(
+    trial = Trial(
         target_index,
         np.array(q_start, dtype=float),
         x_target,
@@ -181,6 +190,11 @@ def servo_trial(
         np.array(clipped, dtype=bool),
         outside,
     )
+    if observer is not None:
+        at_end = {"position_m": path[-1], "target_m": x_target}
+        observer.step(KinematicStep(steps, steps * settings.period_s, q, None, None, None, **at_end))
+        observer.trial_ended(trial)
+    return trial
 
 
 def trial_pairs(robot: Kinematics, n_targets: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:

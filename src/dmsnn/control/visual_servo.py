@@ -33,6 +33,7 @@ from ..settings import Control, Vision, VisualServo, section
 from .controllers import Controller
 from .gain_schedule import approach_velocity
 from .joint_limits import clip_to_ranges, outside_ranges
+from .observer import CameraStep, ServoObserver
 from .online_learning import Learner
 
 RANGE_TOLERANCE_DEG = 0.5  # a real or simulated velocity servo may carry a joint this far past where it was stopped
@@ -120,6 +121,8 @@ def visual_servo_trial(
     settings: VisualServoSettings,
     gif_stride: int = 0,
     joint_ranges_rad: np.ndarray | None = None,
+    observer: ServoObserver | None = None,
+    index: int = 0,
 ) -> VisualTrial:
     """Servo the marker to ``target``.
 
@@ -130,12 +133,15 @@ def visual_servo_trial(
     stands where it stands: a stop's overshoot, an encoder a hair past a limit) but recorded, and a trial
     that ends outside is no success. None: commands go out unclipped. A
     :class:`~.online_learning.Learner` observes the joints and the marker's camera-frame position at
-    every frame the marker is seen.
+    every frame the marker is seen. An ``observer`` (:class:`~.observer.ServoObserver`) is shown every period the
+    marker is seen (:class:`~.observer.CameraStep`) and the trial, ``index`` the protocol's task index.
     """
     filt = FirstOrderFilter(settings.filter_lambda)
     dims = settings.dims
     q_start = arm.read_joints()
     controller.reset(q_start)
+    if observer is not None:
+        observer.trial_started(controller, index)
     learner = controller if isinstance(controller, Learner) else None
     tol = np.deg2rad(RANGE_TOLERANCE_DEG)
     ranges = None if joint_ranges_rad is None else np.asarray(joint_ranges_rad, dtype=float)
@@ -143,6 +149,7 @@ def visual_servo_trial(
     times, pix, dep, frames = [], [], [], []
     lost_run, success, lost, clipped, reason = 0, False, False, 0, ""
     seen: tuple[np.ndarray, int] | None = None  # the last accepted marker position (m) and its period
+    q = q_start  # the joints as last read
     n_periods = int(round(settings.max_time_s / settings.period_s))
     try:
         for k in range(n_periods + 1):
@@ -166,10 +173,10 @@ def visual_servo_trial(
             times.append(k * settings.period_s)
             pix.append((obs.u - target.u, obs.v - target.v))
             dep.append(obs.depth_m - target.depth_m)
-            if reached(obs, target, settings):
-                success = True
-                break
-            if k == n_periods:
+            success = reached(obs, target, settings)
+            if success or k == n_periods:
+                if observer is not None:
+                    observer.step(_seen(k, settings, q, None, None, None, frame.rgb, obs, target))
                 break
             s_f = filt(obs.position_m)
             z_goal = target.depth_m if settings.spatial else s_f[2]
@@ -179,10 +186,13 @@ def visual_servo_trial(
             if learner is not None:
                 learner.observe(q, obs.position_m[:dims], k * settings.period_s)
             qdot = controller.command(q, v_d)
+            sent = qdot
             if ranges is not None:
-                _, qdot, hit = clip_to_ranges(q, qdot, settings.period_s, ranges)
+                _, sent, hit = clip_to_ranges(q, qdot, settings.period_s, ranges)
                 clipped += bool(hit.any())
-            arm.send_velocity(qdot)
+            if observer is not None:
+                observer.step(_seen(k, settings, q, v_d, qdot, sent, frame.rgb, obs, target))
+            arm.send_velocity(sent)
             arm.wait(settings.period_s)
     except BaseException:
         arm.stop()
@@ -191,7 +201,7 @@ def visual_servo_trial(
     ended_outside = ranges is not None and bool(outside_ranges(arm.read_joints(), ranges, tolerance_rad=tol))
     success = success and not ended_outside
     t_reach = times[-1] if success else float("nan")
-    return VisualTrial(
+    trial = VisualTrial(
         np.array(times),
         np.array(pix).reshape(-1, 2),
         np.array(dep),
@@ -204,6 +214,36 @@ def visual_servo_trial(
         started_outside,
         ended_outside,
         reason if lost else "",
+    )
+    if observer is not None:
+        observer.trial_ended(trial)
+    return trial
+
+
+def _seen(
+    k: int,
+    settings: VisualServoSettings,
+    q: np.ndarray,
+    v_d: np.ndarray | None,
+    commanded: np.ndarray | None,
+    applied: np.ndarray | None,
+    rgb: np.ndarray,
+    obs: Observation,
+    target: Observation,
+) -> CameraStep:
+    """The observer's record of period ``k``, in which the marker was seen at ``obs``."""
+    return CameraStep(
+        k,
+        k * settings.period_s,
+        q,
+        v_d,
+        commanded,
+        applied,
+        rgb=rgb,
+        marker_px=(obs.u, obs.v),
+        marker_m=obs.position_m,
+        target_px=(target.u, target.v),
+        depth_error_m=obs.depth_m - target.depth_m,
     )
 
 

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from dmsnn.robots.arm_file import ArmFile, arm_file_of
-from dmsnn.robots.base import Kinematics, box_around, check_moves, joint_numbers, regularized_pinv
+from dmsnn.robots.base import Kinematics, box_around, check_moves, joint_numbers, link_points, regularized_pinv
 from dmsnn.robots.dh import DHArm, DHTable, dh_model, dh_model_names
 from dmsnn.robots.planar import PlanarArm
 from dmsnn.robots.ur3 import UR3, JointSubset
@@ -27,6 +27,7 @@ __all__ = [
     "dh_model",
     "dh_model_names",
     "joint_numbers",
+    "link_points",
     "make_robot",
     "regularized_pinv",
 ]

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..model.kinematics import Kinematics
 
-__all__ = ["Kinematics", "joint_numbers", "regularized_pinv"]
+__all__ = ["Kinematics", "joint_numbers", "link_points", "regularized_pinv"]
 
 
 def joint_numbers(robot: Kinematics) -> list[int]:
@@ -17,6 +17,17 @@ def joint_numbers(robot: Kinematics) -> list[int]:
     the UR numbering), else 1, 2, ... in the robot's joint order."""
     active = getattr(robot, "active", None)
     return [int(k) + 1 for k in (active if active is not None else range(robot.n_joints))]
+
+
+def link_points(robot: Kinematics, q: np.ndarray) -> np.ndarray:
+    """The arm at joint angles ``q`` (rad) as a chain of points (k, task_dim), m, for drawing: base, joints and end
+    effector where the model has them (a planar arm's ``joint_positions``, a DH arm's ``frames`` and tool point),
+    else the base and the end effector."""
+    if hasattr(robot, "joint_positions"):
+        return np.asarray(robot.joint_positions(q), dtype=float)
+    if hasattr(robot, "frames"):
+        return np.vstack([robot.frames(q)[:, :3, 3], robot.fk(q)])
+    return np.vstack([np.zeros(robot.task_dim), robot.fk(q)])
 
 
 def regularized_pinv(jac: np.ndarray, eps: float = 1e-5) -> np.ndarray:

@@ -14,11 +14,13 @@ from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
+from ..control.observer import ServoObserver
 from ..errors import DmsnnError
 from ..model.trained import TrainedModel
 from ..training.trainer import TrainingRun
 
 Log = Callable[[str], None]
+Checkpoint = Callable[[int, TrainedModel], None]  # told each training checkpoint: iterations done, the model then
 
 
 @dataclass(frozen=True)
@@ -26,7 +28,7 @@ class ServoRequest:
     """What ``dmsnn servo`` was asked, the protocol's keys already resolved against the model's own section
     (``targets``, ``seed``, ``repeats``; ``repeats`` is None where the world's protocol has none). The device flags
     (``robot``, ``camera``, ``target_px``, ``dataset``, ``dry_run``) and the cable world's ``target_set`` are None /
-    False when not given."""
+    False when not given; ``observer`` is shown every control period (``--view`` / ``--record``; None: no one)."""
 
     targets: int
     seed: int
@@ -38,6 +40,7 @@ class ServoRequest:
     dataset: str | Path | None = None
     dry_run: bool = False
     target_set: str | None = None
+    observer: ServoObserver | None = None
 
     def device_flags(self) -> dict[str, Any]:
         """The flags given that only a world with devices takes, by their command-line names."""
@@ -63,8 +66,16 @@ class World(Protocol):
     takes_dataset: ClassVar[bool]
     cfg: Mapping[str, Any]
 
-    def train(self, dataset: str | Path | None, record_to: Path, progress: bool, log: Log) -> TrainingRun:
-        """Babble (or read ``dataset``) and train; a world that records its babbling saves it to ``record_to``."""
+    def train(
+        self,
+        dataset: str | Path | None,
+        record_to: Path,
+        progress: bool,
+        log: Log,
+        on_checkpoint: Checkpoint | None = None,
+    ) -> TrainingRun:
+        """Babble (or read ``dataset``) and train; a world that records its babbling saves it to ``record_to``;
+        ``on_checkpoint`` is told every ``training.checkpoint_every`` iterations."""
         ...
 
     def babble(self, out: str | Path | None, robot: str | None, camera: str | None, dry_run: bool, log: Log) -> None:

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..config import CONTROLLERS
 from ..control.controllers import Controller, LinearMapController, PinvController
+from ..control.observer import ServoObserver
 from ..control.online_learning import dmsnn_controller
 from ..control.protocol import run_targets
 from ..control.servo import ServoReport, ServoSettings, Trial, servo_trial, trial_pairs
@@ -20,7 +21,7 @@ from ..errors import ConfigError, DmsnnError
 from ..model.trained import TrainedModel
 from ..robots import Kinematics
 from ..training.trainer import TrainingRun, train
-from .base import Log, ServoRequest
+from .base import Checkpoint, Log, ServoRequest
 
 MAX_TRIAL_BYTES = 4 * 2**30
 
@@ -28,14 +29,17 @@ MAX_TRIAL_BYTES = 4 * 2**30
 @dataclass(frozen=True)
 class KinematicTrials:
     """``robot`` servoed with ``settings``; a task is a (start joints (rad), target position (m)) pair, as
-    :func:`~.servo.trial_pairs` draws them."""
+    :func:`~.servo.trial_pairs` draws them; ``observer`` is shown every period (None: no one)."""
 
     robot: Kinematics
     settings: ServoSettings
+    observer: ServoObserver | None = None
 
     def trial(self, name: str, controller: Controller, task: tuple[np.ndarray, np.ndarray], index: int) -> Trial:
         q_start, x_target = task
-        return servo_trial(self.robot, controller, q_start, x_target, self.settings, target_index=index)
+        return servo_trial(
+            self.robot, controller, q_start, x_target, self.settings, target_index=index, observer=self.observer
+        )
 
 
 def run_protocol(
@@ -46,8 +50,10 @@ def run_protocol(
     repeats: int,
     seed: int,
     progress: bool = False,
+    observer: ServoObserver | None = None,
 ) -> ServoReport:
-    """The paper's protocol: ``repeats`` servo runs to each of ``n_targets`` seeded random targets.
+    """The paper's protocol: ``repeats`` servo runs to each of ``n_targets`` seeded random targets (each period
+    shown to ``observer``, if any).
 
     Refused (ConfigError) before it starts when the trials could hold more than
     :data:`MAX_TRIAL_BYTES` (each keeps its path and velocities, up to ``max_steps`` rows).
@@ -59,7 +65,8 @@ def run_protocol(
             f"{settings.max_steps} steps could need {need / 2**30:.1f} GiB (limit {MAX_TRIAL_BYTES / 2**30:.0f} GiB)"
         )
     tasks = trial_pairs(robot, n_targets, seed)
-    trials = run_targets(KinematicTrials(robot, settings), {controller.name: controller}, tasks, repeats, progress)
+    world = KinematicTrials(robot, settings, observer)
+    trials = run_targets(world, {controller.name: controller}, tasks, repeats, progress)
     return ServoReport(controller.name, trials[controller.name])
 
 
@@ -76,10 +83,14 @@ def make_controller(model: TrainedModel, kind: str = "dmsnn") -> Controller:
 
 
 def servo_report(
-    model: TrainedModel, kind: str = "dmsnn", servo: Mapping[str, Any] | None = None, progress: bool = False
+    model: TrainedModel,
+    kind: str = "dmsnn",
+    servo: Mapping[str, Any] | None = None,
+    progress: bool = False,
+    observer: ServoObserver | None = None,
 ) -> ServoReport:
     """Run the servo protocol of ``model.config`` (``servo`` overrides its [servo] keys); ``progress``: a bar on
-    stderr."""
+    stderr; ``observer``: shown every period."""
     cfg = dict(model.config)
     if servo:
         cfg["servo"] = {**cfg["servo"], **servo}
@@ -92,6 +103,7 @@ def servo_report(
         s["repeats"],
         s["seed"],
         progress,
+        observer,
     )
 
 
@@ -122,10 +134,17 @@ class KinematicWorld:
     protocol_section: ClassVar[str] = "servo"
     takes_dataset: ClassVar[bool] = False
 
-    def train(self, dataset: str | Path | None, record_to: Path, progress: bool, log: Log) -> TrainingRun:
+    def train(
+        self,
+        dataset: str | Path | None,
+        record_to: Path,
+        progress: bool,
+        log: Log,
+        on_checkpoint: Checkpoint | None = None,
+    ) -> TrainingRun:
         if dataset is not None:
             raise DmsnnError("--dataset (a recorded camera babbling run) applies to camera-world configs only")
-        return train(self.cfg, progress=progress)
+        return train(self.cfg, progress=progress, on_checkpoint=on_checkpoint)
 
     def babble(self, out: str | Path | None, robot: str | None, camera: str | None, dry_run: bool, log: Log) -> None:
         raise DmsnnError(
@@ -142,7 +161,7 @@ class KinematicWorld:
                 "to camera-world models only"
             )
         servo = {"targets": request.targets, "repeats": request.repeats, "seed": request.seed}
-        summary = servo_report(model, request.controller, servo, progress=True).summary()
+        summary = servo_report(model, request.controller, servo, progress=True, observer=request.observer).summary()
         log(servo_table([summary]))
         return summary
 

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from ...control.observer import CableStep, ServoObserver
 from ...errors import ConfigError, SensorError
 from .geometry import contour_rms_m
 from .plant import CablePlant
@@ -165,9 +166,13 @@ def shape_servo_trial(
     target_points: np.ndarray,
     settings: ServoSettings | None = None,
     start: np.ndarray | None = None,
+    observer: ServoObserver | None = None,
+    index: int = 0,
 ) -> TrialResult:
     """Servo the cable from the canonical state at ``start`` (default: home) to the shape ``target_points`` (n, 2),
-    m, with ``controller`` (Controller protocol); the target's features are ``sensor.features(target_points)``."""
+    m, with ``controller`` (Controller protocol); the target's features are ``sensor.features(target_points)``.
+    ``observer``: shown every reading (:class:`~dmsnn.control.observer.CableStep`) and the trial, ``index`` the
+    protocol's task index."""
     s = settings if settings is not None else ServoSettings()
     target_features = sensor.features(target_points)
     report = plant.reset(start)
@@ -180,6 +185,8 @@ def shape_servo_trial(
         plant_stop = STOP_LOST_CONTOUR
     observe = getattr(controller, "observe", None)
     carried_out = getattr(controller, "carried_out", None)
+    if observer is not None:
+        observer.trial_started(controller, index)
     for step in range(s.max_steps + 1):
         try:
             reading = sensor.read()
@@ -190,23 +197,28 @@ def shape_servo_trial(
         result.rms_m.append(contour_rms_m(reading.points_m, target_points))
         if observe is not None:
             observe(plant.pose, reading.features, result.steps * s.period_s)
+        seen = (step, result.steps * s.period_s, plant.pose)
+        shape = {"contour_m": reading.points_m, "target_m": target_points, "rms_m": result.rms_m[-1]}
         if result.rms_m[-1] < s.success_rms_m:
             result.stop = STOP_SUCCESS
-            break
-        if plant_stop is not None:
+        elif plant_stop is not None:
             result.stop = plant_stop
-            break
-        if step == s.max_steps:
+        if result.success or plant_stop is not None or step == s.max_steps:
+            if observer is not None:
+                observer.step(CableStep(*seen, None, None, None, **shape))
             break
         error = reading.features - target_features
+        v_desired = -s.gain * error / s.period_s
         try:
-            qdot = np.asarray(controller.command(plant.pose, -s.gain * error / s.period_s), dtype=float)
+            qdot = np.asarray(controller.command(plant.pose, v_desired), dtype=float)
         except SensorError:  # its own probes (the fd oracle's) lost the contour
             result.stop = STOP_LOST_CONTOUR
             break
         if qdot.shape != (3,) or not np.all(np.isfinite(qdot)):
             raise SensorError(f"controller {getattr(controller, 'name', '?')!r} returned {qdot!r}; 3 finite numbers")
         move = clip_step(qdot * s.period_s, s)
+        if observer is not None:
+            observer.step(CableStep(*seen, v_desired, qdot, move / s.period_s, **shape))
         if carried_out is not None:
             carried_out(move / s.period_s)
         report = plant.command(move)
@@ -216,6 +228,8 @@ def shape_servo_trial(
             plant_stop = STOP_SNAP
         elif not report.converged:
             plant_stop = STOP_NO_SETTLE
+    if observer is not None:
+        observer.trial_ended(result)
     return result
 
 

@@ -22,6 +22,7 @@ import numpy as np
 
 from ...config import SHAPE_CONTROLLERS, load_config
 from ...control.controllers import Controller, LinearMapController
+from ...control.observer import ServoObserver
 from ...control.online_learning import dmsnn_controller
 from ...errors import ConfigError, DmsnnError
 from ...model.trained import TrainedModel
@@ -29,7 +30,7 @@ from ...progress import progress_bar
 from ...settings import ShapeServo, section
 from ...training.datasets import Samples
 from ...training.trainer import TrainingRun, train_samples
-from ..base import Log, ServoRequest
+from ..base import Checkpoint, Log, ServoRequest
 from .baselines import BroydenController, FdJacobianController, fd_jacobian, plant_probe
 from .camera import CableCamera
 from .dataset import load_babbling, save_babbling
@@ -171,15 +172,22 @@ class CableWorld:
             log(f"babbling run written to {record_to} ({data.dropped} moves dropped: snaps or no settle)")
         return data
 
-    def _train_on(self, data: Babble, progress: bool = False) -> TrainingRun:
+    def _train_on(self, data: Babble, progress: bool = False, on_checkpoint: Checkpoint | None = None) -> TrainingRun:
         """The network trained on a babbling run; its pose bundles span the gripper box."""
         box = self.spec.gripper_box
         record = {"kind": "cable gripper (x, z, pitch)", "n_joints": 3, "box": box.tolist()}
         samples = babbling_samples(data, self.settings.period_s)
-        return train_samples(self.cfg, box, samples, progress=progress, robot_record=record)
+        return train_samples(self.cfg, box, samples, progress, on_checkpoint, robot_record=record)
 
-    def train(self, dataset: str | Path | None, record_to: Path, progress: bool, log: Log) -> TrainingRun:
-        return self._train_on(self._babbling(dataset, record_to, log), progress)
+    def train(
+        self,
+        dataset: str | Path | None,
+        record_to: Path,
+        progress: bool,
+        log: Log,
+        on_checkpoint: Checkpoint | None = None,
+    ) -> TrainingRun:
+        return self._train_on(self._babbling(dataset, record_to, log), progress, on_checkpoint)
 
     def babble(self, out: str | Path | None, robot: str | None, camera: str | None, dry_run: bool, log: Log) -> None:
         if robot not in (None, "sim") or camera not in (None, "sim") or dry_run:
@@ -218,8 +226,10 @@ class CableWorld:
         seed: int,
         progress: bool = False,
         on_trial: Callable[[str, ShapeTask, TrialResult], None] | None = None,
+        observer: ServoObserver | None = None,
     ) -> dict[str, list[TrialResult]]:
-        """Every controller of ``names`` over the same ``targets`` tasks (``seed``)."""
+        """Every controller of ``names`` over the same ``targets`` tasks (``seed``), each period shown to
+        ``observer`` (None: no one)."""
         settings = servo_settings(self.settings)
         out: dict[str, list[TrialResult]] = {}
         with self.opened() as (plant, sensor):
@@ -228,8 +238,10 @@ class CableWorld:
                 ctl = self.controller(model, name, plant, sensor)
                 out[name] = []
                 with progress_bar(show=progress, desc=name, unit="trial", total=len(tasks)) as bar:
-                    for task in tasks:
-                        result = shape_servo_trial(plant, sensor, ctl, task.target_points, settings, start=task.start)
+                    for index, task in enumerate(tasks):
+                        result = shape_servo_trial(
+                            plant, sensor, ctl, task.target_points, settings, task.start, observer, index
+                        )
                         out[name].append(result)
                         if on_trial is not None:
                             on_trial(name, task, result)
@@ -257,7 +269,9 @@ class CableWorld:
         if request.controller not in SHAPE_CONTROLLERS:  # before any work; the factory refuses it alike
             raise _unknown_controller(request.controller)
         world = self if request.target_set is None else self.with_target_set(request.target_set)
-        trials = world.run(model, [request.controller], request.targets, request.seed, progress=True)
+        trials = world.run(
+            model, [request.controller], request.targets, request.seed, progress=True, observer=request.observer
+        )
         target_set = world.settings.target_set
         summary = {**summarize(request.controller, trials[request.controller]), "target_set": target_set}
         log(

@@ -26,7 +26,7 @@ from ...sensing import Camera, RobotArm
 from ...sensing.camera import CameraIntrinsics
 from ...training.datasets import Samples
 from ...training.trainer import TrainingRun, train_samples
-from ..base import Log, ServoRequest
+from ..base import Checkpoint, Log, ServoRequest
 from .babbling import MoveSettings, check_in_ranges, record_babbling
 from .calibration import estimate_camera_rotation, rotation_angle_deg
 from .dataset import load_dataset, save_dataset
@@ -65,10 +65,14 @@ def babbling_note(cfg: Mapping[str, Any], n: int, where: str) -> str:
 
 
 def train_from_camera(
-    cfg: Mapping[str, Any], dataset: str | Path | None, record_to: Path, progress: bool = False
+    cfg: Mapping[str, Any],
+    dataset: str | Path | None,
+    record_to: Path,
+    progress: bool = False,
+    on_checkpoint: Checkpoint | None = None,
 ) -> TrainingRun:
     """A UR3 model trained on camera-frame velocities: from a recorded dataset, or from new babbling in
-    MuJoCo (saved to ``record_to``)."""
+    MuJoCo (saved to ``record_to``); ``on_checkpoint`` is told every ``training.checkpoint_every`` iterations."""
     cfg = validate(cfg)
     robot = make_robot(cfg["robot"])
     if dataset is not None:  # no simulator needed (a dataset may come from a real arm and camera)
@@ -82,9 +86,8 @@ def train_from_camera(
         finally:
             scene.close()
         save_dataset(record_to, data, cfg)
-    return train_samples(
-        cfg, robot.joint_ranges_rad, Samples(data["theta"], data["xdot"], data["thetadot"]), progress=progress
-    )
+    samples = Samples(data["theta"], data["xdot"], data["thetadot"])
+    return train_samples(cfg, robot.joint_ranges_rad, samples, progress=progress, on_checkpoint=on_checkpoint)
 
 
 def babble_command(
@@ -201,6 +204,7 @@ def servo_command(
             require_start=not dry_run,
             progress=progress,
             log=log,
+            observer=request.observer,
         )
     return {"controller": controller, **summarize(trials[controller], spatial), "dry_run": dry_run}
 
@@ -216,8 +220,15 @@ class CameraWorld:
     protocol_section: ClassVar[str] = "visual_servo"
     takes_dataset: ClassVar[bool] = True
 
-    def train(self, dataset: str | Path | None, record_to: Path, progress: bool, log: Log) -> TrainingRun:
-        run = train_from_camera(self.cfg, dataset, record_to, progress=progress)
+    def train(
+        self,
+        dataset: str | Path | None,
+        record_to: Path,
+        progress: bool,
+        log: Log,
+        on_checkpoint: Checkpoint | None = None,
+    ) -> TrainingRun:
+        run = train_from_camera(self.cfg, dataset, record_to, progress=progress, on_checkpoint=on_checkpoint)
         if dataset is None:
             log(f"babbling dataset written to {record_to}")
         return run

@@ -17,6 +17,7 @@ import numpy as np
 
 from ...config import CONTROLLERS
 from ...control.controllers import LinearMapController, PinvController
+from ...control.observer import ServoObserver
 from ...control.online_learning import dmsnn_controller
 from ...control.protocol import run_targets
 from ...control.visual_servo import VisualServoSettings, VisualTrial
@@ -137,8 +138,10 @@ def run_trials(
     require_start: bool = True,
     progress: bool = True,
     log: Callable[[str], None] = print,
+    observer: ServoObserver | None = None,
 ) -> dict[str, list[VisualTrial]]:
-    """Every controller on the same tasks, in order; the first DMSNN trial keeps GIF frames.
+    """Every controller on the same tasks, in order; the first DMSNN trial keeps GIF frames; ``observer`` is shown
+    every period.
 
     ``arm`` exposes the controlled joints only; the servo loop holds them to ``cfg``'s joint ranges. A start
     posture not reached in time raises :class:`MotionTimeout`, or with ``require_start=False`` (a dry run: nothing
@@ -166,5 +169,6 @@ def run_trials(
 
     ranges = make_robot(cfg["robot"]).joint_ranges_rad
     tracker = MarkerTracker.from_config(cfg["vision"])
-    world = CameraTrials(arm, camera, tracker, settings, ranges, go_to, "dmsnn", cfg["visual_servo"]["gif_stride"])
+    gif_stride = cfg["visual_servo"]["gif_stride"]
+    world = CameraTrials(arm, camera, tracker, settings, ranges, go_to, "dmsnn", gif_stride, observer)
     return run_targets(world, controllers, tasks, on_trial=report if progress else None)

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...control.controllers import Controller
+from ...control.observer import ServoObserver
 from ...control.visual_servo import VisualServoSettings, VisualTrial, visual_servo_trial
 from ...sensing import Camera, MarkerTracker, Observation, RobotArm
 
@@ -29,7 +30,8 @@ class CameraTrials:
 
     ``go_to(q)`` brings the arm to a task's start: a simulator's placement (``scene.place``) or a commanded motion
     (:func:`~dmsnn.worlds.camera.babbling.move_to`). ``gif_of``/``gif_stride``: the first trial of that controller
-    keeps every ``gif_stride``-th frame (for the GIF of a reproduction)."""
+    keeps every ``gif_stride``-th frame (for the GIF of a reproduction). ``observer``: shown every period (None: no
+    one)."""
 
     arm: RobotArm
     camera: Camera
@@ -39,6 +41,7 @@ class CameraTrials:
     go_to: Callable[[np.ndarray], None]
     gif_of: str | None = None
     gif_stride: int = 0
+    observer: ServoObserver | None = None
 
     def trial(self, name: str, controller: Controller, task: ServoTask, index: int) -> VisualTrial:
         if task.start is not None:
@@ -53,4 +56,6 @@ class CameraTrials:
             self.settings,
             gif_stride=stride,
             joint_ranges_rad=self.joint_ranges_rad,
+            observer=self.observer,
+            index=index,
         )
