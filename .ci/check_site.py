@@ -71,9 +71,11 @@ def _internal(target: str) -> bool:
 
 
 def _resolve(site: Path, page: Path, target: str) -> tuple[Path, str]:
-    """The file a site-internal ``target`` of ``page`` names (a directory: its index.html), and its anchor."""
+    """The file a site-internal ``target`` of ``page`` names (a directory: its index.html), and its anchor; an
+    absolute path is from the site's root (as the 404 page, served at any depth, links)."""
     parts = urlsplit(target)
-    path = (page.parent / unquote(parts.path)).resolve()
+    base = site if parts.path.startswith("/") else page.parent
+    path = (base / unquote(parts.path).lstrip("/")).resolve()
     if path.is_dir() or parts.path.endswith("/"):
         path = path / "index.html"
     return path, unquote(parts.fragment)

@@ -29,22 +29,23 @@ def page(title: str, body: str) -> str:
 
 @pytest.fixture
 def site(tmp_path: Path) -> Path:
-    """A whole site: an index with a figure, a link to a page's anchor, and that page."""
+    """A whole site: an index with a figure, a link to a page's anchor, and that page (linking back, relative and
+    from the site's root, as the 404 page does)."""
     (tmp_path / "figures").mkdir()
     (tmp_path / "figures" / "a.png").write_bytes(b"\x89PNG")
     (tmp_path / "viewer").mkdir()
     index = f"<p>{TEXT}</p><img src='figures/a.png'><a href='viewer/#what-is-logged'>viewer</a><a href='#top'>up</a>"
     (tmp_path / "index.html").write_text(page("dmsnn", index))
-    viewer = f"<h2 id='what-is-logged'>What is logged</h2><p>{TEXT}</p><a href='../'>home</a><a href='https://rerun.io'>x</a>"
+    viewer = f"<h2 id='what-is-logged'>What is logged</h2><p>{TEXT}</p><a href='../'>home</a><a href='/'>root</a><a href='https://rerun.io'>x</a>"
     (tmp_path / "viewer" / "index.html").write_text(page("Viewer", viewer))
     return tmp_path
 
 
 def test_a_whole_site_passes(site: Path, capsys) -> None:
     problems, counts = check.check_site(site)
-    assert problems == [] and counts == {"pages": 2, "links": 2, "images": 1}  # the external link is not counted
+    assert problems == [] and counts == {"pages": 2, "links": 3, "images": 1}  # the external link is not counted
     assert check.main([str(site)]) == 0
-    assert "checked 2 pages, 2 internal links and 1 images" in capsys.readouterr().out
+    assert "checked 2 pages, 3 internal links and 1 images" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(

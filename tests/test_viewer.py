@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -25,6 +26,7 @@ from dmsnn.robots import PlanarArm
 from dmsnn.worlds import servo_report
 
 SIM = ["--robot", "sim", "--camera", "sim"]
+PAGE = Path(__file__).resolve().parents[1] / "docs" / "viewer.md"
 
 
 class Seen:
@@ -58,6 +60,27 @@ def read_back(path: Path) -> dict[str, list[tuple[int, dict[str, Any]]]]:
         for k, step in enumerate(table["step"]):
             rows[chunk.entity_path].append((step, {c: table[c][k] for c in columns}))
     return {entity: sorted(r, key=lambda row: row[0]) for entity, r in rows.items()}
+
+
+def read_static(path: Path) -> dict[str, dict[str, Any]]:
+    """The static rows of a recording (an entity's colour and size), by entity: {column: value}."""
+    rr = pytest.importorskip("rerun")
+    rows: dict[str, dict[str, Any]] = {}
+    for chunk in rr.chunk.RrdReader(path).store().stream():
+        batch = chunk.to_record_batch()
+        if chunk.is_static and not chunk.entity_path.startswith("/__"):
+            table = batch.select([c for c in batch.schema.names if ":" in c]).to_pydict()
+            rows.setdefault(chunk.entity_path, {}).update({c: v[0] for c, v in table.items()})
+    return rows
+
+
+def documented(rows: dict[str, Any], model: Any = None) -> None:
+    """Every entity of a recording is in docs/viewer.md's tables (an output bundle's weights as the placeholder)."""
+    page = PAGE.read_text()
+    bundles = {f"weights/{b.name}" for b in model.spec.outputs} if model is not None else set()
+    for entity in rows:
+        name = "weights/<output bundle>" if entity.lstrip("/") in bundles else entity.lstrip("/")
+        assert f"`{name}`" in page, f"{entity} is logged but not in docs/viewer.md"
 
 
 def verified_by_rerun(path: Path) -> None:
@@ -102,6 +125,7 @@ def test_train_records_the_weights_of_each_checkpoint(planar):
     verified_by_rerun(recording)
     rows = read_back(recording)
     model = load_model(model_path)
+    documented(rows, model)
     start = 0
     for bundle in model.spec.outputs:
         logged = rows[f"/weights/{bundle.name}"]
@@ -122,6 +146,7 @@ def test_a_recorded_planar_servo_run_reads_back_as_the_trials_it_ran(planar, tmp
     assert main([*args, "--json", str(js)]) == 0
     verified_by_rerun(out)
     rows = read_back(out)
+    documented(rows)
     model = load_model(model_path)
     trials = servo_report(model, servo={"targets": 2, "repeats": 1, "seed": 5}).trials
     assert json.loads(js.read_text())["n_trials"] == 2
@@ -143,12 +168,16 @@ def test_a_recorded_planar_servo_run_reads_back_as_the_trials_it_ran(planar, tmp
     assert len(rows["/network/output_spikes"]) == len(rows["/network/bundles"]) == n_commands
     bundles = np.array([r["Scalars:scalars"] for _, r in rows["/network/bundles"]])
     assert bundles.shape == (n_commands, model.n_joints)
-    counts = np.array([r["BarChart:values"][0]["buffer"] for _, r in rows["/network/output_counts"]])
-    spikes = [np.array(r["Points2D:positions"]).reshape(-1, 2) for _, r in rows["/network/output_spikes"]]
-    assert counts.shape == (n_commands, model.spec.n_outputs)
-    np.testing.assert_array_equal(counts.sum(axis=1), [len(s) for s in spikes])
-    assert counts.sum() > 0 and np.any(bundles != 0)  # the output layer spoke
-    assert all(((s[:, 0] >= 0) & (s[:, 0] < 50) & (s[:, 1] < model.spec.n_outputs)).all() for s in spikes)
+    spikes = np.concatenate(
+        [np.array(r["Points2D:positions"]).reshape(-1, 2) for _, r in rows["/network/output_spikes"]]
+    )
+    assert len(spikes) > 0 and np.any(bundles != 0)  # the output layer spoke
+    period_ms = model.config["control"]["period_ms"]
+    assert np.all((spikes[:, 0] >= 0) & (spikes[:, 0] < period_ms))  # ms since the period started
+    assert np.all((spikes[:, 1] >= 0) & (spikes[:, 1] < model.spec.n_outputs))  # output neuron index
+    np.testing.assert_array_equal(spikes[:, 1], np.round(spikes[:, 1]))
+    static = read_static(out)
+    assert static["/world/end_effector"]["Points3D:colors"] and static["/world/end_effector"]["Points3D:radii"]
     paths = [np.array(r["LineStrips3D:strips"][0]) for _, r in rows["/world/path"] if r.get("LineStrips3D:strips")]
     assert len(paths) == 2 and np.allclose(paths[1][:, :2], trials[1].path, atol=1e-6)
     lines = [r["TextLog:text"][0] for _, r in rows["/trial"]]
@@ -211,6 +240,7 @@ def test_a_recorded_camera_world_run_holds_the_images_the_marker_and_the_errors(
     assert main([*servo, "--controller", "pinv", "--record", str(out), "--json", str(js)]) == 0
     verified_by_rerun(out)
     rows = read_back(out)
+    documented(rows)
     summary = json.loads(js.read_text())
     images, markers, errors = rows["/camera/image"], rows["/camera/image/marker"], rows["/error/pixel"]
     assert len(images) == len(markers) == len(errors) >= 2
@@ -234,6 +264,7 @@ def test_a_recorded_cable_run_holds_the_contours_and_their_rms(tmp_path):
     assert main([*servo, "--record", str(out), "--json", str(js)]) == 0
     verified_by_rerun(out)
     rows = read_back(out)
+    documented(rows)
     trial = json.loads(js.read_text())["trials"][0]
     contours, rms = rows["/cable/contour"], rows["/error/contour_rms_mm"]
     assert len(contours) == len(rms) == trial["steps"] + 1
@@ -242,3 +273,10 @@ def test_a_recorded_cable_run_holds_the_contours_and_their_rms(tmp_path):
     target_points = np.array(target["LineStrips3D:strips"][0])
     assert target_points.shape[1] == 3 and np.all(target_points[:, 1] == 0.0)  # the x-z plane
     assert len(rows["/command/applied"]) == trial["steps"]
+
+
+def test_the_observer_example_of_the_docs_page_runs(capsys):
+    example = re.search(r"```python\n(.*?)```", PAGE.read_text(), re.S)[1]
+    exec(compile(example, str(PAGE), "exec"), {})
+    periods, closest_m = capsys.readouterr().out.split()
+    assert int(periods) > 1 and 0.0 <= float(closest_m) < 1.0

@@ -190,9 +190,9 @@ def visual_servo_trial(
             if ranges is not None:
                 _, sent, hit = clip_to_ranges(q, qdot, settings.period_s, ranges)
                 clipped += bool(hit.any())
-            if observer is not None:
-                observer.step(_seen(k, settings, q, v_d, qdot, sent, frame.rgb, obs, target))
             arm.send_velocity(sent)
+            if observer is not None:  # after the command: its time delays the next reading, not this command
+                observer.step(_seen(k, settings, q, v_d, qdot, sent, frame.rgb, obs, target))
             arm.wait(settings.period_s)
     except BaseException:
         arm.stop()

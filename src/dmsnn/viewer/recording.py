@@ -89,10 +89,11 @@ class Recording:
         for stream in self._streams():
             stream.set_time(STEP_TIMELINE, sequence=step)
 
-    def log(self, entity: str, data: Any) -> None:
-        """Log ``data`` (a Rerun archetype) as ``entity`` at the current step."""
+    def log(self, entity: str, data: Any, static: bool = False) -> None:
+        """Log ``data`` (a Rerun archetype) as ``entity`` at the current step; ``static``: for every step (an
+        entity's colour and size)."""
         for stream in self._streams():
-            stream.log(entity, data)
+            stream.log(entity, data, static=static)
 
     def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
         if self._to_viewer is not None:
