@@ -19,10 +19,11 @@ import numpy as np
 import pytest
 
 from dmsnn.cli import main
+from dmsnn.config import load_config
 from dmsnn.control import PinvController, ServoSettings, servo_trial
 from dmsnn.control.observer import KinematicStep, StepRecord
 from dmsnn.modelio import load_model
-from dmsnn.robots import PlanarArm
+from dmsnn.robots import PlanarArm, link_points, make_robot
 from dmsnn.worlds import servo_report
 
 SIM = ["--robot", "sim", "--camera", "sim"]
@@ -106,6 +107,16 @@ def test_the_loop_shows_every_period_and_runs_the_same_trial_as_without_an_obser
     last = seen.steps[-1]
     assert last.commanded is None and last.applied is None and last.v_desired is None
     np.testing.assert_allclose(last.time_s, trial.steps * settings.period_s)
+
+
+@pytest.mark.parametrize("preset, n_points", [("planar3link", 4), ("ur3-kinematic", 8), ("panda-kinematic", 9)])
+def test_the_arm_is_drawn_from_its_base_through_its_joints_to_the_end_effector(preset, n_points):
+    robot = make_robot(load_config(preset)["robot"])
+    q = robot.sample_joints(np.random.default_rng(1), 1)[0]
+    points = link_points(robot, q)
+    assert points.shape == (n_points, robot.task_dim)
+    np.testing.assert_array_equal(points[0], 0.0)
+    np.testing.assert_allclose(points[-1], robot.fk(q), atol=1e-12)
 
 
 @pytest.fixture(scope="module")

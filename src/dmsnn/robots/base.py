@@ -21,8 +21,10 @@ def joint_numbers(robot: Kinematics) -> list[int]:
 
 def link_points(robot: Kinematics, q: np.ndarray) -> np.ndarray:
     """The arm at joint angles ``q`` (rad) as a chain of points (k, task_dim), m, for drawing: base, joints and end
-    effector where the model has them (a planar arm's ``joint_positions``, a DH arm's ``frames`` and tool point),
-    else the base and the end effector."""
+    effector where the model has them (a planar arm's ``joint_positions``, a DH arm's ``frames`` and tool point, a
+    joint subset's whole arm with the other joints at home), else the base and the end effector."""
+    if hasattr(robot, "full") and hasattr(robot, "robot"):  # a JointSubset: the whole arm it moves
+        return link_points(robot.robot, robot.full(q))
     if hasattr(robot, "joint_positions"):
         return np.asarray(robot.joint_positions(q), dtype=float)
     if hasattr(robot, "frames"):
