@@ -32,7 +32,7 @@ from ..model.trained import TrainedModel
 from ..robots import link_points
 from .recording import Recording
 
-JPEG_QUALITY = 80  # the camera frames: about 20 kB each at 640 x 480 instead of 900 kB raw
+JPEG_QUALITY = 80  # a ur3-planar run took 11 kB a 640 x 480 frame with its other records (900 kB raw)
 OUTPUT_COLOUR = (220, 40, 40)
 TARGET_COLOUR = (40, 160, 40)
 PATH_COLOUR = (40, 90, 220)
