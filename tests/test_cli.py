@@ -72,9 +72,13 @@ def test_bench_json(tmp_path, capsys):
     assert all(r["output_layer_ms_per_iteration"] > 0 for r in data.values())
     printed = capsys.readouterr().out
     assert printed.count("with every input silent") == len(data)
-    snapped = [k for k, r in data.items() if "rest_snap_ms_per_iteration" in r]  # the sizes with an input floor
-    assert snapped == [k for k in data if k.endswith("conjunctive")] and printed.count("with a rest snap") == 4
-    assert all(data[k]["rest_snap_control_learning_ms_per_period"] > 0 for k in snapped)
+    previous = [k for k, r in data.items() if "previous_ms_per_iteration" in r]  # the conjunctive sizes
+    assert previous == [k for k in data if k.endswith("conjunctive")]
+    assert printed.count("with the defaults of 0.18.0") == 4 and printed.count("with every input silent") == 6
+    assert all(data[k]["previous_control_learning_ms_per_period"] > 0 for k in previous)
+    # 0.18.0 gave UR3-spatial conjunctive the network's 136 outputs a bundle, today's default the layout's 68
+    assert data["4dof-conjunctive"]["previous_n_neurons"] - data["4dof-conjunctive"]["n_neurons"] == 4 * (136 - 68)
+    assert data["2dof-conjunctive"]["previous_n_neurons"] == data["2dof-conjunctive"]["n_neurons"]  # its own 36
     threads = {r["threads"] for r in data.values()}  # Numba's pool: the machine's cores unless NUMBA_NUM_THREADS
     assert len(threads) == 1
     threaded = [k for k, r in data.items() if "threads_ms_per_iteration" in r]

@@ -105,7 +105,9 @@ def test_layout_sizes_built_match_the_estimate():
 
 
 def test_unknown_layout_and_oversized_layout_are_refused_before_allocation():
-    with pytest.raises(ConfigError, match=r"network.layout must be one of \['separate', 'conjunctive'\], got 'grid'"):
+    with pytest.raises(
+        ConfigError, match=r"network.layout must be one of \['auto', 'separate', 'conjunctive'\], got 'grid'"
+    ):
         load_config("planar2dof", ["network.layout=grid"])
     with pytest.raises(ConfigError, match=r"network.conjunctive: .* 268435456 input neurons .* GiB"):
         load_config(

@@ -41,7 +41,9 @@ def test_the_default_config_is_the_declared_defaults_and_validates() -> None:
         for part in name.split("."):
             node = node[part]
         p = params_of(SECTIONS[name])[key]
-        assert node[key] == p.check(key, p.default), f"{name}.{key}"
+        # network.layout's "auto" stands for a layout on the config's arm: the paper's on the paper's arm
+        expected = "separate" if (name, key) == ("network", "layout") else p.check(key, p.default)
+        assert node[key] == expected, f"{name}.{key}"
     assert set(cfg) == set(defaults()) and cfg["robot"] == defaults()["robot"]
 
 

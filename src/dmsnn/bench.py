@@ -45,7 +45,9 @@ LEARNING_BUDGET_MS = {"4dof-conjunctive": 1.0}
 DEFAULT_LEARNING_BUDGET_MS = 5.0
 BENCH_CHUNKS = 8  # the timed loops take turns in this many chunks of their stimuli (_interleaved_train_ms)
 BENCH_ROUNDS = 3  # control periods: the least of this many rounds, taking turns (_interleaved_control_ms)
-BENCH_REST_SNAP_MV = 0.001  # networks with an input floor are also timed with this network.drive.rest_snap_mv
+# the conjunctive layout's defaults before 0.19.0 (no rest snap, the network's output size): conjunctive networks are
+# also timed with them, beside today's defaults (docs/engine.md)
+PREVIOUS_DEFAULTS = ("network.conjunctive.rest_snap_mv=false", "network.conjunctive.neurons_per_bundle=false")
 PAPER_MS = 10.0  # paper Table compare: 80 ms of simulated time took 10 ms on NeMo
 
 
@@ -77,9 +79,10 @@ def bench_network(
         "default": (make_simulator(spec), ext, cfg),
         "silent": (make_simulator(spec), silent, None),
     }
-    if spec.drive.input_floor > 0:  # the rest snap changes the model: timed beside it, on the same stimuli
-        cfg_snap = load_config(preset, (*overrides, f"network.drive.rest_snap_mv={BENCH_REST_SNAP_MV}"))
-        variants["rest_snap"] = (make_simulator(build_spec(cfg_snap, ranges, n_joints, task_dim)), ext, cfg_snap)
+    if cfg["network"]["layout"] == "conjunctive":  # the defaults of 0.18.0, on the same samples (its own outputs)
+        cfg_old = load_config(preset, (*overrides, *PREVIOUS_DEFAULTS))
+        _, spec_old, ext_old = network_and_stimuli(cfg_old, n_joints, task_dim, iterations, seed)
+        variants["previous"] = (make_simulator(spec_old), ext_old, cfg_old)
     threads = backend_class("numba").max_threads()
     if threads > 1:  # the default model on every thread of the pool
         cfg_par = load_config(preset, (*overrides, f"engine.numba.threads={threads}"))
@@ -90,12 +93,11 @@ def bench_network(
     (dense_ms, _), (ms, counts), (floor_ms, _) = train["dense"], train["default"], train["silent"]
     (control_ms, learning_ms) = control["default"]
     extra: dict[str, Any] = {"threads": threads}
-    if "rest_snap" in train:
-        extra["rest_snap_mv"] = BENCH_REST_SNAP_MV
-        extra["rest_snap_ms_per_iteration"] = train["rest_snap"][0]
-        extra["rest_snap_control_ms_per_period"], extra["rest_snap_control_learning_ms_per_period"] = control[
-            "rest_snap"
-        ]
+    if "previous" in train:
+        extra["previous_defaults"] = list(PREVIOUS_DEFAULTS)
+        extra["previous_n_neurons"] = variants["previous"][0].spec.n_neurons
+        extra["previous_ms_per_iteration"] = train["previous"][0]
+        extra["previous_control_ms_per_period"], extra["previous_control_learning_ms_per_period"] = control["previous"]
     if "threads" in train:
         if not np.array_equal(train["threads"][1], counts):  # exact by design (docs/engine.md): a bug otherwise
             raise RuntimeError(f"the engine on {threads} threads gave other spikes than on one: please report it")

@@ -248,12 +248,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 f"{r['threads_control_ms_per_period']:.3f} ms, with online learning "
                 f"{r['threads_control_learning_ms_per_period']:.3f} ms per period"
             )
-        if "rest_snap_mv" in r:
+        if "previous_defaults" in r:
             print(
-                f"  with a rest snap of {r['rest_snap_mv']:g} mV (a change to the model, off by default: "
-                f"docs/engine.md): {r['rest_snap_ms_per_iteration']:.4f} ms per iteration; control "
-                f"{r['rest_snap_control_ms_per_period']:.3f} ms, with online learning "
-                f"{r['rest_snap_control_learning_ms_per_period']:.3f} ms per period"
+                f"  with the defaults of 0.18.0 (no rest snap, the network's output size: {r['previous_n_neurons']} "
+                f"neurons; docs/engine.md): {r['previous_ms_per_iteration']:.4f} ms per iteration (today's "
+                f"{r['ms_per_iteration'] / r['previous_ms_per_iteration']:.2f}x); control "
+                f"{r['previous_control_ms_per_period']:.3f} ms, with online learning "
+                f"{r['previous_control_learning_ms_per_period']:.3f} ms per period"
             )
         for peer, ms in r.get("peers", {}).items():
             figure = f"{ms:.3f} ms, dmsnn {ms / r['ms_per_iteration']:.0f}x faster" if isinstance(ms, float) else ms

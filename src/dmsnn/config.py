@@ -202,6 +202,8 @@ def validate(cfg: Mapping[str, Any]) -> dict[str, Any]:
             f'world.kind = "camera" renders the robot from its model file: it needs robot.kind "ur3" or "mjcf"; got '
             f'robot.kind {out["robot"].get("kind")!r}: use world.kind = "kinematic"'
         )
+    if out["network"]["layout"] == "auto":
+        out["network"]["layout"] = auto_layout(robot.n_joints)[0]
     # the layout's size, refused here before anything is allocated (robot.task_dim bounds the sensed task's)
     make_layout(out["network"], Task.differential_map(robot.n_joints, robot.task_dim))
     return out
@@ -250,9 +252,14 @@ def with_defaults(cfg: Mapping[str, Any]) -> dict[str, Any]:
 
 def load_config(source: str | Path | Mapping[str, Any] | None = None, overrides: Iterable[str] = ()) -> dict[str, Any]:
     """Defaults ← file or preset name (or dict) ← overrides, validated."""
+    return validate(_merged(source, overrides))
+
+
+def _merged(source: str | Path | Mapping[str, Any] | None, overrides: Iterable[str]) -> dict[str, Any]:
+    """Defaults ← file or preset name (or dict) ← overrides, as given (not validated: "auto" still "auto")."""
     cfg = with_defaults({} if source is None else source if isinstance(source, Mapping) else _read(source))
     apply_overrides(cfg, overrides)
-    return validate(cfg)
+    return cfg
 
 
 def _leaves(node: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -287,9 +294,27 @@ def auto_loop_gains(n_joints: int, task_dim: int) -> tuple[float, float]:
     return AUTO_LOOP_GAINS_PER_S if n_joints > task_dim else (0.0, 0.0)
 
 
-def _auto_resolved(cfg: Mapping[str, Any], layout: Any, n_joints: int, task_dim: int) -> dict[str, tuple[Any, str]]:
-    """What each "auto" setting of ``cfg`` stands for on this arm and layout: key → (value, why)."""
+# network.layout = "auto": the conjunctive layout for an arm of more joints than this (a user's MJCF, DH or longer
+# planar arm: its map depends on the posture, which one layer of separate 1-D bundles cannot learn), the paper's
+# separate layout up to it (the paper's 2-DOF arm). Measured on held-out arms and seeds (docs/layouts.md)
+AUTO_CONJUNCTIVE_ABOVE_JOINTS = 2
+
+
+def auto_layout(n_joints: int) -> tuple[str, str]:
+    """The layout ``network.layout = "auto"`` stands for on an arm of ``n_joints``, and why (for ``dmsnn config``)."""
+    if n_joints > AUTO_CONJUNCTIVE_ABOVE_JOINTS:
+        return "conjunctive", f"auto: {n_joints} joints, a posture-dependent map (separate 1-D bundles learn none)"
+    return "separate", f"auto: {n_joints} joints, the paper's layout"
+
+
+def _auto_resolved(
+    cfg: Mapping[str, Any], requested: Mapping[str, Any], layout: Any, n_joints: int, task_dim: int
+) -> dict[str, tuple[Any, str]]:
+    """What each "auto" setting of ``requested`` (the config as given) stands for on this arm and layout (``cfg``
+    validated): key → (value, why)."""
     out: dict[str, tuple[Any, str]] = {}
+    if requested["network"]["layout"] == "auto":
+        out["network.layout"] = auto_layout(n_joints)
     if cfg["network"]["layout"] == "conjunctive" and cfg["network"]["conjunctive"]["directions"] == "auto":
         out["network.conjunctive.directions"] = (layout.n_directions, f"auto: a {task_dim}-D task")
     arm = f"auto: {n_joints} joints for a {task_dim}-D task"
@@ -309,7 +334,8 @@ def effective_settings(source: str | Path | None = None, overrides: Iterable[str
     from .robots import make_robot
 
     overrides = list(overrides)
-    cfg = load_config(source, overrides)
+    requested = _merged(source, overrides)
+    cfg = validate(requested)
     origin = {key: "default" for key in _leaves(defaults())}
     if source is not None:
         given = _read(source)
@@ -322,13 +348,13 @@ def effective_settings(source: str | Path | None = None, overrides: Iterable[str
     robot = make_robot(cfg["robot"])
     layout = make_layout(cfg["network"], Task.differential_map(robot.n_joints, robot.task_dim))
     replaced = layout.config_overrides()
-    auto = _auto_resolved(cfg, layout, robot.n_joints, robot.task_dim)
+    auto = _auto_resolved(cfg, requested, layout, robot.n_joints, robot.task_dim)
     rows = []
     for key, value in _leaves(cfg).items():
         if key in replaced:
             rows.append((key, replaced[key], f"layout {layout.name} [config: {toml_value(value)}, {origin[key]}]"))
         elif key in auto:
-            given = f"{toml_value(value)}, {origin.get(key, 'default')}"
+            given = f"{toml_value('auto')}, {origin.get(key, 'default')}"  # what every "auto" key was given
             rows.append((key, auto[key][0], f"{auto[key][1]} [config: {given}]"))
         else:
             rows.append((key, value, origin.get(key, "default")))

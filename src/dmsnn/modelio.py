@@ -41,7 +41,7 @@ LOCK_NAME = ".dmsnn.lock"
 FORMAT = "dmsnn-model"
 FORMAT_VERSION = 4
 # version 1 had no xdot_transform (its bundles coded xdot itself: identity); versions 1 and 2 had
-# no network.layout (the paper's separate layout, which the config defaults fill in). The posture record was
+# no network.layout (the paper's separate layout: set at load, as the default is now "auto"). The posture record was
 # optional up to version 3 (files written before it existed, or by train_samples, have none); since version 4 a model
 # of the kinematic world must have one (its task space is its robot's fk: a record deleted would let it servo another
 # arm unchecked). A kinematic-world file of an older version without one is refused, naming the dmsnn that reads it;
@@ -52,8 +52,15 @@ MAX_HEADER_DEPTH = 32  # nesting of the JSON header (a config and provenance nes
 MAX_RANGE = 1e6  # |value| of a bundle range in a model header (the bound of the settings' xdot_range)
 # Conjunctive settings added since 0.6, each with the value that reproduces a file written before it existed (not
 # today's default): dmsnn < 0.7 kept every input current (input_floor 0); dmsnn < 0.10 spread the centres over the
-# joint box itself and drew training postures uniformly over it (centres_margin and edge_margin 0)
-OLDER_CONJUNCTIVE = {"input_floor": 0.0, "centres_margin": 0.0, "edge_margin": 0.0}
+# joint box itself and drew training postures uniformly over it (centres_margin and edge_margin 0); dmsnn < 0.19 gave
+# the layout the network's output size and rest snap (neurons_per_bundle and rest_snap_mv None: the network's own)
+OLDER_CONJUNCTIVE = {
+    "input_floor": 0.0,
+    "centres_margin": 0.0,
+    "edge_margin": 0.0,
+    "neurons_per_bundle": None,
+    "rest_snap_mv": None,
+}
 # what reading a damaged or foreign .npz can raise (UnicodeDecodeError is a ValueError)
 NPZ_READ_ERRORS = (zipfile.BadZipFile, zlib.error, KeyError, ValueError, OSError, EOFError)
 
@@ -473,7 +480,9 @@ def load_model(path: str | Path) -> TrainedModel:
         _declared_ok(path, members)
         with np.load(path, allow_pickle=False) as z:
             header = _header(path, z["header"])
-            older = _world_of_older_files(_conjunctive_of_older_files(header["config"]), "posture_theta" in members)
+            older = _world_of_older_files(
+                _conjunctive_of_older_files(_layout_of_older_files(header["config"])), "posture_theta" in members
+            )
             config = validate(with_defaults(older))
             _posture_record_present(path, header, config, "posture_theta" in members or "posture_x" in members)
             spec_shape = _network_shape(path, config, header, members)
@@ -584,6 +593,15 @@ def _world_of_older_files(config: Any, has_postures: bool) -> Any:
     robot = config.get("robot")
     camera = isinstance(robot, dict) and robot.get("kind") == "ur3" and not has_postures
     return {**config, "world": {"kind": "camera" if camera else "kinematic"}}
+
+
+def _layout_of_older_files(config: Any) -> Any:
+    """``config`` with ``network.layout = "separate"`` where it names no layout (format 1 and 2 files: the paper's
+    layout, the only one there was), not today's default "auto", which could stand for another on the same arm."""
+    network = config.get("network") if isinstance(config, dict) else None
+    if isinstance(network, dict) and "layout" not in network:
+        return {**config, "network": {**network, "layout": "separate"}}
+    return config
 
 
 def _conjunctive_of_older_files(config: Any) -> Any:

@@ -62,10 +62,18 @@ class Network:
     """The layout, the bundles' size and coding ranges, the two neuron types."""
 
     layout: str = param(
-        "separate", choice(*LAYOUTS), "", '1-D bundles; "conjunctive": joint (theta, direction) code', paper=True
+        "auto",
+        choice("auto", *LAYOUTS),
+        "",
+        '"separate": 1-D bundles (the paper\'s); "conjunctive": joint (theta, direction) code; "auto": conjunctive '
+        "for an arm of more than 2 joints, else separate (docs/layouts.md)",
     )
     neurons_per_bundle: int = param(
-        36, number(2, 4096, integer=True), "", "neurons per bundle (outputs in every layout)", paper=True
+        36,
+        number(2, 4096, integer=True),
+        "",
+        "neurons per bundle (the outputs' too, unless the layout sets its own)",
+        paper=True,
     )
     tuning_width_steps: float = param(1.5, number(0.0, 100.0, lo_open=True), "grid steps", "Gaussian tuning sigma")
     xdot_range: Any = param(

@@ -25,6 +25,7 @@ Role = Literal["input", "output"]
 INPUT_CURRENT = number(0.0, 1000.0)
 INPUT_FLOOR = number(0.0, 0.5)  # a fraction of the peak input current (docs/engine.md)
 BUDGET = number(0.0, 1e9, lo_open=True)
+REST_SNAP = number(0.0, 1.0, lo_open=True)  # mV (docs/engine.md)
 
 
 Code = PopulationCode | DirectionCode | CentresCode
@@ -164,7 +165,7 @@ class DriveSpec:
     )
     rest_snap_mv: float | None = param(
         None,
-        optional(number(0.0, 1.0, lo_open=True)),
+        optional(REST_SNAP),
         "mV",
         "an input with no current within this of rest in v and u is set to rest (docs/engine.md)",
     )

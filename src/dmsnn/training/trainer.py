@@ -134,7 +134,7 @@ def network_size(cfg: Mapping[str, Any], n_joints: int, task_dim: int) -> tuple[
     n_inputs = layout.n_input_neurons(
         layout.settings(net), Task.differential_map(n_joints, coded_dim(cfg, n_joints, task_dim))
     )
-    return int(n_inputs), int(n_joints * net["neurons_per_bundle"])
+    return int(n_inputs), int(n_joints * layout.output_size_of(net))
 
 
 def training_memory(

@@ -32,14 +32,14 @@ def make_layout(net: Mapping[str, Any], task: Task) -> Layout:
         n_in = cls.n_input_neurons(settings, task)
     except ValueError as exc:
         raise ConfigError(str(exc)) from exc
-    n_out = len(task.outputs) * net["neurons_per_bundle"]
+    n_out = len(task.outputs) * cls.output_size_of(net)
     need = 3 * 8 * n_in * n_out
     if need > MAX_WEIGHT_BYTES:
         raise ConfigError(
             f"{key}: the {name} layout would have {n_in} input neurons x {n_out} outputs, "
             f"{need / 2**30:.1f} GiB of weights (limit {MAX_WEIGHT_BYTES / 2**30:.0f} GiB); use a smaller grid"
         )
-    return cls(task, net["neurons_per_bundle"], net["tuning_width_steps"], **settings)
+    return cls(task, cls.output_size_of(net), net["tuning_width_steps"], **settings)
 
 
 __all__ = [

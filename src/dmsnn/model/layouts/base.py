@@ -23,14 +23,18 @@ from ..network import Bundle, NetworkSpec, Role
 from ..neurons import NeuronModel
 from .product_encoder import ProductEncoder
 
-# The config keys a layout may replace (Layout.config_overrides), and the NetworkSpec part and field each sets.
+# The config keys a layout may replace (Layout.config_overrides), and the NetworkSpec part and field each sets;
+# and the output bundles' size, which the layout applies itself when it builds them (Layout.output_size_of).
 SPEC_FIELDS: dict[str, tuple[str, str]] = {
     "network.stdp.s": ("stdp", "s"),
     "network.drive.input_current": ("drive", "input_current"),
     "network.drive.input_floor": ("drive", "input_floor"),
+    "network.drive.rest_snap_mv": ("drive", "rest_snap_mv"),
     "network.synapses.incoming_budget": ("synapses", "incoming_budget"),
     "network.synapses.outgoing_budget": ("synapses", "outgoing_budget"),
 }
+
+OUTPUT_SIZE_KEY = "network.neurons_per_bundle"
 
 Ranges = Mapping[str, list[float] | tuple[float, float]]
 Encoder = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -125,6 +129,11 @@ class Layout(ABC):
         return dict(net[cls.name])
 
     @classmethod
+    def output_size_of(cls, net: Mapping[str, Any]) -> int:
+        """Neurons per output bundle from the ``[network]`` config table: ``network.neurons_per_bundle``."""
+        return int(net["neurons_per_bundle"])
+
+    @classmethod
     @abstractmethod
     def n_input_neurons(cls, settings: Mapping[str, Any], task: Task) -> int:
         """Input neurons the layout will build from ``settings`` (checked before anything is allocated)."""
@@ -146,13 +155,16 @@ class Layout(ABC):
 
     def config_overrides(self) -> dict[str, Any]:
         """The config keys whose values this layout replaces, each with the value the engine gets instead (keys of
-        :data:`SPEC_FIELDS`; none by default). ``dmsnn config`` shows them as set by the layout."""
+        :data:`SPEC_FIELDS`, and :data:`OUTPUT_SIZE_KEY`; none by default). ``dmsnn config`` shows them as set by
+        the layout."""
         return {}
 
     def adjust(self, spec: NetworkSpec) -> NetworkSpec:
         """The spec with :meth:`config_overrides` applied: the synapse, drive and plasticity settings the layout
-        owns."""
+        owns (the output size is already the layout's own: :attr:`output_size`)."""
         for key, value in self.config_overrides().items():
+            if key == OUTPUT_SIZE_KEY:
+                continue
             part, field = SPEC_FIELDS[key]
             spec = replace(spec, **{part: replace(getattr(spec, part), **{field: value})})
         return spec

@@ -31,12 +31,12 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
-from ...params import choice, number, number_or_choice, param, scales_or_choice
+from ...params import choice, number, number_or_choice, optional, param, scales_or_choice
 from ..coding import CentresCode, DirectionCode
-from ..network import BUDGET, INPUT_CURRENT, INPUT_FLOOR, Bundle, Code, NetworkSpec
+from ..network import BUDGET, INPUT_CURRENT, INPUT_FLOOR, REST_SNAP, Bundle, Code, NetworkSpec
 from ..neurons import NeuronModel
 from ..stdp import STDP_AMPLITUDE
-from .base import Layout, Ranges, Task, range_code
+from .base import OUTPUT_SIZE_KEY, Layout, Ranges, Task, range_code
 from .product_encoder import ProductEncoder
 
 POSTURE_CODES = ("auto", "grid", "centres")
@@ -113,7 +113,7 @@ class ConjunctiveLayout(Layout):
         "network.conjunctive.max_input_neurons",
         "network.conjunctive.grid",
         "network.conjunctive.directions",
-        "network.neurons_per_bundle",
+        "network.conjunctive.neurons_per_bundle",
     )
     settles_on_command: ClassVar[bool] = True
     joints_per_neuron: int = param(
@@ -140,6 +140,18 @@ class ConjunctiveLayout(Layout):
     s: float | None = param(0.02, STDP_AMPLITUDE, "", "STDP amplitude with this layout (replaces network.stdp.s)")
     outgoing_budget: float | None = param(
         24.0, BUDGET, "", "per-input cap on sum |w| (replaces network.synapses.incoming_budget)"
+    )
+    neurons_per_bundle: int | None = param(
+        68,
+        optional(number(2, 4096, integer=True)),
+        "",
+        "output neurons per bundle with this layout (replaces network.neurons_per_bundle; false: that one)",
+    )
+    rest_snap_mv: float | None = param(
+        0.001,
+        optional(REST_SNAP),
+        "mV",
+        "rest snap with this layout (replaces network.drive.rest_snap_mv; false: that one)",
     )
     weight_scale: float = param(3.0, WIDTH, "", "control-time multiplier of the learned weights (grid code)")
     min_speed_fraction: float = param(
@@ -262,16 +274,25 @@ class ConjunctiveLayout(Layout):
             raise ValueError("the conjunctive layout needs training velocities that are not all (near) zero")
         return np.where(keep, ref / np.where(keep, speed, 1.0), 0.0)
 
+    @classmethod
+    def output_size_of(cls, net: Mapping[str, Any]) -> int:
+        """``network.conjunctive.neurons_per_bundle``, or ``network.neurons_per_bundle`` where that is off."""
+        return int(net[cls.name]["neurons_per_bundle"] or net["neurons_per_bundle"])
+
     def config_overrides(self) -> dict[str, Any]:
-        """The STDP amplitude, input current and floor, and the per-input weight cap in place of the per-output one
-        (each unless its setting here is None: then the network's own)."""
+        """The output bundles' size, the STDP amplitude, input current and floor, the rest snap, and the per-input
+        weight cap in place of the per-output one (each unless its setting here is None: then the network's own)."""
         out: dict[str, Any] = {}
+        if self.neurons_per_bundle is not None:
+            out[OUTPUT_SIZE_KEY] = self.output_size
         if self.s is not None:
             out["network.stdp.s"] = self.s
         if self.input_current is not None:
             out["network.drive.input_current"] = self.input_current
         if self.input_floor is not None:
             out["network.drive.input_floor"] = self.input_floor
+        if self.rest_snap_mv is not None:
+            out["network.drive.rest_snap_mv"] = self.rest_snap_mv
         if self.outgoing_budget is not None:
             out["network.synapses.incoming_budget"] = None
             out["network.synapses.outgoing_budget"] = self.outgoing_budget
