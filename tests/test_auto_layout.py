@@ -94,6 +94,9 @@ def test_the_presets_keep_the_output_size_their_figures_were_measured_with() -> 
     assert _outputs_per_bundle("ur5e-kinematic") == 36 and _outputs_per_bundle("panda-kinematic") == 36
     assert _outputs_per_bundle("ur3-planar", "network.layout=conjunctive") == 68
     assert _outputs_per_bundle("ur3-spatial") == 136  # the paper's layout keeps the paper's sizes
+    # the layout's own 68, measured no worse than the paper's 136 (docs/layouts.md)
+    assert _outputs_per_bundle("ur3-spatial", "network.layout=conjunctive") == 68
+    assert _outputs_per_bundle("ur5e-camera") == 68
 
 
 @pytest.mark.parametrize(

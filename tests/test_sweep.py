@@ -61,7 +61,7 @@ def test_bad_grid_is_refused_before_any_work(tmp_path, capsys):
     for grid, message in (
         ("network.output_neuron.b=0.1,5", "--grid network.output_neuron.b=5: network.output_neuron.b must be a number"),
         ("network.bogus=1", "--grid network.bogus=1: unknown key network.bogus"),
-        ("network.layout=separate,grid", "network.layout must be one of ['separate', 'conjunctive'], got 'grid'"),
+        ("network.layout=separate,grid", "network.layout must be one of ['auto', 'separate', 'conjunctive'], got"),
     ):
         assert main(["sweep", "planar2dof", "--grid", grid, "--out", str(out)]) == 2
         assert message in capsys.readouterr().err
