@@ -36,7 +36,7 @@ def test_bad_inputs_exit_2_with_message(tmp_path, capsys):
     assert main(["train", "planar2dof", "--set", "network.neurons_per_bundle=0", "--out", str(tmp_path / "m.npz")]) == 2
     assert "network.neurons_per_bundle must be an integer in [2, 4096]" in capsys.readouterr().err
     assert main(["train", "planar2dof", "--set", "network.layout=grid", "--out", str(tmp_path / "m.npz")]) == 2
-    assert "network.layout must be one of ['separate', 'conjunctive'], got 'grid'" in capsys.readouterr().err
+    assert "network.layout must be one of ['auto', 'separate', 'conjunctive'], got 'grid'" in capsys.readouterr().err
     big = [
         "--set",
         "network.layout=conjunctive",
@@ -74,7 +74,7 @@ def test_bench_json(tmp_path, capsys):
     assert printed.count("with every input silent") == len(data)
     previous = [k for k, r in data.items() if "previous_ms_per_iteration" in r]  # the conjunctive sizes
     assert previous == [k for k in data if k.endswith("conjunctive")]
-    assert printed.count("with the defaults of 0.18.0") == 4 and printed.count("with every input silent") == 6
+    assert printed.count("with the defaults of 0.18.0") == 4
     assert all(data[k]["previous_control_learning_ms_per_period"] > 0 for k in previous)
     # 0.18.0 gave UR3-spatial conjunctive the network's 136 outputs a bundle, today's default the layout's 68
     assert data["4dof-conjunctive"]["previous_n_neurons"] - data["4dof-conjunctive"]["n_neurons"] == 4 * (136 - 68)

@@ -1,7 +1,8 @@
 """Engine benchmark: ms per 80 ms training iteration (exact STDP, after JIT) and per control period; the dense loop
 (every neuron every step) beside the default one (settled inputs skipped, one thread) and the default one on every
-thread of Numba's pool (``engine.numba.threads``) in the same run; with ``peers``, Brian2 and NEST on the same
-network in the same run (:mod:`dmsnn.peers`)."""
+thread of Numba's pool (``engine.numba.threads``) in the same run, and a conjunctive network with the defaults of
+0.18.0 beside today's (:data:`PREVIOUS_DEFAULTS`); with ``peers``, Brian2 and NEST on the same network in the same
+run (:mod:`dmsnn.peers`)."""
 
 from __future__ import annotations
 
