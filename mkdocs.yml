@@ -29,6 +29,7 @@ nav:
   - Robots and hardware:
       - Robots: robots.md
       - Hardware: hardware.md
+      - The servo loop on the robot's clock: rate.md
   - Settings: settings.md
 
 validation:

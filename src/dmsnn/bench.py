@@ -189,6 +189,19 @@ def _interleaved_control_ms(
     return [(a, b) for a, b in best]
 
 
+def bench_controller(
+    cfg: dict[str, Any],
+    ranges: dict[str, list[float]],
+    sim: Simulator,
+    n_joints: int,
+    task_dim: int,
+    learning: bool,
+) -> DmsnnController:
+    """The controller of ``sim``'s trained weights on the bench's unit ranges; ``learning``: the adapting one."""
+    model = TrainedModel(cfg, ranges, sim.weights.copy(), 0.5, 0, np.zeros((n_joints, task_dim)), np.eye(task_dim))
+    return AdaptiveDmsnnController(model, filter_lambda=0.5) if learning else DmsnnController(model)
+
+
 def control_period_ms(
     cfg: dict[str, Any],
     ranges: dict[str, list[float]],
@@ -202,8 +215,7 @@ def control_period_ms(
     """Wall ms of one control period with trained weights: ``DmsnnController.command`` (encode, run one period,
     decode); with ``learning``, :class:`AdaptiveDmsnnController`'s ``observe`` (pair, replay
     ``iterations_per_period`` STDP iterations, copy the changed weights) + ``command``, every period learned."""
-    model = TrainedModel(cfg, ranges, sim.weights.copy(), 0.5, 0, np.zeros((n_joints, task_dim)), np.eye(task_dim))
-    ctrl = AdaptiveDmsnnController(model, filter_lambda=0.5) if learning else DmsnnController(model)
+    ctrl = bench_controller(cfg, ranges, sim, n_joints, task_dim, learning)
     q = rng.uniform(-1, 1, n_joints)
     ctrl.reset(q)
     commands = rng.uniform(-1, 1, (periods, task_dim))

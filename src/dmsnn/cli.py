@@ -18,6 +18,11 @@ from .errors import DmsnnError
 from .settings import TARGET_SETS
 
 TARGET_SET_KEY = ("shape_servo", "target_set")  # --target-set is checked as this config key
+LOOP_FLAGS = (  # dmsnn servo's flags of the loop's clock and sensor latency: flag, argparse dest, [servo] key
+    ("--rate", "rate", "rate_hz"),
+    ("--sensor-delay-ms", "sensor_delay_ms", "sensor_delay_ms"),
+    ("--sensor-jitter-ms", "sensor_jitter_ms", "sensor_jitter_ms"),
+)
 DEFAULT_CONFIG = "planar2dof"  # of the commands whose CONFIG may be left out (None until resolved: given or not)
 
 
@@ -151,6 +156,11 @@ def cmd_servo(args: argparse.Namespace) -> int:
         dataset=args.dataset,
         dry_run=args.dry_run,
         target_set=None if args.target_set is None else _flag("--target-set", args.target_set, *TARGET_SET_KEY),
+        loop={
+            key: _flag(flag, getattr(args, dest), "servo", key)
+            for flag, dest, key in LOOP_FLAGS
+            if getattr(args, dest) is not None
+        },
     )
     summary = world.servo(model, args.model, request, log=_say)
     summary = {**summary, "layout": model.layout.name, "n_neurons": model.spec.n_neurons}  # the trained model's
@@ -222,6 +232,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     if args.json:
         check_output_file(args.json, "--json")
+    if args.loop:
+        return _bench_loop(args)
+    if args.presets is not None:
+        raise DmsnnError("--presets names the presets of bench --loop; the engine bench takes --sizes")
     sizes = tuple(s.strip() for s in args.sizes.split(",")) if args.sizes else None
     res = run_bench(_flag("--iterations", args.iterations, "cli", "bench_iterations"), args.peers, sizes)
     for name, r in res.items():
@@ -267,6 +281,21 @@ def cmd_bench(args: argparse.Namespace) -> int:
         )
     if args.json:
         write_json(args.json, {k: dict(v) for k, v in res.items()})
+    return 0
+
+
+def _bench_loop(args: argparse.Namespace) -> int:
+    """``dmsnn bench --loop``: every servo preset's step on the clock (:mod:`dmsnn.loop_bench`)."""
+    from .loop_bench import loop_lines, run_loop_bench
+    from .modelio import write_json
+
+    if args.peers or args.sizes:
+        raise DmsnnError("bench --loop times the servo presets' steps; --peers and --sizes are the engine bench's")
+    presets = None if args.presets is None else [p.strip() for p in args.presets.split(",")]
+    results = run_loop_bench(presets)
+    print("\n".join(loop_lines(results)))
+    if args.json:
+        write_json(args.json, results)
     return 0
 
 
@@ -413,6 +442,25 @@ def build_parser() -> argparse.ArgumentParser:
         "model's shape_servo.target_set)",
     )
     p.add_argument("--controller", default="dmsnn", choices=list(dict.fromkeys(CONTROLLERS + SHAPE_CONTROLLERS)))
+    p.add_argument(
+        "--rate",
+        type=float,
+        metavar="HZ",
+        help="run the loop at this many steps per second on the wall clock, 0: as fast as computed (default: the "
+        "model's servo.rate_hz; docs/rate.md)",
+    )
+    p.add_argument(
+        "--sensor-delay-ms",
+        type=float,
+        metavar="MS",
+        help="the controller senses the task space this late (default: the model's servo.sensor_delay_ms)",
+    )
+    p.add_argument(
+        "--sensor-jitter-ms",
+        type=float,
+        metavar="MS",
+        help="each step's delay drawn within +-this (default: the model's servo.sensor_jitter_ms)",
+    )
     p.add_argument("--json", help="write the metrics as JSON here")
     p.add_argument(
         "--cable",
@@ -477,6 +525,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--peers", action="store_true", help="also time Brian2 (cython) and NEST on the 2-DOF and 4-DOF sizes"
     )
     p.add_argument("--sizes", help="comma-separated networks to time (default: all): 2dof,4dof,2dof-conjunctive,...")
+    p.add_argument(
+        "--loop",
+        action="store_true",
+        help="time each servo preset's control step on the clock at 30, 60, 125 and 500 Hz, with and without online "
+        "learning: compute p50, p99, max, missed deadlines, achieved rate (docs/rate.md)",
+    )
+    p.add_argument("--presets", help="with --loop: comma-separated presets to time (default: every servo preset)")
     p.add_argument("--json", help="write the figures as JSON here")
     p.set_defaults(func=cmd_bench)
 

@@ -158,7 +158,8 @@ class OnlineLearningSettings:
 
 @dataclass(frozen=True)
 class Servo:
-    """The kinematic servo protocol: targets, trials, the velocity command (paper §III-B)."""
+    """The kinematic servo protocol: targets, trials, the velocity command (paper §III-B); and, in every world, the
+    loop's clock (``rate_hz``, its deadlines) and the latency of what the controller senses."""
 
     targets: int = param(15, number(1, 100000, integer=True), "", "targets per repeat", paper=True)
     repeats: int = param(5, number(1, 100000, integer=True), "", "repeats of the target set", paper=True)
@@ -179,6 +180,24 @@ class Servo:
         "1/s",
         "integral of the sensed velocity's shortfall (0: the paper's loop; \"auto\": 2 with spare joints, else 0)",
     )
+    rate_hz: float = param(
+        0.0,
+        number(0.0, 10_000.0),
+        "Hz",
+        "steps per second on the wall clock, every world (0: as fast as computed; docs/rate.md); the loop period is "
+        "then 1 / rate_hz",
+    )
+    max_miss_fraction: float = param(
+        0.2, number(0.0, 1.0), "", "a trial stops when more of the last miss_window steps than this missed the period"
+    )
+    miss_window: int = param(50, number(1, 100_000, integer=True), "steps", "the sliding window of max_miss_fraction")
+    sensor_delay_ms: float = param(
+        0.0, number(0.0, 10_000.0), "ms", "what the controller senses is this old (the loop period converts to steps)"
+    )
+    sensor_jitter_ms: float = param(
+        0.0, number(0.0, 10_000.0), "ms", "each step's delay drawn uniformly within +-this of sensor_delay_ms"
+    )
+    sensor_delay_seed: int = param(0, SEED, "", "the jitter's draws")
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,10 @@ the integral of what the sensed velocity fell short of v_d (:class:`~.gain_sched
 "auto" by default: on for an arm with more joints than task dimensions, off (the paper's loop) for the others
 (:meth:`ServoSettings.loop_gains`), theta_dot = controller(q, v_d), q += theta_dot T, a joint that
 would pass its range stopping at the limit (:mod:`.joint_limits`). A trial succeeds when
-||e|| < success_mm with every joint in its range; it stops then, or after max_steps periods.
+||e|| < success_mm with every joint in its range; it stops then, or after max_steps periods. With
+``servo.rate_hz`` the loop keeps the wall clock's ticks (:mod:`.rate`: a late command is dropped and the arm held
+still, too many late ones stop the trial), and with ``servo.sensor_delay_ms`` the controller senses x late
+(:mod:`dmsnn.sensing.latency`); the metrics are always the true positions'.
 """
 
 from __future__ import annotations
@@ -23,12 +26,14 @@ from ..config import auto_loop_gains
 from ..errors import SensorError, WorkspaceError
 from ..params import default_of
 from ..robots import Kinematics, joint_numbers
+from ..sensing.latency import DelayLine
 from ..settings import Control, Servo, section
 from .controllers import Controller
 from .gain_schedule import ShortfallIntegral, approach_velocity, line_pull
 from .joint_limits import clip_to_ranges, outside_ranges, require_in_ranges
 from .metrics import algorithm2_max_deviation, direction_error_deg, e_mean_sigma, straight_reference, xi
 from .online_learning import Learner
+from .rate import LoopClock, RateSettings, StepTimes, loop_period_s, loop_summary
 
 
 @dataclass
@@ -37,7 +42,8 @@ class Trial:
 
     ``clipped``: per period, whether a joint was stopped at its range (the command would have taken it past);
     ``ended_outside``: a joint ended outside its range (cannot happen: starts outside are refused and
-    commands are clipped; checked anyway, and such a trial is no success)."""
+    commands are clipped; checked anyway, and such a trial is no success); ``loop``: each step's compute time and
+    deadline, and why the clock stopped the trial, if it did (:mod:`.rate`)."""
 
     target_index: int
     start_q: np.ndarray
@@ -50,6 +56,7 @@ class Trial:
     steps: int
     clipped: np.ndarray  # (steps,) bool
     ended_outside: bool = False
+    loop: StepTimes = field(default_factory=StepTimes)
 
     @property
     def clipped_steps(self) -> int:
@@ -69,15 +76,17 @@ class Trial:
 
 @dataclass(frozen=True)
 class ServoSettings:
-    """The planar servo protocol in SI units; the defaults are the declared settings' (:mod:`dmsnn.settings`)."""
+    """The planar servo protocol in SI units; the defaults are the declared settings' (:mod:`dmsnn.settings`).
+    ``period_s``: the loop's (:func:`~.rate.loop_period_s`)."""
 
-    period_s: float = default_of(Control, "period_ms") / 1e3
+    period_s: float = 1e-3 * default_of(Control, "period_ms")
     max_steps: int = default_of(Servo, "max_steps")
     success_m: float = default_of(Servo, "success_mm") / 1e3
     max_speed_m_s: float = default_of(Servo, "max_speed_m_s")
     gain_per_s: float = default_of(Servo, "gain_per_s")
     path_gain_per_s: float | str = default_of(Servo, "path_gain_per_s")
     integral_gain_per_s: float | str = default_of(Servo, "integral_gain_per_s")
+    rate: RateSettings = RateSettings()
 
     def loop_gains(self, robot: Kinematics) -> tuple[float, float]:
         """(path gain, integral gain) in 1/s for ``robot``, "auto" resolved by :func:`~dmsnn.config.auto_loop_gains`."""
@@ -88,15 +97,15 @@ class ServoSettings:
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> ServoSettings:
         s: Servo = section(cfg, "servo")
-        period_ms = section(cfg, "control").period_ms
         return cls(
-            period_ms / 1e3,
+            loop_period_s(cfg),
             s.max_steps,
             s.success_mm / 1e3,
             s.max_speed_m_s,
             s.gain_per_s,
             s.path_gain_per_s,
             s.integral_gain_per_s,
+            RateSettings.from_config(cfg),
         )
 
 
@@ -122,13 +131,16 @@ def servo_trial(
     x_target: np.ndarray,
     settings: ServoSettings,
     target_index: int = 0,
+    sensor: DelayLine | None = None,
 ) -> Trial:
     """Drive from ``q_start`` toward ``x_target`` with ``controller``; never runs past ``max_steps``.
 
     Each command is clipped at the joint ranges (:func:`~.joint_limits.clip_to_ranges`): the achieved task
     velocity is that of the applied command, and the trial counts the clipped periods. A ``q_start`` outside the
     ranges is refused (WorkspaceError naming the joint, its angle and its range in degrees). A
-    :class:`~.online_learning.Learner` observes (q, x) at the start of every period."""
+    :class:`~.online_learning.Learner` observes (q, x) at the start of every period. ``sensor``: x as the controller
+    senses it, late (reset here); the joint angles (encoders) are not delayed. On the clock of ``settings.rate``,
+    a step whose command comes after its deadline applies zero instead (:mod:`.rate`)."""
     x_target = check_target(robot, x_target)
     q = np.array(q_start, dtype=float)
     ranges = robot.joint_ranges_rad
@@ -137,11 +149,17 @@ def servo_trial(
     controller.reset(q)
     learner = controller if isinstance(controller, Learner) else None
     path, vds, vas, clipped = [robot.fk(q)], [], [], []
+    sensed: list[np.ndarray] = []  # x as the controller sensed it, per period
+    if sensor is not None:
+        sensor.reset()
     path_gain, integral_gain = settings.loop_gains(robot)
     shortfall = ShortfallIntegral(integral_gain, settings.max_speed_m_s, robot.task_dim)
+    clock = LoopClock(settings.rate)
     steps = 0
     for steps in range(1, settings.max_steps + 1):
-        x = path[-1]
+        clock.begin()
+        x = path[-1] if sensor is None else sensor.push(path[-1])
+        sensed.append(x)
         if learner is not None:
             learner.observe(q, x, (steps - 1) * settings.period_s)
         e = x_target - x
@@ -151,23 +169,29 @@ def servo_trial(
             break
         v_d = approach_velocity(e, settings.max_speed_m_s, settings.gain_per_s)
         if path_gain > 0.0:
-            v_d = v_d + line_pull(x, path[0], x_target, path_gain)
+            v_d = v_d + line_pull(x, sensed[0], x_target, path_gain)
         if integral_gain > 0.0:
-            if len(path) > 1:
-                shortfall.add(vds[-1], (path[-1] - path[-2]) / settings.period_s, settings.period_s)
+            if len(sensed) > 1:
+                shortfall.add(vds[-1], (sensed[-1] - sensed[-2]) / settings.period_s, settings.period_s)
             v_d = v_d + shortfall.correction
         qdot = controller.command(q, v_d)
         if not np.all(np.isfinite(qdot)):
             raise SensorError(f"controller {controller.name} returned a non-finite joint velocity {qdot.tolist()}")
+        if not clock.ready():  # late: computed from what was sensed a period ago or more; hold the arm still
+            qdot = np.zeros_like(qdot)
         q_next, qdot, hit = clip_to_ranges(q, qdot, settings.period_s, ranges)
         clipped.append(bool(hit.any()))
         vds.append(v_d)
         vas.append(robot.jacobian(q) @ qdot)
         q = q_next
         path.append(robot.fk(q))
+        if clock.stop_reason:
+            break
+        clock.sleep_to_tick()
     final = float(np.linalg.norm(x_target - path[-1]))
     outside = bool(outside_ranges(q, ranges, numbers))
     dim = robot.task_dim
+    stopped = bool(clock.stop_reason)
     return Trial(
         target_index,
         np.array(q_start, dtype=float),
@@ -175,11 +199,12 @@ def servo_trial(
         np.array(path),
         np.array(vds).reshape(-1, dim),
         np.array(vas).reshape(-1, dim),
-        final < settings.success_m and not outside,
+        final < settings.success_m and not outside and not stopped,
         final,
         steps,
         np.array(clipped, dtype=bool),
         outside,
+        clock.times,
     )
 
 
@@ -197,10 +222,12 @@ class ServoReport:
 
     controller: str
     trials: list[Trial] = field(repr=False)
+    rate_hz: float = 0.0
 
     def summary(self) -> dict[str, Any]:
         """success_rate, e_mean/sigma over successful trials (Algorithm 2), xi, direction error, ...,
-        ``clipped_trial_fraction`` (trials in which a joint was stopped at its range).
+        ``clipped_trial_fraction`` (trials in which a joint was stopped at its range), ``loop``: the steps' compute
+        times, missed deadlines and achieved rate (:func:`~.rate.loop_summary`).
 
         xi and the direction error are over the periods in which no joint was held at its range: there the limit,
         not the controller, sets the direction (``clipped_period_fraction`` says how many periods were left out).
@@ -238,4 +265,5 @@ class ServoReport:
                 }
                 for k, v in sorted(per_target.items())
             },
+            "loop": loop_summary([t.loop for t in self.trials], self.rate_hz),
         }

@@ -15,6 +15,9 @@ frame the camera or the tracker refuses (:class:`~dmsnn.errors.SensorError`: sta
 in time), or a marker that moved farther since it was last seen than the arm can carry it
 (:data:`MAX_MARKER_SPEED_M_S`); ``max_lost_frames`` such periods in a row end the trial, flagged lost
 with the last reason. Any other exception stops the arm before it propagates.
+With ``servo.rate_hz`` the loop keeps the wall clock's ticks (:mod:`.rate`): a step whose command is late stops
+the arm instead (as a lost marker does), too many late ones end the trial, and a frame whose timestamp is not
+newer than the last one used (a camera slower than the loop) is refused like a stale one, never used twice.
 This module imports no simulator: a real UR3 driver and a D415 plug in unchanged.
 """
 
@@ -34,6 +37,7 @@ from .controllers import Controller
 from .gain_schedule import approach_velocity
 from .joint_limits import clip_to_ranges, outside_ranges
 from .online_learning import Learner
+from .rate import LoopClock, RateSettings, StepTimes, loop_period_s, loop_summary
 
 RANGE_TOLERANCE_DEG = 0.5  # a real or simulated velocity servo may carry a joint this far past where it was stopped
 MAX_MARKER_SPEED_M_S = 1.0  # a UR3's tool speed limit: the marker cannot move faster between two frames (or
@@ -43,7 +47,8 @@ MARKER_JUMP_SLACK_M = 0.05  # plus this (tracking noise, depth holes at the blob
 
 @dataclass(frozen=True)
 class VisualServoSettings:
-    """The visual-servo protocol in SI units; the defaults are the declared settings' (:mod:`dmsnn.settings`)."""
+    """The visual-servo protocol in SI units; the defaults are the declared settings' (:mod:`dmsnn.settings`).
+    ``period_s``: the loop's (:func:`~.rate.loop_period_s`)."""
 
     period_s: float = default_of(Control, "period_ms") / 1e3
     max_time_s: float = default_of(VisualServo, "max_time_s")
@@ -54,12 +59,13 @@ class VisualServoSettings:
     spatial: bool = default_of(VisualServo, "task") == "spatial"
     filter_lambda: float = default_of(Vision, "filter_lambda")
     max_lost_frames: int = 5  # frames in a row without the marker before the trial is called failed
+    rate: RateSettings = RateSettings()
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> VisualServoSettings:
         vs: VisualServo = section(cfg, "visual_servo")
         return cls(
-            section(cfg, "control").period_ms / 1e3,
+            loop_period_s(cfg),
             vs.max_time_s,
             vs.success_px,
             vs.success_depth_mm / 1e3,
@@ -67,6 +73,7 @@ class VisualServoSettings:
             vs.gain_per_s,
             vs.task == "spatial",
             section(cfg, "vision").filter_lambda,
+            rate=RateSettings.from_config(cfg),
         )
 
     @property
@@ -82,7 +89,8 @@ class VisualTrial:
     ``clipped_steps``: the periods whose command was clipped at the joint ranges; ``started_outside`` /
     ``ended_outside``: a joint read more than :data:`RANGE_TOLERANCE_DEG` outside its range at the start / the
     end (such a trial is no success). All three stay 0 / False when the loop was given no ranges.
-    ``lost_reason``: why the last period without a usable marker had none (the SensorError's message)."""
+    ``lost_reason``: why the last period without a usable marker had none (the SensorError's message); ``loop``:
+    each step's compute time and deadline, and why the clock stopped the trial, if it did (:mod:`.rate`)."""
 
     times_s: np.ndarray
     pixel_error: np.ndarray
@@ -96,6 +104,7 @@ class VisualTrial:
     started_outside: bool = False
     ended_outside: bool = False
     lost_reason: str = ""
+    loop: StepTimes = field(default_factory=StepTimes)
 
     @property
     def final_error_px(self) -> float:
@@ -120,6 +129,7 @@ def visual_servo_trial(
     settings: VisualServoSettings,
     gif_stride: int = 0,
     joint_ranges_rad: np.ndarray | None = None,
+    realtime_arm: bool = False,
 ) -> VisualTrial:
     """Servo the marker to ``target``.
 
@@ -130,7 +140,9 @@ def visual_servo_trial(
     stands where it stands: a stop's overshoot, an encoder a hair past a limit) but recorded, and a trial
     that ends outside is no success. None: commands go out unclipped. A
     :class:`~.online_learning.Learner` observes the joints and the marker's camera-frame position at
-    every frame the marker is seen.
+    every frame the marker is seen. ``realtime_arm``: the arm's ``wait`` is wall time (a real arm: on the clock it
+    waits out each tick), else the arm's own time (a simulator: it advances one period, then the loop sleeps to the
+    tick).
     """
     filt = FirstOrderFilter(settings.filter_lambda)
     dims = settings.dims
@@ -144,10 +156,29 @@ def visual_servo_trial(
     lost_run, success, lost, clipped, reason = 0, False, False, 0, ""
     seen: tuple[np.ndarray, int] | None = None  # the last accepted marker position (m) and its period
     n_periods = int(round(settings.max_time_s / settings.period_s))
+    clock = LoopClock(settings.rate)
+    last_frame_s: float | None = None  # the timestamp of the last frame a step used, on the clock
+
+    def next_tick() -> None:
+        if realtime_arm and settings.rate.on_clock:
+            arm.wait(clock.until_tick())
+        else:
+            arm.wait(settings.period_s)
+            clock.sleep_to_tick()
+
     try:
         for k in range(n_periods + 1):
+            clock.begin()
             try:
                 frame = camera.capture()
+                if last_frame_s is not None and not frame.time_s > last_frame_s:
+                    raise SensorError(
+                        f"the frame taken at {frame.time_s:.4f} s is no newer than the one the last step used "
+                        f"({last_frame_s:.4f} s): the camera delivers slower than servo.rate_hz = "
+                        f"{settings.rate.rate_hz:g} Hz"
+                    )
+                if settings.rate.on_clock:
+                    last_frame_s = frame.time_s
                 obs = tracker.detect(frame)
                 if seen is not None:
                     fastest = max(MAX_MARKER_SPEED_M_S, 2 * settings.max_speed_m_s)
@@ -156,10 +187,13 @@ def visual_servo_trial(
             except SensorError as exc:  # a lost marker, a stale or impossible frame, no frame in time: hold still
                 lost_run, reason = lost_run + 1, str(exc)
                 arm.stop()
+                clock.ready()
                 if lost_run >= settings.max_lost_frames:
                     lost = True
                     break
-                arm.wait(settings.period_s)
+                if clock.stop_reason:
+                    break
+                next_tick()
                 continue
             if gif_stride and k % gif_stride == 0:
                 frames.append(frame.rgb)
@@ -182,14 +216,19 @@ def visual_servo_trial(
             if ranges is not None:
                 _, qdot, hit = clip_to_ranges(q, qdot, settings.period_s, ranges)
                 clipped += bool(hit.any())
-            arm.send_velocity(qdot)
-            arm.wait(settings.period_s)
+            if clock.ready():
+                arm.send_velocity(qdot)
+            else:  # late: computed from a frame a period old or more; hold the arm still, as on a lost marker
+                arm.stop()
+            if clock.stop_reason:
+                break
+            next_tick()
     except BaseException:
         arm.stop()
         raise
     arm.stop()
     ended_outside = ranges is not None and bool(outside_ranges(arm.read_joints(), ranges, tolerance_rad=tol))
-    success = success and not ended_outside
+    success = success and not ended_outside and not clock.stop_reason
     t_reach = times[-1] if success else float("nan")
     return VisualTrial(
         np.array(times),
@@ -204,6 +243,7 @@ def visual_servo_trial(
         started_outside,
         ended_outside,
         reason if lost else "",
+        clock.times,
     )
 
 
@@ -219,9 +259,10 @@ def _check_jump(before_m: np.ndarray, now_m: np.ndarray, elapsed_s: float, faste
         )
 
 
-def summarize(trials: list[VisualTrial], spatial: bool) -> dict[str, Any]:
-    """The JSON contract of ``reproduce ur3-*``: success rate, median time to reach, final errors, and the
-    trials that touched a joint limit (``clipped_trial_fraction``) or ended outside the ranges."""
+def summarize(trials: list[VisualTrial], spatial: bool, rate_hz: float = 0.0) -> dict[str, Any]:
+    """The JSON contract of ``reproduce ur3-*``: success rate, median time to reach, final errors, the
+    trials that touched a joint limit (``clipped_trial_fraction``) or ended outside the ranges, and the loop's
+    figures (:func:`~.rate.loop_summary`; ``rate_hz``: the clock's)."""
     ok = [t for t in trials if t.success]
     out = {
         "success_rate": len(ok) / len(trials) if trials else float("nan"),
@@ -234,4 +275,5 @@ def summarize(trials: list[VisualTrial], spatial: bool) -> dict[str, Any]:
     }
     if spatial:
         out["final_error_depth_mm"] = [t.final_error_depth_mm for t in trials]
+    out["loop"] = loop_summary([t.loop for t in trials], rate_hz)
     return out

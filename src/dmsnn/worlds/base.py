@@ -8,7 +8,7 @@ A world is picked once from ``world.kind`` by :func:`dmsnn.worlds.make_world`; `
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar, Protocol
 
@@ -26,7 +26,8 @@ class ServoRequest:
     """What ``dmsnn servo`` was asked, the protocol's keys already resolved against the model's own section
     (``targets``, ``seed``, ``repeats``; ``repeats`` is None where the world's protocol has none). The device flags
     (``robot``, ``camera``, ``target_px``, ``dataset``, ``dry_run``) and the cable world's ``target_set`` are None /
-    False when not given."""
+    False when not given; ``loop``: the ``[servo]`` keys of the loop's clock and sensor latency given on the command
+    line (``rate_hz``, ``sensor_delay_ms``, ``sensor_jitter_ms``, checked), over the model's own."""
 
     targets: int
     seed: int
@@ -38,12 +39,22 @@ class ServoRequest:
     dataset: str | Path | None = None
     dry_run: bool = False
     target_set: str | None = None
+    loop: Mapping[str, Any] = field(default_factory=dict)
 
     def device_flags(self) -> dict[str, Any]:
         """The flags given that only a world with devices takes, by their command-line names."""
         flags = {"--robot": self.robot, "--camera": self.camera, "--target-px": self.target_px}
         flags |= {"--dataset": self.dataset, "--dry-run": self.dry_run or None}
         return {k: v for k, v in flags.items() if v is not None}
+
+    def refuse_loop_flags(self, kind: str) -> None:
+        """DmsnnError where the loop's flags (``--rate``, ``--sensor-delay-ms``, ``--sensor-jitter-ms``) were given
+        to a world that steps by its own moves (``kind``)."""
+        if self.loop:
+            raise DmsnnError(
+                f"--rate, --sensor-delay-ms and --sensor-jitter-ms apply to the kinematic and camera worlds; this "
+                f"model's world.kind is {kind!r}, which steps by settled moves"
+            )
 
     def refuse_cable_flags(self, kind: str) -> None:
         """DmsnnError where a flag only the cable world takes (``--target-set``) was given to a ``kind`` model."""

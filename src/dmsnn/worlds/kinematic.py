@@ -19,23 +19,27 @@ from ..control.servo import ServoReport, ServoSettings, Trial, servo_trial, tria
 from ..errors import ConfigError, DmsnnError
 from ..model.trained import TrainedModel
 from ..robots import Kinematics
+from ..sensing.latency import DelayLine, Latency
 from ..training.trainer import TrainingRun, train
 from .base import Log, ServoRequest
 
 MAX_TRIAL_BYTES = 4 * 2**30
+NO_LATENCY = Latency()
 
 
 @dataclass(frozen=True)
 class KinematicTrials:
     """``robot`` servoed with ``settings``; a task is a (start joints (rad), target position (m)) pair, as
-    :func:`~.servo.trial_pairs` draws them."""
+    :func:`~.servo.trial_pairs` draws them. ``sensor``: the position the controller senses arrives through this
+    delay line (None: at once)."""
 
     robot: Kinematics
     settings: ServoSettings
+    sensor: DelayLine | None = None
 
     def trial(self, name: str, controller: Controller, task: tuple[np.ndarray, np.ndarray], index: int) -> Trial:
         q_start, x_target = task
-        return servo_trial(self.robot, controller, q_start, x_target, self.settings, target_index=index)
+        return servo_trial(self.robot, controller, q_start, x_target, self.settings, index, self.sensor)
 
 
 def run_protocol(
@@ -46,8 +50,10 @@ def run_protocol(
     repeats: int,
     seed: int,
     progress: bool = False,
+    latency: Latency = NO_LATENCY,
 ) -> ServoReport:
-    """The paper's protocol: ``repeats`` servo runs to each of ``n_targets`` seeded random targets.
+    """The paper's protocol: ``repeats`` servo runs to each of ``n_targets`` seeded random targets; ``latency``:
+    of the sensed position, at one sample per loop period.
 
     Refused (ConfigError) before it starts when the trials could hold more than
     :data:`MAX_TRIAL_BYTES` (each keeps its path and velocities, up to ``max_steps`` rows).
@@ -59,8 +65,9 @@ def run_protocol(
             f"{settings.max_steps} steps could need {need / 2**30:.1f} GiB (limit {MAX_TRIAL_BYTES / 2**30:.0f} GiB)"
         )
     tasks = trial_pairs(robot, n_targets, seed)
-    trials = run_targets(KinematicTrials(robot, settings), {controller.name: controller}, tasks, repeats, progress)
-    return ServoReport(controller.name, trials[controller.name])
+    world = KinematicTrials(robot, settings, latency.line(settings.period_s))
+    trials = run_targets(world, {controller.name: controller}, tasks, repeats, progress)
+    return ServoReport(controller.name, trials[controller.name], settings.rate.rate_hz)
 
 
 def make_controller(model: TrainedModel, kind: str = "dmsnn") -> Controller:
@@ -92,6 +99,7 @@ def servo_report(
         s["repeats"],
         s["seed"],
         progress,
+        Latency.from_config(cfg),
     )
 
 
@@ -141,7 +149,7 @@ class KinematicWorld:
                 f"{', '.join(request.device_flags())}: --robot, --camera, --target-px, --dataset and --dry-run apply "
                 "to camera-world models only"
             )
-        servo = {"targets": request.targets, "repeats": request.repeats, "seed": request.seed}
+        servo = {"targets": request.targets, "repeats": request.repeats, "seed": request.seed, **request.loop}
         summary = servo_report(model, request.controller, servo, progress=True).summary()
         log(servo_table([summary]))
         return summary

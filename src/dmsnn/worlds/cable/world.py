@@ -254,6 +254,7 @@ class CableWorld:
         flags = {k: v for k, v in request.device_flags().items() if k != "--dataset"}
         if flags:
             raise DmsnnError(f"{', '.join(flags)}: the cable world is simulated; these flags do not apply to it")
+        request.refuse_loop_flags(self.kind)
         if request.controller not in SHAPE_CONTROLLERS:  # before any work; the factory refuses it alike
             raise _unknown_controller(request.controller)
         world = self if request.target_set is None else self.with_target_set(request.target_set)

@@ -166,7 +166,8 @@ def servo_command(
     targets, seed, controller, dry_run = request.targets, request.seed, request.controller, request.dry_run
     choice = parse_devices(request.robot, request.camera)
     px = None if request.target_px is None else parse_target_px(request.target_px)
-    cfg = validate({**model.config, "visual_servo": {**model.config["visual_servo"], "targets": targets, "seed": seed}})
+    protocol = {**model.config["visual_servo"], "targets": targets, "seed": seed}
+    cfg = validate({**model.config, "visual_servo": protocol, "servo": {**model.config["servo"], **request.loop}})
     kin = make_robot(cfg["robot"])
     spatial = cfg["visual_servo"]["task"] == "spatial"
     if px is not None:  # against the configured image before any device is opened (again below, on the camera's)
@@ -201,8 +202,10 @@ def servo_command(
             require_start=not dry_run,
             progress=progress,
             log=log,
+            realtime_arm=not choice.simulated,
         )
-    return {"controller": controller, **summarize(trials[controller], spatial), "dry_run": dry_run}
+    summary = summarize(trials[controller], spatial, settings.rate.rate_hz)
+    return {"controller": controller, **summary, "dry_run": dry_run}
 
 
 @dataclass(frozen=True)

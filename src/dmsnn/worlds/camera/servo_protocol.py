@@ -23,6 +23,7 @@ from ...control.visual_servo import VisualServoSettings, VisualTrial
 from ...errors import ConfigError, DmsnnError, ModelFileError
 from ...robots import Kinematics, make_robot
 from ...sensing import Camera, CameraIntrinsics, MarkerTracker, Observation, RobotArm
+from ...sensing.latency import Latency
 from .babbling import MotionTimeout, MoveSettings, move_to
 from .dataset import consecutive_rows, require_observations
 from .world import CameraTrials, ServoTask
@@ -137,8 +138,11 @@ def run_trials(
     require_start: bool = True,
     progress: bool = True,
     log: Callable[[str], None] = print,
+    realtime_arm: bool = False,
 ) -> dict[str, list[VisualTrial]]:
-    """Every controller on the same tasks, in order; the first DMSNN trial keeps GIF frames.
+    """Every controller on the same tasks, in order; the first DMSNN trial keeps GIF frames; the frames arrive
+    with ``cfg``'s sensor latency (``servo.sensor_delay_ms``), the loop on its clock (``servo.rate_hz``;
+    ``realtime_arm``: the arm waits in wall time, a real one).
 
     ``arm`` exposes the controlled joints only; the servo loop holds them to ``cfg``'s joint ranges. A start
     posture not reached in time raises :class:`MotionTimeout`, or with ``require_start=False`` (a dry run: nothing
@@ -166,5 +170,7 @@ def run_trials(
 
     ranges = make_robot(cfg["robot"]).joint_ranges_rad
     tracker = MarkerTracker.from_config(cfg["vision"])
-    world = CameraTrials(arm, camera, tracker, settings, ranges, go_to, "dmsnn", cfg["visual_servo"]["gif_stride"])
+    sensor = Latency.from_config(cfg).line(settings.period_s)
+    gif_stride = cfg["visual_servo"]["gif_stride"]
+    world = CameraTrials(arm, camera, tracker, settings, ranges, go_to, "dmsnn", gif_stride, sensor, realtime_arm)
     return run_targets(world, controllers, tasks, on_trial=report if progress else None)

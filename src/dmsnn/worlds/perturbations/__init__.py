@@ -16,8 +16,9 @@ from .base import WorldWrapper
 from .camera_move import CameraMove
 from .camera_roll import CameraRoll
 from .longer_tool import LongerTool
+from .sensor_latency import SensorLatency
 
-WRAPPERS: dict[str, type[WorldWrapper]] = {w.name: w for w in (CameraRoll, CameraMove, LongerTool)}
+WRAPPERS: dict[str, type[WorldWrapper]] = {w.name: w for w in (CameraRoll, CameraMove, LongerTool, SensorLatency)}
 
 
 def check_perturbation(spec: Any, cfg: Mapping[str, Any], where: str) -> None:
@@ -37,4 +38,13 @@ def perturb(world: Trials, specs: Sequence[Mapping[str, Any]]) -> Trials:
     return world
 
 
-__all__ = ["WRAPPERS", "CameraMove", "CameraRoll", "LongerTool", "WorldWrapper", "check_perturbation", "perturb"]
+__all__ = [
+    "WRAPPERS",
+    "CameraMove",
+    "CameraRoll",
+    "LongerTool",
+    "SensorLatency",
+    "WorldWrapper",
+    "check_perturbation",
+    "perturb",
+]
