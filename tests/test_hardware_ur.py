@@ -776,3 +776,25 @@ def test_cli_refuses_a_robot_outside_its_ranges(ur_bench, capsys):
     double.q[2] = np.deg2rad(30.0)  # the elbow beyond [-45, 0] deg
     assert main(["babble", "ur3-planar", "--robot", "ur:ur3.test", "--camera", "realsense", "--dry-run"]) == 2
     assert "joint 3 at 30.0 deg is outside [-45, 0]" in capsys.readouterr().err
+
+
+def test_cli_servos_a_ur_on_its_clock_and_reports_the_deadlines(ur_bench, tmp_path):
+    """``dmsnn servo --robot ur:HOST --rate HZ`` on the fake UR host: the loop's figures in the JSON."""
+    import json
+
+    from dmsnn.cli import main
+
+    double, _, _ = ur_bench
+    data_file, model_file, out = tmp_path / "b.npz", tmp_path / "m.npz", tmp_path / "servo.json"
+    overrides = ["--set", "training.iterations=80"]
+    devices = ["--robot", "ur:ur3.test", "--camera", "realsense"]
+    assert main(["babble", "ur3-planar", *overrides, *devices, "--out", str(data_file)]) == 0
+    assert (
+        main(["train", "ur3-planar", *overrides, "--dataset", str(data_file), "--quiet", "--out", str(model_file)]) == 0
+    )
+    servo = ["servo", str(model_file), "--targets", "1", "--controller", "pinv", "--dataset", str(data_file)]
+    assert main([*servo, *devices, "--rate", "25", "--json", str(out)]) == 0
+    loop = json.loads(out.read_text())["loop"]
+    assert loop["rate_hz"] == 25.0 and loop["steps"] > 0
+    assert loop["compute_ms_p50"] <= loop["compute_ms_p99"] <= loop["compute_ms_max"]
+    assert 0 <= loop["missed_fraction"] <= 1 and loop["achieved_rate_hz"] <= 25.0 + 1e-6

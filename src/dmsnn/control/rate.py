@@ -7,6 +7,8 @@ the visual servo loop stops it on a lost marker, because that command was comput
 period or more ago; the next step starts at the first tick still ahead (missed ticks are not made up). More than
 ``servo.max_miss_fraction`` of the last ``servo.miss_window`` steps missed stops the trial with a reason. With
 ``rate_hz`` = 0 (the default) the loop runs as fast as it computes, as before; compute times are recorded alike.
+In simulation the simulator's own work (rendering a frame, stepping the physics) is left out of the clock
+(:meth:`LoopClock.paused`): a real camera and arm do it on their own hardware.
 """
 
 from __future__ import annotations
@@ -14,7 +16,8 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -122,6 +125,18 @@ class LoopClock:
         ahead = max(1, math.ceil((now - self._tick) / self.period_s))  # a missed step's next tick is the first ahead
         self._tick += ahead * self.period_s
         return max(0.0, self._tick - now)
+
+    @contextmanager
+    def paused(self) -> Iterator[None]:
+        """Time spent inside does not count: the clock's schedule moves on by it. For a simulator's own work (a
+        frame rendered, physics stepped), which a real camera and arm do on their own hardware."""
+        start = self._clock()
+        try:
+            yield
+        finally:
+            if self._t0 is not None:
+                spent = self._clock() - start
+                self._t0, self._tick, self._started = self._t0 + spent, self._tick + spent, self._started + spent
 
     def sleep_to_tick(self) -> None:
         """Sleep (not spin) until the next tick; nothing when free-running."""

@@ -31,7 +31,7 @@ import numpy as np
 
 from ..errors import SensorError
 from ..params import default_of
-from ..sensing import Camera, FirstOrderFilter, MarkerTracker, Observation, RobotArm
+from ..sensing import Camera, FirstOrderFilter, Frame, MarkerTracker, Observation, RobotArm
 from ..settings import Control, Vision, VisualServo, section
 from .controllers import Controller
 from .gain_schedule import approach_velocity
@@ -142,7 +142,7 @@ def visual_servo_trial(
     :class:`~.online_learning.Learner` observes the joints and the marker's camera-frame position at
     every frame the marker is seen. ``realtime_arm``: the arm's ``wait`` is wall time (a real arm: on the clock it
     waits out each tick), else the arm's own time (a simulator: it advances one period, then the loop sleeps to the
-    tick).
+    tick; its rendering and physics are left out of the clock and of the compute times).
     """
     filt = FirstOrderFilter(settings.filter_lambda)
     dims = settings.dims
@@ -163,14 +163,21 @@ def visual_servo_trial(
         if realtime_arm and settings.rate.on_clock:
             arm.wait(clock.until_tick())
         else:
-            arm.wait(settings.period_s)
+            with clock.paused():  # a simulator steps its physics: not the loop's time
+                arm.wait(settings.period_s)
             clock.sleep_to_tick()
+
+    def capture() -> Frame:
+        if realtime_arm:
+            return camera.capture()
+        with clock.paused():  # a simulated camera renders: not the loop's time
+            return camera.capture()
 
     try:
         for k in range(n_periods + 1):
             clock.begin()
             try:
-                frame = camera.capture()
+                frame = capture()
                 if last_frame_s is not None and not frame.time_s > last_frame_s:
                     raise SensorError(
                         f"the frame taken at {frame.time_s:.4f} s is no newer than the one the last step used "
