@@ -7,6 +7,7 @@ Markdown; ``--json OUT`` keeps every summary.
 
     python benchmarks/latency_baseline.py sep.npz conj.npz --seeds 100,200 --delays 0,33,66,100 [--repeats 1]
     python benchmarks/latency_baseline.py ur5e.npz --targets 5 --dataset ur5e.babbling.npz
+    python benchmarks/latency_baseline.py ur5e.npz --oracle   # the camera world's held-out protocol: true marker
 """
 
 from __future__ import annotations
@@ -16,8 +17,11 @@ import json
 from pathlib import Path
 from typing import Any
 
+from dmsnn.config import load_config
 from dmsnn.modelio import load_model, write_json
 from dmsnn.worlds import ServoRequest, make_world
+from dmsnn.worlds.camera import make_scene
+from dmsnn.worlds.camera.heldout import oracle_servo
 
 
 def run(
@@ -38,6 +42,19 @@ def run(
     return {**world.servo(model, path, request, log=lambda _: None), "layout": model.layout.name}
 
 
+def run_oracle(path: str, seed: int, delay_ms: float, targets: int | None) -> dict[str, Any]:
+    """A camera model's held-out protocol (the marker's true position, no rendering; targets rendered once) at this
+    seed and delay: :func:`~dmsnn.worlds.camera.heldout.oracle_servo`."""
+    model = load_model(path)
+    sets = [f"visual_servo.seed={seed}", f"servo.sensor_delay_ms={delay_ms}"]
+    cfg = load_config(model.config, sets + ([] if targets is None else [f"visual_servo.targets={targets}"]))
+    scene = make_scene(cfg)
+    try:
+        return {**oracle_servo(cfg, scene, model), "layout": model.layout.name}
+    finally:
+        scene.close()
+
+
 def row(path: str, seed: int, delay_ms: float, s: dict[str, Any]) -> str:
     ok = f"{s['success_rate']:.0%} of {s.get('n_trials', s['n_targets'])}"
     if "e_mean_mm" in s:
@@ -53,6 +70,9 @@ def main() -> None:
     parser.add_argument("--targets", type=int, help="targets (default: each model's protocol)")
     parser.add_argument("--repeats", type=int, help="repeats, kinematic world (default: the model's protocol)")
     parser.add_argument("--dataset", help="camera models: the babbling run (default: the one beside the model)")
+    parser.add_argument(
+        "--oracle", action="store_true", help="camera models: the held-out protocol (true marker, no rendering)"
+    )
     parser.add_argument("--json", help="write every summary here")
     args = parser.parse_args()
     out: list[dict[str, Any]] = []
@@ -61,7 +81,10 @@ def main() -> None:
     for path in args.models:
         for seed in (int(s) for s in args.seeds.split(",")):
             for delay in (float(d) for d in args.delays.split(",")):
-                s = run(path, seed, delay, args.targets, args.repeats, args.dataset)
+                if args.oracle:
+                    s = run_oracle(path, seed, delay, args.targets)
+                else:
+                    s = run(path, seed, delay, args.targets, args.repeats, args.dataset)
                 print(row(path, seed, delay, s), flush=True)
                 out.append({"model": path, "seed": seed, "delay_ms": delay, **s})
     if args.json:

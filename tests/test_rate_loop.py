@@ -240,3 +240,12 @@ def test_the_loop_period_is_the_rate_s_when_one_is_set():
     assert ServoSettings.from_config(cfg).period_s == pytest.approx(0.008)
     assert VisualServoSettings.from_config(cfg).period_s == pytest.approx(0.008)
     assert ServoSettings.from_config(cfg).rate == RateSettings(125.0, 0.2, 50)
+
+
+def test_the_cable_world_refuses_the_loop_flags():
+    from dmsnn.errors import DmsnnError
+    from dmsnn.worlds import ServoRequest
+
+    ServoRequest(targets=1, seed=0).refuse_loop_flags("cable")  # none given: nothing to refuse
+    with pytest.raises(DmsnnError, match="--rate, --sensor-delay-ms and --sensor-jitter-ms apply to the kinematic"):
+        ServoRequest(targets=1, seed=0, loop={"rate_hz": 30.0}).refuse_loop_flags("cable")

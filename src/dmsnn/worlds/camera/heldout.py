@@ -9,6 +9,7 @@ takes seconds: fast enough to compare settings (``benchmarks/ur3_heldout.py``, `
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -19,21 +20,33 @@ from ...control.visual_servo import VisualServoSettings, summarize
 from ...model.trained import TrainedModel
 from ...robots import make_robot
 from ...sensing import CameraPose, Frame, Observation
+from ...sensing.latency import Latency
 from ...training.datasets import Samples
 from ...training.trainer import train_samples
 from .scene import make_scene, make_targets
 from .world import CameraTrials, ServoTask
 
 
+@dataclass(frozen=True)
+class OracleFrame(Frame):
+    """A frame that renders nothing but carries the marker's true observation when it was taken."""
+
+    observation: Observation | None = None
+
+
 class OracleCamera:
-    """A camera that renders nothing; paired with :class:`OracleTracker`."""
+    """A camera that renders nothing: each frame holds the marker's true observation at its time (so a delayed
+    frame holds an old one); paired with :class:`OracleTracker`."""
 
     def __init__(self, scene: Any) -> None:
         self.scene = scene
         self.intrinsics = scene.intrinsics
 
-    def capture(self) -> Frame:
-        return Frame(None, None, self.intrinsics, self.scene.time_s)
+    def capture(self) -> OracleFrame:
+        p_cam = self.scene.world_to_camera(self.scene.marker_world())
+        u, v = self.scene.intrinsics.project(p_cam)
+        seen = Observation(u, v, float(p_cam[2]), p_cam, 0.0)
+        return OracleFrame(None, None, self.intrinsics, self.scene.time_s, seen)
 
     @property
     def camera_pose(self) -> CameraPose:
@@ -45,15 +58,15 @@ class OracleCamera:
 
 
 class OracleTracker:
-    """The marker's true camera-frame position (m) and pixel, read from the simulator."""
+    """The marker's true camera-frame position (m) and pixel when the frame was taken, read from the simulator."""
 
     def __init__(self, scene: Any) -> None:
         self.scene = scene
 
-    def detect(self, frame: Frame) -> Observation:
-        p_cam = self.scene.world_to_camera(self.scene.marker_world())
-        u, v = self.scene.intrinsics.project(p_cam)
-        return Observation(u, v, float(p_cam[2]), p_cam, 0.0)
+    def detect(self, frame: OracleFrame) -> Observation:
+        if frame.observation is None:
+            raise ValueError("the oracle tracker reads frames of an OracleCamera")
+        return frame.observation
 
 
 def retrain(cfg: Mapping[str, Any], data: Mapping[str, np.ndarray]) -> TrainedModel:
@@ -66,13 +79,14 @@ def oracle_servo(cfg: Mapping[str, Any], scene: Any, model: TrainedModel) -> dic
     """The DMSNN servoed to ``visual_servo.targets`` targets of ``visual_servo.seed`` with the oracle tracker.
 
     Returns :func:`~dmsnn.control.visual_servo.summarize` of the trials (success rate, median time
-    to reach in s, final errors in px and, spatial, mm).
+    to reach in s, final errors in px and, spatial, mm). The frames arrive with ``cfg``'s sensor latency
+    (``servo.sensor_delay_ms``).
     """
     robot = make_robot(cfg["robot"])
     settings = VisualServoSettings.from_config(cfg)
-    world = CameraTrials(
-        scene, OracleCamera(scene), OracleTracker(scene), settings, robot.joint_ranges_rad, scene.place
-    )
+    sensor = Latency.from_config(cfg).line(settings.period_s)
+    camera, tracker = OracleCamera(scene), OracleTracker(scene)
+    world = CameraTrials(scene, camera, tracker, settings, robot.joint_ranges_rad, scene.place, sensor=sensor)
     tasks = [ServoTask(start, target) for start, target in make_targets(cfg, scene, robot)]
     trials = run_targets(world, {"dmsnn": DmsnnController(model)}, tasks)["dmsnn"]
     return summarize(trials, settings.spatial)
