@@ -196,6 +196,19 @@ def _interleaved_control_ms(
     return [(a, b) for a, b in best]
 
 
+def bench_controller(
+    cfg: dict[str, Any],
+    ranges: dict[str, list[float]],
+    sim: Simulator,
+    n_joints: int,
+    task_dim: int,
+    learning: bool,
+) -> DmsnnController:
+    """The controller of ``sim``'s trained weights on the bench's unit ranges; ``learning``: the adapting one."""
+    model = TrainedModel(cfg, ranges, sim.weights.copy(), 0.5, 0, np.zeros((n_joints, task_dim)), np.eye(task_dim))
+    return AdaptiveDmsnnController(model, filter_lambda=0.5) if learning else DmsnnController(model)
+
+
 def control_period_ms(
     cfg: dict[str, Any],
     ranges: dict[str, list[float]],
@@ -232,8 +245,7 @@ def _control_run(
     learning: bool,
 ) -> tuple[DmsnnController, np.ndarray, np.ndarray]:
     """A controller of ``sim``'s weights reset at a random posture, and ``periods`` random commands (rng)."""
-    model = TrainedModel(cfg, ranges, sim.weights.copy(), 0.5, 0, np.zeros((n_joints, task_dim)), np.eye(task_dim))
-    ctrl = AdaptiveDmsnnController(model, filter_lambda=0.5) if learning else DmsnnController(model)
+    ctrl = bench_controller(cfg, ranges, sim, n_joints, task_dim, learning)
     q = rng.uniform(-1, 1, n_joints)
     ctrl.reset(q)
     return ctrl, q, rng.uniform(-1, 1, (periods, task_dim))
