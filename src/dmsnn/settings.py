@@ -179,6 +179,18 @@ class Servo:
         "1/s",
         "integral of the sensed velocity's shortfall (0: the paper's loop; \"auto\": 2 with spare joints, else 0)",
     )
+    joint_ranges: str = param(
+        "held",
+        choice("held", "free"),
+        "",
+        '"held": a joint stops at its range; "free": joints pass it (the paper\'s §III-B test states no ranges)',
+    )
+    limit_escape: str = param(
+        "none",
+        choice("none", "resolve"),
+        "",
+        '"resolve": while a joint is held, the others re-solve v_d on a sensed Jacobian (docs/layouts.md)',
+    )
 
 
 @dataclass(frozen=True)

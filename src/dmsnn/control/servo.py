@@ -27,6 +27,7 @@ from ..settings import Control, Servo, section
 from .controllers import Controller
 from .gain_schedule import ShortfallIntegral, approach_velocity, line_pull
 from .joint_limits import clip_to_ranges, outside_ranges, require_in_ranges
+from .limit_slide import LimitSlide
 from .metrics import algorithm2_max_deviation, direction_error_deg, e_mean_sigma, straight_reference, xi
 from .online_learning import Learner
 
@@ -78,6 +79,8 @@ class ServoSettings:
     gain_per_s: float = default_of(Servo, "gain_per_s")
     path_gain_per_s: float | str = default_of(Servo, "path_gain_per_s")
     integral_gain_per_s: float | str = default_of(Servo, "integral_gain_per_s")
+    joint_ranges: str = default_of(Servo, "joint_ranges")
+    limit_escape: str = default_of(Servo, "limit_escape")
 
     def loop_gains(self, robot: Kinematics) -> tuple[float, float]:
         """(path gain, integral gain) in 1/s for ``robot``, "auto" resolved by :func:`~dmsnn.config.auto_loop_gains`."""
@@ -97,6 +100,8 @@ class ServoSettings:
             s.gain_per_s,
             s.path_gain_per_s,
             s.integral_gain_per_s,
+            s.joint_ranges,
+            s.limit_escape,
         )
 
 
@@ -139,6 +144,8 @@ def servo_trial(
     path, vds, vas, clipped = [robot.fk(q)], [], [], []
     path_gain, integral_gain = settings.loop_gains(robot)
     shortfall = ShortfallIntegral(integral_gain, settings.max_speed_m_s, robot.task_dim)
+    held = settings.joint_ranges == "held"
+    slide = LimitSlide(robot.n_joints, robot.task_dim) if held and settings.limit_escape == "resolve" else None
     steps = 0
     for steps in range(1, settings.max_steps + 1):
         x = path[-1]
@@ -159,14 +166,21 @@ def servo_trial(
         qdot = controller.command(q, v_d)
         if not np.all(np.isfinite(qdot)):
             raise SensorError(f"controller {controller.name} returned a non-finite joint velocity {qdot.tolist()}")
-        q_next, qdot, hit = clip_to_ranges(q, qdot, settings.period_s, ranges)
+        if held:
+            q_next, qdot, hit = clip_to_ranges(q, qdot, settings.period_s, ranges)
+            if slide is not None and hit.any():  # the period still counts as held (``hit``)
+                q_next, qdot, _ = clip_to_ranges(q, slide.command(qdot, v_d, hit), settings.period_s, ranges)
+        else:
+            q_next, hit = q + qdot * settings.period_s, np.zeros(len(q), dtype=bool)
         clipped.append(bool(hit.any()))
         vds.append(v_d)
         vas.append(robot.jacobian(q) @ qdot)
+        path.append(robot.fk(q_next))
+        if slide is not None:
+            slide.observe(q_next - q, path[-1] - path[-2])
         q = q_next
-        path.append(robot.fk(q))
     final = float(np.linalg.norm(x_target - path[-1]))
-    outside = bool(outside_ranges(q, ranges, numbers))
+    outside = held and bool(outside_ranges(q, ranges, numbers))
     dim = robot.task_dim
     return Trial(
         target_index,
