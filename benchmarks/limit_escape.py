@@ -17,6 +17,8 @@ VARIANTS = {
     "held": {"joint_ranges": "held", "limit_escape": "none"},
     "held + resolve": {"joint_ranges": "held", "limit_escape": "resolve"},
     "free (paper)": {"joint_ranges": "free", "limit_escape": "none"},
+    "held + integral": {"joint_ranges": "held", "limit_escape": "none", "integral_gain_per_s": 2.0},
+    "held + pull": {"joint_ranges": "held", "limit_escape": "none", "path_gain_per_s": 10.0},
 }
 
 
@@ -29,7 +31,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--train-seeds", type=seeds, default=[0, 1, 2])
     ap.add_argument("--servo-seeds", type=seeds, default=[300, 400])
-    ap.add_argument("--variants", default=",".join(VARIANTS), help="comma-separated names of VARIANTS")
+    ap.add_argument("--variants", default=",".join(list(VARIANTS)[:3]), help="comma-separated names of VARIANTS")
     ap.add_argument("--controller", default="dmsnn", help="dmsnn, pinv or linear")
     args = ap.parse_args()
     names = args.variants.split(",")

@@ -189,7 +189,7 @@ class Servo:
         "none",
         choice("none", "resolve"),
         "",
-        '"resolve": while a joint is held, the others re-solve v_d on a sensed Jacobian (docs/layouts.md)',
+        '"resolve": while a joint is held, the others re-solve v_d on a sensed Jacobian (docs/kinematic.md)',
     )
 
 
