@@ -7,8 +7,10 @@ straight line from the start (:func:`~.gain_schedule.line_pull`), and, with ``se
 the integral of what the sensed velocity fell short of v_d (:class:`~.gain_schedule.ShortfallIntegral`); both
 "auto" by default: on for an arm with more joints than task dimensions, off (the paper's loop) for the others
 (:meth:`ServoSettings.loop_gains`), theta_dot = controller(q, v_d), q += theta_dot T, a joint that
-would pass its range stopping at the limit (:mod:`.joint_limits`). A trial succeeds when
-||e|| < success_mm with every joint in its range; it stops then, or after max_steps periods.
+would pass its range stopping at the limit (:mod:`.joint_limits`; in a period with a joint held,
+``servo.limit_escape = "resolve"`` re-solves the others, :mod:`.limit_slide`). With ``servo.joint_ranges = "free"``
+(the paper's test) joints pass their ranges. A trial succeeds when ||e|| < success_mm with every joint in its
+range (held) or on the error alone (free); it stops then, or after max_steps periods.
 """
 
 from __future__ import annotations
@@ -37,8 +39,8 @@ class Trial:
     """One servo run: positions visited (m), desired and achieved task velocities (m/s).
 
     ``clipped``: per period, whether a joint was stopped at its range (the command would have taken it past);
-    ``ended_outside``: a joint ended outside its range (cannot happen: starts outside are refused and
-    commands are clipped; checked anyway, and such a trial is no success)."""
+    ``ended_outside``: with held joints, a joint ended outside its range (cannot happen: starts outside are refused
+    and commands are clipped; checked anyway, and such a trial is no success); with free joints, always False."""
 
     target_index: int
     start_q: np.ndarray
