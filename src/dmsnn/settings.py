@@ -209,6 +209,18 @@ class Servo:
         0.0, number(0.0, 10_000.0), "ms", "each step's delay drawn uniformly within +-this of sensor_delay_ms"
     )
     sensor_delay_seed: int = param(0, SEED, "", "the jitter's draws")
+    joint_ranges: str = param(
+        "held",
+        choice("held", "free"),
+        "",
+        '"held": a joint stops at its range; "free": joints pass it (the paper\'s §III-B test states no ranges)',
+    )
+    limit_escape: str = param(
+        "none",
+        choice("none", "resolve"),
+        "",
+        '"resolve": while a joint is held, the others re-solve v_d on a sensed Jacobian (docs/kinematic.md)',
+    )
 
 
 @dataclass(frozen=True)

@@ -7,8 +7,10 @@ straight line from the start (:func:`~.gain_schedule.line_pull`), and, with ``se
 the integral of what the sensed velocity fell short of v_d (:class:`~.gain_schedule.ShortfallIntegral`); both
 "auto" by default: on for an arm with more joints than task dimensions, off (the paper's loop) for the others
 (:meth:`ServoSettings.loop_gains`), theta_dot = controller(q, v_d), q += theta_dot T, a joint that
-would pass its range stopping at the limit (:mod:`.joint_limits`). A trial succeeds when
-||e|| < success_mm with every joint in its range; it stops then, or after max_steps periods. With
+would pass its range stopping at the limit (:mod:`.joint_limits`; in a period with a joint held,
+``servo.limit_escape = "resolve"`` re-solves the others, :mod:`.limit_slide`). With ``servo.joint_ranges = "free"``
+(the paper's test) joints pass their ranges. A trial succeeds when ||e|| < success_mm with every joint in its
+range (held) or on the error alone (free); it stops then, or after max_steps periods. With
 ``servo.rate_hz`` the loop keeps the wall clock's ticks (:mod:`.rate`: a late command is dropped and the arm held
 still, too many late ones stop the trial), and with ``servo.sensor_delay_ms`` the controller senses x late
 (:mod:`dmsnn.sensing.latency`); the metrics are always the true positions'.
@@ -32,6 +34,7 @@ from .activity import Activity, activity_summary
 from .controllers import Controller
 from .gain_schedule import ShortfallIntegral, approach_velocity, line_pull
 from .joint_limits import clip_to_ranges, outside_ranges, require_in_ranges
+from .limit_slide import LimitSlide
 from .metrics import algorithm2_max_deviation, direction_error_deg, e_mean_sigma, straight_reference, xi
 from .observer import KinematicStep, ServoObserver
 from .online_learning import Learner
@@ -43,10 +46,10 @@ class Trial:
     """One servo run: positions visited (m), desired and achieved task velocities (m/s).
 
     ``clipped``: per period, whether a joint was stopped at its range (the command would have taken it past);
-    ``ended_outside``: a joint ended outside its range (cannot happen: starts outside are refused and
-    commands are clipped; checked anyway, and such a trial is no success); ``activity``: a spiking controller's
-    spikes and synaptic events in the trial (None for the others); ``loop``: each step's compute time and
-    deadline, and why the clock stopped the trial, if it did (:mod:`.rate`)."""
+    ``ended_outside``: with held joints, a joint ended outside its range (cannot happen: starts outside are refused
+    and commands are clipped; checked anyway, and such a trial is no success); with free joints, always False;
+    ``activity``: a spiking controller's spikes and synaptic events in the trial (None for the others); ``loop``:
+    each step's compute time and deadline, and why the clock stopped the trial, if it did (:mod:`.rate`)."""
 
     target_index: int
     start_q: np.ndarray
@@ -91,6 +94,8 @@ class ServoSettings:
     path_gain_per_s: float | str = default_of(Servo, "path_gain_per_s")
     integral_gain_per_s: float | str = default_of(Servo, "integral_gain_per_s")
     rate: RateSettings = RateSettings()
+    joint_ranges: str = default_of(Servo, "joint_ranges")
+    limit_escape: str = default_of(Servo, "limit_escape")
 
     def loop_gains(self, robot: Kinematics) -> tuple[float, float]:
         """(path gain, integral gain) in 1/s for ``robot``, "auto" resolved by :func:`~dmsnn.config.auto_loop_gains`."""
@@ -110,6 +115,8 @@ class ServoSettings:
             s.path_gain_per_s,
             s.integral_gain_per_s,
             RateSettings.from_config(cfg),
+            s.joint_ranges,
+            s.limit_escape,
         )
 
 
@@ -164,6 +171,8 @@ def servo_trial(
     path_gain, integral_gain = settings.loop_gains(robot)
     shortfall = ShortfallIntegral(integral_gain, settings.max_speed_m_s, robot.task_dim)
     clock = LoopClock(settings.rate)
+    held = settings.joint_ranges == "held"
+    slide = LimitSlide(robot.n_joints, robot.task_dim) if held and settings.limit_escape == "resolve" else None
     steps = 0
     for steps in range(1, settings.max_steps + 1):
         clock.begin()
@@ -189,7 +198,12 @@ def servo_trial(
         commanded = qdot
         if not clock.ready():  # late: computed from what was sensed a period ago or more; hold the arm still
             qdot = np.zeros_like(qdot)
-        q_next, applied, hit = clip_to_ranges(q, qdot, settings.period_s, ranges)
+        if held:
+            q_next, applied, hit = clip_to_ranges(q, qdot, settings.period_s, ranges)
+            if slide is not None and hit.any():  # the period still counts as held (``hit``)
+                q_next, applied, _ = clip_to_ranges(q, slide.command(applied, v_d, hit), settings.period_s, ranges)
+        else:
+            q_next, applied, hit = q + qdot * settings.period_s, qdot, np.zeros(len(q), dtype=bool)
         if observer is not None:
             time_s = (steps - 1) * settings.period_s
             at = {"position_m": path[-1], "target_m": x_target}
@@ -198,13 +212,15 @@ def servo_trial(
         clipped.append(bool(hit.any()))
         vds.append(v_d)
         vas.append(robot.jacobian(q) @ qdot)
+        path.append(robot.fk(q_next))
+        if slide is not None:
+            slide.observe(q_next - q, path[-1] - path[-2])
         q = q_next
-        path.append(robot.fk(q))
         if clock.stop_reason:
             break
         clock.sleep_to_tick()
     final = float(np.linalg.norm(x_target - path[-1]))
-    outside = bool(outside_ranges(q, ranges, numbers))
+    outside = held and bool(outside_ranges(q, ranges, numbers))
     dim = robot.task_dim
     activity = getattr(controller, "activity", None)
     stopped = bool(clock.stop_reason)
