@@ -60,3 +60,18 @@ def test_the_getting_started_arm_loads(tmp_path: Path) -> None:
     cfg = load_config(tmp_path / "my_arm" / "arm.toml")
     assert cfg["robot"]["kind"] == "mjcf" and cfg["network"]["layout"] == "conjunctive"
     assert len(cfg["robot"]["joints"]) == 4
+
+
+def test_every_figure_a_page_shows_is_redrawn_by_the_figures_script() -> None:
+    """scripts/redraw_figures.py's FIGURES names the command behind each figure in docs/figures: a page that shows a
+    figure it does not list (or a listed one that is missing) fails here."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("redraw_figures", ROOT / "scripts" / "redraw_figures.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    pages = [ROOT / "README.md", *DOCS.glob("*.md")]
+    shown = {m for p in pages for m in re.findall(r"figures/([\w.-]+\.(?:png|gif))", p.read_text())}
+    assert shown and shown <= set(module.FIGURES), sorted(shown - set(module.FIGURES))
+    assert {f.name for f in (DOCS / "figures").iterdir()} == set(module.FIGURES)
+    assert {source for source, _ in module.FIGURES.values()} == set(module.SOURCES)
