@@ -8,11 +8,11 @@ import json
 import shutil
 from pathlib import Path
 
-import h5py
 import numpy as np
 import pytest
 
 nir = pytest.importorskip("nir", reason='the export extra is not installed: pip install -e ".[export]"')
+h5py = pytest.importorskip("h5py", reason='the export extra is not installed: pip install -e ".[export]"')
 
 from dmsnn.cli import main  # noqa: E402
 from dmsnn.config import load_config  # noqa: E402

@@ -129,7 +129,8 @@ def test_an_on_time_controller_misses_nothing_and_runs_at_the_rate():
     settings = ServoSettings(period_s=0.01, max_steps=20, rate=RateSettings(100.0, 1.0, 10))
     trial = servo_trial(robot, PinvController(robot), q0, robot.fk(np.deg2rad([60.0, 90.0])), settings)
     assert trial.steps == 20 and len(trial.loop.missed) == 20
-    assert trial.loop.wall_s >= 20 * 0.01  # it slept to every tick: never faster than the rate
+    # it slept to every tick: never faster than the rate (to the rounding of the clock's seconds since boot, ~1e-11 s)
+    assert trial.loop.wall_s >= 20 * 0.01 - 1e-9
 
 
 # --- the real arm: URArm on the fake UR host ------------------------------------------------------------------
