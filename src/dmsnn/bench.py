@@ -222,7 +222,8 @@ def control_period_ms(
     """Wall ms of one control period with trained weights: ``DmsnnController.command`` (encode, run one period,
     decode); with ``learning``, :class:`AdaptiveDmsnnController`'s ``observe`` (pair, replay
     ``iterations_per_period`` STDP iterations, copy the changed weights) + ``command``, every period learned."""
-    ctrl, q, commands = _control_run(cfg, ranges, sim, n_joints, task_dim, rng, periods, learning)
+    ctrl = bench_controller(cfg, ranges, sim, n_joints, task_dim, learning)
+    q, commands = _random_run(ctrl, rng, periods)
     period_s = cfg["control"]["period_ms"] / 1e3
     x = np.zeros(task_dim)
     t0 = time.perf_counter()
@@ -234,21 +235,11 @@ def control_period_ms(
     return 1e3 * (time.perf_counter() - t0) / periods
 
 
-def _control_run(
-    cfg: dict[str, Any],
-    ranges: dict[str, list[float]],
-    sim: Simulator,
-    n_joints: int,
-    task_dim: int,
-    rng: np.random.Generator,
-    periods: int,
-    learning: bool,
-) -> tuple[DmsnnController, np.ndarray, np.ndarray]:
-    """A controller of ``sim``'s weights reset at a random posture, and ``periods`` random commands (rng)."""
-    ctrl = bench_controller(cfg, ranges, sim, n_joints, task_dim, learning)
-    q = rng.uniform(-1, 1, n_joints)
+def _random_run(ctrl: DmsnnController, rng: np.random.Generator, periods: int) -> tuple[np.ndarray, np.ndarray]:
+    """``ctrl`` reset at a random posture (returned) and ``periods`` random commands (rng)."""
+    q = rng.uniform(-1, 1, ctrl.n_joints)
     ctrl.reset(q)
-    return ctrl, q, rng.uniform(-1, 1, (periods, task_dim))
+    return q, rng.uniform(-1, 1, (periods, ctrl.task_dim))
 
 
 def control_activity(
@@ -262,7 +253,8 @@ def control_activity(
 ) -> dict[str, float]:
     """Spikes and synaptic events per control period (:mod:`dmsnn.control.activity`) on the commands that
     :func:`control_period_ms` times, untimed; the first period (after the warm-up) is left out."""
-    ctrl, q, commands = _control_run(cfg, ranges, sim, n_joints, task_dim, np.random.default_rng(seed), periods, False)
+    ctrl = bench_controller(cfg, ranges, sim, n_joints, task_dim, learning=False)
+    q, commands = _random_run(ctrl, np.random.default_rng(seed), periods)
     ctrl.command(q, commands[0])
     ctrl.activity.clear()
     for v in commands[1:]:
