@@ -145,3 +145,14 @@ def test_end_to_end_the_resolve_frees_a_trapped_trial():
         finals[escape] = servo_trial(model.robot, make_controller(model), q0, target, s)
     assert not finals["none"].success and finals["none"].final_error_m > 0.3 and finals["none"].touched_limit
     assert finals["resolve"].success and finals["resolve"].touched_limit
+
+
+def test_broyden_update_is_exact_along_the_step_and_unchanged_across_it() -> None:
+    from dmsnn.control.broyden import broyden_update
+
+    rng = np.random.default_rng(4)
+    jac, step, seen = rng.normal(size=(6, 3)), rng.normal(size=3), rng.normal(size=6)
+    new = broyden_update(jac, step, seen)
+    np.testing.assert_allclose(new @ step, seen, atol=1e-12)
+    across = np.cross(step, rng.normal(size=3))  # orthogonal to the step
+    np.testing.assert_allclose(new @ across, jac @ across, atol=1e-12)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..robots import regularized_pinv
+from .broyden import broyden_update
 
 
 def resolve_on_free_joints(
@@ -45,9 +46,8 @@ class LimitSlide:
     def observe(self, dq: np.ndarray, dx: np.ndarray) -> None:
         """Broyden's update from one period's applied joint step ``dq`` (rad) and sensed task step ``dx``."""
         dq = np.asarray(dq, dtype=float)
-        norm2 = float(dq @ dq)
-        if norm2 > 0.0:
-            self.jacobian += np.outer(np.asarray(dx, dtype=float) - self.jacobian @ dq, dq) / norm2
+        if float(dq @ dq) > 0.0:
+            self.jacobian = broyden_update(self.jacobian, dq, np.asarray(dx, dtype=float))
 
     def command(self, qdot: np.ndarray, v_desired: np.ndarray, held: np.ndarray) -> np.ndarray:
         """The command for a period in which the ``held`` joints (bool per joint) are stopped at a limit; the

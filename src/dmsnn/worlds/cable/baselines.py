@@ -15,6 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ...control.broyden import broyden_update
 from ...errors import ConfigError
 from .plant import CablePlant
 from .sensor import Sensor
@@ -107,9 +108,8 @@ class BroydenController:
         q, s = np.asarray(q, dtype=float), np.asarray(features, dtype=float)
         if self._last is not None and self.jacobian is not None:
             dr, ds = q - self._last[0], s - self._last[1]
-            norm2 = float(dr @ dr)
-            if norm2 > self.min_move**2:
-                self.jacobian = self.jacobian + np.outer(ds - self.jacobian @ dr, dr) / norm2
+            if float(dr @ dr) > self.min_move**2:
+                self.jacobian = broyden_update(self.jacobian, dr, ds)
         self._last = (q, s)
 
     def command(self, q: np.ndarray, v_desired: np.ndarray) -> np.ndarray:
