@@ -22,6 +22,7 @@ import numpy as np
 
 from dmsnn.config import load_config
 from dmsnn.robots import DHArm, DHTable
+from dmsnn.settings_tree import load_settings
 from dmsnn.training import train
 from dmsnn.worlds import servo_report
 
@@ -51,7 +52,7 @@ def main() -> None:
             None, ["network.layout=conjunctive", "training.iterations=6000", f"training.seed={seed}", *args.overrides]
         )
         t0 = time.perf_counter()
-        run = train(cfg, robot=arm)
+        run = train(load_settings(cfg), robot=arm)
         out = {
             "seed": seed,
             "servo_seed": args.servo_seed,

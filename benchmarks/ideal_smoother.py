@@ -20,7 +20,7 @@ import argparse
 
 import numpy as np
 
-from dmsnn.config import load_config
+from dmsnn.settings_tree import load_settings
 from dmsnn.training import train
 from dmsnn.training.datasets import draw_postures, random_directions
 
@@ -34,7 +34,7 @@ def main() -> None:
     ap.add_argument("--set", dest="overrides", action="append", default=[])
     args = ap.parse_args()
     # a short training run builds the model exactly as the preset does (ranges, joint scales from the data)
-    model = train(load_config(args.preset, ["training.iterations=200", *args.overrides])).model
+    model = train(load_settings(args.preset, ["training.iterations=200", *args.overrides])).model
     spec, layout, robot = model.spec, model.layout, model.robot
     rng = np.random.default_rng(args.seed)
 

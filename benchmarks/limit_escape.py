@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from dmsnn.config import load_config
+from dmsnn.settings_tree import load_settings
 from dmsnn.training import train
 from dmsnn.worlds import servo_report
 
@@ -38,7 +38,7 @@ def main() -> None:
     print(f"{'variant':<16} {'train':>5} {'servo':>5} {'success':>8} {'e_mean mm':>10} {'dir err':>8} {'clipped':>8}")
     totals = {n: [0, 0] for n in names}
     for train_seed in args.train_seeds:
-        model = train(load_config("planar2dof", [f"training.seed={train_seed}"])).model
+        model = train(load_settings("planar2dof", [f"training.seed={train_seed}"])).model
         for servo_seed in args.servo_seeds:
             for name in names:
                 s = servo_report(model, args.controller, {**VARIANTS[name], "seed": servo_seed}).summary()

@@ -16,7 +16,7 @@ import argparse
 
 import numpy as np
 
-from dmsnn.config import load_config
+from dmsnn.settings_tree import load_settings
 from dmsnn.training import train
 from dmsnn.worlds import servo_report
 
@@ -34,7 +34,7 @@ def main() -> None:
     args = ap.parse_args()
     for preset in args.presets:
         for seed in args.seeds:
-            model = train(load_config(preset, [*args.overrides, f"training.seed={seed}"])).model
+            model = train(load_settings(preset, [*args.overrides, f"training.seed={seed}"])).model
             dm, pv = (servo_report(model, kind, {"repeats": 1}).trials for kind in ("dmsnn", "pinv"))
             free = [i for i, t in enumerate(pv) if not t.touched_limit]
             held = [i for i in range(len(pv)) if i not in free]

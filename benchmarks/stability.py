@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 
 from dmsnn.config import load_config
+from dmsnn.settings_tree import load_settings
 from dmsnn.training import train
 from dmsnn.worlds import servo_report
 
@@ -61,7 +62,7 @@ def main() -> None:
                     row(preset, name, model.spec.n_neurons, seed, iteration, servo_report(model).summary()), flush=True
                 )
 
-            model = train(cfg, on_checkpoint=report).model
+            model = train(load_settings(cfg), on_checkpoint=report).model
             if args.baselines and seed == args.seeds[0]:
                 for kind in ("pinv", "linear"):
                     print(row(preset, kind, "–", "–", "–", servo_report(model, kind).summary()), flush=True)

@@ -1,7 +1,7 @@
 """Peak memory of training: measured in a fresh process against the size guard's prediction.
 
 For each config and iteration count, a child process trains as ``dmsnn train`` does
-(``train(cfg)``: no spike counts, no kept checkpoints) and reports its peak resident set
+(``train(settings)``: no spike counts, no kept checkpoints) and reports its peak resident set
 (VmHWM from /proc/self/status, ru_maxrss where /proc is missing) and what
 ``check_training_size`` predicted before drawing a sample. The table shows both and their
 ratio, and for each config the change of the peak from the fewest to the most iterations
@@ -43,16 +43,16 @@ def peak_rss_bytes() -> int:
 
 
 def child(preset: str, iterations: int, overrides: list[str], keep_checkpoints: bool) -> None:
-    from dmsnn.config import load_config
     from dmsnn.robots import make_robot
+    from dmsnn.settings_tree import load_settings
     from dmsnn.training import train
     from dmsnn.training.trainer import check_training_size
 
-    cfg = load_config(preset, [*overrides, f"training.iterations={iterations}"])
-    robot = make_robot(cfg["robot"])
-    est = check_training_size(cfg, robot.n_joints, robot.task_dim, keep_checkpoints=keep_checkpoints)
+    settings = load_settings(preset, [*overrides, f"training.iterations={iterations}"])
+    robot = make_robot(settings.robot)
+    est = check_training_size(settings, robot.n_joints, robot.task_dim, keep_checkpoints=keep_checkpoints)
     t0 = time.perf_counter()
-    run = train(cfg, keep_checkpoints=keep_checkpoints)
+    run = train(settings, keep_checkpoints=keep_checkpoints)
     wall = time.perf_counter() - t0
     parts = ("base", "network", "currents", "samples", "drawing", "checkpoints", "spike_counts")
     print(

@@ -13,7 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from dmsnn.config import load_config
+from dmsnn.settings_tree import load_settings
 from dmsnn.training import train
 from dmsnn.viewer import Recording, ServoLog
 from dmsnn.worlds import servo_report
@@ -26,7 +26,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=7, help="servo target seed (not 100 or 200, the reported ones)")
     ap.add_argument("--rounds", type=int, default=2)
     args = ap.parse_args()
-    model = train(load_config(args.config)).model
+    model = train(load_settings(args.config)).model
     servo = {"targets": args.targets, "repeats": 1, "seed": args.seed}
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run.rrd"

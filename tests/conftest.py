@@ -11,6 +11,7 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from dmsnn.engine import BACKENDS, available_backends, make_simulator  # noqa: E402
+from dmsnn.settings_tree import load_settings
 
 
 @pytest.fixture(params=sorted(BACKENDS))
@@ -24,12 +25,11 @@ def Simulator(request):  # noqa: N802 - named like the class it stands for, as i
 @pytest.fixture(scope="module")
 def model_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A small trained planar2dof model on disk (30 iterations), for tests that damage or misuse model files."""
-    from dmsnn.config import load_config
     from dmsnn.modelio import save_model
     from dmsnn.training import train
 
     path = tmp_path_factory.mktemp("model") / "m.npz"
-    save_model(train(load_config("planar2dof", ["training.iterations=30"])).model, path)
+    save_model(train(load_settings("planar2dof", ["training.iterations=30"])).model, path)
     return path
 
 

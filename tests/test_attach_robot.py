@@ -11,6 +11,7 @@ from dmsnn.errors import ConfigError, ModelFileError
 from dmsnn.model.trained import ATTACH_TOLERANCE_M, RECORDED_POSTURES, PostureRecord
 from dmsnn.modelio import load_model, save_model
 from dmsnn.robots import PlanarArm, make_robot
+from dmsnn.settings_tree import load_settings
 from dmsnn.training import train
 from dmsnn.training.datasets import paper_samples
 from dmsnn.training.trainer import train_samples
@@ -25,7 +26,7 @@ def cfg():
 
 @pytest.fixture(scope="module")
 def model(cfg):
-    return train(cfg).model
+    return train(load_settings(cfg)).model
 
 
 def test_a_trained_model_records_fk_at_training_postures(cfg, model):
@@ -58,7 +59,7 @@ def test_a_robot_with_other_link_lengths_is_refused_naming_the_difference(model)
 
 def test_a_custom_robot_is_recorded_and_the_config_robot_is_refused_for_it():
     long_arm = PlanarArm([0.4, 0.3], RANGES)
-    model = train(load_config("planar2dof", ["training.iterations=20"]), robot=long_arm).model
+    model = train(load_settings("planar2dof", ["training.iterations=20"]), robot=long_arm).model
     np.testing.assert_array_equal(model.postures.x, [long_arm.fk(q) for q in model.postures.theta])
     with pytest.raises(ConfigError, match="mm"):
         model.attach_robot(PlanarArm([0.3, 0.3], RANGES))
@@ -110,7 +111,8 @@ def test_a_kinematic_model_without_its_posture_record_is_neither_saved_nor_loade
     with pytest.raises(ModelFileError, match="no posture record .* format version 4 must have: it was removed"):
         load_model(tmp_path / "gone.npz")
     robot = make_robot(cfg["robot"])
-    plain = train_samples(cfg, robot.joint_ranges_rad, paper_samples(robot, 20, np.random.default_rng(3))).model
+    samples = paper_samples(robot, 20, np.random.default_rng(3))
+    plain = train_samples(load_settings(cfg), robot.joint_ranges_rad, samples).model
     with pytest.raises(ConfigError, match="saved with its posture record"):
         save_model(plain, tmp_path / "plain.npz")
     assert not (tmp_path / "plain.npz").exists()
@@ -133,13 +135,14 @@ def test_recorded_samples_record_nothing_unless_given_postures(cfg):
     """train_samples (e.g. a camera's babbling: velocities, no kinematic model of the task space) records nothing."""
     robot = make_robot(cfg["robot"])
     samples = paper_samples(robot, 20, np.random.default_rng(3))
-    plain = train_samples(cfg, robot.joint_ranges_rad, samples).model
+    plain = train_samples(load_settings(cfg), robot.joint_ranges_rad, samples).model
     assert plain.postures is None
     assert plain.attach_robot(PlanarArm([0.35, 0.3], RANGES)).robot_object is not None
     rec = PostureRecord.of(robot, samples.theta)
-    given = train_samples(cfg, robot.joint_ranges_rad, samples, postures=rec).model
+    given = train_samples(load_settings(cfg), robot.joint_ranges_rad, samples, postures=rec).model
     assert given.postures is rec
     with pytest.raises(ConfigError, match="mm"):
         given.attach_robot(PlanarArm([0.35, 0.3], RANGES))
     with pytest.raises(ValueError, match="postures must hold"):
-        train_samples(cfg, robot.joint_ranges_rad, samples, postures=PostureRecord(rec.theta[:, :1], rec.x))
+        cut = PostureRecord(rec.theta[:, :1], rec.x)
+        train_samples(load_settings(cfg), robot.joint_ranges_rad, samples, postures=cut)

@@ -21,6 +21,7 @@ from dmsnn.config import effective_settings, load_config, preset_names
 from dmsnn.errors import ConfigError
 from dmsnn.modelio import load_model, save_model
 from dmsnn.robots import make_robot
+from dmsnn.settings_tree import load_settings
 from dmsnn.training import train
 from dmsnn.training.trainer import network_size
 
@@ -70,23 +71,23 @@ def test_dmsnn_config_says_what_auto_chose_and_why(planar4: Path) -> None:
 
 def test_the_conjunctive_layout_has_its_own_output_size_and_rest_snap(planar4: Path) -> None:
     cfg = load_config(planar4, ["training.iterations=20"])
-    spec = train(cfg).model.spec
+    spec = train(load_settings(cfg)).model.spec
     assert [b.size for b in spec.outputs] == [68] * 4 and spec.drive.rest_snap_mv == 0.001
     rows = _by_key(effective_settings(planar4))
     assert rows["network.neurons_per_bundle"] == (68, "layout conjunctive [config: 36, default]")
     assert rows["network.drive.rest_snap_mv"] == (0.001, "layout conjunctive [config: false, default]")
     # false: the network's own (36 outputs, and its snap: off by default)
     off = ["training.iterations=20", "network.conjunctive.neurons_per_bundle=false"]
-    spec = train(load_config(planar4, [*off, "network.conjunctive.rest_snap_mv=false"])).model.spec
+    spec = train(load_settings(planar4, [*off, "network.conjunctive.rest_snap_mv=false"])).model.spec
     assert [b.size for b in spec.outputs] == [36] * 4 and spec.drive.rest_snap_mv is None
-    separate = train(load_config(planar4, ["training.iterations=20", "network.layout=separate"])).model.spec
+    separate = train(load_settings(planar4, ["training.iterations=20", "network.layout=separate"])).model.spec
     assert [b.size for b in separate.outputs] == [36] * 4 and separate.drive.rest_snap_mv is None
 
 
 def _outputs_per_bundle(name: str, *overrides: str) -> int:
     cfg = load_config(name, overrides)
     robot = make_robot(cfg["robot"])
-    return network_size(cfg, robot.n_joints, robot.task_dim)[1] // robot.n_joints
+    return network_size(load_settings(cfg), robot.n_joints, robot.task_dim)[1] // robot.n_joints
 
 
 def test_the_presets_keep_the_output_size_their_figures_were_measured_with() -> None:
@@ -124,7 +125,7 @@ def _rewrite(path: Path, out: Path, edit) -> Path:
 
 def test_older_model_files_load_as_they_were_trained(tmp_path: Path) -> None:
     # a 3-joint model of a format without network.layout: the paper's layout, not what "auto" picks today
-    sep = save_model(train(load_config("planar3link", ["training.iterations=20"])).model, tmp_path / "s.npz")
+    sep = save_model(train(load_settings("planar3link", ["training.iterations=20"])).model, tmp_path / "s.npz")
 
     def no_layout(net: dict) -> None:
         for key in ("layout", "conjunctive"):
@@ -135,7 +136,7 @@ def test_older_model_files_load_as_they_were_trained(tmp_path: Path) -> None:
     assert old.layout.name == "separate" and old.spec.n_neurons == 8 * 36
     # a conjunctive model of 0.18: its outputs of the network's size, no rest snap
     cfg = load_config("planar3link", ["training.iterations=20", "network.layout=conjunctive"])
-    conj = train(load_config(cfg, ["network.conjunctive.neurons_per_bundle=false"])).model
+    conj = train(load_settings(cfg, ["network.conjunctive.neurons_per_bundle=false"])).model
     path = save_model(conj, tmp_path / "c.npz")
 
     def before_019(net: dict) -> None:

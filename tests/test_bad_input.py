@@ -13,6 +13,7 @@ from dmsnn.config import SCHEMA, load_config
 from dmsnn.control.controllers import LinearMapController, PinvController
 from dmsnn.errors import ConfigError, SensorError
 from dmsnn.robots import PlanarArm, make_robot
+from dmsnn.settings_tree import load_settings
 from dmsnn.training import trainer
 
 # ---------------------------------------------------------------- config files and values
@@ -231,7 +232,7 @@ def test_train_takes_a_robot_object_and_a_saved_model_refuses_to_guess_it(tmp_pa
     from dmsnn.worlds import servo_report
 
     robot = LongArm([0.4, 0.3], [[0.0, 90.0], [30.0, 120.0]])
-    model = train(load_config("planar2dof", ["training.iterations=200"]), robot=robot).model
+    model = train(load_settings("planar2dof", ["training.iterations=200"]), robot=robot).model
     assert model.robot is robot and model.meta["custom_robot"] == "LongArm"
     assert servo_report(model, "pinv", {"targets": 2, "repeats": 1}).summary()["success_rate"] == 1.0
     path = save_model(model, tmp_path / "m.npz")

@@ -11,6 +11,7 @@ from dmsnn.cli import main
 from dmsnn.config import load_config
 from dmsnn.engine import Raster, available_backends
 from dmsnn.experiments.crosscheck import compare_rasters, crosscheck
+from dmsnn.settings_tree import load_settings
 
 needs_brian2 = pytest.mark.skipif("brian2" not in available_backends(), reason="brian2 (.[reference]) not installed")
 
@@ -114,7 +115,7 @@ def test_engine_config_keys_are_checked_and_chosen(tmp_path):
             make_simulator(spec, backend="brian2", target="cpp")
     if "brian2" in available_backends():  # training on the reference backend gives the default engine's weights
         cfg = ["training.iterations=30", "training.checkpoint_every=30"]
-        ref = train(load_config("planar2dof", [*cfg, "engine.backend=brian2"])).model
-        default = train(load_config("planar2dof", cfg)).model
+        ref = train(load_settings("planar2dof", [*cfg, "engine.backend=brian2"])).model
+        default = train(load_settings("planar2dof", cfg)).model
         np.testing.assert_array_equal(ref.weights.exc, default.weights.exc)
         assert ref.config["engine"]["backend"] == "brian2"

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from dmsnn.robots import PlanarArm
+from dmsnn.settings_tree import load_settings
 from dmsnn.training import babbling_samples, paper_samples
 from dmsnn.training.datasets import Samples, draw_postures
 
@@ -126,6 +127,6 @@ def test_the_training_data_follows_the_layouts_edge_margin():
     for preset, wanted in (("ur5e-kinematic", True), ("planar2dof", False)):
         cfg = load_config(preset)
         robot = make_robot(cfg["robot"])
-        s = make_samples(cfg, robot, 300, np.random.default_rng(0))
+        s = make_samples(load_settings(cfg), robot, 300, np.random.default_rng(0))
         lo, hi = robot.joint_ranges_rad[:, 0], robot.joint_ranges_rad[:, 1]
         assert ((s.theta == lo) | (s.theta == hi)).any() == wanted, preset

@@ -13,18 +13,18 @@ nir = pytest.importorskip("nir", reason='the export extra is not installed: pip 
 pytest.importorskip("spyx", reason='the deploy extra (Spyx) is not installed: pip install -e ".[deploy]"')
 
 from dmsnn.cli import main  # noqa: E402
-from dmsnn.config import load_config  # noqa: E402
 from dmsnn.engine import Raster  # noqa: E402
 from dmsnn.experiments.deployment import deployment_check  # noqa: E402
 from dmsnn.export import export_nir, read_nir_graph  # noqa: E402
 from dmsnn.export.nir_import import parse_map  # noqa: E402
 from dmsnn.export.spyx_runner import SpyxRunner  # noqa: E402
+from dmsnn.settings_tree import load_settings  # noqa: E402
 from dmsnn.training import train  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
-    model = train(load_config("planar2dof-lif", ["training.iterations=200"])).model
+    model = train(load_settings("planar2dof-lif", ["training.iterations=200"])).model
     out = tmp_path_factory.mktemp("deploy") / "map.nir"
     export_nir(model, out)
     return model, out

@@ -9,6 +9,7 @@ import pytest
 from dmsnn.cli import main
 from dmsnn.config import effective_settings, load_config
 from dmsnn.model.layouts.base import SPEC_FIELDS
+from dmsnn.settings_tree import load_settings
 from dmsnn.training import train
 
 
@@ -36,7 +37,7 @@ def test_the_separate_layout_replaces_nothing() -> None:
 def test_what_is_shown_is_what_the_engine_gets(layout: str) -> None:
     """Every key the rows show as replaced by the layout holds, in the built spec, exactly the value shown."""
     cfg = load_config("planar2dof", [f"network.layout={layout}", "training.iterations=20"])
-    spec = train(cfg).model.spec
+    spec = train(load_settings(cfg)).model.spec
     rows = _by_key(effective_settings("planar2dof", [f"network.layout={layout}", "training.iterations=20"]))
     for key, (part, field) in SPEC_FIELDS.items():
         assert getattr(getattr(spec, part), field) == rows[key][0], key

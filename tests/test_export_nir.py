@@ -15,11 +15,11 @@ nir = pytest.importorskip("nir", reason='the export extra is not installed: pip 
 h5py = pytest.importorskip("h5py", reason='the export extra is not installed: pip install -e ".[export]"')
 
 from dmsnn.cli import main  # noqa: E402
-from dmsnn.config import load_config  # noqa: E402
 from dmsnn.errors import ModelFileError  # noqa: E402
 from dmsnn.export import export_nir, read_nir_model, sidecar_path, to_nir  # noqa: E402
 from dmsnn.export.nir_export import EDGES  # noqa: E402
 from dmsnn.modelio import load_model, save_model  # noqa: E402
+from dmsnn.settings_tree import load_settings  # noqa: E402
 from dmsnn.training import train  # noqa: E402
 from dmsnn.worlds import servo_report  # noqa: E402
 
@@ -28,7 +28,7 @@ SERVO = {"targets": 2, "repeats": 1, "seed": 300}
 
 @pytest.fixture(scope="module")
 def lif_model():
-    return train(load_config("planar2dof-lif", ["training.iterations=60"])).model
+    return train(load_settings("planar2dof-lif", ["training.iterations=60"])).model
 
 
 @pytest.fixture(scope="module")
@@ -180,7 +180,7 @@ def test_a_damaged_graph_is_refused_naming_the_node(exported, tmp_path, capsys, 
 
 def test_shapes_that_do_not_fit_are_refused(lif_model, exported, tmp_path) -> None:
     """A graph of another network size than the sidecar's, and a weight node wired another way."""
-    small = train(load_config("planar2dof-lif", ["training.iterations=5", "network.neurons_per_bundle=20"])).model
+    small = train(load_settings("planar2dof-lif", ["training.iterations=5", "network.neurons_per_bundle=20"])).model
     other = tmp_path / "small.nir"
     export_nir(small, other)
     with pytest.raises(ModelFileError, match="node 'input_neurons' has 80 neurons; the sidecar's network has 144"):
@@ -216,7 +216,7 @@ def test_export_writes_nothing_when_the_model_is_bad(tmp_path, capsys) -> None:
 
 
 def test_export_of_the_conjunctive_layout_round_trips(tmp_path) -> None:
-    model = train(load_config("planar2dof-lif", ["training.iterations=20", "network.layout=conjunctive"])).model
+    model = train(load_settings("planar2dof-lif", ["training.iterations=20", "network.layout=conjunctive"])).model
     out = tmp_path / "c.nir"
     export_nir(model, out)
     back = read_nir_model(out)

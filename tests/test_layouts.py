@@ -11,6 +11,7 @@ from dmsnn.errors import ConfigError
 from dmsnn.model import Bundle, DirectionCode, IzhikevichParams, PopulationCode
 from dmsnn.model.layouts import ConjunctiveLayout, SeparateLayout, Task, make_layout
 from dmsnn.modelio import load_model, save_model
+from dmsnn.settings_tree import load_settings
 from dmsnn.training import train
 from dmsnn.training.datasets import Samples
 from dmsnn.training.presentation import conditioned
@@ -157,7 +158,7 @@ def test_separate_layout_training_is_deterministic():
     """The same config trains to the same bits twice in one process (bit identity holds on one machine and one set
     of versions; across CPUs NumPy's SIMD kernels round differently, so no hash is pinned)."""
     cfg = load_config("planar2dof", ["training.iterations=400", "training.checkpoint_every=400"])
-    a, b = train(cfg).model.weights, train(cfg).model.weights
+    a, b = train(load_settings(cfg)).model.weights, train(load_settings(cfg)).model.weights
     assert np.array_equal(a.exc, b.exc) and np.array_equal(a.inh, b.inh)
     assert a.exc.any()  # it learned something
 
@@ -171,7 +172,7 @@ def test_separate_layout_servoes_as_measured_on_any_cpu():
     35.4-48.2 mm and 24.3-28.7 deg. The bands (30-65 mm, 22-33 deg) hold the seeds' spread with room: a CPU changes
     rounding, and rounding in a spiking network acts like another seed. The linear map's 53 mm / 20 deg is the
     ceiling this layout reaches (docs/layouts.md)."""
-    model = train(load_config("planar2dof")).model
+    model = train(load_settings("planar2dof")).model
     s = servo_report(model).summary()
     assert s["success_rate"] == 1.0
     assert 30.0 <= s["e_mean_mm"] <= 65.0
@@ -180,7 +181,7 @@ def test_separate_layout_servoes_as_measured_on_any_cpu():
 
 @pytest.fixture(scope="module")
 def conjunctive_model():
-    return train(load_config("planar2dof", ["network.layout=conjunctive"])).model
+    return train(load_settings("planar2dof", ["network.layout=conjunctive"])).model
 
 
 def test_conjunctive_layout_learns_a_theta_dependent_map(conjunctive_model):
@@ -213,7 +214,7 @@ def test_conjunctive_model_round_trips_and_old_files_load_as_separate(conjunctiv
     a.reset(q), b.reset(q)
     np.testing.assert_array_equal(a.command(q, v), b.command(q, v))
     # a file written before layouts existed has no network.layout: it is the paper's layout
-    sep = train(load_config("planar2dof", ["training.iterations=50"])).model
+    sep = train(load_settings("planar2dof", ["training.iterations=50"])).model
     path = save_model(sep, tmp_path / "s.npz")
     with np.load(path) as z:
         arrays = {k: z[k] for k in z.files}
@@ -238,7 +239,7 @@ def test_conjunctive_controller_settles_on_its_first_command(conjunctive_model):
 def test_prepare_builds_the_configured_layout(conjunctive_model):
     assert (
         prepare(
-            conjunctive_model.config,
+            load_settings(conjunctive_model.config),
             conjunctive_model.robot.joint_ranges_rad,
             Samples(np.zeros((4, 2)), np.eye(2)[[0, 1, 0, 1]], np.ones((4, 2))),
         ).layout.name

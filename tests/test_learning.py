@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from dmsnn.config import load_config
+from dmsnn.settings_tree import load_settings
 from dmsnn.training import train
 from dmsnn.worlds import servo_report
 
@@ -15,11 +16,11 @@ CFG_3000 = ["training.iterations=3000", "training.checkpoint_every=1000"]
 
 @pytest.fixture(scope="module")
 def run():
-    return train(load_config("planar2dof", CFG_3000), record_spike_counts=True, keep_checkpoints=True)
+    return train(load_settings("planar2dof", CFG_3000), record_spike_counts=True, keep_checkpoints=True)
 
 
 def test_training_is_bit_for_bit_deterministic(run):
-    again = train(load_config("planar2dof", CFG_3000), record_spike_counts=True)
+    again = train(load_settings("planar2dof", CFG_3000), record_spike_counts=True)
     np.testing.assert_array_equal(run.model.weights.exc, again.model.weights.exc)
     np.testing.assert_array_equal(run.model.weights.inh, again.model.weights.inh)
     np.testing.assert_array_equal(run.spike_counts, again.spike_counts)
@@ -37,7 +38,7 @@ def test_weights_stay_in_bounds_and_budget(run):
 def test_learned_map_servos_and_untrained_does_not(run):
     trained = servo_report(run.model, servo=SERVO).summary()
     assert trained["success_rate"] >= 0.8, trained
-    untrained = train(load_config("planar2dof", ["training.iterations=1"])).model
+    untrained = train(load_settings("planar2dof", ["training.iterations=1"])).model
     untrained.weights.exc[:] = 0.0
     untrained.weights.inh[:] = 0.0
     silent = servo_report(untrained, servo={**SERVO, "targets": 2}).summary()
@@ -62,8 +63,8 @@ def test_training_monitor_records_the_first_iterations_and_changes_nothing():
     from dmsnn.engine import SpikeMonitor
 
     cfg = load_config("planar2dof", ["training.iterations=50", "training.checkpoint_every=50"])
-    plain = train(cfg, record_spike_counts=True)
-    run = train(cfg, monitor=SpikeMonitor(until_step=6 * 80), record_spike_counts=True)
+    plain = train(load_settings(cfg), record_spike_counts=True)
+    run = train(load_settings(cfg), monitor=SpikeMonitor(until_step=6 * 80), record_spike_counts=True)
     np.testing.assert_array_equal(run.model.weights.exc, plain.model.weights.exc)
     np.testing.assert_array_equal(run.spike_counts, plain.spike_counts)
     steps, neurons = run.raster.steps, run.raster.neurons
@@ -77,11 +78,12 @@ def test_streamed_currents_give_the_same_weights_however_the_stream_is_cut(monke
     from dmsnn.training import trainer
 
     cfg = load_config("planar2dof", ["training.iterations=200", "training.checkpoint_every=50"])
-    whole = train(cfg, record_spike_counts=True, keep_checkpoints=True)  # 216 neurons: one batch per checkpoint
+    # 216 neurons: one batch per checkpoint
+    whole = train(load_settings(cfg), record_spike_counts=True, keep_checkpoints=True)
     assert trainer.stream_batch_iterations(216) >= 50
     monkeypatch.setattr(trainer, "STREAM_BATCH_BYTES", 7 * 8 * 216)  # 7 iterations per batch, across checkpoints
     assert trainer.stream_batch_iterations(216) == 7
-    cut = train(cfg, record_spike_counts=True, keep_checkpoints=True)
+    cut = train(load_settings(cfg), record_spike_counts=True, keep_checkpoints=True)
     np.testing.assert_array_equal(cut.model.weights.exc, whole.model.weights.exc)
     np.testing.assert_array_equal(cut.model.weights.inh, whole.model.weights.inh)
     np.testing.assert_array_equal(cut.spike_counts, whole.spike_counts)
@@ -96,10 +98,12 @@ def test_streamed_currents_give_the_same_weights_however_the_stream_is_cut(monke
 
 def test_spike_counts_and_checkpoints_are_kept_only_when_asked():
     cfg = load_config("planar2dof", ["training.iterations=40", "training.checkpoint_every=20"])
-    plain = train(cfg)
+    plain = train(load_settings(cfg))
     assert plain.spike_counts is None and plain.checkpoints is None
     seen = []
-    kept = train(cfg, on_checkpoint=lambda it, m: seen.append(it), record_spike_counts=True, keep_checkpoints=True)
+    kept = train(
+        load_settings(cfg), on_checkpoint=lambda it, m: seen.append(it), record_spike_counts=True, keep_checkpoints=True
+    )
     assert seen == [20, 40]
     assert kept.spike_counts.shape == (40, kept.model.spec.n_neurons) and kept.spike_counts.sum() > 0
     assert [it for it, _ in kept.checkpoints] == [20, 40]

@@ -12,6 +12,7 @@ from dmsnn.control import PinvController, ServoSettings, servo_trial, trial_pair
 from dmsnn.control.limit_slide import LimitSlide, resolve_on_free_joints
 from dmsnn.errors import ConfigError
 from dmsnn.robots import PlanarArm
+from dmsnn.settings_tree import load_settings
 from dmsnn.training import train
 from dmsnn.worlds import make_controller
 
@@ -137,7 +138,7 @@ def test_a_free_joint_trial_succeeds_past_a_range_when_it_reaches_the_target(arm
 def test_end_to_end_the_resolve_frees_a_trapped_trial():
     """Training seed 0, servo seed 300, target 3 (a design seed, not a reported one): the paper's layout ends
     some 380 mm short of the target with joint 1 held at 0 deg; with limit_escape = "resolve" it reaches it."""
-    model = train(load_config("planar2dof", ["training.seed=0"])).model
+    model = train(load_settings("planar2dof", ["training.seed=0"])).model
     q0, target = trial_pairs(model.robot, 15, 300)[3]
     finals = {}
     for escape in ("none", "resolve"):

@@ -10,12 +10,13 @@ import pytest
 from dmsnn.config import load_config
 from dmsnn.errors import ModelFileError
 from dmsnn.modelio import FORMAT_VERSION, atomic_write, load_model, save_model, write_json, write_text
+from dmsnn.settings_tree import load_settings
 from dmsnn.training import train
 
 
 @pytest.fixture(scope="module")
 def model():
-    return train(load_config("planar2dof", ["training.iterations=60"])).model
+    return train(load_settings("planar2dof", ["training.iterations=60"])).model
 
 
 def test_round_trip(model, tmp_path):
@@ -108,7 +109,7 @@ def test_version_1_file_reads_with_identity_transform(model, tmp_path):
 
 def test_a_file_from_before_the_input_floor_reads_with_no_floor(tmp_path):
     """A conjunctive model written by dmsnn < 0.7 was trained with every input current kept."""
-    conj = train(load_config("planar2dof", ["network.layout=conjunctive", "training.iterations=20"])).model
+    conj = train(load_settings("planar2dof", ["network.layout=conjunctive", "training.iterations=20"])).model
     assert conj.spec.drive.input_floor == 0.05
     path = save_model(conj, tmp_path / "m.npz")
     assert load_model(path).spec.drive.input_floor == 0.05
@@ -122,7 +123,7 @@ def test_a_file_from_before_the_centres_margin_reads_with_the_centres_on_the_box
     """A centres-code model written by dmsnn < 0.10 spread its centres over the joint box itself and drew its
     postures uniformly: read with both margins 0, so that it rebuilds the code it was trained with."""
     cfg = load_config("ur5e-kinematic", ["training.iterations=20", "network.conjunctive.max_input_neurons=640"])
-    model = train(cfg).model
+    model = train(load_settings(cfg)).model
     assert model.spec.inputs[0].codes[0].margin == 0.15
     path = save_model(model, tmp_path / "m.npz")
 
@@ -230,7 +231,7 @@ def test_written_files_respect_the_umask(tmp_path):
 def test_files_before_the_world_key_get_the_world_they_were_trained_in(tmp_path):
     """dmsnn < 0.8 chose the world from the robot kind: a UR3 model without a posture record was trained on camera
     babbling (its task space is the camera's); every other model is of the kinematic world."""
-    path = save_model(train(load_config("ur3-kinematic", ["training.iterations=20"])).model, tmp_path / "m.npz")
+    path = save_model(train(load_settings("ur3-kinematic", ["training.iterations=20"])).model, tmp_path / "m.npz")
     assert load_model(path).config["world"]["kind"] == "kinematic"
 
     def older(arrays, keep_postures):

@@ -15,6 +15,7 @@ from dmsnn.errors import ConfigError
 from dmsnn.modelio import load_model, save_model
 from dmsnn.robots import make_robot
 from dmsnn.robots.mujoco_arm import MujocoArm
+from dmsnn.settings_tree import load_settings
 from dmsnn.training import train
 
 DATA = Path(__file__).parent / "data"
@@ -154,7 +155,7 @@ def test_robot_file_is_read_relative_to_its_toml(tmp_path: Path, monkeypatch: py
 def test_urdf_arm_from_toml_trains_saves_and_is_checked_on_load(tmp_path: Path) -> None:
     urdf = tmp_path / "arm.urdf"
     urdf.write_bytes(URDF.read_bytes())
-    run = train(load_config(_toml(tmp_path, "arm.urdf", 300)))
+    run = train(load_settings(_toml(tmp_path, "arm.urdf", 300)))
     record = run.model.meta["robot"]
     assert record["kind"] == "mjcf" and record["joints"] == ["yaw", "shoulder", "elbow"]
     assert record["file"] == str(urdf.resolve()) and len(record["sha256"]) == 64

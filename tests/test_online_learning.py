@@ -20,6 +20,7 @@ from dmsnn.control import (
 from dmsnn.control.online_learning import ReplayBuffer, VelocityPairs, refit_coding_inverse
 from dmsnn.errors import ConfigError
 from dmsnn.robots import make_robot
+from dmsnn.settings_tree import load_settings
 from dmsnn.training.trainer import train
 
 
@@ -90,7 +91,7 @@ def test_replay_buffer_keeps_the_most_recent_and_flips_signs_together() -> None:
 @pytest.fixture(scope="module")
 def planar_model():
     cfg = load_config("planar2dof", ["training.iterations=600", "training.checkpoint_every=600"])
-    return train(cfg).model
+    return train(load_settings(cfg)).model
 
 
 def _moving(
@@ -271,7 +272,7 @@ def test_adapting_recovers_what_a_rotated_sensor_takes_from_the_frozen_network()
     (STDP 0.45 against 0.70 with 40 trials; the refit 0.6 against 1.0 with 8 and 0.7 against 0.975 with 40; frozen
     0.2: 5 SE above 0.04)."""
     cfg = load_config("planar2dof", ["network.layout=conjunctive", "servo.max_steps=600"])
-    model = train(cfg).model
+    model = train(load_settings(cfg)).model
     world = RotatedTask(make_robot(cfg["robot"]), 80.0)
     settings = ServoSettings.from_config(cfg)
     pairs = trial_pairs(world, 48, 300)
@@ -341,7 +342,7 @@ def test_the_control_network_gets_every_learned_change_scaled_by_the_layout() ->
     cfg = load_config(
         "planar2dof", ["network.layout=conjunctive", "training.iterations=300", "training.checkpoint_every=300"]
     )
-    model = train(cfg).model
+    model = train(load_settings(cfg)).model
     ctrl = AdaptiveDmsnnController(model)
     q = np.deg2rad([45.0, 75.0])
     ctrl.reset(q)

@@ -13,6 +13,7 @@ from dmsnn.model.coding import CentresCode, box_centres
 from dmsnn.model.layouts import Task, make_layout
 from dmsnn.model.neurons import neuron_from_table
 from dmsnn.robots import PlanarArm
+from dmsnn.settings_tree import load_settings
 from dmsnn.training.datasets import Samples
 from dmsnn.training.posture_metric import joint_relevance
 
@@ -102,7 +103,7 @@ def test_a_trained_model_records_the_scales_it_used(tmp_path):
         "ur5e-kinematic",
         ["training.iterations=200", "training.checkpoint_every=200", "network.conjunctive.max_input_neurons=1600"],
     )
-    model = train(cfg).model
+    model = train(load_settings(cfg)).model
     scales = model.config["network"]["conjunctive"]["joint_scales"]
     assert isinstance(scales, list) and len(scales) == 6 and max(scales) == 1.0
     assert scales[5] < 0.1  # the flange joint turns the flange about itself: it moves no point of the task

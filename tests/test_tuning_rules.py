@@ -7,6 +7,7 @@ from dmsnn.config import dumps_toml, load_config
 from dmsnn.experiments.algorithm1 import TuneSettings, step_config, tune
 from dmsnn.model.neurons import IzhikevichParams
 from dmsnn.robots import make_robot
+from dmsnn.settings_tree import load_settings
 from dmsnn.training.trainer import make_samples, prepare
 from dmsnn.tuning.analysis import fi_curve
 from dmsnn.tuning.rules import current_for_rate, excitatory_bound, input_spike_rate, learning_rate
@@ -16,8 +17,8 @@ from dmsnn.tuning.rules import current_for_rate, excitatory_bound, input_spike_r
 def setup():
     cfg = load_config("planar2dof")
     robot = make_robot(cfg["robot"])
-    samples = make_samples(cfg, robot, 3000, np.random.default_rng(0))
-    prepared = prepare(cfg, robot.joint_ranges_rad, samples)
+    samples = make_samples(load_settings(cfg), robot, 3000, np.random.default_rng(0))
+    prepared = prepare(load_settings(cfg), robot.joint_ranges_rad, samples)
     return cfg, prepared.spec, prepared.values
 
 

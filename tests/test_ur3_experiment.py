@@ -12,6 +12,7 @@ from dmsnn.errors import ModelFileError
 from dmsnn.experiments import ur3
 from dmsnn.robots import make_robot
 from dmsnn.sensing import ArmSubset, MarkerTracker
+from dmsnn.settings_tree import load_settings
 from dmsnn.worlds import camera as camera_world
 
 
@@ -256,7 +257,8 @@ def test_babbling_records_through_the_interfaces_alone():
     truth = np.array([(rotation.T @ robot.jacobian(q) @ qd)[:2] for q, qd in zip(data["theta"], data["thetadot"])])
     assert np.corrcoef(data["xdot"][10:].ravel(), truth[10:].ravel())[0, 1] > 0.9
     np.testing.assert_allclose(np.diff(data["time"]), 1.0 / 25.0)
-    model = train_samples(cfg, robot.joint_ranges_rad, Samples(data["theta"], data["xdot"], data["thetadot"])).model
+    samples = Samples(data["theta"], data["xdot"], data["thetadot"])
+    model = train_samples(load_settings(cfg), robot.joint_ranges_rad, samples).model
     assert model.linear_map.shape == (3, 2)
     with pytest.raises(ValueError, match="exposes 6 joints, the task controls 3.*ArmSubset"):
         camera_world.record_babbling(cfg, arm, camera, robot, 5, rng)  # a whole arm: wrap it

@@ -8,6 +8,7 @@ import pytest
 from dmsnn.config import load_config
 from dmsnn.control.controllers import DmsnnController
 from dmsnn.robots import make_robot
+from dmsnn.settings_tree import load_settings
 from dmsnn.training.datasets import Samples
 from dmsnn.training.presentation import whitening_transform
 from dmsnn.training.trainer import mirrored, train_samples
@@ -75,7 +76,7 @@ def planar_samples(n: int) -> tuple[dict, Samples]:
 def test_training_codes_the_transformed_velocities(whiten):
     cfg, samples = planar_samples(40)
     cfg["network"]["xdot_whitening"] = whiten
-    model = train_samples(cfg, make_robot(cfg["robot"]).joint_ranges_rad, samples).model
+    model = train_samples(load_settings(cfg), make_robot(cfg["robot"]).joint_ranges_rad, samples).model
     flipped = mirrored(samples, np.random.default_rng(cfg["training"]["seed"] + 1))
     expected = whitening_transform(flipped.xdot) if whiten else np.eye(2)
     np.testing.assert_allclose(model.xdot_transform, expected)
@@ -88,7 +89,7 @@ def test_training_codes_the_transformed_velocities(whiten):
 
 def test_controller_feeds_the_network_the_transformed_command():
     cfg, samples = planar_samples(40)
-    model = train_samples(cfg, make_robot(cfg["robot"]).joint_ranges_rad, samples).model
+    model = train_samples(load_settings(cfg), make_robot(cfg["robot"]).joint_ranges_rad, samples).model
     t = np.array([[1.2, 0.3], [0.3, 0.8]])
     q, v = np.array([0.7, 1.2]), np.array([0.03, -0.01])
     plain, transformed = DmsnnController(model), DmsnnController(dataclasses.replace(model, xdot_transform=t))
@@ -136,7 +137,7 @@ def test_whitening_restores_the_weak_axis_of_ur3_spatial_babbling():
             f"network.xdot_whitening={str(whiten).lower()}",
             "training.checkpoint_every=9000",
         ]
-        model = train(load_config("ur3-spatial", overrides)).model
+        model = train(load_settings("ur3-spatial", overrides)).model
         if whiten:
             assert not np.allclose(model.xdot_transform, np.eye(3))
         gains[whiten] = open_loop_gains(model)

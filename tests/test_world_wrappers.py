@@ -17,6 +17,7 @@ from dmsnn.control import DmsnnController, ServoSettings, trial_pairs  # noqa: E
 from dmsnn.control.visual_servo import VisualServoSettings  # noqa: E402
 from dmsnn.errors import ConfigError  # noqa: E402
 from dmsnn.robots import PlanarArm, make_robot  # noqa: E402
+from dmsnn.settings_tree import load_settings
 from dmsnn.training.trainer import train  # noqa: E402
 from dmsnn.worlds import CameraTrials, KinematicTrials  # noqa: E402
 from dmsnn.worlds import camera as camera_world  # noqa: E402
@@ -100,7 +101,7 @@ def test_the_oracle_camera_is_moved_with_its_scene() -> None:
 
 def test_the_longer_tool_servoes_the_arm_a_config_with_that_link_describes() -> None:
     cfg = load_config("planar2dof", ["training.iterations=300", "training.checkpoint_every=300"])
-    model = train(cfg).model
+    model = train(load_settings(cfg)).model
     settings = ServoSettings.from_config(cfg)
     world = KinematicTrials(make_robot(cfg["robot"]), settings)
     wrapped = LongerTool(world, 0.09)

@@ -11,6 +11,7 @@ import pytest
 from dmsnn.config import load_config
 from dmsnn.errors import ConfigError, DmsnnError
 from dmsnn.settings import WORLDS as DECLARED_WORLDS
+from dmsnn.settings_tree import load_settings
 from dmsnn.training.trainer import train
 from dmsnn.worlds import WORLDS, CableWorld, CameraWorld, KinematicWorld, ServoRequest, World, make_world
 
@@ -60,7 +61,7 @@ def test_the_kinematic_world_refuses_a_dataset_and_babbling(tmp_path: Path):
 
 def test_the_kinematic_world_refuses_device_flags_naming_them():
     cfg = load_config("planar2dof", ["training.iterations=20"])
-    model = train(cfg).model
+    model = train(load_settings(cfg)).model
     request = ServoRequest(targets=2, seed=1, repeats=1, robot="sim", dry_run=True)
     with pytest.raises(DmsnnError, match=r"^--robot, --dry-run: .* apply to camera-world models only"):
         make_world(cfg).servo(model, "m.npz", request, log=print)
@@ -68,7 +69,7 @@ def test_the_kinematic_world_refuses_device_flags_naming_them():
 
 def test_the_kinematic_world_servoes_with_the_request_and_logs_the_table():
     cfg = load_config("planar2dof", ["training.iterations=20"])
-    model = train(cfg).model
+    model = train(load_settings(cfg)).model
     lines: list[str] = []
     summary = make_world(cfg).servo(
         model, "m.npz", ServoRequest(targets=3, seed=5, repeats=1, controller="pinv"), log=lines.append
@@ -83,6 +84,6 @@ def test_the_arm_worlds_refuse_the_cable_worlds_target_set():
     request = ServoRequest(targets=2, seed=1, repeats=1, target_set="far")
     match = r"^--target-set applies to cable-world models only .*world.kind is '{}'"
     with pytest.raises(DmsnnError, match=match.format("kinematic")):
-        make_world(cfg).servo(train(cfg).model, "m.npz", request, log=print)
+        make_world(cfg).servo(train(load_settings(cfg)).model, "m.npz", request, log=print)
     with pytest.raises(DmsnnError, match=match.format("camera")):
         make_world(load_config("ur3-planar")).servo(None, "m.npz", request, log=print)

@@ -15,6 +15,7 @@ from dmsnn.errors import ConfigError, ModelFileError
 from dmsnn.model.from_config import coded_dim
 from dmsnn.modelio import load_model, save_model
 from dmsnn.robots import PlanarArm
+from dmsnn.settings_tree import load_settings
 from dmsnn.training.datasets import Samples
 from dmsnn.training.presentation import regression_transform, subspace_transform, whitening_transform
 from dmsnn.training.trainer import fit_linear_map, network_size, train
@@ -157,10 +158,10 @@ def test_the_network_is_sized_by_the_coded_dimension(layout):
     full = load_config("planar3link", [f'network.layout="{layout}"', "network.conjunctive.directions=20"])
     sub = load_config("planar3link", [f'network.layout="{layout}"', 'network.xdot_subspace="joints"'])
     same = load_config("planar3link", [f'network.layout="{layout}"'])
-    assert network_size(sub, 3, 6) == network_size(same, 3, 3)
+    assert network_size(load_settings(sub), 3, 6) == network_size(load_settings(same), 3, 3)
     if layout == "separate":  # one bundle per coded coordinate
         n = full["network"]["neurons_per_bundle"]
-        assert network_size(full, 3, 6)[0] - network_size(sub, 3, 6)[0] == 3 * n
+        assert network_size(load_settings(full), 3, 6)[0] - network_size(load_settings(sub), 3, 6)[0] == 3 * n
 
 
 @pytest.fixture(scope="module")
@@ -170,7 +171,7 @@ def subspace_model():
         ["training.iterations=3000", 'training.data="babbling"', 'network.layout="conjunctive"',
          'network.xdot_subspace="joints"', "network.xdot_whitening=true"],
     )  # fmt: skip
-    return train(cfg, robot=ROBOT).model
+    return train(load_settings(cfg), robot=ROBOT).model
 
 
 def test_training_codes_the_projected_velocities_and_control_presents_commands_the_same_way(subspace_model):

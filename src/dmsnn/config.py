@@ -260,10 +260,10 @@ def with_defaults(cfg: Mapping[str, Any]) -> dict[str, Any]:
 
 def load_config(source: str | Path | Mapping[str, Any] | None = None, overrides: Iterable[str] = ()) -> dict[str, Any]:
     """Defaults ← file or preset name (or dict) ← overrides, validated."""
-    return validate(_merged(source, overrides))
+    return validate(merged_config(source, overrides))
 
 
-def _merged(source: str | Path | Mapping[str, Any] | None, overrides: Iterable[str]) -> dict[str, Any]:
+def merged_config(source: str | Path | Mapping[str, Any] | None, overrides: Iterable[str]) -> dict[str, Any]:
     """Defaults ← file or preset name (or dict) ← overrides, as given (not validated: "auto" still "auto")."""
     cfg = with_defaults({} if source is None else source if isinstance(source, Mapping) else _read(source))
     apply_overrides(cfg, overrides)
@@ -342,7 +342,7 @@ def effective_settings(source: str | Path | None = None, overrides: Iterable[str
     from .robots import make_robot
 
     overrides = list(overrides)
-    requested = _merged(source, overrides)
+    requested = merged_config(source, overrides)
     cfg = validate(requested)
     origin = {key: "default" for key in _leaves(defaults())}
     if source is not None:

@@ -35,6 +35,7 @@ from .errors import ConfigError, ModelFileError, OutputPathError
 from .model.from_config import coded_dim
 from .model.trained import PostureRecord, TrainedModel
 from .robots import make_robot
+from .settings_tree import load_settings
 from .training.trainer import network_size
 
 LOCK_NAME = ".dmsnn.lock"
@@ -531,7 +532,7 @@ def _network_shape(
     """(inputs, outputs) of the network the config describes, which the declared weight shapes must equal."""
     lin_shape = members["linear_map"][0]
     try:
-        n_inputs, n_outputs = network_size(config, *lin_shape)
+        n_inputs, n_outputs = network_size(load_settings(config), *lin_shape)
     except (ConfigError, KeyError, TypeError, ValueError) as exc:
         raise ModelFileError(f"model file {path} holds an invalid model: {exc}") from exc
     for name in ("w_exc", "w_inh"):

@@ -135,6 +135,11 @@ class Control:
     readout_ms: float = param(100.0, number(1.0, 10000.0), "ms", "sliding spike-count window for decoding")
     warmup_ms: float = param(100.0, number(0.0, 10000.0), "ms", "the network settles on the first input")
 
+    @property
+    def period_s(self) -> float:
+        """The control period (s)."""
+        return self.period_ms / 1e3
+
 
 @dataclass(frozen=True)
 class OnlineLearningSettings:

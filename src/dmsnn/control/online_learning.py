@@ -158,7 +158,7 @@ class AdaptiveDmsnnController(DmsnnController):
     ) -> None:
         super().__init__(model)
         self.settings = settings if settings is not None else OnlineLearningSettings.from_config(model.config)
-        period = period_s if period_s is not None else section(model.config, "control").period_ms / 1e3
+        period = period_s if period_s is not None else section(model.config, "control").period_s
         self.pairs = VelocityPairs(period, filter_lambda)
         self.buffer = ReplayBuffer(self.settings.buffer_size, self.n_joints, self.task_dim)
         drive = replace(self.spec.drive, teacher_current=self.settings.teacher_current)

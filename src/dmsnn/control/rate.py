@@ -50,7 +50,7 @@ def loop_period_s(cfg: Mapping[str, Any]) -> float:
     """The servo loop's period (s): 1 / ``servo.rate_hz`` on the wall clock, else ``control.period_ms``. The time
     one step stands for in simulation, and what converts a sensor delay in ms to steps."""
     rate = section(cfg, "servo").rate_hz
-    return 1.0 / rate if rate > 0.0 else section(cfg, "control").period_ms / 1e3
+    return 1.0 / rate if rate > 0.0 else section(cfg, "control").period_s
 
 
 @dataclass

@@ -33,6 +33,7 @@ from ..model.trained import TrainedModel
 from ..modelio import write_json, write_text
 from ..robots import make_robot
 from ..sensing import MarkerTracker
+from ..settings_tree import load_settings
 from ..training.trainer import train
 from ..worlds import KinematicTrials, make_controller
 from ..worlds import camera as ur3
@@ -177,7 +178,7 @@ def train_world(
     """Train the preset's model in its unperturbed world (UR3: on babbling recorded there, or ``dataset``)."""
     cfg = _model_config(preset, protocol, overrides, quick)
     if preset == "planar2dof":
-        return Trained(cfg, train(cfg, progress=progress).model)
+        return Trained(cfg, train(load_settings(cfg), progress=progress).model)
     record = out / "babbling.npz"
     run = ur3.train_from_camera(cfg, dataset, record, progress=progress)
     data = ur3.load_dataset(Path(dataset) if dataset is not None else record, cfg)

@@ -24,6 +24,7 @@ from ..config import validate
 from ..execution import Executor, using
 from ..model.trained import TrainedModel
 from ..robots import make_robot
+from ..settings_tree import load_settings
 from ..training.trainer import make_samples, prepare, train
 from ..tuning.analysis import describe, izhikevich_neuron
 from ..tuning.rules import excitatory_bound, learning_rate
@@ -60,10 +61,11 @@ def step_config(cfg: Mapping[str, Any], b: float, settings: TuneSettings) -> tup
     new = copy.deepcopy(dict(cfg))
     new["network"]["output_neuron"] = {**new["network"]["output_neuron"], "b": float(b)}
     new = validate(new)
-    robot = make_robot(new["robot"])
-    itr = new["training"]["iterations"]
-    samples = make_samples(new, robot, itr, np.random.default_rng(new["training"]["seed"]))
-    prepared = prepare(new, robot.joint_ranges_rad, samples)
+    start = load_settings(new)
+    robot = make_robot(start.robot)
+    itr = start.training.iterations
+    samples = make_samples(start, robot, itr, np.random.default_rng(start.training.seed))
+    prepared = prepare(start, robot.joint_ranges_rad, samples)
     spec = prepared.spec
     out = izhikevich_neuron(new["network"]["output_neuron"], "network.output_neuron")
     analysis = describe(out, new["network"]["drive"]["output_bias"] * out.bifurcation_current)
@@ -86,7 +88,7 @@ def run_step(task: StepTask) -> tuple[dict[str, Any], dict[str, Any], TrainedMod
     """
     k, cfg, b, settings, held_out = task
     step_cfg, info = step_config(cfg, b, settings)
-    model = train(step_cfg).model
+    model = train(load_settings(step_cfg)).model
     s = servo_report(model, servo=held_out).summary()
     entry = {
         "step": k,

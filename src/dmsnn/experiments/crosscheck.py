@@ -26,6 +26,7 @@ from ..engine import Raster, make_simulator
 from ..errors import ConfigError
 from ..model.trained import TrainedModel
 from ..robots import make_robot
+from ..settings_tree import load_settings
 from ..training.trainer import make_samples, prepare, train_samples
 from ..worlds import servo_report
 
@@ -62,11 +63,13 @@ def crosscheck(
     """Run the three checks on ``cfg``'s network; ``model``: fixed weights to use (default: trained as the config
     says on the default backend). ``target``: Brian2's code generation target."""
     t0 = time.perf_counter()
-    robot = make_robot(cfg["robot"])
-    samples = make_samples(cfg, robot, cfg["training"]["iterations"], np.random.default_rng(cfg["training"]["seed"]))
-    p = prepare(cfg, robot.joint_ranges_rad, samples)
+    settings = load_settings(cfg)
+    robot = make_robot(settings.robot)
+    tr = settings.training
+    samples = make_samples(settings, robot, tr.iterations, np.random.default_rng(tr.seed))
+    p = prepare(settings, robot.joint_ranges_rad, samples)
     spec = p.spec
-    model = model if model is not None else train_samples(cfg, robot.joint_ranges_rad, samples).model
+    model = model if model is not None else train_samples(settings, robot.joint_ranges_rad, samples).model
     if (model.spec.n_inputs, model.spec.n_outputs) != (spec.n_inputs, spec.n_outputs):
         raise ConfigError(
             f"the model's network ({model.spec.n_inputs} inputs, {model.spec.n_outputs} outputs) is not the config's "
@@ -75,7 +78,7 @@ def crosscheck(
     values = p.values
     inputs = spec.input_currents(values)
     teach = spec.teacher_currents(values)
-    period = max(1, int(round(cfg["control"]["period_ms"] / spec.timing.dt_ms)))
+    period = max(1, int(round(settings.control.period_ms / spec.timing.dt_ms)))
     n_periods = max(1, int(round(seconds * 1e3 / (period * spec.timing.dt_ms))))
     order = np.random.default_rng(0).permutation(len(inputs))[:n_periods]
     control = np.concatenate([inputs[order], np.tile(spec.bias_currents(), (len(order), 1))], axis=1)

@@ -7,8 +7,8 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from ..config import validate
 from ..modelio import save_model, write_json
+from ..settings_tree import load_settings
 from ..training import train
 from ..worlds import servo_report
 from . import figures
@@ -20,12 +20,12 @@ def run_demo(cfg: Mapping[str, Any], out: Path, log: Callable[[str], None] = pri
     ``model.npz`` (``cfg``'s layout), ``model-conjunctive.npz``, ``results.json``, ``weights.png`` and
     ``servo_2d.png`` into ``out`` (an existing, checked directory). Returns the servo summaries, one per
     controller."""
-    main_layout = cfg["network"]["layout"]
+    settings = load_settings(cfg)
+    main_layout = settings.network.layout
     runs = {}
     for layout in [main_layout] + [name for name in ("conjunctive",) if name != main_layout]:
-        log(f"training the 2-DOF map, {layout} layout: {cfg['training']['iterations']} iterations ...")
-        layout_cfg = validate({**cfg, "network": {**cfg["network"], "layout": layout}})
-        run = train(layout_cfg, progress=True, keep_checkpoints=True)
+        log(f"training the 2-DOF map, {layout} layout: {settings.training.iterations} iterations ...")
+        run = train(settings.replace("network.layout", layout), progress=True, keep_checkpoints=True)
         per = f"{run.ms_per_iteration:.3f} ms per 80 ms iteration"
         log(f"  {run.model.spec.n_neurons} neurons, {run.wall_s:.1f} s ({per})")
         runs[layout] = run

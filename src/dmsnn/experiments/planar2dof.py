@@ -15,6 +15,7 @@ from ..engine import SpikeMonitor
 from ..execution import Executor, using
 from ..model.trained import TrainedModel
 from ..modelio import save_model, write_json, write_text
+from ..settings_tree import load_settings
 from ..training.trainer import train
 from ..worlds import servo_report
 from . import figures
@@ -68,7 +69,7 @@ def _run(task: tuple[dict[str, Any], float, int]) -> dict[str, Any]:
 
     timing = cfg["network"]["timing"]
     monitor = SpikeMonitor(until_step=FIRING_ITERATIONS * round(timing["iteration_ms"] / timing["dt_ms"]))
-    run = train(cfg, on_checkpoint=evaluate, monitor=monitor, keep_checkpoints=True)
+    run = train(load_settings(cfg), on_checkpoint=evaluate, monitor=monitor, keep_checkpoints=True)
     return {
         "layout": cfg["network"]["layout"],
         "n_neurons": run.model.spec.n_neurons,

@@ -10,6 +10,7 @@ from ..config import dumps_toml
 from ..execution import Executor, using
 from ..model.neurons import IzhikevichParams
 from ..modelio import write_json, write_text
+from ..settings_tree import load_settings
 from ..training.trainer import train
 from ..tuning.analysis import izhikevich_neuron
 from ..tuning.plots import plot_fi_curves, plot_four_pre, plot_phase_portrait, plot_tuning_trace
@@ -57,7 +58,8 @@ def run_tune(
         preset = ex.submit(train_and_servo, dict(cfg))
         res = tune(cfg, settings, progress, ex)
         write_text(out / "tuned.toml", dumps_toml(res.config))
-        tuned = res.model if res.model is not None else train(res.config).model  # no finite xi: the start config
+        # no finite xi: the start config
+        tuned = res.model if res.model is not None else train(load_settings(res.config)).model
         compare = {"tuned": servo_report(tuned).summary(), "preset": preset.result()}
     compare = {name: {k: s[k] for k in COMPARED} for name, s in compare.items()}
     plot_tuning_trace(res.log, out / "tuning_trace.png")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -152,13 +153,15 @@ class TrainedModel:
     def task_dim(self) -> int:
         return int(self.linear_map.shape[1])
 
-    @property
+    @cached_property
     def layout(self) -> Layout:
-        """The input layout of ``config["network"]["layout"]`` for this model's dimensions."""
+        """The input layout of ``config["network"]["layout"]`` for this model's dimensions (built once: a model's
+        config does not change; a variant is a new model, ``dataclasses.replace``)."""
         return differential_map_layout(self.config, self.n_joints, self.task_dim)
 
-    @property
+    @cached_property
     def spec(self) -> NetworkSpec:
+        """The network this model's weights belong to (built once, as :attr:`layout`)."""
         return build_spec(self.config, self.ranges, self.n_joints, self.task_dim)
 
     @property

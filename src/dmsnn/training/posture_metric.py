@@ -10,13 +10,9 @@ relative to the largest. No kinematic model enters: the samples are what the sen
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from copy import deepcopy
-from typing import Any
-
 import numpy as np
 
-from ..model.from_config import differential_map_layout
+from ..settings_tree import Settings
 from .datasets import Samples
 
 DECIMALS = 2  # the scales are recorded rounded: readable in the model's config, and the same on every CPU
@@ -36,15 +32,13 @@ def joint_relevance(samples: Samples, joint_ranges_rad: np.ndarray) -> np.ndarra
     return np.round(size / size.max(), DECIMALS)
 
 
-def resolve_joint_scales(cfg: Mapping[str, Any], samples: Samples, joint_ranges_rad: np.ndarray) -> dict[str, Any]:
-    """``cfg`` with ``network.conjunctive.joint_scales = "data"`` replaced by the samples' relevance (a copy; the
-    config is returned unchanged in every other case), so that the model records what the layout used."""
-    net = cfg["network"]
-    if net["layout"] != "conjunctive" or net["conjunctive"]["joint_scales"] != "data":
-        return dict(cfg)
-    layout = differential_map_layout(cfg, samples.theta.shape[1], samples.xdot.shape[1])
+def resolve_joint_scales(settings: Settings, samples: Samples, joint_ranges_rad: np.ndarray) -> Settings:
+    """``settings`` with ``network.conjunctive.joint_scales = "data"`` replaced by the samples' relevance (returned
+    unchanged in every other case), so that the model records what the layout used."""
+    net = settings.network
+    if net.layout != "conjunctive" or net.conjunctive.joint_scales != "data":
+        return settings
+    layout = settings.layout_for(samples.theta.shape[1], samples.xdot.shape[1])
     if layout.posture[0] != "centres":  # the product grid has no use for them
-        return dict(cfg)
-    out = deepcopy(dict(cfg))
-    out["network"]["conjunctive"]["joint_scales"] = joint_relevance(samples, joint_ranges_rad).tolist()
-    return out
+        return settings
+    return settings.replace("network.conjunctive.joint_scales", joint_relevance(samples, joint_ranges_rad).tolist())

@@ -1,4 +1,4 @@
-"""Training: config → samples → network spec → STDP learning, with checkpoints."""
+"""Training: settings → samples → network spec → STDP learning, with checkpoints."""
 
 from __future__ import annotations
 
@@ -12,45 +12,40 @@ import numpy as np
 from ..engine import Raster, Simulator, SpikeMonitor, Weights, simulator_for
 from ..errors import ConfigError
 from ..model import NetworkSpec
-from ..model.from_config import build_spec, coded_dim, differential_map_layout
+from ..model.from_config import build_spec
 from ..model.layouts import Layout, Task, data_ranges
 from ..model.presentation import Presentation
 from ..model.trained import PostureRecord, TrainedModel
 from ..progress import progress_bar
 from ..robots import Kinematics, make_robot
-from ..settings import Babbling, Training, section
+from ..settings_tree import Settings
 from .datasets import Samples, babbling_samples, cycled, paper_samples
 from .posture_metric import resolve_joint_scales
 from .presentation import fit_presentation
 
 
-def edge_margin(cfg: Mapping[str, Any], n_joints: int, task_dim: int) -> float:
-    """How the configured layout asks training postures to be drawn (:meth:`Layout.training_edge_margin`)."""
-    return differential_map_layout(cfg, n_joints, task_dim).training_edge_margin()
-
-
 def make_samples(
-    cfg: Mapping[str, Any], robot: Kinematics, n: int, rng: np.random.Generator, progress: bool = False
+    settings: Settings, robot: Kinematics, n: int, rng: np.random.Generator, progress: bool = False
 ) -> Samples:
     """Draw ``n`` training samples with the scheme named by ``training.data`` (``progress``: a bar on stderr), the
     postures as the layout asks (:meth:`Layout.training_edge_margin`)."""
-    tr: Training = section(cfg, "training")
-    margin = edge_margin(cfg, robot.n_joints, robot.task_dim)
+    tr = settings.training
+    margin = settings.layout_for(robot.n_joints, robot.task_dim).training_edge_margin()
     if tr.data == "paper":
         return paper_samples(robot, n, rng, tr.speed_m_s, progress, edge_margin=margin)
-    bab: Babbling = section(cfg, "training.babbling")
+    bab = tr.babbling
     return babbling_samples(
         robot, n, rng, tuple(bab.kappa_range_rad_s), bab.sample_rate_hz, progress=progress, edge_margin=margin
     )
 
 
-def bundle_ranges(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples: Samples) -> dict[str, list[float]]:
+def bundle_ranges(settings: Settings, joint_ranges_rad: np.ndarray, samples: Samples) -> dict[str, list[float]]:
     """Value range of every bundle variable: joint ranges for theta, config or data min/max for the velocities."""
-    net = cfg["network"]
+    net = settings.network
     n_joints, task_dim = samples.theta.shape[1], samples.xdot.shape[1]
     task = Task.differential_map(n_joints, task_dim)
-    xr = data_ranges(samples.xdot) if net["xdot_range"] == "data" else [net["xdot_range"]] * task_dim
-    tr = data_ranges(samples.thetadot) if net["thetadot_range"] == "data" else [net["thetadot_range"]] * n_joints
+    xr = data_ranges(samples.xdot) if net.xdot_range == "data" else [net.xdot_range] * task_dim
+    tr = data_ranges(samples.thetadot) if net.thetadot_range == "data" else [net.thetadot_range] * n_joints
     named = zip(task.scalars + task.velocity_names + task.outputs, [*joint_ranges_rad, *xr, *tr])
     return {name: [float(r[0]), float(r[1])] for name, r in named}
 
@@ -126,19 +121,19 @@ class MemoryEstimate:
         return self.base + max(self.drawing, self.learning)
 
 
-def network_size(cfg: Mapping[str, Any], n_joints: int, task_dim: int) -> tuple[int, int]:
-    """(input neurons, output neurons) of the differential-map network ``cfg`` describes, computed from the
-    settings alone (nothing is built)."""
-    net = cfg["network"]
-    layout = type(differential_map_layout(cfg, n_joints, task_dim))
+def network_size(settings: Settings, n_joints: int, task_dim: int) -> tuple[int, int]:
+    """(input neurons, output neurons) of the differential-map network ``settings`` describe, computed from the
+    settings alone (no network is built)."""
+    net = settings.get("network")
+    layout = type(settings.layout_for(n_joints, task_dim))
     n_inputs = layout.n_input_neurons(
-        layout.settings(net), Task.differential_map(n_joints, coded_dim(cfg, n_joints, task_dim))
+        layout.settings(net), Task.differential_map(n_joints, settings.coded_dim(n_joints, task_dim))
     )
     return int(n_inputs), int(n_joints * layout.output_size_of(net))
 
 
 def training_memory(
-    cfg: Mapping[str, Any],
+    settings: Settings,
     n_joints: int,
     task_dim: int,
     *,
@@ -146,7 +141,7 @@ def training_memory(
     keep_checkpoints: bool = False,
     drawn: bool = True,
 ) -> MemoryEstimate:
-    """Predict the peak RSS of training ``cfg`` (numba backend) from what it allocates, before anything is.
+    """Predict the peak RSS of training with ``settings`` (numba backend) from what it allocates, before anything is.
 
     Weights: the engine holds exc, inh and their sum (n_inputs x n_outputs float64 each) and
     briefly 5 such arrays (building the simulator, a checkpoint snapshot, the final model's
@@ -158,8 +153,8 @@ def training_memory(
     :class:`~dmsnn.engine.SpikeMonitor` (bounded by its ``until_step``) and whatever an
     ``on_checkpoint`` callback does (e.g. servo evaluations).
     """
-    tr: Training = section(cfg, "training")
-    n_inputs, n_outputs = network_size(cfg, n_joints, task_dim)
+    tr = settings.training
+    n_inputs, n_outputs = network_size(settings, n_joints, task_dim)
     n_neurons = n_inputs + n_outputs
     n_iter, every = tr.iterations, tr.checkpoint_every
     n_stops = len({*range(every, n_iter + 1, every), n_iter})
@@ -182,7 +177,7 @@ def training_memory(
 
 
 def check_training_size(
-    cfg: Mapping[str, Any],
+    settings: Settings,
     n_joints: int,
     task_dim: int,
     *,
@@ -199,14 +194,14 @@ def check_training_size(
     or the keep/record flags when checkpoints or spike counts are kept.
     """
     est = training_memory(
-        cfg, n_joints, task_dim, record_spike_counts=record_spike_counts, keep_checkpoints=keep_checkpoints,
+        settings, n_joints, task_dim, record_spike_counts=record_spike_counts, keep_checkpoints=keep_checkpoints,
         drawn=drawn,
     )  # fmt: skip
     if est.total <= MAX_TRAINING_BYTES:
         return est
-    tr: Training = section(cfg, "training")
+    tr = settings.training
     gib = 2**30
-    sizes = " / ".join(type(differential_map_layout(cfg, n_joints, task_dim)).size_keys)
+    sizes = " / ".join(type(settings.layout_for(n_joints, task_dim)).size_keys)
     parts = [
         (est.network + est.currents, f"network {(est.network + est.currents) / gib:.1f} GiB ({est.n_inputs} inputs x "
          f"{est.n_outputs} outputs; lower {sizes})"),
@@ -321,7 +316,7 @@ def learn(
 
 
 def train(
-    cfg: Mapping[str, Any],
+    settings: Settings,
     progress: bool = False,
     on_checkpoint: Callable[[int, TrainedModel], None] | None = None,
     robot: Kinematics | None = None,
@@ -330,7 +325,8 @@ def train(
     record_spike_counts: bool = False,
     keep_checkpoints: bool = False,
 ) -> TrainingRun:
-    """Train a DMSNN as the config says, on samples drawn by ``training.data`` from the config's robot.
+    """Train a DMSNN as ``settings`` say (:func:`~dmsnn.settings_tree.load_settings`), on samples drawn by
+    ``training.data`` from their robot.
 
     ``robot``: any :class:`~dmsnn.robots.Kinematics` object instead of the config's ``[robot]``;
     the model then records it as a custom robot and servos it only once it is attached
@@ -345,14 +341,15 @@ def train(
     (:func:`check_training_size`).
     """
     custom = robot is not None
-    robot = robot if custom else make_robot(cfg["robot"])
+    robot = robot if custom else make_robot(settings.robot)
     check_training_size(
-        cfg, robot.n_joints, robot.task_dim, record_spike_counts=record_spike_counts, keep_checkpoints=keep_checkpoints
-    )
-    tr: Training = section(cfg, "training")
-    samples = make_samples(cfg, robot, tr.iterations, np.random.default_rng(tr.seed), progress)
+        settings, robot.n_joints, robot.task_dim, record_spike_counts=record_spike_counts,
+        keep_checkpoints=keep_checkpoints,
+    )  # fmt: skip
+    tr = settings.training
+    samples = make_samples(settings, robot, tr.iterations, np.random.default_rng(tr.seed), progress)
     return train_samples(
-        cfg,
+        settings,
         robot.joint_ranges_rad,
         samples,
         progress,
@@ -362,19 +359,19 @@ def train(
         record_spike_counts=record_spike_counts,
         keep_checkpoints=keep_checkpoints,
         postures=PostureRecord.of(robot, samples.theta),
-        robot_record=describe_robot(cfg, robot.joint_ranges_rad, robot, custom=custom),
+        robot_record=describe_robot(settings, robot.joint_ranges_rad, robot, custom=custom),
     )
 
 
 def describe_robot(
-    cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, robot: Kinematics | None = None, custom: bool = True
+    settings: Settings, joint_ranges_rad: np.ndarray, robot: Kinematics | None = None, custom: bool = True
 ) -> dict[str, Any]:
-    """What a model records of the robot it was trained on (``meta["robot"]``): the config's kind, or ``custom``
+    """What a model records of the robot it was trained on (``meta["robot"]``): the settings' robot kind, or ``custom``
     and the class of a robot given to :func:`train`; the joint count and ranges (deg); and, for an arm read from a
     model file, the file, its SHA-256 and the joint names (``robot.record()``)."""
     given = robot is not None and custom
     out: dict[str, Any] = {
-        "kind": f"custom: {type(robot).__name__}" if given else cfg["robot"]["kind"],
+        "kind": f"custom: {type(robot).__name__}" if given else settings.robot["kind"],
         "n_joints": int(len(joint_ranges_rad)),
         "joint_ranges_deg": np.round(np.rad2deg(joint_ranges_rad), 6).tolist(),
     }
@@ -384,10 +381,10 @@ def describe_robot(
 
 @dataclass
 class Prepared:
-    """What training presents to the network: the config as resolved from the data, the layout, its spec, the
+    """What training presents to the network: the settings as resolved from the data, the layout, its spec, the
     samples as coded, and the data's transforms."""
 
-    config: dict[str, Any]  # the config with the settings the data decides (joint_scales) filled in: the model's
+    settings: Settings  # with the settings the data decides (joint_scales) filled in: the model's
     layout: Layout
     spec: NetworkSpec
     samples: Samples  # as the bundles code them: whitened xdot, conditioned by the layout
@@ -401,7 +398,7 @@ class Prepared:
         return self.layout.values(self.samples.theta, self.samples.xdot, self.samples.thetadot)
 
 
-def prepare(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples: Samples) -> Prepared:
+def prepare(settings: Settings, joint_ranges_rad: np.ndarray, samples: Samples) -> Prepared:
     """Samples → the stream of ``training.iterations`` stimuli and the network that learns from it.
 
     Cycles the samples to the iteration count, mirrors them (``training.mirror_velocities``),
@@ -409,27 +406,25 @@ def prepare(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples: Sampl
     with ``network.xdot_whitening``, conditioned by the layout), and builds the spec over the resulting value
     ranges.
     """
-    tr: Training = section(cfg, "training")
+    tr = settings.training
     n_iter = tr.iterations
     samples = cycled(samples, n_iter)
     if tr.mirror_velocities:
         samples = mirrored(samples, np.random.default_rng(tr.seed + 1))
     n_joints, task_dim = samples.theta.shape[1], samples.xdot.shape[1]
-    cfg = resolve_joint_scales(cfg, samples, joint_ranges_rad)  # network.conjunctive.joint_scales = "data"
-    layout = differential_map_layout(cfg, n_joints, task_dim)
+    settings = resolve_joint_scales(settings, samples, joint_ranges_rad)  # network.conjunctive.joint_scales "data"
+    layout = settings.layout_for(n_joints, task_dim)
     linear = fit_linear_map(samples)
-    dims = coded_dim(cfg, n_joints, task_dim)
-    net = cfg["network"]
-    presentation, samples = fit_presentation(
-        layout, samples, n_iter, net["xdot_whitening"], dims, net["xdot_basis"], linear
-    )
-    ranges = bundle_ranges(cfg, joint_ranges_rad, samples)
-    spec = build_spec(cfg, ranges, n_joints, task_dim)
-    return Prepared(dict(cfg), layout, spec, samples, ranges, presentation, linear)
+    dims = settings.coded_dim(n_joints, task_dim)
+    net = settings.network
+    presentation, samples = fit_presentation(layout, samples, n_iter, net.xdot_whitening, dims, net.xdot_basis, linear)
+    ranges = bundle_ranges(settings, joint_ranges_rad, samples)
+    spec = build_spec(settings.to_dict(), ranges, n_joints, task_dim)
+    return Prepared(settings, layout, spec, samples, ranges, presentation, linear)
 
 
 def train_samples(
-    cfg: Mapping[str, Any],
+    settings: Settings,
     joint_ranges_rad: np.ndarray,
     samples: Samples,
     progress: bool = False,
@@ -452,11 +447,11 @@ def train_samples(
     ``robot_record``: what the models' ``meta["robot"]`` records (default :func:`describe_robot` without the robot).
     ``record_spike_counts``, ``keep_checkpoints``: as in :func:`train`."""
     t0 = time.perf_counter()
-    tr: Training = section(cfg, "training")
+    tr = settings.training
     n_iter = tr.iterations
     n_joints, task_dim = samples.theta.shape[1], samples.xdot.shape[1]
     check_training_size(
-        cfg, n_joints, task_dim, record_spike_counts=record_spike_counts, keep_checkpoints=keep_checkpoints,
+        settings, n_joints, task_dim, record_spike_counts=record_spike_counts, keep_checkpoints=keep_checkpoints,
         drawn=False,
     )  # fmt: skip
     if postures is not None and (postures.theta.shape[1:], postures.x.shape[1:]) != ((n_joints,), (task_dim,)):
@@ -464,7 +459,7 @@ def train_samples(
             f"postures must hold (k, {n_joints}) joint angles and (k, {task_dim}) positions, got "
             f"{postures.theta.shape} and {postures.x.shape}"
         )
-    p = prepare(cfg, joint_ranges_rad, samples)
+    p = prepare(settings, joint_ranges_rad, samples)
     every = tr.checkpoint_every
     stops = sorted({*range(every, n_iter + 1, every), n_iter})
 
@@ -472,7 +467,7 @@ def train_samples(
 
     def model(weights: Weights, done: int, meta: dict[str, Any] | None = None) -> TrainedModel:
         return TrainedModel(
-            p.config,
+            p.settings.to_dict(),
             p.ranges,
             weights,
             p.presentation.reference_speed_m_s,
@@ -495,7 +490,7 @@ def train_samples(
         stops,
         snapshot if on_checkpoint is not None else None,
         progress,
-        cfg["engine"],
+        settings.get("engine"),
         monitor,
         record_counts=record_spike_counts,
         keep_checkpoints=keep_checkpoints,
@@ -505,7 +500,7 @@ def train_samples(
         "n_neurons": p.spec.n_neurons,
         "data": tr.data,
         "layout": p.layout.name,
-        "robot": robot_record if robot_record is not None else describe_robot(cfg, joint_ranges_rad, custom_robot),
+        "robot": robot_record if robot_record is not None else describe_robot(settings, joint_ranges_rad, custom_robot),
     }
     final = model(res.sim.weights.copy(), n_iter, meta)
     raster = None if monitor is None else monitor.raster

@@ -21,6 +21,7 @@ from ..errors import ConfigError, DmsnnError
 from ..model.trained import TrainedModel
 from ..robots import Kinematics
 from ..sensing.latency import DelayLine, Latency
+from ..settings_tree import load_settings
 from ..training.trainer import TrainingRun, train
 from .base import Checkpoint, Log, ServoRequest
 
@@ -122,7 +123,7 @@ def servo_report(
 
 def train_and_servo(cfg: Mapping[str, Any]) -> dict[str, Any]:
     """Train ``cfg`` and run its own servo protocol: the JSON of ``dmsnn servo`` (a top-level task for executors)."""
-    model = train(cfg).model
+    model = train(load_settings(cfg)).model
     return {**servo_report(model).summary(), "layout": model.layout.name, "n_neurons": model.spec.n_neurons}
 
 
@@ -157,7 +158,7 @@ class KinematicWorld:
     ) -> TrainingRun:
         if dataset is not None:
             raise DmsnnError("--dataset (a recorded camera babbling run) applies to camera-world configs only")
-        return train(self.cfg, progress=progress, on_checkpoint=on_checkpoint)
+        return train(load_settings(self.cfg), progress=progress, on_checkpoint=on_checkpoint)
 
     def babble(self, out: str | Path | None, robot: str | None, camera: str | None, dry_run: bool, log: Log) -> None:
         raise DmsnnError(

@@ -16,6 +16,7 @@ from ...config import validate
 from ...control.visual_servo import VisualServoSettings, summarize
 from ...modelio import save_model, write_json, write_text
 from ...robots import make_robot
+from ...settings_tree import load_settings
 from ...training.datasets import Samples
 from ...training.trainer import train_samples
 from ...worlds.camera import (
@@ -77,7 +78,8 @@ def reproduce(
         if progress:
             print(f"camera rotation from the babbling: {error_deg:.2f} deg from MuJoCo's")
         samples = Samples(data["theta"], data["xdot"], data["thetadot"])
-        run = train_samples(cfg, robot.joint_ranges_rad, samples, progress=progress, keep_checkpoints=True)
+        settings = load_settings(cfg)
+        run = train_samples(settings, robot.joint_ranges_rad, samples, progress=progress, keep_checkpoints=True)
         model = run.model
         save_model(model, out / "model.npz")
         vs = cfg["visual_servo"]

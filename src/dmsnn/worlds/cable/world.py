@@ -28,6 +28,7 @@ from ...errors import ConfigError, DmsnnError
 from ...model.trained import TrainedModel
 from ...progress import progress_bar
 from ...settings import ShapeServo, section
+from ...settings_tree import load_settings
 from ...training.datasets import Samples
 from ...training.trainer import TrainingRun, train_samples
 from ..base import Checkpoint, Log, ServoRequest
@@ -177,7 +178,7 @@ class CableWorld:
         box = self.spec.gripper_box
         record = {"kind": "cable gripper (x, z, pitch)", "n_joints": 3, "box": box.tolist()}
         samples = babbling_samples(data, self.settings.period_s)
-        return train_samples(self.cfg, box, samples, progress, on_checkpoint, robot_record=record)
+        return train_samples(load_settings(self.cfg), box, samples, progress, on_checkpoint, robot_record=record)
 
     def train(
         self,

@@ -14,10 +14,10 @@ import numpy as np
 
 from ...control.visual_servo import VisualServoSettings
 from ...errors import DmsnnError
+from ...model.from_config import differential_map_layout
 from ...robots import Kinematics, joint_numbers
 from ...sensing import Camera, FirstOrderFilter, MarkerLost, MarkerTracker, RobotArm
 from ...training.datasets import draw_postures
-from ...training.trainer import edge_margin
 
 
 class MotionTimeout(DmsnnError, RuntimeError):
@@ -125,7 +125,8 @@ def record_babbling(
     tracker = MarkerTracker.from_config(cfg["vision"])
     filt = FirstOrderFilter(cfg["vision"]["filter_lambda"])
     lo, hi = robot.joint_ranges_rad[:, 0], robot.joint_ranges_rad[:, 1]
-    margin = edge_margin(cfg, robot.n_joints, dims)  # targets on the limits, where the layout asks for them
+    # targets on the limits, where the layout asks for them
+    margin = differential_map_layout(cfg, robot.n_joints, dims).training_edge_margin()
     target, kappa = draw_postures(robot, rng, 1, margin)[0], rng.uniform(*bab["kappa_range_rad_s"])
     keys = ["theta", "xdot", "thetadot", "raw", "filtered", "time", "marker_px", "marker_m"]
     rows: dict[str, list] = {k: [] for k in keys + (["enc_xdot"] if camera_rotation is not None else [])}

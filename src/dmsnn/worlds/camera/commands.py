@@ -24,6 +24,7 @@ from ...model.trained import TrainedModel
 from ...robots import Kinematics, make_robot
 from ...sensing import Camera, RobotArm
 from ...sensing.camera import CameraIntrinsics
+from ...settings_tree import load_settings
 from ...training.datasets import Samples
 from ...training.trainer import TrainingRun, train_samples
 from ..base import Checkpoint, Log, ServoRequest
@@ -87,7 +88,9 @@ def train_from_camera(
             scene.close()
         save_dataset(record_to, data, cfg)
     samples = Samples(data["theta"], data["xdot"], data["thetadot"])
-    return train_samples(cfg, robot.joint_ranges_rad, samples, progress=progress, on_checkpoint=on_checkpoint)
+    return train_samples(
+        load_settings(cfg), robot.joint_ranges_rad, samples, progress=progress, on_checkpoint=on_checkpoint
+    )
 
 
 def babble_command(

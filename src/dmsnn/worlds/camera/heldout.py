@@ -21,6 +21,7 @@ from ...model.trained import TrainedModel
 from ...robots import make_robot
 from ...sensing import CameraPose, Frame, Observation
 from ...sensing.latency import Latency
+from ...settings_tree import load_settings
 from ...training.datasets import Samples
 from ...training.trainer import train_samples
 from .scene import make_scene, make_targets
@@ -72,7 +73,8 @@ class OracleTracker:
 def retrain(cfg: Mapping[str, Any], data: Mapping[str, np.ndarray]) -> TrainedModel:
     """Train ``cfg`` on a recorded babbling run (``theta``, ``xdot``, ``thetadot`` of :func:`.load_dataset`)."""
     robot = make_robot(cfg["robot"])
-    return train_samples(cfg, robot.joint_ranges_rad, Samples(data["theta"], data["xdot"], data["thetadot"])).model
+    samples = Samples(data["theta"], data["xdot"], data["thetadot"])
+    return train_samples(load_settings(cfg), robot.joint_ranges_rad, samples).model
 
 
 def oracle_servo(cfg: Mapping[str, Any], scene: Any, model: TrainedModel) -> dict[str, Any]:
