@@ -58,7 +58,7 @@ def main() -> None:
             "servo_seed": args.servo_seed,
             "n_neurons": run.model.spec.n_neurons,
             "train_s": round(time.perf_counter() - t0, 1),
-            "joint_scales": run.model.config["network"]["conjunctive"]["joint_scales"],
+            "joint_scales": run.model.settings.get("network.conjunctive.joint_scales"),
         }
         protocol = {"targets": args.targets, "repeats": 1, "seed": args.servo_seed}
         loops = {"": protocol}

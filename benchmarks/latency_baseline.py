@@ -30,7 +30,7 @@ def run(
     """The summary ``dmsnn servo`` writes for ``path`` at this seed and delay (``dataset``: a camera model's
     babbling run, if not beside it)."""
     model = load_model(path)
-    world = make_world(model.config)
+    world = make_world(model.settings.to_dict())
     protocol = model.config[world.protocol_section]
     request = ServoRequest(
         targets=protocol["targets"] if targets is None else targets,
@@ -47,7 +47,7 @@ def run_oracle(path: str, seed: int, delay_ms: float, targets: int | None) -> di
     seed and delay: :func:`~dmsnn.worlds.camera.heldout.oracle_servo`."""
     model = load_model(path)
     sets = [f"visual_servo.seed={seed}", f"servo.sensor_delay_ms={delay_ms}"]
-    cfg = load_config(model.config, sets + ([] if targets is None else [f"visual_servo.targets={targets}"]))
+    cfg = load_config(model.settings.to_dict(), sets + ([] if targets is None else [f"visual_servo.targets={targets}"]))
     scene = make_scene(cfg)
     try:
         return {**oracle_servo(cfg, scene, model), "layout": model.layout.name}

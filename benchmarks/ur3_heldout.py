@@ -33,7 +33,7 @@ def main() -> None:
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     args = ap.parse_args()
     base = load_model(f"{args.dir}/model.npz")
-    cfg = copy.deepcopy(base.config)
+    cfg = copy.deepcopy(base.settings.to_dict())
     apply_overrides(cfg, args.overrides)
     cfg = validate(cfg)
     data = camera.load_dataset(f"{args.dir}/babbling.npz", cfg)

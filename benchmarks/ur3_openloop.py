@@ -22,7 +22,7 @@ from dmsnn.worlds.camera import make_scene
 
 def main(out_dir: str, postures: int = 30, speed: float = 0.05) -> None:
     model = load_model(f"{out_dir}/model.npz")
-    cfg = model.config
+    cfg = model.settings.to_dict()
     robot = make_robot(cfg["robot"])
     scene = make_scene(cfg)
     rot = scene.camera_rotation_cv

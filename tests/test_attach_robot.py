@@ -8,10 +8,10 @@ import pytest
 
 from dmsnn.config import load_config
 from dmsnn.errors import ConfigError, ModelFileError
-from dmsnn.model.trained import ATTACH_TOLERANCE_M, RECORDED_POSTURES, PostureRecord
 from dmsnn.modelio import load_model, save_model
 from dmsnn.robots import PlanarArm, make_robot
 from dmsnn.settings_tree import load_settings
+from dmsnn.trained import ATTACH_TOLERANCE_M, RECORDED_POSTURES, PostureRecord
 from dmsnn.training import train
 from dmsnn.training.datasets import paper_samples
 from dmsnn.training.trainer import train_samples

@@ -218,7 +218,7 @@ def test_the_adapting_network_learns_in_the_shape_loop(trained: Path):
     leaves control.online_learning off); with the preset's settings it refits its coding from the moves of a short
     run (no STDP: iterations_per_period 0), and the coding it learned carries over to the next trial."""
     model = load_model(trained)
-    world = make_world(model.config)
+    world = make_world(model.settings.to_dict())
     settings = replace(servo_settings(world.settings), max_steps=15)
     with world.opened() as (plant, sensor):
         assert not isinstance(world.controller(model, "dmsnn", plant, sensor), AdaptiveDmsnnController)
@@ -241,14 +241,14 @@ def test_servo_takes_another_cable_table(trained: Path, tmp_path: Path):
     args = ["servo", str(trained), "--targets", "1", "--seed", "7", "--cable", "cable-shape-rolled", "--json", str(out)]
     assert main(args) == 0
     assert json.loads(out.read_text())["cable"] == "cable-shape-rolled"
-    cfg = load_model(trained).config
+    cfg = load_model(trained).settings.to_dict()
     rolled = with_cable(cfg, "cable-shape-rolled")
     assert rolled["cable"]["camera_roll_deg"] == 90.0 and rolled["shape_servo"] == cfg["shape_servo"]
     assert CableSpec.from_mapping(with_cable(cfg, "cable-shape-soft")["cable"]) == SOFT
 
 
 def test_another_cable_table_is_refused_naming_why(trained: Path, tmp_path: Path, capsys):
-    cfg = load_model(trained).config
+    cfg = load_model(trained).settings.to_dict()
     with pytest.raises(ConfigError, match=r"--cable applies to cable models .* this model's is 'kinematic'"):
         with_cable(load_config("planar2dof"), "cable-shape-soft")
     with pytest.raises(ConfigError, match=r"--cable planar2dof: its world.kind is 'kinematic'; it must be \"cable\""):

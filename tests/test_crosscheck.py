@@ -118,4 +118,4 @@ def test_engine_config_keys_are_checked_and_chosen(tmp_path):
         ref = train(load_settings("planar2dof", [*cfg, "engine.backend=brian2"])).model
         default = train(load_settings("planar2dof", cfg)).model
         np.testing.assert_array_equal(ref.weights.exc, default.weights.exc)
-        assert ref.config["engine"]["backend"] == "brian2"
+        assert ref.settings.get("engine.backend") == "brian2"

@@ -80,7 +80,7 @@ def test_the_sidecar_describes_encoder_decoder_and_what_nir_lacks(lif_model, exp
 
 def test_dmsnn_reads_its_own_file_back_as_the_same_model(lif_model, exported) -> None:
     back = read_nir_model(exported)
-    assert back.config == lif_model.config and back.ranges == lif_model.ranges
+    assert back.settings == lif_model.settings and back.ranges == lif_model.ranges
     assert np.array_equal(back.weights.exc, lif_model.weights.exc)
     assert np.array_equal(back.weights.inh, lif_model.weights.inh)
     a, b = servo_report(lif_model, servo=SERVO).summary(), servo_report(back, servo=SERVO).summary()

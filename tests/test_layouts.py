@@ -239,7 +239,7 @@ def test_conjunctive_controller_settles_on_its_first_command(conjunctive_model):
 def test_prepare_builds_the_configured_layout(conjunctive_model):
     assert (
         prepare(
-            load_settings(conjunctive_model.config),
+            conjunctive_model.settings,
             conjunctive_model.robot.joint_ranges_rad,
             Samples(np.zeros((4, 2)), np.eye(2)[[0, 1, 0, 1]], np.ones((4, 2))),
         ).layout.name

@@ -91,7 +91,9 @@ def test_streamed_currents_give_the_same_weights_however_the_stream_is_cut(monke
     for (_, a), (_, b) in zip(cut.checkpoints, whole.checkpoints):
         np.testing.assert_array_equal(a.exc, b.exc)
     robot = whole.model.robot
-    p = trainer.prepare(cfg, robot.joint_ranges_rad, trainer.make_samples(cfg, robot, 200, np.random.default_rng(0)))
+    settings = load_settings(cfg)
+    samples = trainer.make_samples(settings, robot, 200, np.random.default_rng(0))
+    p = trainer.prepare(settings, robot.joint_ranges_rad, samples)
     one = trainer.learn(p.spec, p.values, [200], batch_iterations=1)
     np.testing.assert_array_equal(one.sim.weights.exc, whole.model.weights.exc)
 
@@ -117,7 +119,7 @@ def test_size_guard_counts_what_training_allocates_and_names_what_to_change():
 
     def est(*overrides, **kw):
         cfg = load_config("planar2dof", list(overrides))
-        return trainer.check_training_size(cfg, 2, 2, **kw)
+        return trainer.check_training_size(load_settings(cfg), 2, 2, **kw)
 
     small, long = est("training.iterations=3000"), est("training.iterations=30000")
     assert (small.n_inputs, small.n_outputs) == (144, 72) and small.base == trainer.BASE_RSS_BYTES

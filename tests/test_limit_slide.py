@@ -142,7 +142,7 @@ def test_end_to_end_the_resolve_frees_a_trapped_trial():
     q0, target = trial_pairs(model.robot, 15, 300)[3]
     finals = {}
     for escape in ("none", "resolve"):
-        s = ServoSettings.from_config({**model.config, "servo": {**model.config["servo"], "limit_escape": escape}})
+        s = ServoSettings.from_config(model.settings.replace("servo.limit_escape", escape).to_dict())
         finals[escape] = servo_trial(model.robot, make_controller(model), q0, target, s)
     assert not finals["none"].success and finals["none"].final_error_m > 0.3 and finals["none"].touched_limit
     assert finals["resolve"].success and finals["resolve"].touched_limit

@@ -26,7 +26,7 @@ def test_round_trip(model, tmp_path):
     np.testing.assert_array_equal(back.weights.inh, model.weights.inh)
     np.testing.assert_array_equal(back.linear_map, model.linear_map)
     np.testing.assert_array_equal(back.xdot_transform, model.xdot_transform)
-    assert back.config == model.config
+    assert back.settings == model.settings
     assert back.ranges == model.ranges
     assert back.iterations == model.iterations == 60
     assert back.spec == model.spec
@@ -104,7 +104,7 @@ def test_version_1_file_reads_with_identity_transform(model, tmp_path):
     _rewrite_arrays(path, tmp_path / "v1.npz", as_v1)
     back = load_model(tmp_path / "v1.npz")
     np.testing.assert_array_equal(back.xdot_transform, np.eye(2))
-    assert back.config["network"]["xdot_whitening"] is False
+    assert back.settings.get("network.xdot_whitening") is False
 
 
 def test_a_file_from_before_the_input_floor_reads_with_no_floor(tmp_path):
@@ -116,7 +116,7 @@ def test_a_file_from_before_the_input_floor_reads_with_no_floor(tmp_path):
     _rewrite_header(path, tmp_path / "old.npz", lambda h: h["config"]["network"]["conjunctive"].pop("input_floor"))
     back = load_model(tmp_path / "old.npz")
     assert back.spec.drive.input_floor == 0.0
-    assert back.config["network"]["conjunctive"]["input_floor"] == 0.0
+    assert back.settings.get("network.conjunctive.input_floor") == 0.0
 
 
 def test_a_file_from_before_the_centres_margin_reads_with_the_centres_on_the_box(tmp_path):
@@ -134,7 +134,7 @@ def test_a_file_from_before_the_centres_margin_reads_with_the_centres_on_the_box
     _rewrite_header(path, tmp_path / "old.npz", as_older)
     back = load_model(tmp_path / "old.npz")
     assert back.spec.inputs[0].codes[0].margin == 0.0
-    assert {k: back.config["network"]["conjunctive"][k] for k in ("centres_margin", "edge_margin")} == {
+    assert {k: back.settings.get("network.conjunctive")[k] for k in ("centres_margin", "edge_margin")} == {
         "centres_margin": 0.0,
         "edge_margin": 0.0,
     }
@@ -232,7 +232,7 @@ def test_files_before_the_world_key_get_the_world_they_were_trained_in(tmp_path)
     """dmsnn < 0.8 chose the world from the robot kind: a UR3 model without a posture record was trained on camera
     babbling (its task space is the camera's); every other model is of the kinematic world."""
     path = save_model(train(load_settings("ur3-kinematic", ["training.iterations=20"])).model, tmp_path / "m.npz")
-    assert load_model(path).config["world"]["kind"] == "kinematic"
+    assert load_model(path).settings.get("world.kind") == "kinematic"
 
     def older(arrays, keep_postures):
         _edit_header(arrays, lambda h: h["config"].pop("world"))
@@ -241,6 +241,6 @@ def test_files_before_the_world_key_get_the_world_they_were_trained_in(tmp_path)
             arrays.pop("posture_x")
 
     _rewrite_arrays(path, tmp_path / "kin.npz", lambda a: older(a, True))
-    assert load_model(tmp_path / "kin.npz").config["world"]["kind"] == "kinematic"
+    assert load_model(tmp_path / "kin.npz").settings.get("world.kind") == "kinematic"
     _rewrite_arrays(path, tmp_path / "cam.npz", lambda a: older(a, False))
-    assert load_model(tmp_path / "cam.npz").config["world"]["kind"] == "camera"
+    assert load_model(tmp_path / "cam.npz").settings.get("world.kind") == "camera"

@@ -25,8 +25,8 @@ from dmsnn.training.trainer import train
 
 
 def test_settings_defaults_match_the_default_config() -> None:
-    assert OnlineLearningSettings.from_config(load_config()) == OnlineLearningSettings()
-    assert OnlineLearningSettings.from_config(load_config(None, ["control.online_learning.seed=3"])).seed == 3
+    assert load_settings().control.online_learning.values == OnlineLearningSettings()
+    assert load_settings(None, ["control.online_learning.seed=3"]).control.online_learning.seed == 3
     assert not OnlineLearningSettings().enabled  # off by default
 
 
@@ -162,11 +162,10 @@ def test_learning_changes_the_control_weights_and_survives_reset(planar_model) -
 
 def test_the_config_switch_chooses_the_controller(planar_model) -> None:
     assert type(dmsnn_controller(planar_model)) is DmsnnController
-    on = dict(planar_model.config)
-    on["control"] = {**on["control"], "online_learning": {**on["control"]["online_learning"], "enabled": True}}
+    on = planar_model.settings.replace("control.online_learning.enabled", True)
     from dataclasses import replace
 
-    assert isinstance(dmsnn_controller(replace(planar_model, config=on)), AdaptiveDmsnnController)
+    assert isinstance(dmsnn_controller(replace(planar_model, settings=on)), AdaptiveDmsnnController)
 
 
 def _rotation(deg: float) -> np.ndarray:
@@ -207,14 +206,13 @@ def test_the_coding_refit_in_a_closed_loop_finds_the_coding_of_a_turned_sensor(d
 def test_the_adapting_controller_refits_its_coding_from_the_moves_it_sees(planar_model) -> None:
     """The controller applies the rule to every period past the speed gate, at its coding_rate, weights untouched
     when no STDP iterations are set; the adapted model carries the refitted coding; the given model is left alone."""
-    on = load_config(
-        planar_model.config,
-        ["control.online_learning.coding_rate=0.5", "control.online_learning.iterations_per_period=0"],
+    on = planar_model.settings.replace(
+        "control.online_learning.coding_rate", 0.5, "control.online_learning.iterations_per_period", 0
     )
     from dataclasses import replace
 
     trained = planar_model.xdot_transform.copy()
-    ctrl = AdaptiveDmsnnController(replace(planar_model, config=on))
+    ctrl = AdaptiveDmsnnController(replace(planar_model, settings=on))
     rng, turn = np.random.default_rng(2), _rotation(80.0)
     q, x, inverse = np.deg2rad([45.0, 75.0]), np.zeros(2), np.linalg.pinv(trained)
     ctrl.reset(q)
@@ -279,7 +277,7 @@ def test_adapting_recovers_what_a_rotated_sensor_takes_from_the_frozen_network()
     refit = ["control.online_learning.coding_rate=0.25", "control.online_learning.iterations_per_period=0"]
     from dataclasses import replace
 
-    refitting = AdaptiveDmsnnController(replace(model, config=load_config(model.config, refit)))
+    refitting = AdaptiveDmsnnController(replace(model, settings=load_settings(model.settings, refit)))
     controllers = [("frozen", DmsnnController(model)), ("adapting", AdaptiveDmsnnController(model))]
     results = {}
     for name, ctrl in [*controllers, ("refit", refitting)]:

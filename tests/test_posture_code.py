@@ -104,13 +104,13 @@ def test_a_trained_model_records_the_scales_it_used(tmp_path):
         ["training.iterations=200", "training.checkpoint_every=200", "network.conjunctive.max_input_neurons=1600"],
     )
     model = train(load_settings(cfg)).model
-    scales = model.config["network"]["conjunctive"]["joint_scales"]
+    scales = model.settings.get("network.conjunctive.joint_scales")
     assert isinstance(scales, list) and len(scales) == 6 and max(scales) == 1.0
     assert scales[5] < 0.1  # the flange joint turns the flange about itself: it moves no point of the task
     assert model.spec.inputs[0].codes[0].extent == tuple(scales)
     save_model(model, tmp_path / "m.npz")
     again = load_model(tmp_path / "m.npz")
-    assert again.config["network"]["conjunctive"]["joint_scales"] == scales
+    assert again.settings.get("network.conjunctive.joint_scales") == scales
     np.testing.assert_array_equal(again.spec.inputs[0].codes[0].centers, model.spec.inputs[0].codes[0].centers)
 
 

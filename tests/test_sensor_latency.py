@@ -145,8 +145,8 @@ def test_the_settings_delay_the_protocol_as_the_wrapper_does(model_file):
     model = load_model(model_file)
     keys = {"targets": 2, "repeats": 1}
     late = servo_report(model, "pinv", {**keys, "sensor_delay_ms": 100.0})
-    world = SensorLatency(KinematicTrials(model.robot, ServoSettings.from_config(model.config)), 100.0)
-    tasks = trial_pairs(model.robot, 2, model.config["servo"]["seed"])
+    world = SensorLatency(KinematicTrials(model.robot, ServoSettings.from_config(model.settings.to_dict())), 100.0)
+    tasks = trial_pairs(model.robot, 2, model.settings.get("servo.seed"))
     direct = [world.trial("pinv", PinvController(model.robot), t, k) for k, t in enumerate(tasks)]
     for a, b in zip(late.trials, direct):
         np.testing.assert_array_equal(a.path, b.path)

@@ -100,7 +100,7 @@ def test_training_from_settings_equals_training_from_the_same_config_twice():
     """The trainer reads the tree; the model it makes keeps the config dict (the model file's header)."""
     settings = load_settings("planar2dof", ["training.iterations=30"])
     a, b = train(settings).model, train(load_settings(settings.to_dict())).model
-    assert a.config == settings.to_dict()
+    assert a.settings == settings
     assert np.array_equal(a.weights.exc, b.weights.exc) and np.array_equal(a.weights.inh, b.weights.inh)
     assert a.spec is a.spec and a.layout is a.layout  # built once
 

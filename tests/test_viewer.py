@@ -183,7 +183,7 @@ def test_a_recorded_planar_servo_run_reads_back_as_the_trials_it_ran(planar, tmp
         [np.array(r["Points2D:positions"]).reshape(-1, 2) for _, r in rows["/network/output_spikes"]]
     )
     assert len(spikes) > 0 and np.any(bundles != 0)  # the output layer spoke
-    period_ms = model.config["control"]["period_ms"]
+    period_ms = model.settings.get("control.period_ms")
     assert np.all((spikes[:, 0] >= 0) & (spikes[:, 0] < period_ms))  # ms since the period started
     assert np.all((spikes[:, 1] >= 0) & (spikes[:, 1] < model.spec.n_outputs))  # output neuron index
     np.testing.assert_array_equal(spikes[:, 1], np.round(spikes[:, 1]))
@@ -256,7 +256,7 @@ def test_a_recorded_camera_world_run_holds_the_images_the_marker_and_the_errors(
     images, markers, errors = rows["/camera/image"], rows["/camera/image/marker"], rows["/error/pixel"]
     assert len(images) == len(markers) == len(errors) >= 2
     frame = Image.open(io.BytesIO(bytes(images[0][1]["EncodedImage:blob"][0])))
-    cfg = load_model(model).config["camera"]
+    cfg = load_model(model).settings.get("camera")
     assert frame.format == "JPEG" and frame.size == (cfg["width"], cfg["height"])
     last = np.array(errors[-1][1]["Scalars:scalars"])
     assert np.abs(last).max() == pytest.approx(summary["final_error_px"][0])

@@ -19,8 +19,9 @@ from .engine import Simulator, backend_class, make_simulator, simulator_for
 from .errors import ConfigError
 from .model.from_config import build_spec, differential_map_layout
 from .model.network import NetworkSpec
-from .model.trained import TrainedModel
 from .peers import peer_ms
+from .settings_tree import load_settings
+from .trained import TrainedModel
 
 # joints, task dims, preset (None: the defaults), overrides; the separate sizes keep the defaults' synapse settings
 SIZES: dict[str, tuple[int, int, str | None, tuple[str, ...]]] = {
@@ -205,7 +206,8 @@ def bench_controller(
     learning: bool,
 ) -> DmsnnController:
     """The controller of ``sim``'s trained weights on the bench's unit ranges; ``learning``: the adapting one."""
-    model = TrainedModel(cfg, ranges, sim.weights.copy(), 0.5, 0, np.zeros((n_joints, task_dim)), np.eye(task_dim))
+    linear, transform = np.zeros((n_joints, task_dim)), np.eye(task_dim)
+    model = TrainedModel(load_settings(cfg), ranges, sim.weights.copy(), 0.5, 0, linear, transform)
     return AdaptiveDmsnnController(model, filter_lambda=0.5) if learning else DmsnnController(model)
 
 

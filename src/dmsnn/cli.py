@@ -175,17 +175,18 @@ def cmd_servo(args: argparse.Namespace) -> int:
     model = load_model(args.model)
     if args.json:
         check_output_file(args.json, "--json")
-    world = make_world(model.config if args.cable is None else with_cable(model.config, args.cable))
+    config = model.settings.to_dict()
+    world = make_world(config if args.cable is None else with_cable(config, args.cable))
     section = world.protocol_section  # defaults: the model's own protocol
 
     def protocol(key: str, value: object) -> Any:
         """``--key`` checked by the schema, or the model's own ``[section].key`` when not given."""
-        return model.config[section][key] if value is None else _flag(f"--{key}", value, section, key)
+        return config[section][key] if value is None else _flag(f"--{key}", value, section, key)
 
     request = ServoRequest(
         targets=protocol("targets", args.targets),
         seed=protocol("seed", args.seed),
-        repeats=protocol("repeats", args.repeats) if "repeats" in model.config[section] else None,
+        repeats=protocol("repeats", args.repeats) if "repeats" in config[section] else None,
         controller=args.controller,
         robot=args.robot,
         camera=args.camera,
@@ -352,7 +353,7 @@ def cmd_crosscheck(args: argparse.Namespace) -> int:
     if args.model and args.config is not None:
         raise DmsnnError("give a CONFIG or --model MODEL, not both: a model is checked with its own config")
     model = load_model(args.model) if args.model else None
-    cfg = load_config(model.config if model else args.config or DEFAULT_CONFIG, args.overrides)
+    cfg = load_config(model.settings.to_dict() if model else args.config or DEFAULT_CONFIG, args.overrides)
     iterations = _flag("--iterations", args.iterations, "cli", "crosscheck_iterations")
     if iterations > cfg["training"]["iterations"]:
         raise ConfigError(

@@ -29,13 +29,10 @@ from typing import IO, Any
 
 import numpy as np
 
-from .config import validate, with_defaults
 from .engine import Weights
 from .errors import ConfigError, ModelFileError, OutputPathError
-from .model.from_config import coded_dim
-from .model.trained import PostureRecord, TrainedModel
-from .robots import make_robot
-from .settings_tree import load_settings
+from .settings_tree import Settings, load_settings
+from .trained import PostureRecord, TrainedModel
 from .training.trainer import network_size
 
 LOCK_NAME = ".dmsnn.lock"
@@ -242,7 +239,7 @@ def _jsonable(obj: Any) -> Any:
 def save_model(model: TrainedModel, path: str | Path) -> Path:
     """Write ``model`` to ``path`` (``.npz``) atomically. A kinematic-world model without its posture record is
     refused (ConfigError): :func:`load_model` would refuse the file."""
-    if model.postures is None and model.config.get("world", {}).get("kind") == "kinematic":
+    if model.postures is None and model.settings.world.kind == "kinematic":
         raise ConfigError(
             "a kinematic-world model is saved with its posture record (PostureRecord: the robot's fk at training "
             "postures, which load_model requires); train it with train(), or give train_samples postures="
@@ -250,7 +247,7 @@ def save_model(model: TrainedModel, path: str | Path) -> Path:
     header = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
-        "config": model.config,
+        "config": model.settings.to_dict(),
         "ranges": model.ranges,
         "reference_speed_m_s": model.reference_speed_m_s,
         "iterations": model.iterations,
@@ -484,9 +481,9 @@ def load_model(path: str | Path) -> TrainedModel:
             older = _world_of_older_files(
                 _conjunctive_of_older_files(_layout_of_older_files(header["config"])), "posture_theta" in members
             )
-            config = validate(with_defaults(older))
-            _posture_record_present(path, header, config, "posture_theta" in members or "posture_x" in members)
-            spec_shape = _network_shape(path, config, header, members)
+            settings = load_settings(older)
+            _posture_record_present(path, header, settings, "posture_theta" in members or "posture_x" in members)
+            spec_shape = _network_shape(path, settings, members)
             w_exc, w_inh, lin = z["w_exc"], z["w_inh"], z["linear_map"]
             transform = z["xdot_transform"] if "xdot_transform" in z.files else np.eye(lin.shape[1])
             posture = [z[k] for k in ("posture_theta", "posture_x") if k in z.files]
@@ -498,7 +495,7 @@ def load_model(path: str | Path) -> TrainedModel:
         raise ModelFileError(f"model file {path} is corrupt or not a dmsnn model ({_read_error(exc)})") from exc
     try:
         model = TrainedModel(
-            config,
+            settings,
             header["ranges"],
             Weights(w_exc, w_inh),
             float(header["reference_speed_m_s"]),
@@ -507,16 +504,15 @@ def load_model(path: str | Path) -> TrainedModel:
             transform,
             header.get("meta", {}),
             postures=_postures(path, posture, lin.shape),
-            robot_factory=make_robot,
         )
         spec = model.spec
     except (ConfigError, KeyError, TypeError, ValueError) as exc:
         raise ModelFileError(f"model file {path} holds an invalid model: {exc}") from exc
-    _robot_record_matches(path, config, model.meta, lin.shape[0])
+    _robot_record_matches(path, settings, model.meta, lin.shape[0])
     if (spec.n_inputs, spec.n_outputs) != spec_shape:
         raise ModelFileError(f"model file {path}: its bundle ranges do not give the network its config describes")
     task_dim = lin.shape[1]
-    coded = coded_dim(config, lin.shape[0], task_dim)
+    coded = settings.coded_dim(lin.shape[0], task_dim)
     if transform.shape != (coded, task_dim) or not np.all(np.isfinite(transform)):
         raise ModelFileError(
             f"model file {path}: xdot_transform must be a finite ({coded}, {task_dim}) matrix, got shape "
@@ -527,12 +523,12 @@ def load_model(path: str | Path) -> TrainedModel:
 
 
 def _network_shape(
-    path: Path, config: dict[str, Any], header: dict[str, Any], members: dict[str, tuple[tuple[int, ...], np.dtype]]
+    path: Path, settings: Settings, members: dict[str, tuple[tuple[int, ...], np.dtype]]
 ) -> tuple[int, int]:
-    """(inputs, outputs) of the network the config describes, which the declared weight shapes must equal."""
+    """(inputs, outputs) of the network the settings describe, which the declared weight shapes must equal."""
     lin_shape = members["linear_map"][0]
     try:
-        n_inputs, n_outputs = network_size(load_settings(config), *lin_shape)
+        n_inputs, n_outputs = network_size(settings, *lin_shape)
     except (ConfigError, KeyError, TypeError, ValueError) as exc:
         raise ModelFileError(f"model file {path} holds an invalid model: {exc}") from exc
     for name in ("w_exc", "w_inh"):
@@ -544,11 +540,11 @@ def _network_shape(
     return n_inputs, n_outputs
 
 
-def _posture_record_present(path: Path, header: dict[str, Any], config: dict[str, Any], present: bool) -> None:
+def _posture_record_present(path: Path, header: dict[str, Any], settings: Settings, present: bool) -> None:
     """A kinematic-world model must carry its posture record (its task space is its robot's fk, which attach_robot
     checks against the record); a file of version 3 or older without one is refused naming the dmsnn that reads
     it."""
-    if present or config["world"]["kind"] != "kinematic":
+    if present or settings.world.kind != "kinematic":
         return
     version = header["format_version"]
     if version < FORMAT_VERSION:
@@ -563,15 +559,15 @@ def _posture_record_present(path: Path, header: dict[str, Any], config: dict[str
     )
 
 
-def _robot_record_matches(path: Path, config: dict[str, Any], meta: dict[str, Any], n_joints: int) -> None:
-    """The header's record of the training robot (``meta.robot``) names the config's robot kind (unless a custom
+def _robot_record_matches(path: Path, settings: Settings, meta: dict[str, Any], n_joints: int) -> None:
+    """The header's record of the training robot (``meta.robot``) names the settings' robot kind (unless a custom
     robot) and the model's joint count. The cable world's record is of its gripper, which no ``[robot]`` builds."""
     record = meta.get("robot")
-    if record is None or config["world"]["kind"] == "cable":
+    if record is None or settings.world.kind == "cable":
         return
     if not isinstance(record, dict):
         raise ModelFileError(f"model file {path}: header meta.robot must be an object, got {type(record).__name__}")
-    kind, config_kind = record.get("kind"), config["robot"]["kind"]
+    kind, config_kind = record.get("kind"), settings.robot["kind"]
     custom = isinstance(kind, str) and kind.startswith("custom")
     if not custom and kind != config_kind:
         raise ModelFileError(

@@ -167,10 +167,6 @@ class OnlineLearningSettings:
     )
     seed: int = param(0, SEED, "", "replay draws and mirror signs")
 
-    @classmethod
-    def from_config(cls, cfg: Mapping[str, Any]) -> OnlineLearningSettings:
-        return section(cfg, "control.online_learning")
-
 
 @dataclass(frozen=True)
 class Servo:

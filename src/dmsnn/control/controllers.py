@@ -16,9 +16,8 @@ import numpy as np
 from ..engine import Raster, simulator_for
 from ..errors import SensorError
 from ..model.layouts import VotingDecoder
-from ..model.trained import TrainedModel
 from ..robots import Kinematics, regularized_pinv
-from ..settings import Control, section
+from ..trained import TrainedModel
 from .activity import Activity, synaptic_fanout
 
 
@@ -137,14 +136,14 @@ class DmsnnController:
         self.model = model
         self.layout = model.layout
         self.spec = model.spec
-        ctrl: Control = section(model.config, "control")
+        ctrl = model.settings.control
         dt = self.spec.timing.dt_ms
         self.period_steps = max(1, int(round(ctrl.period_ms / dt)))
         self.warmup_steps = int(round(ctrl.warmup_ms / dt))
         self.readout_periods = max(1, int(round(ctrl.readout_ms / ctrl.period_ms)))
         self.presentation = model.presentation
         weights = self.presentation.control_weights(model.weights)
-        self.sim = runner if runner is not None else simulator_for(model.config["engine"], self.spec, weights)
+        self.sim = runner if runner is not None else simulator_for(model.settings.get("engine"), self.spec, weights)
         fanout = synaptic_fanout(weights.exc, weights.inh, self.spec.lateral_matrix())
         self.activity = Activity(self.spec.n_inputs, fanout, dt)
         self.encoder = self.layout.encoder(self.spec)

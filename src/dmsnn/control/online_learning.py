@@ -48,8 +48,8 @@ import numpy as np
 
 from ..engine import simulator_for
 from ..model.layouts import theta_name
-from ..model.trained import TrainedModel
-from ..settings import OnlineLearningSettings, section
+from ..settings import OnlineLearningSettings
+from ..trained import TrainedModel
 from .controllers import DmsnnController, check_reading
 
 
@@ -157,13 +157,13 @@ class AdaptiveDmsnnController(DmsnnController):
         filter_lambda: float = 1.0,
     ) -> None:
         super().__init__(model)
-        self.settings = settings if settings is not None else OnlineLearningSettings.from_config(model.config)
-        period = period_s if period_s is not None else section(model.config, "control").period_s
+        self.settings = settings if settings is not None else model.settings.control.online_learning.values
+        period = period_s if period_s is not None else model.settings.control.period_s
         self.pairs = VelocityPairs(period, filter_lambda)
         self.buffer = ReplayBuffer(self.settings.buffer_size, self.n_joints, self.task_dim)
         drive = replace(self.spec.drive, teacher_current=self.settings.teacher_current)
         self.learner_spec = replace(self.spec, drive=drive)
-        self.learner = simulator_for(model.config["engine"], self.learner_spec, model.weights)
+        self.learner = simulator_for(model.settings.get("engine"), self.learner_spec, model.weights)
         self._inputs = self.layout.training_encoder(self.learner_spec)  # training's currents of one sample
         self._teacher = self.layout.teacher_encoder(self.learner_spec)
         self.learner.compile()
@@ -265,7 +265,7 @@ def dmsnn_controller(
 
     ``filter_lambda``: the sensor's first-order filter (the visual loop's ``vision.filter_lambda``); ``period_s``:
     the loop's period (s; default ``control.period_ms``)."""
-    settings = OnlineLearningSettings.from_config(model.config)
+    settings = model.settings.control.online_learning.values
     if adapting or settings.enabled:
         return AdaptiveDmsnnController(model, settings, period_s, filter_lambda)
     return DmsnnController(model)

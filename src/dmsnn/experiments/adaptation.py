@@ -29,11 +29,11 @@ from ..control.protocol import run_targets
 from ..control.servo import ServoReport, ServoSettings, Trial, trial_pairs
 from ..control.visual_servo import VisualServoSettings
 from ..errors import ConfigError
-from ..model.trained import TrainedModel
 from ..modelio import write_json, write_text
 from ..robots import make_robot
 from ..sensing import MarkerTracker
 from ..settings_tree import load_settings
+from ..trained import TrainedModel
 from ..training.trainer import train
 from ..worlds import KinematicTrials, make_controller
 from ..worlds import camera as ur3

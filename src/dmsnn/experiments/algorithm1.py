@@ -22,9 +22,9 @@ import numpy as np
 
 from ..config import validate
 from ..execution import Executor, using
-from ..model.trained import TrainedModel
 from ..robots import make_robot
 from ..settings_tree import load_settings
+from ..trained import TrainedModel
 from ..training.trainer import make_samples, prepare, train
 from ..tuning.analysis import describe, izhikevich_neuron
 from ..tuning.rules import excitatory_bound, learning_rate

@@ -24,9 +24,9 @@ import numpy as np
 
 from ..engine import Raster, make_simulator
 from ..errors import ConfigError
-from ..model.trained import TrainedModel
 from ..robots import make_robot
 from ..settings_tree import load_settings
+from ..trained import TrainedModel
 from ..training.trainer import make_samples, prepare, train_samples
 from ..worlds import servo_report
 

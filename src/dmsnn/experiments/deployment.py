@@ -12,14 +12,12 @@ and what Spyx's stepping adds.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..config import validate
 from ..control.controllers import DmsnnController
 from ..control.gain_schedule import approach_velocity
 from ..control.servo import ServoSettings, trial_pairs
@@ -27,7 +25,7 @@ from ..export import read_nir_graph, read_nir_model
 from ..export.nir_export import approximations
 from ..export.nir_import import parse_map
 from ..export.spyx_runner import SpyxRunner, reset_differences
-from ..model.trained import TrainedModel
+from ..trained import TrainedModel
 from ..worlds import run_protocol
 
 SPYX = "spyx"
@@ -36,10 +34,9 @@ NO_REFRACTORY = "dmsnn-t_ref-0"
 
 def without_refractory(model: TrainedModel) -> TrainedModel:
     """``model`` with t_ref = 0 in both layers: dmsnn's engine on the LIF neuron NIR describes."""
-    cfg = copy.deepcopy(model.config)
-    for key in ("input_neuron", "output_neuron"):
-        cfg["network"][key] = {**cfg["network"][key], "t_ref": 0.0}
-    return dataclasses.replace(model, config=validate(cfg))
+    s = model.settings
+    layers = {f"network.{key}": {**s.get(f"network.{key}"), "t_ref": 0.0} for key in ("input_neuron", "output_neuron")}
+    return dataclasses.replace(model, settings=s.replace(*(part for pair in layers.items() for part in pair)))
 
 
 def spyx_controller(model: TrainedModel, runner: SpyxRunner) -> DmsnnController:
@@ -54,7 +51,7 @@ def bundle_counts(model: TrainedModel, runner: Any, tasks: list[tuple[np.ndarray
     the task's first command (start posture, the loop's velocity toward the target)."""
     controller = DmsnnController(model, runner=runner)
     spec, robot = model.spec, model.robot
-    settings = ServoSettings.from_config(model.config)
+    settings = ServoSettings.from_config(model.settings.to_dict())
     steps = controller.warmup_steps + controller.period_steps
     totals = np.zeros(spec.n_neurons, dtype=np.int64)
     for q, target in tasks:
@@ -81,10 +78,10 @@ def deployment_check(
     parts = parse_map(path, read_nir_graph(path))
     spec = model.spec
     runner = SpyxRunner(parts, spec.timing.dt_ms)
-    servo = model.config["servo"]
-    n_targets = servo["targets"] if targets is None else targets
-    seed = servo["seed"] if seed is None else seed
-    settings = ServoSettings.from_config(model.config)
+    servo = model.settings.servo
+    n_targets = servo.targets if targets is None else targets
+    seed = servo.seed if seed is None else seed
+    settings = ServoSettings.from_config(model.settings.to_dict())
     plain = without_refractory(model)
     no_ref = DmsnnController(plain)
     no_ref.name = NO_REFRACTORY

@@ -13,9 +13,9 @@ import numpy as np
 from ..config import validate
 from ..engine import SpikeMonitor
 from ..execution import Executor, using
-from ..model.trained import TrainedModel
 from ..modelio import save_model, write_json, write_text
 from ..settings_tree import load_settings
+from ..trained import TrainedModel
 from ..training.trainer import train
 from ..worlds import servo_report
 from . import figures

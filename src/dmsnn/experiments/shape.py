@@ -22,9 +22,9 @@ from typing import Any
 import numpy as np
 
 from ..config import SHAPE_CONTROLLERS, load_config
-from ..model.trained import TrainedModel
 from ..modelio import save_model, write_json, write_text
 from ..plotting import new_figure, save_figure, save_gif
+from ..trained import TrainedModel
 from ..worlds import make_world
 from ..worlds.cable import CableCamera, OrthoGeometry, ShapeTask, TrialResult
 from ..worlds.cable.film import trial_frames
@@ -90,7 +90,7 @@ def reproduce(
         trials = far.run(first["model"], ["dmsnn", *BASELINES], n, target_seed, progress)
         rows += [_row(FAR_OBJECT, name, seeds[0], target_seed, r) for name, r in trials.items()]
     for label, preset in VARIANTS.items():
-        variant = make_world(with_cable(first["model"].config, preset))
+        variant = make_world(with_cable(first["model"].settings.to_dict(), preset))
         for target_seed in TARGET_SEEDS:
             trials = variant.run(first["model"], list(VARIANT_CONTROLLERS), n, target_seed, progress)
             obj = f"{label} (trained on shipped)"

@@ -25,8 +25,8 @@ import numpy as np
 from .. import __version__
 from ..errors import ConfigError
 from ..model.network import NetworkSpec
-from ..model.trained import TrainedModel
 from ..modelio import atomic_write, write_json
+from ..trained import TrainedModel
 from .sidecar import build_sidecar, sidecar_path
 
 MS_TO_S = 1e-3

@@ -19,8 +19,8 @@ import numpy as np
 from ..config import validate, with_defaults
 from ..engine import Weights
 from ..errors import ConfigError, ModelFileError
-from ..model.trained import PostureRecord, TrainedModel
-from ..robots import make_robot
+from ..settings_tree import load_settings
+from ..trained import PostureRecord, TrainedModel
 from .nir_export import MS_TO_S, PER_MS_TO_PER_S, nir_module
 from .sidecar import read_sidecar
 
@@ -240,7 +240,7 @@ def read_nir_model(path: str | Path, sidecar: str | Path | None = None) -> Train
         if record.get("posture_theta") is not None:
             postures = PostureRecord(np.array(record["posture_theta"], float), np.array(record["posture_x"], float))
         model = TrainedModel(  # its weights are the graph's, set once the graph is checked against its network
-            cfg,
+            load_settings(cfg),
             record["ranges"],
             Weights(np.zeros((0, 0)), np.zeros((0, 0))),
             float(record["reference_speed_m_s"]),
@@ -249,7 +249,6 @@ def read_nir_model(path: str | Path, sidecar: str | Path | None = None) -> Train
             np.array(record["xdot_transform"], dtype=float),
             {**record.get("meta", {}), "imported_from": path.name},
             postures=postures,
-            robot_factory=make_robot,
         )
         spec = model.spec
     except (ConfigError, KeyError, TypeError, ValueError) as exc:

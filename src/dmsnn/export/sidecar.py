@@ -20,8 +20,7 @@ import numpy as np
 from .. import __version__
 from ..errors import ModelFileError
 from ..model.network import NetworkSpec
-from ..model.trained import TrainedModel
-from ..settings import Control, section
+from ..trained import TrainedModel
 
 FORMAT = "dmsnn-nir-sidecar"
 FORMAT_VERSION = 1
@@ -70,7 +69,7 @@ def _bundles(spec: NetworkSpec, role: str, peak_per_s: float | None = None) -> l
 def build_sidecar(model: TrainedModel, graph_bytes: bytes, graph_name: str, approximations: list[str]) -> dict:
     """The sidecar of ``model`` exported as the graph file ``graph_bytes`` named ``graph_name``."""
     spec = model.spec
-    ctrl: Control = section(model.config, "control")
+    ctrl = model.settings.control
     dt = spec.timing.dt_ms
     neurons = {role: b.neuron for role, b in (("input_neurons", spec.inputs[0]), ("output_neurons", spec.outputs[0]))}
     return {
@@ -108,7 +107,7 @@ def build_sidecar(model: TrainedModel, graph_bytes: bytes, graph_name: str, appr
         },
         "approximations": approximations,
         "model": {
-            "config": model.config,
+            "config": model.settings.to_dict(),
             "ranges": model.ranges,
             "reference_speed_m_s": model.reference_speed_m_s,
             "iterations": model.iterations,

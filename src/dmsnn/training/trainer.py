@@ -15,10 +15,10 @@ from ..model import NetworkSpec
 from ..model.from_config import build_spec
 from ..model.layouts import Layout, Task, data_ranges
 from ..model.presentation import Presentation
-from ..model.trained import PostureRecord, TrainedModel
 from ..progress import progress_bar
 from ..robots import Kinematics, make_robot
 from ..settings_tree import Settings
+from ..trained import PostureRecord, TrainedModel
 from .datasets import Samples, babbling_samples, cycled, paper_samples
 from .posture_metric import resolve_joint_scales
 from .presentation import fit_presentation
@@ -467,7 +467,7 @@ def train_samples(
 
     def model(weights: Weights, done: int, meta: dict[str, Any] | None = None) -> TrainedModel:
         return TrainedModel(
-            p.settings.to_dict(),
+            p.settings,
             p.ranges,
             weights,
             p.presentation.reference_speed_m_s,
@@ -477,7 +477,6 @@ def train_samples(
             {**(meta or {}), **custom},
             custom_robot,
             postures,
-            robot_factory=make_robot,
         )
 
     def snapshot(done: int, weights: Weights) -> None:

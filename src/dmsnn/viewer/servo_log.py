@@ -28,8 +28,8 @@ import numpy as np
 from ..control.controllers import Controller, DmsnnController
 from ..control.observer import CableStep, CameraStep, KinematicStep, StepRecord
 from ..control.servo import Trial
-from ..model.trained import TrainedModel
 from ..robots import link_points
+from ..trained import TrainedModel
 from .recording import Recording
 
 JPEG_QUALITY = 80  # a ur3-planar run took 11 kB a 640 x 480 frame with its other records (900 kB raw)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.trained import TrainedModel
+from ..trained import TrainedModel
 from .recording import Recording
 
 

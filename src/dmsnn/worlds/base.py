@@ -16,7 +16,7 @@ import numpy as np
 
 from ..control.observer import ServoObserver
 from ..errors import DmsnnError
-from ..model.trained import TrainedModel
+from ..trained import TrainedModel
 from ..training.trainer import TrainingRun
 
 Log = Callable[[str], None]

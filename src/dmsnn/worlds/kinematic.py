@@ -18,10 +18,10 @@ from ..control.online_learning import dmsnn_controller
 from ..control.protocol import run_targets
 from ..control.servo import ServoReport, ServoSettings, Trial, servo_trial, trial_pairs
 from ..errors import ConfigError, DmsnnError
-from ..model.trained import TrainedModel
 from ..robots import Kinematics
 from ..sensing.latency import DelayLine, Latency
 from ..settings_tree import load_settings
+from ..trained import TrainedModel
 from ..training.trainer import TrainingRun, train
 from .base import Checkpoint, Log, ServoRequest
 
@@ -102,9 +102,9 @@ def servo_report(
     progress: bool = False,
     observer: ServoObserver | None = None,
 ) -> ServoReport:
-    """Run the servo protocol of ``model.config`` (``servo`` overrides its [servo] keys); ``progress``: a bar on
+    """Run the servo protocol of the model's settings (``servo`` overrides its [servo] keys); ``progress``: a bar on
     stderr; ``observer``: shown every period."""
-    cfg = dict(model.config)
+    cfg = model.settings.to_dict()
     if servo:
         cfg["servo"] = {**cfg["servo"], **servo}
     s = cfg["servo"]

@@ -25,10 +25,10 @@ from ...control.controllers import Controller, LinearMapController
 from ...control.observer import ServoObserver
 from ...control.online_learning import dmsnn_controller
 from ...errors import ConfigError, DmsnnError
-from ...model.trained import TrainedModel
 from ...progress import progress_bar
 from ...settings import ShapeServo, section
 from ...settings_tree import load_settings
+from ...trained import TrainedModel
 from ...training.datasets import Samples
 from ...training.trainer import TrainingRun, train_samples
 from ..base import Checkpoint, Log, ServoRequest

@@ -20,11 +20,11 @@ import numpy as np
 from ...config import validate
 from ...control.visual_servo import VisualServoSettings, summarize
 from ...errors import ConfigError, DmsnnError, ModelFileError
-from ...model.trained import TrainedModel
 from ...robots import Kinematics, make_robot
 from ...sensing import Camera, RobotArm
 from ...sensing.camera import CameraIntrinsics
 from ...settings_tree import load_settings
+from ...trained import TrainedModel
 from ...training.datasets import Samples
 from ...training.trainer import TrainingRun, train_samples
 from ..base import Checkpoint, Log, ServoRequest
@@ -172,8 +172,8 @@ def servo_command(
     targets, seed, controller, dry_run = request.targets, request.seed, request.controller, request.dry_run
     choice = parse_devices(request.robot, request.camera)
     px = None if request.target_px is None else parse_target_px(request.target_px)
-    protocol = {**model.config["visual_servo"], "targets": targets, "seed": seed}
-    cfg = validate({**model.config, "visual_servo": protocol, "servo": {**model.config["servo"], **request.loop}})
+    loop = [part for key, value in request.loop.items() for part in (f"servo.{key}", value)]
+    cfg = model.settings.replace("visual_servo.targets", targets, "visual_servo.seed", seed, *loop).to_dict()
     kin = make_robot(cfg["robot"])
     spatial = cfg["visual_servo"]["task"] == "spatial"
     if px is not None:  # against the configured image before any device is opened (again below, on the camera's)

@@ -17,11 +17,11 @@ import numpy as np
 from ...control.controllers import DmsnnController
 from ...control.protocol import run_targets
 from ...control.visual_servo import VisualServoSettings, summarize
-from ...model.trained import TrainedModel
 from ...robots import make_robot
 from ...sensing import CameraPose, Frame, Observation
 from ...sensing.latency import Latency
 from ...settings_tree import load_settings
+from ...trained import TrainedModel
 from ...training.datasets import Samples
 from ...training.trainer import train_samples
 from .scene import make_scene, make_targets

@@ -1,26 +1,27 @@
-"""A trained DMSNN: its config, bundle ranges, learned weights, presentation and the record of its robot.
+"""A trained DMSNN: its settings, bundle ranges, learned weights, presentation and the record of its robot.
 
 Inert data, as the network description is: training makes one (:func:`dmsnn.training.train`), the model file
 keeps it (:mod:`dmsnn.modelio`), the controllers read it. The robot it was trained on is given to it, or built from
-its config by the factory its maker passes (:attr:`TrainedModel.robot_factory`).
+its settings' ``[robot]`` (:func:`dmsnn.robots.make_robot`) when first asked for.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError
-from .from_config import build_spec, differential_map_layout
-from .kinematics import Kinematics
-from .layouts import Layout
-from .network import NetworkSpec
-from .presentation import Presentation
-from .weights import Weights
+from .errors import ConfigError
+from .model.from_config import build_spec
+from .model.kinematics import Kinematics
+from .model.layouts import Layout
+from .model.network import NetworkSpec
+from .model.presentation import Presentation
+from .model.weights import Weights
+from .robots import make_robot
+from .settings_tree import Settings
 
 ATTACH_TOLERANCE_M = 1e-3  # attach_robot: largest forward-kinematics difference (m) at the recorded postures
 RECORDED_POSTURES = 5  # training postures at which a model records its robot's forward kinematics
@@ -58,7 +59,8 @@ class PostureRecord:
 
 @dataclass
 class TrainedModel:
-    """A trained DMSNN: the validated config, bundle ranges, weights and provenance.
+    """A trained DMSNN: its settings (:class:`~dmsnn.settings_tree.Settings`; a model file's header keeps them as
+    the config dict, ``settings.to_dict()``), bundle ranges, weights and provenance.
 
     ``postures``: the training robot's forward kinematics at a few training postures, which
     :meth:`attach_robot` checks a robot against; None when the robot's fk was not the task
@@ -66,7 +68,7 @@ class TrainedModel:
     coordinates, :func:`train_samples`) or for model files saved before it was recorded.
     """
 
-    config: dict[str, Any]
+    settings: Settings
     ranges: dict[str, list[float]]
     weights: Weights
     reference_speed_m_s: float
@@ -77,9 +79,6 @@ class TrainedModel:
     meta: dict[str, Any] = field(default_factory=dict)
     robot_object: Kinematics | None = field(default=None, repr=False)  # a robot given to train(); not saved
     postures: PostureRecord | None = field(default=None, repr=False)  # fk at training postures (attach_robot)
-    # builds the config's [robot] when the model is asked for its robot (dmsnn.robots.make_robot: given by the
-    # trainer and the model loader, which sit above the robots; the model itself is a description)
-    robot_factory: Callable[[Mapping[str, Any]], Kinematics] | None = field(default=None, repr=False, compare=False)
     _config_robot: Kinematics | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
@@ -96,12 +95,7 @@ class TrainedModel:
                 "attach it first: model.attach_robot(robot) (the command line cannot servo it)"
             )
         if self._config_robot is None:
-            if self.robot_factory is None:
-                raise ConfigError(
-                    "this model has no robot: it was made without a robot factory; attach one: "
-                    "model.attach_robot(robot)"
-                )
-            robot = self.robot_factory(self.config["robot"])
+            robot = make_robot(self.settings.robot)
             if robot.n_joints != self.n_joints:  # (its task may be no fk of it: a camera's image coordinates)
                 raise ConfigError(
                     f"its config's robot has {robot.n_joints} joints; the model was trained for {self.n_joints}"
@@ -153,16 +147,15 @@ class TrainedModel:
     def task_dim(self) -> int:
         return int(self.linear_map.shape[1])
 
-    @cached_property
+    @property
     def layout(self) -> Layout:
-        """The input layout of ``config["network"]["layout"]`` for this model's dimensions (built once: a model's
-        config does not change; a variant is a new model, ``dataclasses.replace``)."""
-        return differential_map_layout(self.config, self.n_joints, self.task_dim)
+        """The input layout of ``network.layout`` for this model's dimensions (built once, by its settings)."""
+        return self.settings.layout_for(self.n_joints, self.task_dim)
 
     @cached_property
     def spec(self) -> NetworkSpec:
         """The network this model's weights belong to (built once, as :attr:`layout`)."""
-        return build_spec(self.config, self.ranges, self.n_joints, self.task_dim)
+        return build_spec(self.settings.to_dict(), self.ranges, self.n_joints, self.task_dim)
 
     @property
     def presentation(self) -> Presentation:
