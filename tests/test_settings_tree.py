@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from dmsnn.config import load_config
+from dmsnn.config import load_config, preset_names
 from dmsnn.errors import ConfigError
+from dmsnn.robots import make_robot
 from dmsnn.model import StdpRule
 from dmsnn.settings import Control
 from dmsnn.settings_tree import Settings, load_settings
@@ -24,8 +25,7 @@ def test_every_table_is_its_declaring_class_object_holding_the_configs_values():
     assert settings.network.conjunctive.grid == cfg["network"]["conjunctive"]["grid"]
     assert settings.control.online_learning.coding_rate == cfg["control"]["online_learning"]["coding_rate"]
     assert settings.engine.numba.threads == cfg["engine"]["numba"]["threads"]
-    assert settings.robot["kind"] == "ur3" and settings.get("robot") == cfg["robot"]
-    assert settings.robot["joint_ranges_deg"][0] == tuple(cfg["robot"]["joint_ranges_deg"][0])  # read-only copies
+    assert settings.robot == settings.get("robot") == cfg["robot"]
     assert settings.get("network.stdp") == cfg["network"]["stdp"]
 
 
@@ -41,11 +41,11 @@ def test_settings_are_read_only_and_their_values_do_not_reach_back():
         settings.training = None
     with pytest.raises(AttributeError, match="read-only.*replace"):
         settings.training.iterations = 5
-    with pytest.raises(TypeError):
-        settings.robot["kind"] = "dh"
+    settings.robot["kind"] = "dh"  # a copy
     settings.to_dict()["training"]["iterations"] = 5  # a copy
     settings.get("training")["iterations"] = 5
     assert settings.training.iterations == 3000 and settings.to_dict()["training"]["iterations"] == 3000
+    assert settings.robot["kind"] == "planar"
 
 
 def test_unknown_names_are_errors_that_say_where():
@@ -111,3 +111,11 @@ def test_settings_compare_by_value_and_are_not_hashable():
     with pytest.raises(TypeError):
         hash(load_settings())
     assert "Settings(robot='planar'" in repr(Settings(load_config(), load_config()))
+
+
+@pytest.mark.parametrize("preset", preset_names())
+def test_every_presets_robot_builds_from_its_settings(preset):
+    """The robot factory checks the table's types (lists of joint names, ranges): the settings hand it the table as
+    the config holds it."""
+    settings = load_settings(preset)
+    assert make_robot(settings.robot).n_joints == make_robot(load_config(preset)["robot"]).n_joints

@@ -14,7 +14,6 @@ import copy
 from collections.abc import Iterable, Mapping
 from dataclasses import fields
 from pathlib import Path
-from types import MappingProxyType
 from typing import Any
 
 from .config import merged_config, set_value, validate
@@ -22,15 +21,6 @@ from .model.from_config import coded_dim, differential_map_layout
 from .model.layouts import Layout
 from .params import params_of
 from .settings import SECTIONS
-
-
-def _frozen(value: Any) -> Any:
-    """A deep, read-only copy of a table's value: mappings as read-only views, lists as tuples."""
-    if isinstance(value, Mapping):
-        return MappingProxyType({k: _frozen(v) for k, v in value.items()})
-    if isinstance(value, list | tuple):
-        return tuple(_frozen(v) for v in value)
-    return value
 
 
 class Table:
@@ -105,11 +95,11 @@ class Settings:
     """A validated config as a frozen tree (module docstring). Made by :func:`load_settings`, varied by
     :meth:`replace`, written back to a dict at the edges by :meth:`to_dict`.
 
-    ``robot`` is the ``[robot]`` table as a read-only mapping: its keys depend on its kind, and the robot factory
+    :attr:`robot` is the ``[robot]`` table, whose keys depend on its kind: the robot factory
     (:func:`dmsnn.robots.make_robot`) checks and builds it. ``experiment`` is the optional ``[experiment]`` name.
     """
 
-    __slots__ = ("_given", "_config", "_tables", "_layouts", "robot", "experiment")
+    __slots__ = ("_given", "_config", "_tables", "_layouts", "experiment")
 
     def __init__(self, given: Mapping[str, Any], config: Mapping[str, Any]) -> None:
         """``given``: the merged config before validation (``"auto"`` unresolved); ``config``: ``validate(given)``.
@@ -119,9 +109,13 @@ class Settings:
         tops = {name: _table(config, name) for name in SECTIONS if "." not in name}
         object.__setattr__(self, "_tables", tops)
         object.__setattr__(self, "_layouts", {})
-        object.__setattr__(self, "robot", _frozen(config["robot"]))
         experiment = config.get("experiment")
         object.__setattr__(self, "experiment", None if experiment is None else experiment["name"])
+
+    @property
+    def robot(self) -> dict[str, Any]:
+        """The ``[robot]`` table, as a new dict (what :func:`dmsnn.robots.make_robot` takes)."""
+        return copy.deepcopy(self._config["robot"])
 
     def __getattr__(self, key: str) -> Table:
         tables = object.__getattribute__(self, "_tables")
