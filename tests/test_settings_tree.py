@@ -1,12 +1,15 @@
 """The Settings tree: the validated config as read-only objects, one variant function, the dict at the edges."""
 
+import copy
+import pickle
+
 import numpy as np
 import pytest
 
 from dmsnn.config import load_config, preset_names
 from dmsnn.errors import ConfigError
-from dmsnn.robots import make_robot
 from dmsnn.model import StdpRule
+from dmsnn.robots import make_robot
 from dmsnn.settings import Control
 from dmsnn.settings_tree import Settings, load_settings
 from dmsnn.training import train
@@ -119,3 +122,17 @@ def test_every_presets_robot_builds_from_its_settings(preset):
     the config holds it."""
     settings = load_settings(preset)
     assert make_robot(settings.robot).n_joints == make_robot(load_config(preset)["robot"]).n_joints
+
+
+def test_settings_and_a_model_holding_them_pickle_and_copy():
+    """Runs go to other processes (Dask workers) pickled, with their settings and their models."""
+    settings = load_settings(None, ["network.layout=conjunctive", "training.iterations=20"])
+    for again in (pickle.loads(pickle.dumps(settings)), copy.deepcopy(settings), copy.copy(settings)):
+        assert again == settings and again.network.conjunctive.grid == settings.network.conjunctive.grid
+        assert again.replace("training.seed", 4).training.seed == 4
+    table = pickle.loads(pickle.dumps(settings.network))
+    assert table.stdp.values == settings.network.stdp.values
+    model = train(settings).model
+    back = pickle.loads(pickle.dumps(model))
+    assert back.settings == model.settings and np.array_equal(back.weights.exc, model.weights.exc)
+    assert back.spec.n_neurons == model.spec.n_neurons

@@ -52,6 +52,9 @@ class Table:
     def __setattr__(self, key: str, value: Any) -> None:
         raise AttributeError(f"settings are read-only: make a variant with Settings.replace('{self._name}.{key}', ...)")
 
+    def __reduce__(self) -> tuple[Any, ...]:  # pickled and copied by its parts (attributes cannot be set)
+        return (Table, (self._name, self._values, self._tables))
+
     def __repr__(self) -> str:
         return f"Table[{self._name}]({self._values!r}, tables={sorted(self._tables)})"
 
@@ -73,6 +76,9 @@ class Record:
 
     def __setattr__(self, key: str, value: Any) -> None:
         raise AttributeError("settings are read-only: make a variant with Settings.replace")
+
+    def __reduce__(self) -> tuple[Any, ...]:  # pickled and copied by its values (attributes cannot be set)
+        return (Record, (self._values,))
 
     def __repr__(self) -> str:
         return f"Record({self._values!r})"
@@ -130,6 +136,10 @@ class Settings:
         return isinstance(other, Settings) and self._config == other._config
 
     __hash__ = None  # type: ignore[assignment]  # equal settings compare equal; they are not dict keys
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickled (to another process: a Dask worker) and copied as the two dicts it is made of."""
+        return (Settings, (self._given, self._config))
 
     def __repr__(self) -> str:
         return f"Settings(robot={self._config['robot'].get('kind')!r}, layout={self._config['network']['layout']!r})"
