@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from paths import DATA
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -24,7 +25,6 @@ from dmsnn.sensing import MarkerTracker  # noqa: E402
 from dmsnn.sim.camera_arm import MujocoCameraArm  # noqa: E402
 from dmsnn.worlds import camera  # noqa: E402
 
-DATA = Path(__file__).parent / "data"
 CAMERA = {"pos_m": [1.4, 0.0, 0.45], "look_at_m": [0.3, 0.0, 0.3], "width": 320, "height": 240, "focal_px": 300.0}
 
 

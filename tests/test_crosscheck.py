@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from networks import tiny_spec
 
 from dmsnn.cli import main
 from dmsnn.config import load_config
@@ -91,8 +92,6 @@ def test_missing_brian2_is_a_clear_error(monkeypatch):
     real = engine.find_spec
     monkeypatch.setattr(engine, "find_spec", lambda name: None if name == "brian2" else real(name))
     assert "brian2" not in engine.available_backends()
-    from test_neuron_engine import tiny_spec
-
     with pytest.raises(BackendUnavailable, match=r'backend .brian2. needs brian2: pip install -e "\.\[reference\]"'):
         make_simulator(tiny_spec(), backend="brian2")
 

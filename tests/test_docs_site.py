@@ -7,11 +7,12 @@ import re
 import shutil
 from pathlib import Path
 
+from paths import ROOT
+
 import dmsnn
 from dmsnn.cli import build_parser, cli_reference
 from dmsnn.config import load_config
 
-ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 
 

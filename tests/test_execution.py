@@ -6,7 +6,7 @@ import struct
 import time
 
 import pytest
-from test_hostile_input import fake_scheduler, sweep_at
+from doubles import fake_scheduler, sweep_at
 
 from dmsnn.config import load_config
 from dmsnn.execution import Executor

@@ -19,6 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pytest
+from doubles import HOME_RAD, JOINTS, LIMIT, RANGES_DEG, RANGES_RAD, FakeControl, FakeReceive, KinematicUR3
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -51,95 +52,6 @@ from dmsnn.worlds.camera import (
     record_babbling,
     rotation_angle_deg,
 )
-
-# The paper's planar task (ur3-planar preset): joints 2, 3, 4 = 0-based 1, 2, 3.
-JOINTS = [1, 2, 3]
-RANGES_DEG = [[-180.0, -90.0], [-45.0, 0.0], [90.0, 180.0]]
-RANGES_RAD = np.deg2rad(RANGES_DEG)
-HOME_RAD = np.deg2rad([0.0, -135.0, -20.0, 135.0, -90.0, 0.0])  # inside every range
-LIMIT = 0.5  # rad/s
-
-
-class FakeControl:
-    """Double of rtde_control.RTDEControlInterface: records calls; ``speedj_ok`` scripts speedJ's reply."""
-
-    def __init__(self) -> None:
-        self.calls: list[tuple] = []
-        self.speedj_ok = True
-        self.connected = True
-
-    def speedJ(self, qd: list[float], acceleration: float = 0.5, time: float = 0.0) -> bool:
-        self.calls.append(("speedJ", list(qd), acceleration, time))
-        return self.speedj_ok
-
-    def speedStop(self, a: float = 10.0) -> bool:
-        self.calls.append(("speedStop", a))
-        return True
-
-    def setWatchdog(self, min_frequency: float = 10.0) -> bool:
-        self.calls.append(("setWatchdog", min_frequency))
-        return True
-
-    def kickWatchdog(self) -> bool:
-        self.calls.append(("kickWatchdog",))
-        return True
-
-    def stopScript(self) -> None:
-        self.calls.append(("stopScript",))
-
-    def isConnected(self) -> bool:
-        return self.connected
-
-    def disconnect(self) -> None:
-        self.calls.append(("disconnect",))
-
-    def names(self) -> list[str]:
-        return [c[0] for c in self.calls]
-
-    def count(self, name: str) -> int:
-        return self.names().count(name)
-
-    def speedj(self) -> list[np.ndarray]:
-        """Every joint-speed vector (6, rad/s) that reached speedJ."""
-        return [np.array(c[1]) for c in self.calls if c[0] == "speedJ"]
-
-
-class FakeReceive:
-    """Double of rtde_receive.RTDEReceiveInterface: scripted joint angles (rad) and safety state; a live stream
-    (``stamp`` advances by one 125 Hz period per read) until ``frozen`` is set, as when the stream stops."""
-
-    def __init__(self, q: np.ndarray = HOME_RAD) -> None:
-        self.q = np.array(q, dtype=float)
-        self.emergency = False
-        self.protective = False
-        self.safety_mode = 1  # NORMAL
-        self.disconnected = False
-        self.connected = True
-        self.stamp = 100.0  # s since the controller started
-        self.frozen = False
-
-    def getActualQ(self) -> list[float]:
-        return self.q.tolist()
-
-    def isEmergencyStopped(self) -> bool:
-        return self.emergency
-
-    def isProtectiveStopped(self) -> bool:
-        return self.protective
-
-    def getSafetyMode(self) -> int:
-        return self.safety_mode
-
-    def getTimestamp(self) -> float:
-        if not self.frozen:
-            self.stamp += 0.008
-        return self.stamp
-
-    def isConnected(self) -> bool:
-        return self.connected
-
-    def disconnect(self) -> None:
-        self.disconnected = True
 
 
 def make_arm(receive: FakeReceive | None = None, **options) -> tuple[URArm, FakeControl, FakeReceive]:
@@ -612,31 +524,6 @@ def test_the_protocols_match_the_real_ur_rtde_classes(module, cls, protocol):
         sig = real.__dict__[name].__doc__.splitlines()[0]
         names = re.findall(r"(\w+):", sig[sig.index("(") + 1 : sig.rindex(")")])
         assert names[1:] == _params(getattr(protocol, name)), f"{cls}.{name}: {sig}"
-
-
-class KinematicUR3(FakeControl, FakeReceive):
-    """Both RTDE interfaces of an ideal velocity-tracking UR3: ``sleep(dt)`` integrates the last speedJ."""
-
-    def __init__(self, q: np.ndarray) -> None:
-        FakeControl.__init__(self)
-        FakeReceive.__init__(self, q)
-        self.qd = np.zeros(6)
-        self.t = 0.0
-
-    def speedJ(self, qd: list[float], acceleration: float = 0.5, time: float = 0.0) -> bool:
-        self.qd = np.array(qd)
-        return super().speedJ(qd, acceleration, time)
-
-    def speedStop(self, a: float = 10.0) -> bool:
-        self.qd = np.zeros(6)
-        return super().speedStop(a)
-
-    def sleep(self, dt: float) -> None:
-        self.q += self.qd * dt
-        self.t += dt
-
-    def clock(self) -> float:
-        return self.t
 
 
 class RenderedCamera:

@@ -2,7 +2,7 @@
 readings that are impossible or not numbers, links that drop, connections that complete after their deadline,
 and a controller that accepts a connection and never speaks RTDE.
 
-Ground truth: the scripted doubles of test_hardware_ur record every call; a fake clock makes the freshness limit
+Ground truth: the scripted doubles of tests/doubles.py record every call; a fake clock makes the freshness limit
 exact; the RTDE handshake is checked against local TCP servers that answer, stay silent or answer nonsense.
 """
 
@@ -16,7 +16,8 @@ import time
 
 import numpy as np
 import pytest
-from test_hardware_ur import HOME_RAD, JOINTS, LIMIT, RANGES_DEG, RANGES_RAD, FakeControl, FakeReceive, _patch_rtde
+from doubles import HOME_RAD, JOINTS, LIMIT, RANGES_DEG, RANGES_RAD, FakeControl, FakeReceive
+from test_hardware_ur import _patch_rtde
 from test_hardware_ur import make_arm as make_fake_arm
 
 from dmsnn import deadline as deadline_module

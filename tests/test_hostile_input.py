@@ -3,24 +3,21 @@ any work, instead of a traceback, exit 1, a hang or a lost row. Fuzzed where the
 
 from __future__ import annotations
 
-import contextlib
 import io
 import json
 import os
 import signal
-import socket
 import struct
 import subprocess
 import sys
-import threading
 import time
 import zipfile
-from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
 from conftest import npz_arrays as _arrays
+from doubles import fake_scheduler, sweep_at
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -354,39 +351,6 @@ def test_options_that_would_be_ignored_are_refused(model_file: Path, tmp_path: P
     assert not (tmp_path / "t").exists()
     assert main(["crosscheck", "planar2dof", "--model", str(model_file), "--json", str(tmp_path / "c.json")]) == 2
     assert "give a CONFIG or --model MODEL, not both" in capsys.readouterr().err
-
-
-@contextlib.contextmanager
-def fake_scheduler(greet: Callable[[socket.socket], None] = lambda conn: None) -> Iterator[str]:
-    """A TCP server on localhost that accepts every connection, keeps it open and ``greet``s it (says nothing by
-    default); yields its address as ``tcp://127.0.0.1:PORT`` and closes everything on leaving."""
-    server = socket.socket()
-    server.bind(("127.0.0.1", 0))
-    server.listen(8)
-    held: list[socket.socket] = []
-
-    def serve() -> None:
-        while True:
-            try:
-                conn, _ = server.accept()
-            except OSError:
-                return
-            held.append(conn)
-            greet(conn)
-
-    threading.Thread(target=serve, daemon=True).start()
-    try:
-        yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
-    finally:
-        server.close()
-        for conn in held:
-            conn.close()
-
-
-def sweep_at(address: str, tmp_path: Path) -> int:
-    """The exit code of a one-run sweep sent to ``--scheduler address``."""
-    args = ["sweep", "planar2dof", "--grid", "network.layout=separate", "--scheduler", address, "--out"]
-    return main([*args, str(tmp_path / "s")])
 
 
 def test_a_scheduler_address_that_accepts_and_never_answers(tmp_path: Path, capsys, monkeypatch) -> None:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from paths import DATA
 
 from dmsnn.config import load_config
 from dmsnn.errors import ConfigError
@@ -17,7 +18,6 @@ from dmsnn.robots import make_robot
 from dmsnn.robots.mujoco_arm import MujocoArm
 from dmsnn.training import train
 
-DATA = Path(__file__).parent / "data"
 URDF = DATA / "three_link.urdf"
 UR5E_XML = Path(str(resources.files("dmsnn.robots").joinpath("assets/ur5e.xml")))
 UR5E = {"kind": "mjcf", "file": str(UR5E_XML), "site": "attachment_site", "joints": [f"j{i}" for i in range(1, 7)]}

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 import pytest
+from networks import FAST, N_PER, OUT, tiny_spec
 
 from dmsnn.engine import Raster, SpikeMonitor, Weights
 from dmsnn.engine.kernels import Topology, run_steps
@@ -21,8 +22,6 @@ from dmsnn.model import InhibitionSpec, IzhikevichParams, NetworkSpec, StdpRule,
 from dmsnn.model.layouts import SeparateLayout, Task
 from dmsnn.model.neurons import SPIKE_THRESHOLD_MV
 
-FAST = IzhikevichParams(0.1, 0.2, -65.0, 2.0)  # sensory (input) neuron
-OUT = IzhikevichParams(0.02, 0.15, -55.0, 6.0)  # motor (output) neuron
 PAPER_INTEGRATOR = IzhikevichParams(0.02, -0.1, -55.0, 6.0)
 
 
@@ -222,15 +221,6 @@ def test_rheobase_output_neuron_between_hopf_and_saddle_node():
 
 
 # ---------------------------------------------------------------- Simulator on a tiny network
-
-N_PER = 8
-
-
-def tiny_spec(**kw) -> NetworkSpec:
-    ranges = {"theta1": (0.0, 1.0), "xdot1": (-1.0, 1.0), "thetadot1": (-2.0, 2.0)}
-    layout = SeparateLayout(Task.differential_map(1, 1), N_PER, 1.5, neurons_per_bundle=N_PER, width_steps=1.5)
-    bundles = layout.bundles(ranges, FAST, OUT)
-    return NetworkSpec(bundles, **kw)
 
 
 def random_values(rng) -> dict[str, float]:

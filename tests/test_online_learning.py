@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from paths import ROOT
 
 from dmsnn.config import load_config
 from dmsnn.control import (
@@ -363,7 +362,7 @@ def test_reproduce_adaptation_takes_a_protocol_file_and_names_a_bad_one(tmp_path
         '[[cases]]\nname = "none"\npreset = "planar2dof"\nperturb = []\n'
     )
     assert read_protocol(good).ur3_sensing == "rendered"
-    shipped = read_protocol(Path(__file__).parents[1] / "benchmarks" / "protocols" / "adaptation-rendered.toml")
+    shipped = read_protocol(ROOT / "benchmarks" / "protocols" / "adaptation-rendered.toml")
     assert shipped.ur3_sensing == "rendered" and [c.name for c in shipped.cases] == ["camera-roll-90", "none"]
     bad = tmp_path / "bad.toml"
     bad.write_text("targets = [")

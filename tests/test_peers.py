@@ -7,6 +7,7 @@ from importlib.util import find_spec
 
 import numpy as np
 import pytest
+from networks import tiny_spec
 
 from dmsnn.cli import main
 from dmsnn.peers import PEERS, PeerUnavailable, nest_ms
@@ -36,8 +37,6 @@ def test_bench_peers_json_has_every_peer_and_the_ratios(tmp_path, capsys):
 
 def test_nest_peer_is_reported_missing_or_runs():
     """NEST is optional (the peers extra): without it the peer says how to install it; with it, a tiny run times."""
-    from test_neuron_engine import tiny_spec
-
     spec = tiny_spec()
     ext = np.full((4, spec.n_neurons), 10.0)
     if find_spec("nest") is None:

@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 import pytest
+from doubles import JOINTS, RANGES_DEG, KinematicArm, KinematicUR3
 
 from dmsnn.cli import main
 from dmsnn.config import load_config
@@ -154,8 +155,6 @@ class FixedTracker:
 
 
 def test_on_a_ur_late_commands_never_reach_the_arm_it_is_stopped_and_the_trial_ends_past_the_limit():
-    from test_hardware_ur import JOINTS, RANGES_DEG, KinematicUR3
-
     double = KinematicUR3(np.deg2rad([0.0, -135.0, -20.0, 135.0, -90.0, 0.0]))
     robot = PlanarArm([0.3, 0.3, 0.1], [[-180.0, 180.0]] * 3)
     opts = {"control": double, "receive": double, "clock": double.clock, "sleep": double.sleep}
@@ -173,8 +172,6 @@ def test_on_a_ur_late_commands_never_reach_the_arm_it_is_stopped_and_the_trial_e
 
 
 def test_on_the_clock_a_frame_no_newer_than_the_last_one_used_is_refused_not_reused():
-    from doubles import KinematicArm
-
     arm = KinematicArm([0.0, 0.0])
 
     class FrozenCamera(StillCamera):  # a camera slower than the loop: the same frame again

@@ -6,9 +6,9 @@ from __future__ import annotations
 import dataclasses
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
+from paths import ROOT
 
 from dmsnn.cli import main
 from dmsnn.config import load_config
@@ -18,7 +18,7 @@ from dmsnn.model.from_config import build_spec
 from dmsnn.params import number, param, params_of
 from dmsnn.settings import SECTIONS, defaults, reference, section
 
-REFERENCE = Path(__file__).resolve().parents[1] / "docs" / "settings.md"
+REFERENCE = ROOT / "docs" / "settings.md"
 KEYS = [(name, key) for name, cls in SECTIONS.items() for key in params_of(cls)]
 
 

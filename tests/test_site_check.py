@@ -7,8 +7,9 @@ import importlib.util
 from pathlib import Path
 
 import pytest
+from paths import ROOT
 
-SCRIPT = Path(__file__).resolve().parents[1] / ".ci" / "check_site.py"
+SCRIPT = ROOT / ".ci" / "check_site.py"
 TEXT = "The page says something a reader came for, at some length, as every page of the site does. " * 2
 
 

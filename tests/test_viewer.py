@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from paths import ROOT
 
 from dmsnn.cli import main
 from dmsnn.config import load_config
@@ -27,7 +28,7 @@ from dmsnn.robots import PlanarArm, link_points, make_robot
 from dmsnn.worlds import servo_report
 
 SIM = ["--robot", "sim", "--camera", "sim"]
-PAGE = Path(__file__).resolve().parents[1] / "docs" / "viewer.md"
+PAGE = ROOT / "docs" / "viewer.md"
 
 
 class Seen:

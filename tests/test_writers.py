@@ -10,6 +10,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from paths import DATA
 
 from dmsnn.cli import main
 from dmsnn.config import defaults, dumps_toml, effective_settings, load_config
@@ -51,7 +52,7 @@ def test_a_robot_file_named_with_control_characters_round_trips_through_a_tuned_
 def test_dmsnn_config_escapes_control_characters_of_paths(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     folder = tmp_path / "a\x1b[2Jb\nc"
     folder.mkdir()
-    (folder / "arm.urdf").write_bytes((Path(__file__).parent / "data" / "three_link.urdf").read_bytes())
+    (folder / "arm.urdf").write_bytes((DATA / "three_link.urdf").read_bytes())
     cfg = folder / "cfg.toml"
     cfg.write_text(
         '[robot]\nkind = "mjcf"\nfile = "arm.urdf"\nbody = "tool"\njoints = ["yaw", "shoulder", "elbow"]\n'
