@@ -1,4 +1,10 @@
-"""Shared pytest setup: headless MuJoCo rendering through EGL, set before anything imports mujoco."""
+"""Shared pytest setup: headless MuJoCo rendering through EGL, set before anything imports mujoco; the ``brian2``
+marker's skip where Brian2 is not installed; the fixtures tests in several folders use.
+
+The markers (pyproject.toml, ``--strict-markers``) say what a test needs or costs, so that a run selects by feature:
+``-m "not slow"`` is the quick loop, ``-m "not slow and not render and not brian2 and not hardware"`` CI's run on the
+plain ``.[test]`` install. ``brian2`` is added here to the Simulator fixture's Brian2 runs, so that a test written on
+the fixture is marked without saying so; the other markers are written on the tests."""
 
 import os
 
@@ -13,11 +19,15 @@ import pytest  # noqa: E402
 from dmsnn.engine import BACKENDS, available_backends, make_simulator  # noqa: E402
 
 
-@pytest.fixture(params=sorted(BACKENDS))
+def pytest_runtest_setup(item: pytest.Item) -> None:
+    """A test marked ``brian2`` is skipped, saying how to install it, where Brian2 is not installed."""
+    if item.get_closest_marker("brian2") is not None and "brian2" not in available_backends():
+        pytest.skip('needs Brian2, the reference simulator: pip install -e ".[reference]"')
+
+
+@pytest.fixture(params=[pytest.param(b, marks=[pytest.mark.brian2] if b == "brian2" else []) for b in sorted(BACKENDS)])
 def Simulator(request):  # noqa: N802 - named like the class it stands for, as in Nengo's conftest
-    """``make_simulator`` on each backend in turn (those not installed are skipped: CI installs them all)."""
-    if request.param not in available_backends():
-        pytest.skip(f"backend {request.param!r} is not installed")
+    """``make_simulator`` on each backend in turn (the Brian2 runs marked ``brian2``: CI installs every backend)."""
     return functools.partial(make_simulator, backend=request.param)
 
 

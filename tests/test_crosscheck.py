@@ -13,8 +13,6 @@ from dmsnn.config import load_config
 from dmsnn.engine import Raster, available_backends
 from dmsnn.experiments.crosscheck import compare_rasters, crosscheck
 
-needs_brian2 = pytest.mark.skipif("brian2" not in available_backends(), reason="brian2 (.[reference]) not installed")
-
 
 def raster(pairs):
     steps, neurons = zip(*pairs) if pairs else ((), ())
@@ -33,7 +31,7 @@ def test_compare_rasters_counts_shared_pairs_and_finds_the_first_difference():
     assert compare_rasters(raster([]), raster([]))["spike_match_fraction"] == 1.0
 
 
-@needs_brian2
+@pytest.mark.brian2
 @pytest.mark.parametrize(
     "preset,overrides,seconds,targets",
     [
@@ -57,7 +55,7 @@ def test_brian2_matches_the_engine_spike_for_spike(preset, overrides, seconds, t
     assert r["servo"]["numba"]["success_rate"] == 1.0
 
 
-@needs_brian2
+@pytest.mark.brian2
 @pytest.mark.slow
 def test_brian2_cython_target_matches_too(tmp_path):
     """Compiled code (strict IEEE flags) agrees as the numpy target does; through the command line."""

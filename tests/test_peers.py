@@ -12,10 +12,8 @@ from networks import tiny_spec
 from dmsnn.cli import main
 from dmsnn.peers import PEERS, PeerUnavailable, nest_ms
 
-needs_brian2 = pytest.mark.skipif(find_spec("brian2") is None, reason="brian2 (.[reference]) not installed")
 
-
-@needs_brian2
+@pytest.mark.brian2
 @pytest.mark.slow
 def test_bench_peers_json_has_every_peer_and_the_ratios(tmp_path, capsys):
     out = tmp_path / "bench.json"

@@ -12,13 +12,12 @@ import pytest
 from test_settled_inputs import spec_and_currents
 
 from dmsnn.config import load_config
-from dmsnn.engine import available_backends, make_simulator
+from dmsnn.engine import make_simulator
 from dmsnn.engine.base import resting_state
 from dmsnn.errors import ConfigError
 from dmsnn.model.from_config import build_spec
 
 SNAP = ["network.layout=conjunctive", "network.conjunctive.max_input_neurons=400", "network.drive.rest_snap_mv=0.001"]
-needs_brian2 = pytest.mark.skipif("brian2" not in available_backends(), reason="brian2 (.[reference]) not installed")
 
 
 def assert_same(a, b) -> None:
@@ -62,7 +61,7 @@ def test_the_snap_changes_the_network_and_brings_inputs_to_rest_sooner():
     assert not np.array_equal(trained[0].weights.exc, trained[1].weights.exc) or not np.array_equal(*counts)
 
 
-@needs_brian2
+@pytest.mark.brian2
 def test_brian2_snaps_as_the_kernel_does():
     spec, ext = spec_and_currents("planar2dof", SNAP, 12)
     steps = spec.timing.steps_per_iteration
