@@ -11,10 +11,13 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import functools  # noqa: E402
+from collections.abc import Callable  # noqa: E402
 from pathlib import Path  # noqa: E402
+from types import ModuleType  # noqa: E402
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
 from dmsnn.engine import BACKENDS, available_backends, make_simulator  # noqa: E402
 
@@ -29,6 +32,24 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
 def Simulator(request):  # noqa: N802 - named like the class it stands for, as in Nengo's conftest
     """``make_simulator`` on each backend in turn (the Brian2 runs marked ``brian2``: CI installs every backend)."""
     return functools.partial(make_simulator, backend=request.param)
+
+
+@pytest.fixture
+def keep_figures(monkeypatch: pytest.MonkeyPatch) -> Callable[[ModuleType], list[Figure]]:
+    """``keep_figures(module)``: the figures ``module``'s plot functions draw from then on, kept whole in the list it
+    returns instead of saved (``save_figure`` clears a figure), so that a test reads what each Axes holds."""
+
+    def keep(module: ModuleType) -> list[Figure]:
+        figures: list[Figure] = []
+
+        def save(fig: Figure, out: Path | str) -> Path:
+            figures.append(fig)
+            return Path(out)
+
+        monkeypatch.setattr(module, "save_figure", save)
+        return figures
+
+    return keep
 
 
 @pytest.fixture(scope="module")

@@ -1,36 +1,23 @@
 """The paper's figures checked by what they draw: the lines, points, images and colour limits in each Matplotlib
 Axes equal the data they were drawn from, and the axes carry their labels (with units) and legends. (That each
-figure also writes a readable, non-blank PNG atomically is tests/test_figures.py.)"""
+figure also writes a readable, non-blank PNG atomically is tests/experiments/test_figures.py.)"""
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
+from drawn import legend_texts
 from matplotlib.figure import Figure
 
 from dmsnn.experiments import figures as F
 
 
 @pytest.fixture
-def drawn(monkeypatch) -> list[Figure]:
-    """The figures the plot functions draw, kept whole instead of saved (save_figure clears a figure)."""
-    figures: list[Figure] = []
-
-    def keep(fig: Figure, out: Path | str) -> Path:
-        figures.append(fig)
-        return Path(out)
-
-    monkeypatch.setattr(F, "save_figure", keep)
-    return figures
-
-
-def legend_texts(ax) -> list[str]:
-    legend = ax.get_legend()
-    assert legend is not None, "the axes have no legend"
-    return [t.get_text() for t in legend.get_texts()]
+def drawn(keep_figures) -> list[Figure]:
+    """The figures the plot functions draw, kept whole instead of saved (conftest's keep_figures)."""
+    return keep_figures(F)
 
 
 def labelled(line) -> str:
