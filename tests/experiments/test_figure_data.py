@@ -148,6 +148,24 @@ def test_stdp_draws_each_window_on_its_dt_axis(drawn, tmp_path):
     assert ax_b.get_xlabel() == r"$\Delta t = t_{post} - t_{pre}$ (ms)" and legend_texts(ax_b) == ["sym"]
 
 
+def test_stdp_windows_draw_the_config_rule_for_each_tau2_and_amplitude_pair(drawn, tmp_path):
+    s, tau1 = 0.01, 20.0
+    F.plot_stdp_windows({"s": s, "tau1_ms": tau1, "window_ms": 40.0}, tmp_path / "w.png")
+    antisymmetric, symmetric = drawn[0].axes
+    dt = np.linspace(-40.0, 40.0, 601)
+    inside = np.abs(dt) <= 30.0  # the rule's own window: no change past 30 ms
+    expected = {f"tau2 = {t:g} ms": s * (1 - (dt / tau1) ** 2) * np.exp(-np.abs(dt) / t) for t in (10, 18, 30)}
+    expected["tau2 = 18 ms, printed exp(+|dt|/tau2)"] = s * (1 - (dt / tau1) ** 2) * np.exp(np.abs(dt) / 18.0)
+    for label, dw in expected.items():
+        (line,) = [line for line in symmetric.lines if line.get_label() == label]
+        np.testing.assert_allclose(line.get_xydata(), np.c_[dt, np.where(inside, dw, 0.0)], atol=1e-15)
+    for (s_a, s_b), line in zip([(s, s), (s / 2, s), (s, s / 2)], antisymmetric.lines):
+        dw = np.where(dt <= 0, -s_a * np.exp(-np.abs(dt) / 20.0), s_b * np.exp(-dt / 20.0))
+        assert line.get_label() == f"S_a = {s_a:g}, S_b = {s_b:g}"
+        np.testing.assert_allclose(line.get_ydata(), np.where(inside, dw, 0.0), atol=1e-15)
+    assert symmetric.get_title() == "(b) symmetric STDP" and antisymmetric.get_title() == "(a) antisymmetric STDP"
+
+
 @pytest.mark.parametrize("dims", [2, 3])
 def test_babbling_draws_the_marker_path_in_the_camera_frame(drawn, tmp_path, dims):
     p = np.random.default_rng(dims).uniform(-0.2, 0.6, (50, dims))
