@@ -710,7 +710,7 @@ def _option_line(parser: argparse.ArgumentParser, action: argparse.Action, exclu
 def cli_reference() -> str:
     """docs/cli.md: every command of :func:`build_parser` with its usage and options, as Markdown.
 
-    Written from the parser itself, so the page cannot drift from it: tests/test_cli_reference.py compares the
+    Written from the parser itself, so the page cannot drift from it: tests/docs/test_docs_site.py compares the
     page with this text. Rewrite the page after changing an option:
     ``python -c "from dmsnn.cli import cli_reference; print(cli_reference(), end='')" > docs/cli.md``."""
     parser = build_parser()
