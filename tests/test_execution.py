@@ -62,6 +62,7 @@ def test_a_task_whose_worker_dies_is_rerun(executor, tmp_path):
     executor.client.wait_for_workers(2, timeout=60)  # the nanny restarts the dead one
 
 
+@pytest.mark.slow
 def test_tune_steps_in_parallel_keep_the_sequential_log(executor):
     cfg = load_config("planar2dof", ["training.iterations=200"])
     settings = TuneSettings(b_start=0.05, b_step=0.1, max_steps=3, e_th=0.0, servo_targets=2)

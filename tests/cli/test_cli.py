@@ -55,6 +55,7 @@ def test_bad_inputs_exit_2_with_message(tmp_path, capsys):
     assert "corrupt" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_bench_json(tmp_path, capsys):
     out = tmp_path / "bench.json"
     assert main(["bench", "--iterations", "20", "--json", str(out)]) == 0
@@ -87,6 +88,7 @@ def test_bench_json(tmp_path, capsys):
     assert all(data[k]["threads_control_learning_ms_per_period"] > 0 for k in threaded)
 
 
+@pytest.mark.slow
 def test_bench_times_only_the_sizes_asked_for(tmp_path):
     out = tmp_path / "bench.json"
     assert main(["bench", "--iterations", "20", "--sizes", "2dof-conjunctive,2dof", "--json", str(out)]) == 0

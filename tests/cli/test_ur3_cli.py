@@ -40,6 +40,7 @@ def recorded(tmp_path_factory):
     return data, model
 
 
+@pytest.mark.render
 def test_babble_records_a_dataset_that_trains(recorded, capsys):
     data, model = recorded
     back = camera.load_dataset(data, load_config("ur3-planar"))
@@ -47,6 +48,7 @@ def test_babble_records_a_dataset_that_trains(recorded, capsys):
     assert model.stat().st_size > 0
 
 
+@pytest.mark.render
 def test_babble_dry_run_on_the_simulator_reads_the_sensors_and_sends_nothing(sent, tmp_path, capsys):
     out = tmp_path / "never.npz"
     assert main(["babble", "ur3-spatial", *SIM, "--dry-run", "--out", str(out)]) == 0
@@ -56,6 +58,7 @@ def test_babble_dry_run_on_the_simulator_reads_the_sensors_and_sends_nothing(sen
     assert "nothing was sent and no dataset was written" in text
 
 
+@pytest.mark.render
 def test_servo_draws_targets_from_the_babbling_run(recorded, tmp_path, capsys):
     data, model = recorded
     out = tmp_path / "servo.json"
@@ -68,6 +71,7 @@ def test_servo_draws_targets_from_the_babbling_run(recorded, tmp_path, capsys):
     assert "start posture" not in capsys.readouterr().out  # the commanded motion reached it
 
 
+@pytest.mark.render
 def test_servo_dry_run_on_the_simulator(recorded, sent, capsys):
     data, model = recorded
     assert main(["servo", str(model), "--target-px", "300,200", *SIM, "--dry-run"]) == 0
@@ -78,6 +82,7 @@ def test_servo_dry_run_on_the_simulator(recorded, sent, capsys):
     assert sent == [] and "start posture not reached" in text  # nothing moves in a dry run
 
 
+@pytest.mark.render
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
@@ -93,6 +98,7 @@ def test_bad_servo_flags_exit_2_naming_the_flag(recorded, capsys, argv, message)
     assert message in capsys.readouterr().err
 
 
+@pytest.mark.render
 def test_a_target_outside_the_image_is_refused_before_the_arm_is_connected(recorded, capsys, monkeypatch):
     from dmsnn.worlds.camera import commands as pipeline
 

@@ -258,6 +258,7 @@ class RotatedTask:
         return self.rot @ self.robot.jacobian(q)
 
 
+@pytest.mark.slow
 def test_adapting_recovers_what_a_rotated_sensor_takes_from_the_frozen_network() -> None:
     """End to end, fixed seeds (servo seed 300, held out): an 80 deg sensor rotation defeats the frozen network;
     learning from its own motion, the same network reaches most later targets, by STDP on its weights or by
@@ -307,6 +308,7 @@ def test_the_shipped_adaptation_protocol_loads_and_bad_ones_name_the_key() -> No
         load_protocol(base.replace("last = 2", "last = 5"))
 
 
+@pytest.mark.slow
 def test_adaptation_reproduce_on_the_planar_arm_writes_the_contract(tmp_path) -> None:
     from dmsnn.experiments.adaptation import load_protocol, reproduce
 

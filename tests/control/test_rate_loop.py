@@ -154,6 +154,7 @@ class FixedTracker:
         return Observation(10.0, 10.0, 1.0, StillCamera.intrinsics.back_project(10.0, 10.0, 1.0), frame.time_s)
 
 
+@pytest.mark.hardware
 def test_on_a_ur_late_commands_never_reach_the_arm_it_is_stopped_and_the_trial_ends_past_the_limit():
     double = KinematicUR3(np.deg2rad([0.0, -135.0, -20.0, 135.0, -90.0, 0.0]))
     robot = PlanarArm([0.3, 0.3, 0.1], [[-180.0, 180.0]] * 3)

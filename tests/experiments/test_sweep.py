@@ -82,6 +82,7 @@ def local_sweep(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_sweep_on_a_local_cluster_writes_rows_summary_and_figures(local_sweep):
     rows = rows_of(local_sweep)
     assert len(rows) == 4 and all(r["status"] == "ok" and r["error"] == "" for r in rows)
@@ -98,6 +99,7 @@ def test_sweep_on_a_local_cluster_writes_rows_summary_and_figures(local_sweep):
         assert (local_sweep / f"vs_{key}.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_run_in_process_gives_the_rows_of_the_cluster(local_sweep):
     """The engine is deterministic: the same config and seed give the same metrics in this process."""
     cfg = load_config("planar2dof", [*TINY[1::2], "network.output_neuron.b=0.15", "network.neurons_per_bundle=20"])
@@ -108,6 +110,7 @@ def test_run_in_process_gives_the_rows_of_the_cluster(local_sweep):
         assert sweep.cell(row[m]) == there[m], m
 
 
+@pytest.mark.slow
 def test_resumed_sweep_runs_only_what_is_missing(local_sweep, tmp_path, capsys):
     out = tmp_path / "resumed"
     out.mkdir()
@@ -136,6 +139,7 @@ def test_resumed_sweep_runs_only_what_is_missing(local_sweep, tmp_path, capsys):
     assert "differs at config.training.iterations (300 there, 3000 here)" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path, capsys):
     out = tmp_path / "fail"
     grid = ["--grid", "training.iterations=300,10000000"]  # 10^7 iterations: refused by the trainer (memory)
@@ -237,6 +241,8 @@ def test_no_scheduler_at_the_address_is_refused(tmp_path, capsys, monkeypatch):
     assert not (out / "sweep.json").exists()
 
 
+@pytest.mark.render
+@pytest.mark.slow
 def test_ur3_sweep_runs_the_held_out_protocol_on_a_recorded_babbling_run(tmp_path, capsys):
     import numpy as np
 

@@ -27,6 +27,7 @@ def scene(cfg):
     s.close()
 
 
+@pytest.mark.render
 def test_babbling_dataset_round_trip(cfg, scene, tmp_path):
     robot = make_robot(cfg["robot"])
     rng = np.random.default_rng(0)
@@ -78,6 +79,8 @@ def test_babbling_dataset_round_trip(cfg, scene, tmp_path):
         camera_world.load_dataset(tmp_path / "v9.npz", cfg)
 
 
+@pytest.mark.render
+@pytest.mark.slow
 def test_analytic_baseline_reaches_a_target(cfg, scene):
     """A whole arm in :class:`ArmSubset` of the task's joints is an arm of the controlled joints too."""
     robot = make_robot(cfg["robot"])
@@ -93,6 +96,8 @@ def test_analytic_baseline_reaches_a_target(cfg, scene):
     assert np.all(np.diff(np.linalg.norm(trial.pixel_error, axis=1))[5:] < 1.0)  # converges without overshooting
 
 
+@pytest.mark.render
+@pytest.mark.slow
 def test_the_protocol_moves_to_each_start_then_servos_to_a_babbled_target(cfg, scene):
     """Babbling, the rotation estimate, the motion to the start and the servo trial, through RobotArm + Camera
     alone; MuJoCo's truth only checks the outcome."""
@@ -112,6 +117,7 @@ def test_the_protocol_moves_to_each_start_then_servos_to_a_babbled_target(cfg, s
     np.testing.assert_allclose(scene.data.qpos[others], home[others], atol=1e-3)
 
 
+@pytest.mark.render
 def test_lost_marker_stops_the_trial(cfg, scene):
     class Blind:
         intrinsics = scene.intrinsics
@@ -134,6 +140,7 @@ def test_lost_marker_stops_the_trial(cfg, scene):
     assert np.all(scene.data.ctrl == 0)  # the arm was stopped
 
 
+@pytest.mark.render
 @pytest.mark.slow
 def test_reproduce_quick_contract(tmp_path):
     one_target = load_config(
@@ -161,6 +168,8 @@ def test_reproduce_quick_contract(tmp_path):
     assert res["babbling"]["samples"] == 200
 
 
+@pytest.mark.render
+@pytest.mark.slow
 def test_cli_trains_a_ur3_model_on_the_camera_then_servos_it(tmp_path):
     """`dmsnn train <ur3 preset>` learns from rendered babbling (camera-frame velocities, the task
     space `dmsnn servo` commands), saves that babbling for reuse, and `dmsnn servo` writes the JSON contract."""

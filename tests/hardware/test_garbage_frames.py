@@ -122,6 +122,7 @@ class Fed:
         )
 
 
+@pytest.mark.hardware
 def test_a_good_pair_passes(rs):
     fed = Fed(rs)
     fed.push(1000.0, 1)
@@ -134,6 +135,7 @@ def test_a_good_pair_passes(rs):
     assert MarkerTracker().detect(frame).depth_m == pytest.approx(1.02, abs=1e-3)
 
 
+@pytest.mark.hardware
 @pytest.mark.parametrize(
     ("second", "match"),
     [
@@ -154,6 +156,7 @@ def test_stale_repeated_backward_and_runaway_timestamps_are_refused(rs, second, 
         fed.cam.capture()
 
 
+@pytest.mark.hardware
 def test_system_time_stamps_are_held_to_the_wall_clock(rs):
     fed = Fed(rs)
     system = rs.timestamp_domain.system_time
@@ -168,6 +171,7 @@ def test_system_time_stamps_are_held_to_the_wall_clock(rs):
     assert fed.cam.capture().time_s == pytest.approx(time.time(), abs=0.5)
 
 
+@pytest.mark.hardware
 @pytest.mark.parametrize(
     ("rgb", "z16", "match"),
     [
@@ -185,12 +189,14 @@ def test_frames_of_the_wrong_shape_or_dtype_or_of_different_sizes_are_refused(rs
         fed.cam.capture()
 
 
+@pytest.mark.hardware
 def test_frames_that_stop_arriving_time_out(rs):
     fed = Fed(rs, timeout_ms=100)
     with pytest.raises(SensorError, match=r"no depth \+ colour pair within 100 ms"):
         fed.cam.capture()
 
 
+@pytest.mark.hardware
 def test_saturated_depth_reaches_the_tracker_as_no_valid_depth(rs):
     fed = Fed(rs)
     fed.push(1000.0, 1, z16=np.full((K.height, K.width), 65535, np.uint16))
@@ -199,6 +205,7 @@ def test_saturated_depth_reaches_the_tracker_as_no_valid_depth(rs):
         MarkerTracker().detect(frame)
 
 
+@pytest.mark.hardware
 @pytest.mark.parametrize("units", [0.0, 1.0])
 def test_an_impossible_depth_scale_is_refused(rs, units):
     with pytest.raises(SensorError, match=r"reports a depth scale of .* m per unit; expected \(0, 0\.01\] m"):

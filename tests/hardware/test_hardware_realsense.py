@@ -30,6 +30,8 @@ from dmsnn.sensing import Camera, CameraIntrinsics, MarkerTracker  # noqa: E402
 from dmsnn.sim.camera_arm import MujocoCameraArm  # noqa: E402
 from dmsnn.worlds.camera import make_scene  # noqa: E402
 
+pytestmark = pytest.mark.hardware
+
 DEPTH_UNITS_M = 1e-4  # not the D415's 1 mm default, so that a scale assumed instead of read would show
 SERIAL = "sim-d415"
 SMALL = CameraIntrinsics(64, 48, 50.0, 50.0, 31.5, 23.5)  # a small stream for the tests that need no scene
@@ -127,6 +129,7 @@ def _pose(cfg: dict, rng: np.random.Generator) -> np.ndarray:
     return make_robot(cfg["robot"]).sample_joints(rng, 1)[0]
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("preset", ["ur3-planar", "ur3-spatial"])
 def test_mujoco_frames_through_librealsense_match_the_rendered_ones(rs, preset):
     sim, cfg = _sim(preset)

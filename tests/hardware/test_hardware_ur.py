@@ -53,6 +53,8 @@ from dmsnn.worlds.camera import (
     rotation_angle_deg,
 )
 
+pytestmark = pytest.mark.hardware
+
 
 def make_arm(receive: FakeReceive | None = None, **options) -> tuple[URArm, FakeControl, FakeReceive]:
     ctrl, recv = FakeControl(), receive or FakeReceive()
@@ -539,6 +541,8 @@ class RenderedCamera:
         return type(frame)(frame.rgb, frame.depth, frame.intrinsics, self.robot.t)
 
 
+@pytest.mark.slow
+@pytest.mark.render
 def test_urarm_drives_the_babbling_recorder_the_start_motion_and_a_visual_servo_trial():
     """docs/hardware.md §7 with a kinematic double for the robot and the MuJoCo camera for the D415: URArm
     exposes only the controlled joints, and the recorder, move_to and the servo loop take it as it is."""
@@ -614,6 +618,7 @@ def ur_bench(monkeypatch):
     sim.close()
 
 
+@pytest.mark.render
 def test_cli_babbles_trains_and_servos_on_a_ur_and_a_realsense(ur_bench, tmp_path, capsys):
     """The hardware path of the CLI end to end: URArm of the config's joints, ranges and speed limit, the RealSense
     by serial; a dataset recorded on it trains a model, and the analytic baseline servos the arm."""
@@ -642,6 +647,7 @@ def test_cli_babbles_trains_and_servos_on_a_ur_and_a_realsense(ur_bench, tmp_pat
     assert res["controller"] == "pinv" and res["success_rate"] == 1.0 and not res["dry_run"]
 
 
+@pytest.mark.render
 def test_cli_dry_run_on_a_ur_reads_the_robot_and_sends_nothing(ur_bench, capsys):
     from dmsnn.cli import main
 
@@ -656,6 +662,7 @@ def test_cli_dry_run_on_a_ur_reads_the_robot_and_sends_nothing(ur_bench, capsys)
     assert "no dataset was written" in out
 
 
+@pytest.mark.render
 def test_cli_refuses_a_robot_outside_its_ranges(ur_bench, capsys):
     from dmsnn.cli import main
 
@@ -665,6 +672,7 @@ def test_cli_refuses_a_robot_outside_its_ranges(ur_bench, capsys):
     assert "joint 3 at 30.0 deg is outside [-45, 0]" in capsys.readouterr().err
 
 
+@pytest.mark.render
 def test_cli_servos_a_ur_on_its_clock_and_reports_the_deadlines(ur_bench, tmp_path):
     """``dmsnn servo --robot ur:HOST --rate HZ`` on the fake UR host: the loop's figures in the JSON."""
     import json

@@ -27,6 +27,8 @@ from dmsnn.hardware import DeviceNotFound, RobotSafetyStop, URArm
 from dmsnn.hardware import ur_arm as ur_arm_module
 from dmsnn.hardware.ur_arm import probe_rtde
 
+pytestmark = pytest.mark.hardware
+
 
 class FakeClock:
     """Monotonic time (s) that moves only when told: ``sleep`` advances it."""

@@ -162,6 +162,7 @@ def test_separate_layout_training_is_deterministic():
     assert a.exc.any()  # it learned something
 
 
+@pytest.mark.slow
 def test_separate_layout_servoes_as_measured_on_any_cpu():
     """planar2dof (seed 0, 3000 iterations), the paper's layout, within bands that hold across CPUs and seeds.
 

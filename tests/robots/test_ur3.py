@@ -288,6 +288,7 @@ def sim():
     s.close()
 
 
+@pytest.mark.render
 def test_sim_holds_still_under_gravity(sim):
     s, home = sim
     s.place(home)
@@ -309,6 +310,7 @@ def _servo_one_joint(s, home, joint, duration_s=0.5, speed=0.3):
     return s.read_joints() - q0
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("joint", range(6))
 def test_velocity_servo_moves_one_joint_gravity_compensated_and_bounded(sim, joint):
     # Motion within 3 % (0.3 rad/s for 0.5 s = 0.15 rad; servo lag and the damping/kv steady-state
@@ -333,12 +335,14 @@ def test_velocity_servo_moves_one_joint_gravity_compensated_and_bounded(sim, joi
     np.testing.assert_allclose(dq, dq_no_g, atol=1e-9)
 
 
+@pytest.mark.render
 def test_marker_world_is_current_after_wait(sim):
     s, home = sim
     _servo_one_joint(s, home, 1)
     np.testing.assert_allclose(s.marker_world(), UR3(tool_offset_m=MARKER_OFFSET).fk(s.read_joints()), atol=1e-9)
 
 
+@pytest.mark.render
 def test_send_velocity_rejects_bad_input(sim):
     s, _ = sim
     with pytest.raises(ValueError, match="joint velocity"):
@@ -347,6 +351,7 @@ def test_send_velocity_rejects_bad_input(sim):
         s.send_velocity(np.array([0, 0, np.nan, 0, 0, 0]))
 
 
+@pytest.mark.render
 def test_camera_roll_turns_the_camera_about_its_optical_axis() -> None:
     """camera.roll_deg = a: the OpenCV camera axes turn by a about the viewing direction, so a point's camera-frame
     (x, y) turns by -a and its depth stays."""

@@ -74,6 +74,7 @@ def _errors(s, cfg, rng, n_frames=100):
     return np.array(px), np.array(mm)
 
 
+@pytest.mark.render
 # ----------------------------------------------------------------------------------------
 # acceptance: tracker vs MuJoCo ground truth over babbling
 # ----------------------------------------------------------------------------------------
@@ -87,6 +88,7 @@ def test_tracker_matches_ground_truth_over_babbling(sim):
     assert mm.max() <= 2.0, f"3-D error {mm.max():.3f} mm"
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("preset", PRESETS)
 def test_depth_noise_keeps_3d_error_small(preset):
     s, cfg = _sim(preset, depth_noise_m=0.002, seed=3)
@@ -98,6 +100,7 @@ def test_depth_noise_keeps_3d_error_small(preset):
     assert mm.mean() < 5.0, f"mean 3-D error {mm.mean():.2f} mm with 2 mm depth noise"  # measured ~0.8-0.9 mm
 
 
+@pytest.mark.render
 def test_depth_noise_is_applied():
     s, _ = _sim("ur3-planar", depth_noise_m=0.002, seed=4)
     try:
@@ -132,6 +135,7 @@ def test_project_back_project_round_trip():
         np.testing.assert_allclose(k.project(k.back_project(u, v, z)), [u, v], atol=1e-9)
 
 
+@pytest.mark.render
 def test_world_to_camera_matches_mujoco_camera(sim):
     s, cfg = sim
     cam = cfg["camera"]
@@ -162,6 +166,7 @@ def _front_depth(k: CameraIntrinsics, u: float, v: float, center: np.ndarray, r:
     return float((-b - np.sqrt(disc)) / (2 * a))  # d_z = 1, so t is the depth
 
 
+@pytest.mark.render
 def test_depth_at_centroid_is_sphere_front(sim):
     s, cfg = sim
     k = s.intrinsics
@@ -177,6 +182,7 @@ def test_depth_at_centroid_is_sphere_front(sim):
     assert max(errs) < 1e-3, f"depth vs sphere front: max {1e3 * max(errs):.3f} mm"
 
 
+@pytest.mark.render
 def test_frame_contents(sim):
     s, _ = sim
     f = s.capture()
@@ -237,6 +243,7 @@ def test_other_colour_raises_marker_lost():
         MarkerTracker().detect(_disc_frame(rgb=(220, 30, 30)))  # a red disc
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("preset", PRESETS)
 def test_camera_looking_away_raises_marker_lost(preset):
     cfg = load_config(preset)
@@ -261,6 +268,7 @@ def test_small_blob_raises_marker_lost():
         MarkerTracker(min_area_px=30.0).detect(_disc_frame(radius=2))
 
 
+@pytest.mark.render
 def test_rendered_blob_below_min_area_raises_marker_lost(sim):
     s, cfg = sim
     frame = next(babble(s, cfg, np.random.default_rng(23), n_frames=1))[0]
@@ -330,6 +338,7 @@ def test_filter_lambda_out_of_range_raises(lam):
         FirstOrderFilter(lam)
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("offset", [[0.0, 0.0, 0.02], [0.01, -0.005, 0.06]])
 def test_marker_sits_at_the_kinematic_tool_point(offset):
     """robot.tool_offset_m moves the rendered marker exactly where the kinematic model puts the tool point."""

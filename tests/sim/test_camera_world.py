@@ -52,6 +52,7 @@ def urdf_arm(tmp_path_factory):
     scene.close()
 
 
+@pytest.mark.render
 def test_the_file_actuators_become_velocity_servos_on_every_one_dof_joint(urdf_arm):
     robot, scene = urdf_arm
     m = scene.model
@@ -61,6 +62,7 @@ def test_the_file_actuators_become_velocity_servos_on_every_one_dof_joint(urdf_a
     np.testing.assert_array_equal(m.body_gravcomp[1:], 1.0)
 
 
+@pytest.mark.render
 def test_the_marker_sits_at_the_kinematic_tool_point(urdf_arm):
     robot, scene = urdf_arm
     for q in robot.sample_joints(np.random.default_rng(0), 10):
@@ -69,6 +71,7 @@ def test_the_marker_sits_at_the_kinematic_tool_point(urdf_arm):
         np.testing.assert_allclose(scene.marker_world(), robot.fk(q), atol=1e-12)
 
 
+@pytest.mark.render
 def test_one_servo_moves_its_joint_and_the_arm_holds_still_under_gravity(urdf_arm):
     robot, scene = urdf_arm
     home = robot.home_rad
@@ -92,6 +95,7 @@ def test_one_servo_moves_its_joint_and_the_arm_holds_still_under_gravity(urdf_ar
         scene.send_velocity(np.zeros(4))
 
 
+@pytest.mark.render
 def test_the_tracker_sees_the_marker_where_the_site_projects(urdf_arm):
     robot, scene = urdf_arm
     tracker = MarkerTracker.from_config(load_config("ur3-spatial")["vision"])
@@ -122,6 +126,7 @@ def test_the_camera_world_needs_a_robot_with_a_model_file():
         load_config("planar2dof", ["world.kind=camera"])
 
 
+@pytest.mark.render
 def test_the_ur5e_camera_preset_sees_its_marker_over_its_joint_ranges():
     cfg = load_config("ur5e-camera")
     robot = make_robot(cfg["robot"])
@@ -140,6 +145,7 @@ def test_the_ur5e_camera_preset_sees_its_marker_over_its_joint_ranges():
         scene.close()
 
 
+@pytest.mark.render
 @pytest.mark.slow
 def test_the_ur5e_camera_preset_babbles_trains_and_servos_from_the_cli(tmp_path, capsys):
     """The two files of a camera-seen arm (its MJCF and a preset) through dmsnn train and dmsnn servo."""

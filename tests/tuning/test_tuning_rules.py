@@ -60,6 +60,7 @@ def test_step_config_applies_rules(setup):
     assert info["analysis"]["I_star"] == pytest.approx((5 - 0.1) ** 2 / 0.16 - 140)
 
 
+@pytest.mark.slow
 def test_algorithm1_improves_on_the_integrator_start():
     cfg = load_config("planar2dof", ["training.iterations=2000"])
     res = tune(cfg, TuneSettings(b_start=0.05, b_step=0.1, max_steps=2, e_th=0.0, servo_targets=4), progress=False)

@@ -285,6 +285,7 @@ def test_frames_are_picked_evenly_with_the_first_and_the_last():
     assert len(picked) == 60 and picked[0] == 0 and picked[-1] == 150
 
 
+@pytest.mark.render
 def test_a_filmed_trial_has_a_frame_per_reading_and_makes_a_gif(world, tmp_path):
     plant, sensor = world
     task = _task_at(plant, sensor, [0.22, -0.02, 0.0], [0.232, -0.02, 0.0])
@@ -331,6 +332,7 @@ def test_the_loop_shows_a_learner_the_trial_clock_and_the_moves_carried_out(worl
     np.testing.assert_allclose(controller.done[0], [0.003 / 0.2, -0.01, 0.0])
 
 
+@pytest.mark.render
 def test_a_rolled_camera_turns_the_sensed_shape_about_the_image_centre():
     """camera_roll_deg: the truth sensor's centre line is the unrolled one turned about camera_center_m, and the
     rendered camera sees the same (within the vision's sub-millimetre error)."""

@@ -40,6 +40,7 @@ def test_pixels_and_metres_round_trip():
     np.testing.assert_allclose(g.to_m(np.array([g.width / 2 - 0.5, g.height / 2 - 0.5])), g.center_m)
 
 
+@pytest.mark.render
 @pytest.mark.parametrize("spec", [SHIPPED, SOFT], ids=["shipped", "soft"])
 def test_centerline_matches_the_truth_within_half_a_mm(spec):
     """Over several poses: < 0.5 mm RMS and < 1.2 mm at worst, arc-length matched (1 px = 1 mm here)."""
@@ -55,6 +56,7 @@ def test_centerline_matches_the_truth_within_half_a_mm(spec):
     camera.close()
 
 
+@pytest.mark.render
 def test_the_image_is_flat_red_on_black(seen):
     plant, camera = seen
     plant.reset()
@@ -64,6 +66,7 @@ def test_the_image_is_flat_red_on_black(seen):
     assert image[v, u, 0] > 150 and image[v, u, 1:].max() < 90
 
 
+@pytest.mark.render
 def test_a_blank_image_is_refused(seen):
     plant, _ = seen
     with pytest.raises(ContourError, match="nothing seen") as info:
@@ -71,6 +74,7 @@ def test_a_blank_image_is_refused(seen):
     assert isinstance(info.value, SensorError) and info.value.reason.startswith("nothing seen")
 
 
+@pytest.mark.render
 def test_a_cable_cut_in_two_is_refused(seen):
     plant, camera = seen
     plant.reset()
@@ -81,6 +85,7 @@ def test_a_cable_cut_in_two_is_refused(seen):
         _extract(plant, image)
 
 
+@pytest.mark.render
 def test_a_cable_at_the_border_is_refused(seen):
     plant, camera = seen
     plant.reset()
@@ -91,6 +96,7 @@ def test_a_cable_at_the_border_is_refused(seen):
         _extract(plant, image)
 
 
+@pytest.mark.render
 def test_a_cable_away_from_the_clamp_is_refused(seen):
     plant, camera = seen
     plant.reset()
@@ -101,12 +107,14 @@ def test_a_cable_away_from_the_clamp_is_refused(seen):
         _extract(plant, moved)
 
 
+@pytest.mark.render
 def test_a_wrong_image_is_refused(seen):
     plant, _ = seen
     with pytest.raises(SensorError, match="uint8"):
         _extract(plant, np.zeros((10, 10), np.float32))
 
 
+@pytest.mark.render
 def test_the_vision_sensor_reads_points_and_features(seen):
     plant, _ = seen
     plant.reset()

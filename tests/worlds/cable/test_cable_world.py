@@ -187,6 +187,7 @@ def test_the_network_learns_to_shape_the_cable():
     assert sum(t.success for t in trials) >= 10
 
 
+@pytest.mark.render
 @pytest.mark.slow
 def test_reproduce_shape_quick_writes_its_table_and_figures(tmp_path: Path):
     """The reproduction's contract on a quick run: a row per object x controller x target seed, the figures drawn

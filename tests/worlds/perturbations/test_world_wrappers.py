@@ -55,6 +55,7 @@ def _same_views(a, b, n: int = 4) -> bool:
     return bool(same)
 
 
+@pytest.mark.render
 @pytest.mark.parametrize(
     ("specs", "overrides"),
     [
@@ -84,6 +85,7 @@ def test_a_camera_wrapper_renders_what_a_scene_configured_with_it_renders(specs,
         configured.close()
 
 
+@pytest.mark.render
 def test_the_oracle_camera_is_moved_with_its_scene() -> None:
     """The held-out protocol's oracle reads the scene's ground truth: it sees the rolled camera."""
     cfg = load_config("ur3-planar")
