@@ -71,6 +71,19 @@ def test_a_model_file_whose_end_record_understates_its_directory_is_refused(mode
         load_model(path)
 
 
+def test_a_member_of_a_zip_version_that_zipfile_cannot_read_is_refused(model_file: Path, tmp_path: Path):
+    """A damaged "version needed to extract" (6.4, past what zipfile reads) raises NotImplementedError in zipfile: a
+    corrupt file, refused as one (found by the fuzzed-bytes test)."""
+    body = bytearray(model_file.read_bytes())
+    entry = body.find(b"PK\x01\x02")  # the first central directory entry
+    body[entry + 6 : entry + 8] = struct.pack("<H", 64)
+    path = tmp_path / "v64.npz"
+    path.write_bytes(bytes(body))
+    with pytest.raises(ModelFileError, match=r"v64\.npz is corrupt or not a dmsnn model \(.*zip file version 6\.4"):
+        load_model(path)
+    assert main(["servo", str(path)]) == 2
+
+
 def test_a_few_unknown_members_are_named(model_file: Path, tmp_path: Path):
     path = _zip_with_many_members(model_file, tmp_path / "few.npz", 3)
     with pytest.raises(ModelFileError, match=r"few\.npz is not a dmsnn model: unexpected array 'x0'"):

@@ -60,7 +60,8 @@ OLDER_CONJUNCTIVE = {
     "rest_snap_mv": None,
 }
 # what reading a damaged or foreign .npz can raise (UnicodeDecodeError is a ValueError)
-NPZ_READ_ERRORS = (zipfile.BadZipFile, zlib.error, KeyError, ValueError, OSError, EOFError)
+# zipfile raises NotImplementedError for a member of a zip version or compression it cannot read: a damaged field
+NPZ_READ_ERRORS = (zipfile.BadZipFile, zlib.error, KeyError, ValueError, OSError, EOFError, NotImplementedError)
 
 
 def _writable_ancestor(path: Path, what: str) -> None:
