@@ -11,7 +11,15 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from dmsnn.experiments import figures as F
+from dmsnn.experiments import adaptation, evaluate, network_figures, planar2dof, summation, sweep
+from dmsnn.experiments.adaptation import plot_adaptation
+from dmsnn.experiments.evaluate import plot_servo_2d
+from dmsnn.experiments.network_figures import plot_firing, plot_stdp, plot_weights
+from dmsnn.experiments.planar2dof import plot_err_std, plot_err_trials
+from dmsnn.experiments.summation import plot_summation
+from dmsnn.experiments.sweep import plot_sweep
+from dmsnn.experiments.ur3 import report
+from dmsnn.experiments.ur3.report import plot_babbling, plot_error_traces, plot_velocity_comparison
 
 
 @pytest.fixture
@@ -23,7 +31,8 @@ def drawn(monkeypatch) -> list[Figure]:
         figures.append(fig)
         return Path(out)
 
-    monkeypatch.setattr(F, "save_figure", keep)
+    for module in (adaptation, evaluate, network_figures, planar2dof, summation, sweep, report):
+        monkeypatch.setattr(module, "save_figure", keep)
     return figures
 
 
@@ -43,7 +52,7 @@ def test_err_trials_draws_the_success_rate_and_the_error_only_where_enough_trial
         {"label": "a", "iterations": it, "success_rate": [0.0, 0.5, 0.85, 1.0], "e_mean_mm": [9.0, 7.0, 5.0, 2.0]},
         {"label": "b", "iterations": it, "success_rate": [0.1, 0.2, 0.3, 0.4], "e_mean_mm": [1.0, 1.0, 1.0, 1.0]},
     ]
-    F.plot_err_trials(series, tmp_path / "e.png")
+    plot_err_trials(series, tmp_path / "e.png")
     (fig,) = drawn
     ax, ax_err = fig.axes
     np.testing.assert_array_equal(ax.lines[0].get_xydata(), np.c_[it, [0.0, 50.0, 85.0, 100.0]])
@@ -62,7 +71,7 @@ def test_err_std_draws_each_target_mean_and_sigma_and_skips_the_empty_ones(drawn
          "sigma_mm": 0.5, "n": 3}, "2": {"e_mean_mm": math.nan, "sigma_mm": math.nan, "n": 0}}},
         {"label": "it 600", "targets": {"0": {"e_mean_mm": 2.0, "sigma_mm": 0.2, "n": 5}}},
     ]  # fmt: skip
-    F.plot_err_std(per, tmp_path / "s.png")
+    plot_err_std(per, tmp_path / "s.png")
     (ax,) = drawn[0].axes
     first, second = ax.containers  # one errorbar per series, offset either side of the target's tick
     np.testing.assert_allclose(first.lines[0].get_xydata(), [[-0.15, 3.0], [0.85, 5.0]])
@@ -77,7 +86,7 @@ def test_err_std_draws_each_target_mean_and_sigma_and_skips_the_empty_ones(drawn
 def test_firing_draws_every_spike_at_its_time_and_the_bundle_borders(drawn, tmp_path):
     steps, neurons = np.array([0, 10, 799, 400]), np.array([0, 25, 99, 60])
     bundles = [("xdot1", 0, 20), ("xdot2", 20, 40), ("theta1", 40, 80), ("thetadot1", 80, 100)]
-    F.plot_firing(steps, neurons, bundles, 0.5, tmp_path / "f.png", iteration_ms=80.0)
+    plot_firing(steps, neurons, bundles, 0.5, tmp_path / "f.png", iteration_ms=80.0)
     (ax,) = drawn[0].axes
     (raster,) = ax.collections
     np.testing.assert_array_equal(raster.get_offsets(), np.c_[steps * 0.5, neurons])
@@ -94,7 +103,7 @@ def test_firing_draws_every_spike_at_its_time_and_the_bundle_borders(drawn, tmp_
 def test_weights_draws_each_snapshot_transposed_on_one_colour_scale(drawn, tmp_path):
     rng = np.random.default_rng(0)
     snaps = [(300, rng.uniform(0, 0.4, (6, 4))), (600, rng.uniform(0, 0.9, (6, 4)))]
-    F.plot_weights(snaps, [("xdot1", 0, 3), ("theta1", 3, 6)], [("thetadot1", 6, 8), ("thetadot2", 8, 10)],
+    plot_weights(snaps, [("xdot1", 0, 3), ("theta1", 3, 6)], [("thetadot1", 6, 8), ("thetadot2", 8, 10)],
                    tmp_path / "w.png")  # fmt: skip
     fig = drawn[0]
     panels = [ax for ax in fig.axes if ax.images]
@@ -118,7 +127,7 @@ def test_servo_2d_draws_the_path_the_straight_line_the_arm_and_the_directions_in
     v_d = np.array([[1.0, -0.5], [1.0, -0.6], [1.0, -0.4]])
     arm = np.array([[0.0, 0.0], [0.05, 0.2], [0.10, 0.30]])
     other = np.array([[0.10, 0.30], [0.21, 0.26]])
-    F.plot_servo_2d(path, target, v_d, 2 * v_d, tmp_path / "p.png", arm_points=arm, others=[("pinv", other)])
+    plot_servo_2d(path, target, v_d, 2 * v_d, tmp_path / "p.png", arm_points=arm, others=[("pinv", other)])
     (ax,) = drawn[0].axes
     lines = {labelled(line): line.get_xydata() for line in ax.lines}
     np.testing.assert_allclose(lines["end-effector path"], 1e3 * path)
@@ -141,7 +150,7 @@ def test_servo_2d_draws_the_path_the_straight_line_the_arm_and_the_directions_in
 def test_summation_draws_the_decoded_values_that_were_not_silent_and_the_ideal_line(drawn, tmp_path):
     true = np.array([0.0, 0.5, 1.0, 1.5])
     decoded = np.array([0.1, np.nan, 0.9, 1.6])
-    F.plot_summation([("joint", true, decoded)], tmp_path / "s.png")
+    plot_summation([("joint", true, decoded)], tmp_path / "s.png")
     (ax,) = drawn[0].axes
     points, ideal = ax.lines
     np.testing.assert_array_equal(points.get_xydata(), [[0.0, 0.1], [1.0, 0.9], [1.5, 1.6]])
@@ -151,7 +160,7 @@ def test_summation_draws_the_decoded_values_that_were_not_silent_and_the_ideal_l
 
 
 def test_stdp_draws_each_window_on_its_dt_axis(drawn, tmp_path):
-    F.plot_stdp([("sym", lambda dt: np.exp(-np.abs(dt) / 10.0))], [("anti", lambda dt: float(np.sign(dt)))], 50.0,
+    plot_stdp([("sym", lambda dt: np.exp(-np.abs(dt) / 10.0))], [("anti", lambda dt: float(np.sign(dt)))], 50.0,
                 tmp_path / "w.png")  # fmt: skip
     ax_a, ax_b = drawn[0].axes
     dt = np.linspace(-50.0, 50.0, 601)
@@ -164,7 +173,7 @@ def test_stdp_draws_each_window_on_its_dt_axis(drawn, tmp_path):
 @pytest.mark.parametrize("dims", [2, 3])
 def test_babbling_draws_the_marker_path_in_the_camera_frame(drawn, tmp_path, dims):
     p = np.random.default_rng(dims).uniform(-0.2, 0.6, (50, dims))
-    F.plot_babbling(p, tmp_path / "b.png")
+    plot_babbling(p, tmp_path / "b.png")
     (ax,) = drawn[0].axes
     (line,) = ax.lines
     if dims == 3:
@@ -181,7 +190,7 @@ def test_velocity_comparison_draws_both_velocities_of_each_axis_in_the_window(dr
     t = np.arange(0.0, 20.0, 0.5)
     camera = np.c_[np.sin(t), np.cos(t)]
     encoder = camera + 0.01
-    F.plot_velocity_comparison(t, camera, encoder, tmp_path / "v.png", window_s=12.0)
+    plot_velocity_comparison(t, camera, encoder, tmp_path / "v.png", window_s=12.0)
     axes = drawn[0].axes
     shown = t <= 12.0
     for k, ax in enumerate(axes):
@@ -194,7 +203,7 @@ def test_velocity_comparison_draws_both_velocities_of_each_axis_in_the_window(dr
 
 def test_error_traces_draw_every_run_on_a_log_axis_with_the_success_line(drawn, tmp_path):
     runs = [(np.array([0.0, 0.1, 0.2]), np.array([40.0, 10.0, 2.0])), (np.array([0.0, 0.1]), np.array([30.0, 1.5]))]
-    F.plot_error_traces({"dmsnn": runs, "pinv": runs[:1]}, 3.0, tmp_path / "e.png")
+    plot_error_traces({"dmsnn": runs, "pinv": runs[:1]}, 3.0, tmp_path / "e.png")
     left, right = drawn[0].axes
     for (t, e), line in zip(runs, left.lines):
         np.testing.assert_array_equal(line.get_xydata(), np.c_[t, e])
@@ -205,7 +214,7 @@ def test_error_traces_draw_every_run_on_a_log_axis_with_the_success_line(drawn, 
 
 def test_sweep_draws_each_mean_and_its_spread_against_the_grid_key(drawn, tmp_path):
     means, sds = np.array([1.0, np.nan, 3.0]), np.array([0.1, 0.2, 0.3])
-    F.plot_sweep("network.n", ["10", "20", "40"], [("e_mean_mm", {"": (means, sds)})], tmp_path / "s.png")
+    plot_sweep("network.n", ["10", "20", "40"], [("e_mean_mm", {"": (means, sds)})], tmp_path / "s.png")
     (ax,) = drawn[0].axes
     (bars,) = ax.containers
     np.testing.assert_array_equal(bars.lines[0].get_xydata(), [[10.0, 1.0], [40.0, 3.0]])  # the NaN mean left out
@@ -216,7 +225,7 @@ def test_sweep_draws_each_mean_and_its_spread_against_the_grid_key(drawn, tmp_pa
 def test_adaptation_draws_the_running_success_and_the_time_of_each_target(drawn, tmp_path):
     success = [False, True, True, False, True, True, True]
     times = [np.nan, 1.2, 0.8, np.nan, 0.9, 0.7, 0.6]
-    F.plot_adaptation({"camera turned": {"adapting": (success, times)}}, tmp_path / "a.png", window=3)
+    plot_adaptation({"camera turned": {"adapting": (success, times)}}, tmp_path / "a.png", window=3)
     left, right = drawn[0].axes
     s = np.array(success, float)
     running = [s[max(0, k - 2) : k + 1].mean() for k in range(len(s))]

@@ -10,7 +10,9 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
-from dmsnn.experiments import figures as F
+from dmsnn.experiments.evaluate import plot_servo_2d
+from dmsnn.experiments.network_figures import plot_firing, plot_stdp, plot_weights, pretty_bundle_name
+from dmsnn.experiments.planar2dof import plot_err_std, plot_err_trials
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -57,19 +59,19 @@ def err_series() -> list[dict]:
 
 def test_err_trials(tmp_path: Path) -> None:
     out = tmp_path / "err_trials.png"
-    check_png(F.plot_err_trials(err_series(), out), out)
+    check_png(plot_err_trials(err_series(), out), out)
 
 
 def test_err_trials_all_nan_and_empty(tmp_path: Path) -> None:
     s = [{"label": "b", "iterations": [1, 2], "success_rate": [math.nan, 1.0], "e_mean_mm": [math.nan, math.nan]}]
     out = tmp_path / "a.png"
-    check_png(F.plot_err_trials(s, out), out)
+    check_png(plot_err_trials(s, out), out)
 
 
 def test_err_trials_length_mismatch(tmp_path: Path) -> None:
     s = [{"label": "b", "iterations": [1, 2], "success_rate": [1.0], "e_mean_mm": [1.0, 2.0]}]
     with pytest.raises(ValueError):
-        F.plot_err_trials(s, tmp_path / "x.png")
+        plot_err_trials(s, tmp_path / "x.png")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -85,7 +87,7 @@ def test_err_std(tmp_path: Path) -> None:
     per[0]["targets"]["3"] = {"e_mean_mm": math.nan, "sigma_mm": math.nan, "n": 0}
     per[1]["targets"].pop("7")
     out = tmp_path / "err_std.png"
-    check_png(F.plot_err_std(per, out), out)
+    check_png(plot_err_std(per, out), out)
 
 
 def test_firing(tmp_path: Path) -> None:
@@ -94,12 +96,12 @@ def test_firing(tmp_path: Path) -> None:
     steps = rng.integers(0, 800, size=3000)
     neurons = rng.integers(0, 100, size=3000)
     out = tmp_path / "firing.png"
-    check_png(F.plot_firing(steps, neurons, bundles, 0.5, out, iteration_ms=80.0), out)
+    check_png(plot_firing(steps, neurons, bundles, 0.5, out, iteration_ms=80.0), out)
 
 
 def test_firing_no_spikes(tmp_path: Path) -> None:
     out = tmp_path / "f.png"
-    p = F.plot_firing(np.array([], dtype=int), np.array([], dtype=int), [("a", 0, 5), ("b", 5, 10)], 1.0, out)
+    p = plot_firing(np.array([], dtype=int), np.array([], dtype=int), [("a", 0, 5), ("b", 5, 10)], 1.0, out)
     assert p.read_bytes()[:8] == PNG_MAGIC
 
 
@@ -110,12 +112,12 @@ def test_weights(tmp_path: Path) -> None:
     snaps = [(3000, rng.uniform(0, 0.5, (50, 20))), (6000, rng.uniform(0, 1.0, (50, 20)))]
     snaps[1][1][0, 0] = np.nan
     out = tmp_path / "weights.png"
-    check_png(F.plot_weights(snaps, ins, outs, out), out)
+    check_png(plot_weights(snaps, ins, outs, out), out)
 
 
 def test_weights_bad_bundles(tmp_path: Path) -> None:
     with pytest.raises(ValueError):
-        F.plot_weights([(1, np.zeros((4, 3)))], [("a", 0, 5)], [("b", 0, 3)], tmp_path / "w.png")
+        plot_weights([(1, np.zeros((4, 3)))], [("a", 0, 5)], [("b", 0, 3)], tmp_path / "w.png")
 
 
 def test_stdp(tmp_path: Path) -> None:
@@ -129,7 +131,7 @@ def test_stdp(tmp_path: Path) -> None:
         return math.exp(-abs(float(dt)) / 5.0) * (1.0 if float(dt) > 0 else -1.0) * 0.004
 
     out = tmp_path / "stdp.png"
-    p = F.plot_stdp(
+    p = plot_stdp(
         [(r"$\tau_2 = 10$ ms", sym(10.0)), (r"$\tau_2 = 18$ ms", sym(18.0))],
         [(r"$S_a = S_b = 0.005$", asym(0.005, 0.005)), ("scalar", scalar_only)],
         60.0,
@@ -148,17 +150,17 @@ def test_servo_2d(tmp_path: Path) -> None:
     v_des[5] = 0.0  # zero vector must not produce NaN arrows
     arm = np.array([[0.0, 0.0], [0.2, 0.05], [0.28, 0.08], [0.30, 0.10]])
     out = tmp_path / "servo_2d.png"
-    check_png(F.plot_servo_2d(path, target, v_des, v_ach, out, arm_points=arm), out)
+    check_png(plot_servo_2d(path, target, v_des, v_ach, out, arm_points=arm), out)
     out2 = tmp_path / "sub" / "servo_short.png"
-    p = F.plot_servo_2d(path[:5], target, v_des[:4], v_ach[:4], out2)
+    p = plot_servo_2d(path[:5], target, v_des[:4], v_ach[:4], out2)
     check_png(p, out2)
     out3 = tmp_path / "two" / "servo_two_layouts.png"
     straight = start + s * (target - start)
     check_png(
-        F.plot_servo_2d(path, target, v_des, v_ach, out3, label="separate", others=[("conjunctive", straight)]), out3
+        plot_servo_2d(path, target, v_des, v_ach, out3, label="separate", others=[("conjunctive", straight)]), out3
     )
     alone = tmp_path / "one" / "servo_one_layout.png"
-    F.plot_servo_2d(path, target, v_des, v_ach, alone, label="separate")
+    plot_servo_2d(path, target, v_des, v_ach, alone, label="separate")
     purple = np.array(matplotlib.colors.to_rgb("tab:purple"))
     near = [np.abs(mpimg.imread(f)[..., :3] - purple).max(axis=-1) < 0.05 for f in (out3, alone)]
     assert near[0].sum() > 50 and near[1].sum() == 0  # the second run is drawn in its own colour
@@ -166,9 +168,9 @@ def test_servo_2d(tmp_path: Path) -> None:
 
 def test_overwrite_is_atomic(tmp_path: Path) -> None:
     out = tmp_path / "e.png"
-    F.plot_err_trials(err_series(), out)
+    plot_err_trials(err_series(), out)
     first = out.read_bytes()
-    F.plot_err_trials(err_series()[:1], out)
+    plot_err_trials(err_series()[:1], out)
     assert out.read_bytes() != first
     assert [x.name for x in tmp_path.iterdir()] == ["e.png"]
 
@@ -183,7 +185,7 @@ def test_no_pyplot_state() -> None:
 
 
 def test_bundle_names_are_typeset():
-    assert F.pretty_bundle_name("thetadot1") == r"$\dot\theta_{1}$"
-    assert F.pretty_bundle_name("xdot2 (whitened)") == r"$\dot x_{2}$ (whitened)"
-    assert F.pretty_bundle_name("theta1_theta2_dir") == r"$\theta_{1}$×$\theta_{2}$×dir"
-    assert F.pretty_bundle_name("n_sum") == "n_sum"  # not a differential-map name: unchanged
+    assert pretty_bundle_name("thetadot1") == r"$\dot\theta_{1}$"
+    assert pretty_bundle_name("xdot2 (whitened)") == r"$\dot x_{2}$ (whitened)"
+    assert pretty_bundle_name("theta1_theta2_dir") == r"$\theta_{1}$×$\theta_{2}$×dir"
+    assert pretty_bundle_name("n_sum") == "n_sum"  # not a differential-map name: unchanged

@@ -1,5 +1,6 @@
-"""Stand-alone Matplotlib figures, saved atomically: the helpers every figure module shares (the paper's figures in
-:mod:`dmsnn.experiments.figures`, the neuron analysis plots in :mod:`dmsnn.tuning.plots`).
+"""Stand-alone Matplotlib figures, saved atomically: the helpers every figure shares (each experiment's plots in its
+module, the network figures several draw in :mod:`dmsnn.experiments.network_figures`, the neuron analysis plots in
+:mod:`dmsnn.tuning.plots`).
 
 No pyplot and no global state: each figure has its own Agg canvas, so figures can be drawn from worker
 processes and threads alike. Also the GIF of a run's frames (:func:`save_gif`, through Pillow).
@@ -18,6 +19,7 @@ from PIL import Image
 from .modelio import atomic_write
 
 DPI = 120
+LINESTYLES = ("-", ":", "--", "-.")  # the line styles that tell apart the series of one plot, in order
 
 
 def new_figure(width_in: float, height_in: float) -> Figure:

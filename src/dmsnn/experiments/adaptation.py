@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.axes import Axes
 
 from ..config import load_config, parse_toml, read_text_file
 from ..control.controllers import Controller, DmsnnController
@@ -31,6 +32,7 @@ from ..control.visual_servo import VisualServoSettings
 from ..errors import ConfigError
 from ..model.trained import TrainedModel
 from ..modelio import write_json, write_text
+from ..plotting import new_figure, save_figure
 from ..robots import make_robot
 from ..sensing import MarkerTracker
 from ..training.trainer import train
@@ -39,7 +41,6 @@ from ..worlds import camera as ur3
 from ..worlds.camera import CameraTrials, ServoTask
 from ..worlds.camera.heldout import OracleCamera, OracleTracker
 from ..worlds.perturbations import check_perturbation, perturb
-from . import figures
 
 PROTOCOL_FILE = "adaptation.toml"
 PRESETS = ("ur3-planar", "planar2dof")  # the worlds a case may perturb: the UR3 seen by the camera, the paper's arm
@@ -354,7 +355,7 @@ def reproduce(
     if progress:
         print(f"drift check: planar arm, {n_drift} targets, frozen / adapting ...")
     drift = drift_check(worlds["planar2dof"], n_drift)
-    figures.plot_adaptation(
+    plot_adaptation(
         {k: {c: (v.success, v.time_s) for c, v in s.items()} for k, s in series.items()}, out / "adaptation.png"
     )
     results = {
@@ -376,3 +377,36 @@ def reproduce(
     write_json(out / "results.json", results)
     write_text(out / "report.md", report_markdown(results))
     return results
+
+
+def plot_adaptation(
+    cases: Mapping[str, Mapping[str, tuple[Sequence[bool], Sequence[float]]]], out: Path, window: int = 5
+) -> Path:
+    """Fig. adaptation: per case (row), success (running mean over ``window`` targets) and time to target (s)
+    against the target index, for each controller (frozen, adapting, pinv)."""
+    fig = new_figure(9.0, 1.8 * len(cases) + 0.6)
+    styles = {"frozen": ("tab:blue", "o"), "adapting": ("tab:red", "s"), "pinv": ("tab:gray", "^")}
+    for row, (name, runs) in enumerate(cases.items()):
+        left: Axes = fig.add_subplot(len(cases), 2, 2 * row + 1)
+        right: Axes = fig.add_subplot(len(cases), 2, 2 * row + 2)
+        for ctrl, (success, times) in runs.items():
+            color, marker = styles.get(ctrl, ("black", "."))
+            s = np.asarray(success, float)
+            idx = np.arange(1, len(s) + 1)
+            running = np.array([s[max(0, k - window + 1) : k + 1].mean() for k in range(len(s))])
+            left.plot(idx, running, color=color, label=ctrl, linewidth=1.2)
+            right.plot(idx, np.asarray(times, float), marker, color=color, markersize=3, linestyle="none", label=ctrl)
+        left.set_ylim(-0.05, 1.05)
+        left.set_ylabel(f"{name}\nsuccess")
+        right.set_ylabel("time (s)")
+        for ax in (left, right):
+            ax.grid(True, alpha=0.3)
+        if row == 0:
+            left.legend(loc="lower right", fontsize="small")
+            left.set_title(f"success, running mean of {window} targets", fontsize="small")
+            right.set_title("time to target (reached only)", fontsize="small")
+    left.set_xlabel("target")
+    right.set_xlabel("target")
+    fig.tight_layout()
+    return save_figure(fig, out)
+

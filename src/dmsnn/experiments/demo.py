@@ -11,8 +11,8 @@ from ..config import validate
 from ..modelio import save_model, write_json
 from ..training import train
 from ..worlds import servo_report
-from . import figures
 from .evaluate import servo_2d_figure
+from .network_figures import plot_weights
 
 
 def run_demo(cfg: Mapping[str, Any], out: Path, log: Callable[[str], None] = print) -> list[dict[str, Any]]:
@@ -45,7 +45,7 @@ def run_demo(cfg: Mapping[str, Any], out: Path, log: Callable[[str], None] = pri
         for b in spec.outputs
     ]
     first = runs[main_layout].checkpoints[0]
-    figures.plot_weights(
+    plot_weights(
         [(first[0], first[1].exc), (model.iterations, model.weights.exc)],
         ins,
         outs,

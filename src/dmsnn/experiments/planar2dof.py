@@ -3,23 +3,28 @@
 from __future__ import annotations
 
 import copy
+import math
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.lines import Line2D
 
 from ..config import validate
 from ..engine import SpikeMonitor
 from ..execution import Executor, using
 from ..model.trained import TrainedModel
 from ..modelio import save_model, write_json, write_text
+from ..plotting import LINESTYLES, new_figure, save_figure
 from ..training.trainer import train
 from ..worlds import servo_report
-from . import figures
 from .evaluate import servo_2d_figure
+from .network_figures import plot_firing, plot_stdp_windows, plot_weights
 
+SUCCESS_THRESHOLD = 0.8  # e_mean is only drawn where >= 80 % of trials succeeded (paper Fig. err)
 FIRING_ITERATIONS = 6  # training iterations the firing figure shows
 METRICS = ("success_rate", "e_mean_mm", "sigma_servoing_mm", "direction_error_deg", "xi", "median_steps")
 
@@ -201,28 +206,28 @@ def _figures(
         for r in runs
         if r["seed"] == main["seed"] and r["layout"] == main["layout"]
     ]
-    figures.plot_err_trials(series, out / "err_trials.png")
+    plot_err_trials(series, out / "err_trials.png")
     cps = main["checkpoints"]
     picks = [cps[0], next((c for c in cps if c["iteration"] == cfg["training"]["iterations"]), cps[-1])]
-    figures.plot_err_std(
+    plot_err_std(
         [{"label": f"iteration {c['iteration']}", "targets": c["per_target"]} for c in picks], out / "err_std.png"
     )
     spec, raster = model.spec, main["raster"]  # the main run's first iterations, recorded while it trained
     rows = [(b.name, spec.slices[b.name].start, spec.slices[b.name].stop) for b in spec.inputs + spec.outputs]
-    figures.plot_firing(
+    plot_firing(
         raster.steps, raster.neurons, rows, spec.timing.dt_ms, out / "firing.png", iteration_ms=spec.timing.iteration_ms
     )
     snaps = dict(main["snapshots"])
     first, final = min(snaps), cfg["training"]["iterations"]
     final = final if final in snaps else max(snaps)
-    figures.plot_weights(
+    plot_weights(
         [(first, snaps[first]), (final, snaps[final])],
         _bundle_rows(spec, "input"),
         _bundle_rows(spec, "output"),
         out / "weights_update.png",
         vmax=cfg["network"]["synapses"]["c_e"],
     )
-    figures.plot_stdp_windows(cfg["network"]["stdp"], out / "stdp.png")
+    plot_stdp_windows(cfg["network"]["stdp"], out / "stdp.png")
     layouts = [(f"{main['layout']} layout ({main['n_neurons']} neurons)", model)] + [
         (f"{r['layout']} layout ({r['n_neurons']} neurons)", r["model"])
         for r in runs
@@ -276,3 +281,114 @@ def report_markdown(results: Mapping[str, Any]) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def _sort_key(key: str) -> tuple[int, float | str]:
+    try:
+        return (0, float(key))
+    except ValueError:
+        return (1, key)
+
+
+def plot_err_trials(series: Sequence[Mapping[str, Any]], out: Path) -> Path:
+    """Successful trials (%, black, left axis) and mean error (mm, red, right axis) vs training iteration.
+
+    Each series: ``label``, ``iterations`` (training iterations), ``success_rate`` (0..1),
+    ``e_mean_mm`` (mm, NaN allowed), optional ``linestyle``. The error is drawn only where
+    ``success_rate >= 0.8``.
+    """
+    fig = new_figure(6.4, 4.0)
+    ax: Axes = fig.add_subplot(1, 1, 1)
+    ax_err: Axes = ax.twinx()
+    handles: list[Line2D] = []
+    any_err = False
+    for i, s in enumerate(series):
+        ls = s.get("linestyle") or LINESTYLES[i % len(LINESTYLES)]
+        it = np.asarray(s["iterations"], dtype=float)
+        rate = np.asarray(s["success_rate"], dtype=float)
+        err = np.asarray(s.get("e_mean_mm", [math.nan] * len(it)), dtype=float)
+        if not (len(it) == len(rate) == len(err)):
+            raise ValueError(f"series {s.get('label')!r}: iterations, success_rate, e_mean_mm lengths differ")
+        (h,) = ax.plot(
+            it,
+            100.0 * rate,
+            color="black",
+            linestyle=ls,
+            marker="o",
+            markersize=3,
+            label=f"successful trials, {s['label']}",
+        )
+        handles.append(h)
+        with np.errstate(invalid="ignore"):
+            shown = np.where(rate >= SUCCESS_THRESHOLD, err, np.nan)
+        if np.isfinite(shown).any():
+            any_err = True
+            (he,) = ax_err.plot(
+                it, shown, color="red", linestyle=ls, marker="s", markersize=3, label=f"mean error, {s['label']}"
+            )
+            handles.append(he)
+    ax.set_xlabel("training iteration")
+    ax.set_ylabel("successful trials (%)")
+    ax.set_ylim(-2.0, 102.0)
+    ax.grid(True, alpha=0.3)
+    ax_err.set_ylabel(r"mean error $e_{mean}$ (mm)", color="red")
+    ax_err.tick_params(axis="y", colors="red")
+    ax_err.spines["right"].set_color("red")
+    if not any_err:
+        ax_err.set_ylim(0.0, 1.0)
+    else:
+        ax_err.set_ylim(bottom=0.0)
+    if handles:
+        ax.legend(handles=handles, loc="best", fontsize="small", framealpha=0.85)
+    ax.set_title(f"control phase vs training (error shown where success \u2265 {SUCCESS_THRESHOLD:.0%})")
+    fig.tight_layout()
+    return save_figure(fig, out)
+
+
+def plot_err_std(per_target: Sequence[Mapping[str, Any]], out: Path) -> Path:
+    """Mean error ± standard deviation (mm) per target index, one offset series per label.
+
+    Each entry: ``label`` and ``targets`` = {target index (str): {"e_mean_mm", "sigma_mm", "n"}};
+    ``n`` is the number of successful trials used (targets with n = 0 or NaN error are skipped).
+    """
+    keys = sorted({str(k) for entry in per_target for k in entry["targets"]}, key=_sort_key)
+    pos = {k: i for i, k in enumerate(keys)}
+    fig = new_figure(max(6.4, 0.35 * len(keys) + 2.0), 4.0)
+    ax: Axes = fig.add_subplot(1, 1, 1)
+    n_series = max(len(per_target), 1)
+    width = 0.6
+    markers = ("o", "s", "^", "D", "v", "P")
+    for j, entry in enumerate(per_target):
+        offset = (j - (n_series - 1) / 2.0) * (width / n_series) if n_series > 1 else 0.0
+        xs, ys, es = [], [], []
+        for k, stats in entry["targets"].items():
+            mean = float(stats.get("e_mean_mm", math.nan))
+            sig = float(stats.get("sigma_mm", 0.0))
+            if int(stats.get("n", 1)) <= 0 or not math.isfinite(mean):
+                continue
+            xs.append(pos[str(k)] + offset)
+            ys.append(mean)
+            es.append(sig if math.isfinite(sig) else 0.0)
+        ax.errorbar(
+            xs,
+            ys,
+            yerr=es,
+            fmt=markers[j % len(markers)],
+            markersize=4,
+            capsize=3,
+            linewidth=1.0,
+            label=str(entry["label"]),
+        )
+    ax.set_xticks(range(len(keys)))
+    ax.set_xticklabels(keys, fontsize="small" if len(keys) > 20 else None)
+    ax.set_xlim(-0.7, max(len(keys) - 0.3, 0.7))
+    ax.set_xlabel("target index")
+    ax.set_ylabel(r"error $e_{mean} \pm \sigma$ (mm)")
+    ax.set_ylim(bottom=0.0)
+    ax.grid(True, axis="y", alpha=0.3)
+    if per_target:
+        ax.legend(loc="best", fontsize="small")
+    ax.set_title("per-target error (unsuccessful trials discarded)")
+    fig.tight_layout()
+    return save_figure(fig, out)
+

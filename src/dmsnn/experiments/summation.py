@@ -12,19 +12,20 @@ relative to the true sum.
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.axes import Axes
 
 from ..engine import Weights, simulator_for
 from ..model import NetworkSpec
 from ..model.from_config import layout_spec
 from ..model.layouts import ConjunctiveLayout, Layout, SeparateLayout, Task
 from ..modelio import write_json, write_text
+from ..plotting import new_figure, save_figure
 from ..training.trainer import learn
-from . import figures
 
 LAYOUTS = ("1d", "2d")
 TASK = Task(scalars=("n1", "n2"), outputs=("n_sum",))
@@ -133,7 +134,7 @@ def reproduce(
                     f"{r['mean_error_pct_of_range']:.2f} % of range ({r['mean_relative_error_pct']:.1f} % relative)"
                 )
     by = {lay: [r for r in runs if r["layout"] == lay] for lay in LAYOUTS}
-    figures.plot_summation(
+    plot_summation(
         [
             (
                 f"({'a' if lay == '1d' else 'b'}) {lay}: {by[lay][0]['n_neurons']} neurons",
@@ -184,3 +185,23 @@ def report_markdown(results: Mapping[str, Any]) -> str:
         "",
     ]
     return "\n".join(lines)
+
+
+def plot_summation(panels: Sequence[tuple[str, np.ndarray, np.ndarray]], out: Path) -> Path:
+    """Decoded vs true n_sum, one panel per layout (label, true values, decoded values; NaN = silent)."""
+    fig = new_figure(4.2 * len(panels), 4.2)
+    for k, (label, true, decoded) in enumerate(panels, start=1):
+        ax: Axes = fig.add_subplot(1, len(panels), k)
+        t, d = np.asarray(true, dtype=float), np.asarray(decoded, dtype=float)
+        ok = np.isfinite(d)
+        ax.plot(t[ok], d[ok], ".", markersize=4, color="tab:blue", label="decoded")
+        lim = [float(np.nanmin(t)), float(np.nanmax(t))]
+        ax.plot(lim, lim, "--", color="gray", linewidth=1.0, label="ideal")
+        ax.set_xlabel("true $n_1 + n_2$")
+        ax.set_ylabel("decoded $n_{sum}$")
+        ax.set_title(label)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper left", fontsize="small")
+    fig.tight_layout()
+    return save_figure(fig, out)
+

@@ -37,13 +37,14 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.axes import Axes
 
 from ..config import SCHEMA, parse_override, set_value, validate
 from ..errors import ConfigError, OutputPathError
 from ..execution import Executor, SchedulerError
 from ..modelio import locked_dir, write_json, write_text
+from ..plotting import LINESTYLES, new_figure, save_figure
 from ..worlds import make_world
-from . import figures
 
 FIXED = ("seed", "status", "error", "wall_s", "worker")
 """Columns of every row after the grid keys; the servo metrics follow."""
@@ -434,5 +435,55 @@ def write_figures(sweep: Sweep, rows: Sequence[Mapping[str, str]], out: Path) ->
                 label = ", ".join(f"{k}={v}" for k, v in zip((k for k in sweep.grid if k != key), other))
                 series[label] = (stats[:, 0], stats[:, 1])
             panels.append((metric, series))
-        paths.append(figures.plot_sweep(key, texts[i], panels, out / f"vs_{key}.png"))
+        paths.append(plot_sweep(key, texts[i], panels, out / f"vs_{key}.png"))
     return paths
+
+
+def plot_sweep(
+    key: str,
+    values: Sequence[str],
+    panels: Sequence[tuple[str, Mapping[str, tuple[np.ndarray, np.ndarray]]]],
+    out: Path,
+) -> Path:
+    """Each metric against grid ``key``: one small panel per metric, mean ± sd over seeds.
+
+    ``values``: the key's grid values as text, in grid order (numbers give a numeric axis, anything
+    else a categorical one). ``panels``: (metric name, {series label: (means, sds)}) with arrays
+    aligned with ``values``; a series is one combination of the other grid keys ("" when there
+    are none). NaN means are left out.
+    """
+    try:
+        x = np.array([float(v) for v in values])
+        ticks = None
+    except ValueError:
+        x, ticks = np.arange(len(values), dtype=float), list(values)
+    cols = min(3, max(1, len(panels)))
+    rows = max(1, math.ceil(len(panels) / cols))
+    fig = new_figure(3.2 * cols, 2.5 * rows)
+    for i, (metric, series) in enumerate(panels):
+        ax: Axes = fig.add_subplot(rows, cols, i + 1)
+        for k, (label, (mean, sd)) in enumerate(series.items()):
+            mean, sd = np.asarray(mean, dtype=float), np.asarray(sd, dtype=float)
+            ok = np.isfinite(mean)
+            ax.errorbar(
+                x[ok],
+                mean[ok],
+                yerr=np.nan_to_num(sd[ok]),
+                marker="o",
+                markersize=3,
+                capsize=3,
+                linestyle=LINESTYLES[k % len(LINESTYLES)],
+                label=label or None,
+            )
+        ax.set_title(metric, fontsize="small")
+        ax.set_xlabel(key, fontsize="small")
+        ax.tick_params(labelsize="x-small")
+        if ticks is not None:
+            ax.set_xticks(x, ticks)
+        ax.grid(True, alpha=0.3)
+        if i == 0 and any(series):
+            ax.legend(fontsize="x-small")
+    fig.suptitle(f"mean ± sd over seeds against {key}", fontsize="small")
+    fig.tight_layout()
+    return save_figure(fig, out)
+

@@ -14,8 +14,8 @@ from ..training.trainer import train
 from ..tuning.analysis import izhikevich_neuron
 from ..tuning.plots import plot_fi_curves, plot_four_pre, plot_phase_portrait, plot_tuning_trace
 from ..worlds import servo_report, train_and_servo
-from . import figures
 from .algorithm1 import TuneSettings, tune
+from .network_figures import plot_stdp_windows
 
 COMPARED = ("success_rate", "e_mean_mm", "sigma_servoing_mm", "direction_error_deg", "xi")
 
@@ -37,7 +37,7 @@ def neuron_figures(cfg: Mapping[str, Any], out: Path) -> list[Path]:
             ],
             out / "fi_curves.png",
         ),
-        figures.plot_stdp_windows(net["stdp"], out / "stdp.png"),
+        plot_stdp_windows(net["stdp"], out / "stdp.png"),
     ]
 
 

@@ -1,6 +1,6 @@
 """Tuning figures: phase portrait (Fig. phase_portrait), coincidence detection (Fig. four_pre), f-I curves.
 
-Same style as :mod:`dmsnn.experiments.figures`: a stand-alone Agg :class:`Figure` (no pyplot),
+Same style as :mod:`dmsnn.experiments.network_figures`: a stand-alone Agg :class:`Figure` (no pyplot),
 written atomically as PNG by :func:`dmsnn.plotting.save_figure`; every function
 returns the written :class:`pathlib.Path`.
 """
