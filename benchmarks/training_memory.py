@@ -46,7 +46,7 @@ def child(preset: str, iterations: int, overrides: list[str], keep_checkpoints: 
     from dmsnn.config import load_config
     from dmsnn.robots import make_robot
     from dmsnn.training import train
-    from dmsnn.training.trainer import check_training_size
+    from dmsnn.training.memory import check_training_size
 
     cfg = load_config(preset, [*overrides, f"training.iterations={iterations}"])
     robot = make_robot(cfg["robot"])
@@ -92,7 +92,7 @@ def main() -> None:
     args = ap.parse_args()
     counts = [int(x) for x in args.iterations.split(",")]
 
-    from dmsnn.training.trainer import BASE_RSS_BYTES
+    from dmsnn.training.memory import BASE_RSS_BYTES
 
     base = measure("planar2dof", 1, [], False)
     print(

@@ -22,7 +22,7 @@ from dmsnn.errors import ConfigError
 from dmsnn.modelio import load_model, save_model
 from dmsnn.robots import make_robot
 from dmsnn.training import train
-from dmsnn.training.trainer import network_size
+from dmsnn.training.memory import network_size
 
 PLANAR4 = '[robot]\nkind = "planar"\nlink_lengths_m = [0.3, 0.25, 0.2, 0.15]\n'
 PLANAR4 += "joint_ranges_deg = [[0, 60], [20, 80], [10, 70], [10, 70]]\n"

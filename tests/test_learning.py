@@ -74,13 +74,13 @@ def test_training_monitor_records_the_first_iterations_and_changes_nothing():
 
 def test_streamed_currents_give_the_same_weights_however_the_stream_is_cut(monkeypatch):
     """The external currents are streamed in bounded batches; the engine carries its state across them."""
-    from dmsnn.training import trainer
+    from dmsnn.training import memory, trainer
 
     cfg = load_config("planar2dof", ["training.iterations=200", "training.checkpoint_every=50"])
     whole = train(cfg, record_spike_counts=True, keep_checkpoints=True)  # 216 neurons: one batch per checkpoint
-    assert trainer.stream_batch_iterations(216) >= 50
-    monkeypatch.setattr(trainer, "STREAM_BATCH_BYTES", 7 * 8 * 216)  # 7 iterations per batch, across checkpoints
-    assert trainer.stream_batch_iterations(216) == 7
+    assert memory.stream_batch_iterations(216) >= 50
+    monkeypatch.setattr(memory, "STREAM_BATCH_BYTES", 7 * 8 * 216)  # 7 iterations per batch, across checkpoints
+    assert memory.stream_batch_iterations(216) == 7
     cut = train(cfg, record_spike_counts=True, keep_checkpoints=True)
     np.testing.assert_array_equal(cut.model.weights.exc, whole.model.weights.exc)
     np.testing.assert_array_equal(cut.model.weights.inh, whole.model.weights.inh)
@@ -109,20 +109,20 @@ def test_spike_counts_and_checkpoints_are_kept_only_when_asked():
 
 def test_size_guard_counts_what_training_allocates_and_names_what_to_change():
     from dmsnn.errors import ConfigError
-    from dmsnn.training import trainer
+    from dmsnn.training import memory
 
     def est(*overrides, **kw):
         cfg = load_config("planar2dof", list(overrides))
-        return trainer.check_training_size(cfg, 2, 2, **kw)
+        return memory.check_training_size(cfg, 2, 2, **kw)
 
     small, long = est("training.iterations=3000"), est("training.iterations=30000")
-    assert (small.n_inputs, small.n_outputs) == (144, 72) and small.base == trainer.BASE_RSS_BYTES
+    assert (small.n_inputs, small.n_outputs) == (144, 72) and small.base == memory.BASE_RSS_BYTES
     assert long.total / small.total < 1.1  # without spike counts and checkpoints: nearly independent of iterations
     assert long.batch_iterations == 300  # one checkpoint interval (a streamed batch is never longer)
     counted = est("training.iterations=30000", record_spike_counts=True, keep_checkpoints=True)
     assert counted.spike_counts == 8 * 30000 * 216 and counted.checkpoints == 2 * 8 * 144 * 72 * 100
     conj = est("network.layout=conjunctive")
-    assert conj.n_inputs == 1900 and conj.batch_iterations == trainer.stream_batch_iterations(1972) < 300
+    assert conj.n_inputs == 1900 and conj.batch_iterations == memory.stream_batch_iterations(1972) < 300
     assert conj.network >= 5 * 8 * 1900 * 72 and conj.currents == 3 * 8 * conj.batch_iterations * 1972
     with pytest.raises(
         ConfigError, match=r"would need .* GiB at peak \(limit 4 GiB\): network .* network\.neurons_per"

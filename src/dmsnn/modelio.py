@@ -35,7 +35,7 @@ from .errors import ConfigError, ModelFileError, OutputPathError
 from .model.from_config import coded_dim
 from .model.trained import PostureRecord, TrainedModel
 from .robots import make_robot
-from .training.trainer import network_size
+from .training.memory import network_size
 
 LOCK_NAME = ".dmsnn.lock"
 FORMAT = "dmsnn-model"
