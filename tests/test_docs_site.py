@@ -1,4 +1,4 @@
-"""The docs site: docs/cli.md is the argparse parser rendered (dmsnn.cli.cli_reference), every page is in
+"""The docs site: docs/cli.md is the argparse parser rendered (dmsnn.cli.reference.cli_reference), every page is in
 mkdocs.yml's nav and every nav entry is a page, and the getting-started page's arm loads as it is written."""
 
 from __future__ import annotations
@@ -8,7 +8,8 @@ import shutil
 from pathlib import Path
 
 import dmsnn
-from dmsnn.cli import build_parser, cli_reference
+from dmsnn.cli.parser import build_parser
+from dmsnn.cli.reference import cli_reference
 from dmsnn.config import load_config
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -22,7 +23,7 @@ def _commands() -> list[str]:
 
 def test_docs_cli_md_is_the_parser_rendered() -> None:
     """Rewrite the page after changing an option:
-    python -c "from dmsnn.cli import cli_reference; print(cli_reference(), end='')" > docs/cli.md"""
+    python -c "from dmsnn.cli.reference import cli_reference; print(cli_reference(), end='')" > docs/cli.md"""
     assert (DOCS / "cli.md").read_text() == cli_reference()
 
 

@@ -287,3 +287,53 @@ def run_bench(iterations: int = 2000, peers: bool = False, sizes: tuple[str, ...
             r["speedup_vs_best_peer"] = timed[r["best_peer"]] / r["ms_per_iteration"]
         out[name] = r
     return out
+
+
+def bench_lines(results: dict[str, Any], peers: bool) -> list[str]:
+    """The report ``dmsnn bench`` prints of :func:`run_bench`'s ``results``: per network its training and control
+    times (ms), the dense loop's and the threads' beside them, and each peer's (``peers``)."""
+    lines: list[str] = []
+    for name, r in results.items():
+        lines.append(
+            f"{name} ({r['layout']} layout): {r['n_neurons']} neurons, {r['ms_per_iteration']:.4f} ms per 80 "
+            f"ms iteration "
+            f"(target {r['target_ms']} ms, ratio {r['ratio_to_target']:.2f}; {r['speedup_vs_paper']:.0f}x "
+            f"the paper's 10 ms; "
+            f"{r['realtime_factor']:.0f}x real time); control: {r['control_ms_per_period']:.3f} ms per "
+            f"{r['control_period_ms']:g} ms period ({r['control_realtime_factor']:.0f}x real time); with online "
+            f"learning {r['control_learning_ms_per_period']:.3f} ms per period (budget "
+            f"{r['control_learning_budget_ms']:g} ms); {r['control_spikes_per_period']:.0f} spikes and "
+            f"{r['control_synaptic_events_per_period']:.0f} synaptic events per period"
+        )
+        lines.append(
+            f"  dense loop {r['dense_ms_per_iteration']:.4f} ms ({r['speedup_vs_dense']:.1f}x); input floor "
+            f"{r['input_floor']:g}: {r['inputs_with_current_per_iteration']:.0f} inputs with current, "
+            f"{r['spiking_inputs_per_iteration']:.0f} spiking, {r['spikes_per_iteration']:.0f} spikes per iteration; "
+            f"with every input silent {r['output_layer_ms_per_iteration']:.4f} ms (the outputs and fixed work)"
+        )
+        if "threads_ms_per_iteration" in r:
+            lines.append(
+                f"  on {r['threads']} threads (engine.numba.threads, exact): {r['threads_ms_per_iteration']:.4f} ms "
+                f"per iteration ({r['threads_speedup']:.2f}x one thread); control "
+                f"{r['threads_control_ms_per_period']:.3f} ms, with online learning "
+                f"{r['threads_control_learning_ms_per_period']:.3f} ms per period"
+            )
+        if "previous_defaults" in r:
+            lines.append(
+                f"  with the defaults of 0.18.0 (no rest snap, the network's output size: {r['previous_n_neurons']} "
+                f"neurons; docs/engine.md): {r['previous_ms_per_iteration']:.4f} ms per iteration (today's "
+                f"{r['ms_per_iteration'] / r['previous_ms_per_iteration']:.2f}x); control "
+                f"{r['previous_control_ms_per_period']:.3f} ms, with online learning "
+                f"{r['previous_control_learning_ms_per_period']:.3f} ms per period"
+            )
+        for peer, ms in r.get("peers", {}).items():
+            figure = f"{ms:.3f} ms, dmsnn {ms / r['ms_per_iteration']:.0f}x faster" if isinstance(ms, float) else ms
+            lines.append(f"  {peer}: {figure}")
+        if "best_peer" in r:
+            lines.append(f"  fastest peer: {r['best_peer']}, dmsnn {r['speedup_vs_best_peer']:.0f}x faster")
+    if peers:
+        lines.append(
+            "  (NEST runs an approximation of the network: its izhikevich neuron and stdp_nn_symm_synapse; "
+            "Brian2 runs the same network as dmsnn: dmsnn crosscheck)"
+        )
+    return lines
