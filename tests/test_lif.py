@@ -11,7 +11,8 @@ import pytest
 from dmsnn.config import load_config
 from dmsnn.errors import ConfigError
 from dmsnn.model.neurons import LifParams, neuron_from_table
-from dmsnn.tuning.analysis import _run_constant, fi_curve, izhikevich_neuron, rheobase
+from dmsnn.tuning.phase_plane import izhikevich_neuron
+from dmsnn.tuning.responses import _run_constant, fi_curve, rheobase
 from dmsnn.tuning.rules import current_for_rate
 
 LIF = LifParams(tau_m=10.0, v_rest=-65.0, v_reset=-70.0, v_th=-50.0, t_ref=2.0)

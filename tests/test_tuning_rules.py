@@ -8,7 +8,7 @@ from dmsnn.experiments.algorithm1 import TuneSettings, step_config, tune
 from dmsnn.model.neurons import IzhikevichParams
 from dmsnn.robots import make_robot
 from dmsnn.training.trainer import make_samples, prepare
-from dmsnn.tuning.analysis import fi_curve
+from dmsnn.tuning.responses import fi_curve
 from dmsnn.tuning.rules import current_for_rate, excitatory_bound, input_spike_rate, learning_rate
 
 

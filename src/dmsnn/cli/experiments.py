@@ -75,7 +75,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
             what = ", ".join(ignored + (["--set"] if args.overrides else []))
             raise DmsnnError(f"--neuron analyses one neuron and writes nothing; it takes none of: {what}")
         from ..model.neurons import IzhikevichParams
-        from ..tuning.analysis import describe
+        from ..tuning.responses import describe
 
         try:
             a, b, c, d = (float(x) for x in args.neuron.split(","))
@@ -93,7 +93,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from ..experiments.algorithm1 import TuneSettings
     from ..experiments.tuning import run_tune
     from ..modelio import check_output_dir
-    from ..tuning.analysis import izhikevich_neuron
+    from ..tuning.phase_plane import izhikevich_neuron
 
     cfg = load_config(args.config or DEFAULT_CONFIG, args.overrides)
     izhikevich_neuron(cfg["network"]["output_neuron"], "network.output_neuron")  # before the executor starts

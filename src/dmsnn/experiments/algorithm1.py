@@ -25,7 +25,8 @@ from ..execution import Executor, using
 from ..model.trained import TrainedModel
 from ..robots import make_robot
 from ..training.trainer import make_samples, prepare, train
-from ..tuning.analysis import describe, izhikevich_neuron
+from ..tuning.phase_plane import izhikevich_neuron
+from ..tuning.responses import describe
 from ..tuning.rules import excitatory_bound, learning_rate
 from ..worlds import servo_report
 

@@ -11,7 +11,7 @@ from ..execution import Executor, using
 from ..model.neurons import IzhikevichParams
 from ..modelio import write_json, write_text
 from ..training.trainer import train
-from ..tuning.analysis import izhikevich_neuron
+from ..tuning.phase_plane import izhikevich_neuron
 from ..tuning.plots import plot_fi_curves, plot_four_pre, plot_phase_portrait, plot_tuning_trace
 from ..worlds import servo_report, train_and_servo
 from .algorithm1 import TuneSettings, tune

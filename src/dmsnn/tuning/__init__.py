@@ -1,24 +1,19 @@
 """Tuning toolkit: single-neuron phase-plane analysis and simulated rheobase (paper §II-F).
 
-See :mod:`dmsnn.tuning.analysis` (pure functions) and :mod:`dmsnn.tuning.plots` (figures).
+See :mod:`dmsnn.tuning.phase_plane` (closed form), :mod:`dmsnn.tuning.responses` (simulated on the engine) and
+:mod:`dmsnn.tuning.plots` (figures).
 """
 
-from .analysis import (
-    Equilibrium,
-    classify,
+from .phase_plane import Equilibrium, classify, equilibria, hopf_current, linearization, u_nullcline, v_nullcline
+from .responses import (
     describe,
-    equilibria,
     fi_curve,
     firing_rate,
     four_pre_response,
-    hopf_current,
-    linearization,
     min_weight_to_fire,
     phase_trajectory,
     rheobase,
     simulate_neuron,
-    u_nullcline,
-    v_nullcline,
 )
 
 __all__ = [

@@ -16,16 +16,8 @@ from matplotlib.axes import Axes
 from dmsnn.model.neurons import SPIKE_THRESHOLD_MV, IzhikevichParams
 from dmsnn.plotting import new_figure, save_figure
 
-from .analysis import (
-    equilibria,
-    fi_curve,
-    four_pre_response,
-    hopf_current,
-    min_weight_to_fire,
-    phase_trajectory,
-    u_nullcline,
-    v_nullcline,
-)
+from .phase_plane import equilibria, hopf_current, u_nullcline, v_nullcline
+from .responses import fi_curve, four_pre_response, min_weight_to_fire, phase_trajectory
 
 __all__ = ["plot_phase_portrait", "plot_four_pre", "plot_fi_curves", "plot_tuning_trace"]
 

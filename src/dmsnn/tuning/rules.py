@@ -35,7 +35,7 @@ import numpy as np
 from ..model import NetworkSpec
 from ..model.neurons import NeuronModel
 from ..training.trainer import learn
-from .analysis import fi_curve
+from .responses import fi_curve
 
 
 def input_spike_rate(spec: NetworkSpec, n_positions: int = 9) -> float:
