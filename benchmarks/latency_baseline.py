@@ -18,7 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from dmsnn.config import load_config
-from dmsnn.modelio import load_model, write_json
+from dmsnn.modelio import load_model
+from dmsnn.outputs import write_json
 from dmsnn.worlds import ServoRequest, make_world
 from dmsnn.worlds.camera import make_scene
 from dmsnn.worlds.camera.heldout import oracle_servo

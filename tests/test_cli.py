@@ -194,7 +194,7 @@ def test_reproduce_all_runs_every_experiment_with_its_preset(tmp_path, monkeypat
     """The orchestration (each real experiment has its own --quick test): every experiment and the
     tuning run get their own preset and folder; the index and the gathered report are written."""
     from dmsnn.experiments import paper, tuning
-    from dmsnn.modelio import write_text
+    from dmsnn.outputs import write_text
 
     seen = []
 

@@ -28,7 +28,8 @@ from dmsnn.cli import main
 from dmsnn.config import MAX_CONFIG_BYTES, load_config
 from dmsnn.errors import ConfigError, ModelFileError, OutputPathError
 from dmsnn.experiments.sweep import MAX_RUNS, Sweep, parse_seeds, run_sweep
-from dmsnn.modelio import atomic_write, load_model, locked_dir
+from dmsnn.modelio import load_model
+from dmsnn.outputs import atomic_write, locked_dir
 
 HUGE = int("9" * 400)  # beyond float range: TOML integers are unbounded
 
@@ -262,7 +263,7 @@ def test_a_sweep_directory_in_use_is_refused(tmp_path: Path) -> None:
 
 def test_the_lock_is_held_across_processes(tmp_path: Path) -> None:
     code = (
-        "import sys, time; from dmsnn.modelio import locked_dir\n"
+        "import sys, time; from dmsnn.outputs import locked_dir\n"
         f"with locked_dir({str(tmp_path)!r}):\n    print('held', flush=True); time.sleep(30)\n"
     )
     holder = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)

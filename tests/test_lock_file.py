@@ -10,7 +10,7 @@ import pytest
 
 from dmsnn.cli import main
 from dmsnn.errors import OutputPathError
-from dmsnn.modelio import LOCK_NAME, locked_dir
+from dmsnn.outputs import LOCK_NAME, locked_dir
 
 VICTIM = "precious results\n"
 

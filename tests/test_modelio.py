@@ -9,7 +9,8 @@ import pytest
 
 from dmsnn.config import load_config
 from dmsnn.errors import ModelFileError
-from dmsnn.modelio import FORMAT_VERSION, atomic_write, load_model, save_model, write_json, write_text
+from dmsnn.modelio import FORMAT_VERSION, load_model, save_model
+from dmsnn.outputs import atomic_write, write_json, write_text
 from dmsnn.training import train
 
 

@@ -14,7 +14,7 @@ import pytest
 from dmsnn.cli import main
 from dmsnn.config import defaults, dumps_toml, effective_settings, load_config
 from dmsnn.errors import OutputPathError
-from dmsnn.modelio import atomic_write, write_text
+from dmsnn.outputs import atomic_write, write_text
 from dmsnn.params import toml_value
 
 HOSTILE = [
@@ -97,10 +97,10 @@ def test_other_write_errors_are_not_called_a_full_disk(tmp_path: Path) -> None:
 
 
 def test_a_full_disk_while_saving_a_model_exits_2_naming_it(tmp_path: Path, monkeypatch, capsys) -> None:
-    import dmsnn.modelio
+    import dmsnn.outputs
 
     model = tmp_path / "m.npz"
-    monkeypatch.setattr(dmsnn.modelio.os, "fsync", _enospc)
+    monkeypatch.setattr(dmsnn.outputs.os, "fsync", _enospc)
     argv = ["train", "planar2dof", "--set", "training.iterations=50", "--out", str(model), "--quiet"]
     assert main(argv) == 2
     err = capsys.readouterr().err

@@ -1,4 +1,5 @@
-"""Saving and loading trained models and results: one file per model, written atomically.
+"""Saving and loading trained models: one file per model, written atomically (:mod:`dmsnn.outputs`) and read as
+untrusted input (:mod:`dmsnn.archives`), files of older format versions migrated as they are read.
 
 A model file is a NumPy ``.npz`` archive holding the weights, the least-squares linear
 map, the transform of the task velocities the xdot bundles code, the forward kinematics of
@@ -10,34 +11,25 @@ read back completely raises :class:`~dmsnn.errors.ModelFileError`.
 
 from __future__ import annotations
 
-import errno
-import fcntl
 import json
-import os
-import stat
-import struct
-import tempfile
-import tokenize
 import zipfile
-import zlib
-from collections.abc import Callable, Iterator, Mapping
-from contextlib import contextmanager
-from dataclasses import dataclass
+from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
 
+from .archives import NPZ_READ_ERRORS, Member, check_directory, check_members, npz_members
 from .config import validate, with_defaults
 from .engine import Weights
-from .errors import ConfigError, ModelFileError, OutputPathError
+from .errors import ConfigError, ModelFileError
 from .model.from_config import coded_dim
 from .model.trained import PostureRecord, TrainedModel
+from .outputs import atomic_write, jsonable
 from .robots import make_robot
 from .training.memory import network_size
 
-LOCK_NAME = ".dmsnn.lock"
 FORMAT = "dmsnn-model"
 FORMAT_VERSION = 4
 # version 1 had no xdot_transform (its bundles coded xdot itself: identity); versions 1 and 2 had
@@ -61,181 +53,6 @@ OLDER_CONJUNCTIVE = {
     "neurons_per_bundle": None,
     "rest_snap_mv": None,
 }
-# what reading a damaged or foreign .npz can raise (UnicodeDecodeError is a ValueError)
-NPZ_READ_ERRORS = (zipfile.BadZipFile, zlib.error, KeyError, ValueError, OSError, EOFError)
-
-
-def _writable_ancestor(path: Path, what: str) -> None:
-    """The nearest existing ancestor of ``path`` must be a directory this process can write into."""
-    for parent in path.absolute().parents:
-        if parent.exists():
-            if not parent.is_dir():
-                raise OutputPathError(f"{what} {path} lies under {parent}, which is a file")
-            if not os.access(parent, os.W_OK | os.X_OK):
-                raise OutputPathError(f"{what} {path} cannot be written: no write permission in {parent}")
-            return
-
-
-def _name_fits(path: Path, what: str) -> None:
-    """Each component of ``path`` within the file system's name limit (checked, not left to the write)."""
-    limit = _name_max(path)
-    for part in path.parts:
-        if len(os.fsencode(part)) > limit:
-            raise OutputPathError(
-                f"{what}: the name {part[:40]}... is longer than the file system allows ({limit} bytes)"
-            )
-
-
-def _name_max(path: Path) -> int:
-    for parent in path.absolute().parents:
-        try:
-            return int(os.pathconf(parent, "PC_NAME_MAX"))
-        except (OSError, ValueError):
-            continue
-    return 255
-
-
-def check_output_file(path: str | Path, what: str = "output file") -> Path:
-    """Refuse, before any work, a file output that is a directory or cannot be created; returns the path."""
-    path = Path(path)
-    _name_fits(path, what)
-    if path.is_dir():
-        raise OutputPathError(f"{what} {path} is a directory; give a file name")
-    _writable_ancestor(path, what)
-    return path
-
-
-def check_output_dir(path: str | Path, what: str = "output directory") -> Path:
-    """Refuse, before any work, a directory output that is a file or cannot be created; returns the path."""
-    path = Path(path)
-    _name_fits(path, what)
-    if path.exists() and not path.is_dir():
-        raise OutputPathError(f"{what} {path} is a file, not a directory")
-    _writable_ancestor(path, what)
-    return path
-
-
-# what a write that ran out of room raises, and how the refusal says it
-DISK_FULL = {errno.ENOSPC: "the disk is full", errno.EDQUOT: "the disk quota is used up"}
-
-
-def atomic_write(path: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
-    """Write via a temporary file in the same directory, fsync, then rename over ``path``.
-
-    The file gets the mode a plain ``open`` would give it (0666 less the umask), not the
-    temporary file's 0600. A disk that fills (ENOSPC, EDQUOT) is an :class:`OutputPathError` naming ``path``;
-    as on any failure, the old file is left as it was and the temporary file removed.
-    """
-    path = Path(path)
-    try:
-        return _write_and_rename(path, write)
-    except OSError as exc:
-        if exc.errno not in DISK_FULL:
-            raise
-        raise OutputPathError(
-            f"cannot write {path}: {DISK_FULL[exc.errno]} ({exc.strerror}); any older {path.name} is "
-            "unchanged: free some space or write elsewhere"
-        ) from exc
-
-
-def _write_and_rename(path: Path, write: Callable[[IO[bytes]], None]) -> Path:
-    """:func:`atomic_write`'s steps, removing the temporary file on any failure."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.fchmod(fd, 0o666 & ~_umask())
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-@contextmanager
-def locked_dir(path: str | Path, what: str = "directory") -> Iterator[Path]:
-    """Hold an exclusive lock on directory ``path`` (created if need be) for the block: a second process that
-    asks for it meanwhile gets OutputPathError at once (naming the holder's pid) instead of writing beside the
-    first. The lock is the kernel's (``flock`` on ``path/.dmsnn.lock``): it ends with the process, so a killed
-    run leaves no stale lock. The lock file is opened without following links and used only when it is a regular
-    file of this user's with no other name: a planted symlink or hard link would have the run truncate and write
-    the file it points to."""
-    path = Path(path)
-    path.mkdir(parents=True, exist_ok=True)
-    lock = path / LOCK_NAME
-    try:
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC, 0o666 & ~_umask())
-    except OSError as exc:
-        kind = "a symbolic link" if lock.is_symlink() else f"not openable ({exc.strerror})"
-        raise OutputPathError(
-            f"{what} {path}: its lock file {LOCK_NAME} is {kind}; it must be a regular file of this user's "
-            "(remove it: a run makes a new one)"
-        ) from None
-    try:
-        found = _lock_file_problem(os.fstat(fd))
-        if found:
-            raise OutputPathError(
-                f"{what} {path}: its lock file {LOCK_NAME} is {found}; it must be a regular file of this user's "
-                "with one name (remove it: a run makes a new one)"
-            )
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "unknown"
-            raise OutputPathError(
-                f"{what} {path} is in use by another dmsnn run (pid {holder}); wait for it to end or give another "
-                f"{what}"
-            ) from None
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, str(os.getpid()).encode(), 0)
-        yield path
-    finally:
-        os.close(fd)  # releases the lock
-
-
-def _lock_file_problem(st: os.stat_result) -> str | None:
-    """What makes an opened lock file unsafe to truncate and write (None: nothing)."""
-    if not stat.S_ISREG(st.st_mode):
-        return "not a regular file"
-    if st.st_uid != os.geteuid():
-        return f"owned by uid {st.st_uid}, not {os.geteuid()}"
-    if st.st_nlink != 1:
-        return f"a file with {st.st_nlink} names (a hard link)"
-    return None
-
-
-def _umask() -> int:
-    """The process umask (read by setting it and putting it back)."""
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def write_text(path: str | Path, text: str) -> Path:
-    """Atomically write ``text`` (UTF-8)."""
-    return atomic_write(path, lambda fh: fh.write(text.encode()))
-
-
-def write_json(path: str | Path, data: Any) -> Path:
-    """Atomically write ``data`` as indented JSON (NaN written as null)."""
-    return write_text(path, json.dumps(_jsonable(data), indent=2, allow_nan=False))
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if np.isfinite(obj) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    return obj
 
 
 def save_model(model: TrainedModel, path: str | Path) -> Path:
@@ -256,7 +73,7 @@ def save_model(model: TrainedModel, path: str | Path) -> Path:
         "meta": model.meta,
     }
     arrays = {
-        "header": np.frombuffer(json.dumps(_jsonable(header)).encode(), dtype=np.uint8),
+        "header": np.frombuffer(json.dumps(jsonable(header)).encode(), dtype=np.uint8),
         "w_exc": model.weights.exc,
         "w_inh": model.weights.inh,
         "linear_map": model.linear_map,
@@ -269,104 +86,8 @@ def save_model(model: TrainedModel, path: str | Path) -> Path:
 
 
 MAX_HEADER_BYTES = 16 << 20  # the JSON header: a config and provenance, never near this
-MAX_MEMBER_BYTES = 4 << 30  # any array of a model file, as its .npy header declares it (the weights of 20M synapses)
 FLOAT_KINDS = "f"  # weights, maps and postures: real floating point (complex or integer arrays are refused)
 
-
-MAX_DIRECTORY_BYTES = 64 << 10  # the zip directory of a model or dataset file: a few members of short names
-MAX_LISTED = 64  # members a zip directory may list before its names are read (the names then say which is extra)
-
-
-def check_directory(where: str, path: str | Path, allowed: Mapping[str, Member], holds: str) -> None:
-    """ModelFileError, from the zip's end record alone (before its directory is parsed or any member opened), for
-    an archive that lists more members than ``allowed`` names or a directory larger than a few members need; then,
-    from the directory's names, for a member ``allowed`` does not name. A file that is no zip is left to the
-    reader (its error)."""
-    with open(path, "rb") as fh:
-        size = fh.seek(0, os.SEEK_END)
-        fh.seek(max(0, size - (22 + 0xFFFF)))  # the end record: 22 bytes and a comment of at most 64 KiB
-        tail = fh.read()
-        at = tail.rfind(b"PK\x05\x06")
-        if at < 0 or at + 22 > len(tail):
-            return
-        _, _, _, _, entries, dir_bytes, _, _ = struct.unpack("<4s4H2LH", tail[at : at + 22])
-        locator = tail[at - 20 : at] if at >= 20 else b""
-        if (entries == 0xFFFF or dir_bytes == 0xFFFFFFFF) and locator[:4] == b"PK\x06\x07":  # zip64: the real counts
-            fh.seek(struct.unpack("<Q", locator[8:16])[0])
-            record = fh.read(56)
-            if len(record) == 56 and record[:4] == b"PK\x06\x06":
-                entries, dir_bytes = struct.unpack("<QQ", record[32:48])
-    names = ", ".join(f"{n}.npy" for n in allowed)
-    if entries > MAX_LISTED:
-        raise ModelFileError(f"{where} lists {entries} members; {holds} holds at most {len(allowed)} ({names})")
-    if dir_bytes > MAX_DIRECTORY_BYTES:
-        raise ModelFileError(
-            f"{where}: its zip directory is {dir_bytes} bytes; {holds} needs at most {MAX_DIRECTORY_BYTES} "
-            f"({len(allowed)} members: {names})"
-        )
-    with zipfile.ZipFile(path) as zf:
-        listed = zf.namelist()
-    for name in listed:
-        stem = name[: -len(".npy")] if name.endswith(".npy") else name
-        if stem not in allowed or stem == name:
-            raise ModelFileError(f"{where} is not {holds}: unexpected array {stem[:80]!r} ({holds} holds only {names})")
-    if len(listed) != len(set(listed)):
-        raise ModelFileError(f"{where} lists a member twice ({holds} holds each of {names} at most once)")
-
-
-def npz_members(path: str | Path) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
-    """Shape and dtype of each ``.npy`` member of an ``.npz``, read from the member headers alone (nothing else is
-    inflated), so that a caller can refuse declared sizes before reading; ValueError for a member that is not a
-    plain array."""
-    out: dict[str, tuple[tuple[int, ...], np.dtype]] = {}
-    with zipfile.ZipFile(path) as zf:
-        for info in zf.infolist():
-            if not info.filename.endswith(".npy"):
-                raise ValueError(f"member {info.filename!r} is not a .npy array")
-            with zf.open(info) as fh:
-                version = np.lib.format.read_magic(fh)
-                read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
-                try:
-                    shape, _, dtype = read(fh)
-                except (SyntaxError, tokenize.TokenError) as exc:  # what NumPy's header parser lets through
-                    raise ValueError(f"member {info.filename!r} has a corrupt .npy header") from exc
-            if dtype.hasobject:
-                raise ValueError(f"member {info.filename!r} holds Python objects")
-            out[info.filename[: -len(".npy")]] = (tuple(int(n) for n in shape), dtype)
-    return out
-
-
-@dataclass(frozen=True)
-class Member:
-    """What an ``.npz`` member may be: its rank (None: any), the dtype kinds allowed (``dtype.kind`` letters) and
-    how they are named in errors, the item size (None: any) and the most bytes it may declare."""
-
-    rank: int | None
-    kinds: str
-    kinds_text: str
-    itemsize: int | None = None
-    max_bytes: int = MAX_MEMBER_BYTES
-
-
-def check_members(
-    where: str, members: Mapping[str, tuple[tuple[int, ...], np.dtype]], allowed: Mapping[str, Member], holds: str
-) -> None:
-    """ModelFileError, before any array is read, for a member of ``members`` (:func:`npz_members`) that ``allowed``
-    does not name, or of the wrong rank or kind, or declaring more bytes than its bound. ``where`` starts each
-    message (e.g. "model file PATH"); ``holds`` ends the size one ("more than a model holds")."""
-    for name, (shape, dtype) in members.items():
-        rule = allowed.get(name)
-        if rule is None:
-            raise ModelFileError(f"{where}: unexpected array {name!r}")
-        if rule.rank is not None and len(shape) != rule.rank:
-            raise ModelFileError(f"{where}: {name} must have {rule.rank} dimensions, got shape {shape}")
-        if dtype.kind not in rule.kinds or (rule.itemsize is not None and dtype.itemsize != rule.itemsize):
-            raise ModelFileError(f"{where}: {name} must hold {rule.kinds_text}, got dtype {dtype}")
-        size = int(np.prod(shape, dtype=object)) * dtype.itemsize
-        if size > rule.max_bytes:
-            raise ModelFileError(
-                f"{where}: {name} declares shape {shape} ({size / 2**30:.3g} GiB), more than {holds} holds"
-            )
 
 
 _FLOATS_2D = Member(2, FLOAT_KINDS, "real floating-point numbers")
@@ -444,23 +165,6 @@ def _range_ok(path: Path, name: str, pair: Any) -> None:
             f"model file {path}: header ranges.{name[:40]} must be two numbers lo < hi in "
             f"[{-MAX_RANGE:g}, {MAX_RANGE:g}], got {shown}"
         )
-
-
-def read_checked_npz(where: str, path: str | Path, allowed: Mapping[str, Member], holds: str) -> dict[str, np.ndarray]:
-    """Every array of the npz file at ``path``, once :func:`check_directory` and :func:`check_members` passed
-    (``where`` starts each message, e.g. "babbling run PATH"; ``holds`` ends the size one); ModelFileError if it
-    does not exist or is corrupt (a recording: the babbling runs of the camera and cable worlds)."""
-    if not Path(path).is_file():
-        raise ModelFileError(f"{where} does not exist")
-    try:
-        check_directory(where, path, allowed, holds)
-        check_members(where, npz_members(path), allowed, holds)
-        with np.load(path, allow_pickle=False) as z:
-            return {k: z[k] for k in z.files}
-    except ModelFileError:
-        raise
-    except NPZ_READ_ERRORS as exc:
-        raise ModelFileError(f"{where} is corrupt ({type(exc).__name__}: {exc})") from exc
 
 
 def load_model(path: str | Path) -> TrainedModel:

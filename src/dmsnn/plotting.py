@@ -16,7 +16,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from PIL import Image
 
-from .modelio import atomic_write
+from .outputs import atomic_write
 
 DPI = 120
 LINESTYLES = ("-", ":", "--", "-.")  # the line styles that tell apart the series of one plot, in order

@@ -102,7 +102,7 @@ def open_recording(args: argparse.Namespace, name: str) -> contextlib.AbstractCo
     any work so that a missing extra or an unwritable file is refused first."""
     if not args.view and args.record is None:
         return contextlib.nullcontext()
-    from ..modelio import check_output_file
+    from ..outputs import check_output_file
     from ..viewer import Recording
 
     if args.record is not None:

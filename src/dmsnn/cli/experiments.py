@@ -14,7 +14,7 @@ from .common import DEFAULT_CONFIG, checked_flag, given_or, make_executor, say
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from ..experiments.paper import reproduce_all, run_experiment
-    from ..modelio import check_output_dir
+    from ..outputs import check_output_dir
 
     check_output_dir(args.out, "--out")
     with make_executor(args) as executor:
@@ -50,7 +50,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from ..experiments.sweep import Sweep, parse_grid, parse_seeds, run_sweep
-    from ..modelio import check_output_dir
+    from ..outputs import check_output_dir
 
     base = load_config(args.config, args.overrides)
     seeds = [base["training"]["seed"]] if args.seeds is None else parse_seeds(args.seeds)
@@ -92,7 +92,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         raise DmsnnError("dmsnn tune CONFIG needs --out DIR (or use --neuron a,b,c,d for one neuron)")
     from ..experiments.algorithm1 import TuneSettings
     from ..experiments.tuning import run_tune
-    from ..modelio import check_output_dir
+    from ..outputs import check_output_dir
     from ..tuning.phase_plane import izhikevich_neuron
 
     cfg = load_config(args.config or DEFAULT_CONFIG, args.overrides)
@@ -114,7 +114,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     from ..experiments.demo import run_demo
-    from ..modelio import check_output_dir
+    from ..outputs import check_output_dir
     from ..worlds import servo_table
 
     cfg = load_config("planar2dof", args.overrides)

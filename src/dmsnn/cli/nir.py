@@ -11,7 +11,8 @@ from .common import checked_flag, say
 def cmd_export(args: argparse.Namespace) -> int:
     from ..export import export_nir, refuse_unexportable, sidecar_path
     from ..export.nir_export import approximations, nir_module
-    from ..modelio import check_output_file, load_model
+    from ..modelio import load_model
+    from ..outputs import check_output_file
 
     nir_module()
     check_output_file(args.nir, "--nir")
@@ -27,7 +28,8 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def cmd_import(args: argparse.Namespace) -> int:
     from ..export import read_nir_model
-    from ..modelio import check_output_file, save_model
+    from ..modelio import save_model
+    from ..outputs import check_output_file
 
     check_output_file(args.out, "--out")
     model = read_nir_model(args.nir, args.sidecar)
@@ -38,7 +40,7 @@ def cmd_import(args: argparse.Namespace) -> int:
 
 def cmd_deploycheck(args: argparse.Namespace) -> int:
     from ..export.spyx_runner import spyx_modules
-    from ..modelio import check_output_file, write_json
+    from ..outputs import check_output_file, write_json
 
     spyx_modules()
     from ..experiments.deployment import deployment_check, summary_lines

@@ -13,7 +13,7 @@ from .common import DEFAULT_CONFIG, checked_flag, shown
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from ..bench import bench_lines, run_bench
-    from ..modelio import check_output_file, write_json
+    from ..outputs import check_output_file, write_json
 
     if args.json:
         check_output_file(args.json, "--json")
@@ -33,7 +33,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 def _bench_loop(args: argparse.Namespace) -> int:
     """``dmsnn bench --loop``: every servo preset's step on the clock (:mod:`dmsnn.loop_bench`)."""
     from ..loop_bench import loop_lines, run_loop_bench
-    from ..modelio import write_json
+    from ..outputs import write_json
 
     if args.peers or args.sizes:
         raise DmsnnError("bench --loop times the servo presets' steps; --peers and --sizes are the engine bench's")
@@ -48,7 +48,8 @@ def _bench_loop(args: argparse.Namespace) -> int:
 def cmd_crosscheck(args: argparse.Namespace) -> int:
     from ..errors import ConfigError
     from ..experiments.crosscheck import crosscheck, summary_lines
-    from ..modelio import check_output_file, load_model, write_json
+    from ..modelio import load_model
+    from ..outputs import check_output_file, write_json
 
     check_output_file(args.json, "--json")
     if args.model and args.config is not None:

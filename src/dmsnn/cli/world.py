@@ -14,7 +14,8 @@ from .common import LOOP_FLAGS, TARGET_SET_KEY, checked_flag, open_recording, sa
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from ..modelio import check_output_file, save_model
+    from ..modelio import save_model
+    from ..outputs import check_output_file
     from ..worlds import make_world
 
     cfg = load_config(args.config, args.overrides)
@@ -37,7 +38,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_babble(args: argparse.Namespace) -> int:
-    from ..modelio import check_output_file
+    from ..outputs import check_output_file
     from ..worlds import make_world
 
     cfg = load_config(args.config, args.overrides)
@@ -50,7 +51,8 @@ def cmd_babble(args: argparse.Namespace) -> int:
 
 
 def cmd_servo(args: argparse.Namespace) -> int:
-    from ..modelio import check_output_file, load_model, write_json
+    from ..modelio import load_model
+    from ..outputs import check_output_file, write_json
     from ..worlds import ServoRequest, make_world, with_cable
 
     watched = open_recording(args, f"servo {Path(args.model).name}")

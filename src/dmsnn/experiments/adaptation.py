@@ -31,7 +31,7 @@ from ..control.servo import ServoReport, ServoSettings, Trial, trial_pairs
 from ..control.visual_servo import VisualServoSettings
 from ..errors import ConfigError
 from ..model.trained import TrainedModel
-from ..modelio import write_json, write_text
+from ..outputs import write_json, write_text
 from ..plotting import new_figure, save_figure
 from ..robots import make_robot
 from ..sensing import MarkerTracker

@@ -8,7 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from ..config import validate
-from ..modelio import save_model, write_json
+from ..modelio import save_model
+from ..outputs import write_json
 from ..training import train
 from ..worlds import servo_report
 from .evaluate import servo_2d_figure

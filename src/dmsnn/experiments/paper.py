@@ -10,7 +10,7 @@ from typing import Any
 from ..config import load_config
 from ..errors import DmsnnError
 from ..execution import Executor, using
-from ..modelio import write_json, write_text
+from ..outputs import write_json, write_text
 from ..worlds import make_world
 from . import planar2dof, summation, tuning, ur3
 from .algorithm1 import TuneSettings

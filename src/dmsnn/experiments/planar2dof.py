@@ -17,7 +17,8 @@ from ..config import validate
 from ..engine import SpikeMonitor
 from ..execution import Executor, using
 from ..model.trained import TrainedModel
-from ..modelio import save_model, write_json, write_text
+from ..modelio import save_model
+from ..outputs import write_json, write_text
 from ..plotting import LINESTYLES, new_figure, save_figure
 from ..training.trainer import train
 from ..worlds import servo_report

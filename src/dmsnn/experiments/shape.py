@@ -23,7 +23,8 @@ import numpy as np
 
 from ..config import SHAPE_CONTROLLERS, load_config
 from ..model.trained import TrainedModel
-from ..modelio import save_model, write_json, write_text
+from ..modelio import save_model
+from ..outputs import write_json, write_text
 from ..plotting import new_figure, save_figure, save_gif
 from ..worlds import make_world
 from ..worlds.cable import CableCamera, OrthoGeometry, ShapeTask, TrialResult

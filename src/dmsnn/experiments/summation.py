@@ -23,7 +23,7 @@ from ..engine import Weights, simulator_for
 from ..model import NetworkSpec
 from ..model.from_config import layout_spec
 from ..model.layouts import ConjunctiveLayout, Layout, SeparateLayout, Task
-from ..modelio import write_json, write_text
+from ..outputs import write_json, write_text
 from ..plotting import new_figure, save_figure
 from ..training.trainer import learn
 

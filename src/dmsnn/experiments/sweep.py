@@ -42,7 +42,7 @@ from matplotlib.axes import Axes
 from ..config import SCHEMA, parse_override, set_value, validate
 from ..errors import ConfigError, OutputPathError
 from ..execution import Executor, SchedulerError
-from ..modelio import locked_dir, write_json, write_text
+from ..outputs import locked_dir, write_json, write_text
 from ..plotting import LINESTYLES, new_figure, save_figure
 from ..worlds import make_world
 

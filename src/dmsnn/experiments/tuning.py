@@ -9,7 +9,7 @@ from typing import Any
 from ..config import dumps_toml
 from ..execution import Executor, using
 from ..model.neurons import IzhikevichParams
-from ..modelio import write_json, write_text
+from ..outputs import write_json, write_text
 from ..training.trainer import train
 from ..tuning.phase_plane import izhikevich_neuron
 from ..tuning.plots import plot_fi_curves, plot_four_pre, plot_phase_portrait, plot_tuning_trace

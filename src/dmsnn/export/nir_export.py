@@ -26,7 +26,7 @@ from .. import __version__
 from ..errors import ConfigError
 from ..model.network import NetworkSpec
 from ..model.trained import TrainedModel
-from ..modelio import atomic_write, write_json
+from ..outputs import atomic_write, write_json
 from .sidecar import build_sidecar, sidecar_path
 
 MS_TO_S = 1e-3

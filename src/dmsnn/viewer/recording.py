@@ -16,7 +16,7 @@ from types import ModuleType, TracebackType
 from typing import Any
 
 from ..errors import DmsnnError
-from ..modelio import atomic_write
+from ..outputs import atomic_write
 
 INSTALL_HINT = 'pip install -e ".[viewer]"'  # the optional extra of pyproject.toml that brings the Rerun SDK
 APPLICATION_ID = "dmsnn"  # what the Rerun viewer groups dmsnn's recordings under

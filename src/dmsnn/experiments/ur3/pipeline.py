@@ -14,7 +14,8 @@ import numpy as np
 
 from ...config import validate
 from ...control.visual_servo import VisualServoSettings, summarize
-from ...modelio import save_model, write_json, write_text
+from ...modelio import save_model
+from ...outputs import write_json, write_text
 from ...robots import make_robot
 from ...training.datasets import Samples
 from ...training.trainer import train_samples

@@ -12,7 +12,7 @@ from matplotlib.axes import Axes
 from PIL import Image
 
 from ...config import CONTROLLERS
-from ...modelio import atomic_write
+from ...outputs import atomic_write
 from ...plotting import new_figure, save_figure
 from ..network_figures import plot_weights
 

@@ -14,8 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from ...archives import Member, read_checked_npz
 from ...errors import ModelFileError
-from ...modelio import Member, atomic_write, read_checked_npz
+from ...outputs import atomic_write
 from ...params import params_of
 from ...settings import Cable
 from .shape_servo import Babble

@@ -19,9 +19,10 @@ from typing import Any
 
 import numpy as np
 
+from ...archives import Member, read_checked_npz
 from ...control.visual_servo import VisualServoSettings
 from ...errors import ModelFileError
-from ...modelio import Member, atomic_write, read_checked_npz
+from ...outputs import atomic_write
 from ...robots import make_robot
 
 DATASET_VERSION = 2
