@@ -39,7 +39,7 @@ from dmsnn.hardware import (
     safe_velocity,
 )
 from dmsnn.hardware import ur_arm as ur_arm_module
-from dmsnn.hardware.ur_arm import RTDEControl, RTDEReceive
+from dmsnn.hardware.rtde import RTDEControl, RTDEReceive
 from dmsnn.robots import make_robot
 from dmsnn.sensing import MarkerTracker, RobotArm
 from dmsnn.worlds.camera import (

@@ -24,7 +24,7 @@ from dmsnn.deadline import DeadlinePassed, call_within
 from dmsnn.errors import ConfigError, SensorError
 from dmsnn.hardware import DeviceNotFound, RobotSafetyStop, URArm
 from dmsnn.hardware import ur_arm as ur_arm_module
-from dmsnn.hardware.ur_arm import probe_rtde
+from dmsnn.hardware.rtde import probe_rtde
 
 
 class FakeClock:

@@ -8,8 +8,9 @@ they are missing.
 
 from .errors import DeviceNotFound, HardwareNotInstalled, RobotSafetyStop, UnsafeCommand
 from .realsense import RealSenseCamera
+from .rtde import DryRunControl
 from .safety import MAX_JOINT_SPEED_RAD_S, clamp_speed, guard_ranges, safe_velocity
-from .ur_arm import DryRunControl, URArm, URArmOptions
+from .ur_arm import URArm, URArmOptions
 
 __all__ = [
     "MAX_JOINT_SPEED_RAD_S",
