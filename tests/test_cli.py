@@ -193,8 +193,9 @@ def test_tune_writes_config_log_and_figures(tmp_path, capsys):
 def test_reproduce_all_runs_every_experiment_with_its_preset(tmp_path, monkeypatch, capsys):
     """The orchestration (each real experiment has its own --quick test): every experiment and the
     tuning run get their own preset and folder; the index and the gathered report are written."""
-    from dmsnn.experiments import paper, tuning
+    from dmsnn.experiments import paper
     from dmsnn.outputs import write_text
+    from dmsnn.tuning import run as tuning
 
     seen = []
 

@@ -10,7 +10,7 @@ from test_hostile_input import fake_scheduler, sweep_at
 
 from dmsnn.config import load_config
 from dmsnn.execution import Executor
-from dmsnn.experiments.algorithm1 import TuneSettings, tune
+from dmsnn.tuning.algorithm1 import TuneSettings, tune
 
 
 @pytest.fixture(scope="module")

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from dmsnn.experiments.evaluate import plot_servo_2d
-from dmsnn.experiments.network_figures import plot_firing, plot_stdp, plot_weights, pretty_bundle_name
+from dmsnn.experiments.network_figures import plot_firing, plot_weights, pretty_bundle_name
 from dmsnn.experiments.planar2dof import plot_err_std, plot_err_trials
+from dmsnn.tuning.plots import plot_stdp
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from dmsnn.config import dumps_toml, load_config
-from dmsnn.experiments.algorithm1 import TuneSettings, step_config, tune
 from dmsnn.model.neurons import IzhikevichParams
 from dmsnn.robots import make_robot
 from dmsnn.training.trainer import make_samples, prepare
+from dmsnn.tuning.algorithm1 import TuneSettings, step_config, tune
 from dmsnn.tuning.responses import fi_curve
 from dmsnn.tuning.rules import current_for_rate, excitatory_bound, input_spike_rate, learning_rate
 

@@ -90,10 +90,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
         return 0
     if args.out is None:
         raise DmsnnError("dmsnn tune CONFIG needs --out DIR (or use --neuron a,b,c,d for one neuron)")
-    from ..experiments.algorithm1 import TuneSettings
-    from ..experiments.tuning import run_tune
     from ..outputs import check_output_dir
+    from ..tuning.algorithm1 import TuneSettings
     from ..tuning.phase_plane import izhikevich_neuron
+    from ..tuning.run import run_tune
 
     cfg = load_config(args.config or DEFAULT_CONFIG, args.overrides)
     izhikevich_neuron(cfg["network"]["output_neuron"], "network.output_neuron")  # before the executor starts

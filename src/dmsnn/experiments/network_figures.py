@@ -1,6 +1,6 @@
-"""The figures of a network that several experiments draw: the spike raster (Fig. firing), the weight heatmaps
-(Fig. weights_update: ``dmsnn demo``, ``reproduce planar2dof`` and the camera reproductions) and the STDP
-windows (Fig. stdp: ``reproduce planar2dof`` and ``dmsnn tune``). Each experiment's own plots sit in its module.
+"""The figures of a network that several experiments draw: the spike raster (Fig. firing) and the weight heatmaps
+(Fig. weights_update: ``dmsnn demo``, ``reproduce planar2dof`` and the camera reproductions). Each experiment's own
+plots sit in its module; the STDP windows (Fig. stdp) are :mod:`dmsnn.tuning.plots`'.
 
 Every function builds a stand-alone :class:`matplotlib.figure.Figure` (no pyplot, no global
 state, Agg canvas), saves it as PNG at 120 dpi atomically (:func:`dmsnn.plotting.save_figure`)
@@ -14,18 +14,16 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.colors import Normalize
 
-from ..model.stdp import StdpRule
 from ..plotting import new_figure, save_figure
 
-__all__ = ["pretty_bundle_name", "plot_firing", "plot_weights", "plot_stdp", "plot_stdp_windows"]
+__all__ = ["pretty_bundle_name", "plot_firing", "plot_weights"]
 
 Bundles = Sequence[tuple[str, int, int]]
 
@@ -173,61 +171,3 @@ def plot_weights(
     cb = fig.colorbar(im, cax=cax)
     cb.set_label(f"excitatory weight, {vmin:g} to {vmax:g} (model current units)")
     return save_figure(fig, out)
-
-
-def plot_stdp(
-    symmetric: Sequence[tuple[str, Callable[[np.ndarray], np.ndarray]]],
-    antisymmetric: Sequence[tuple[str, Callable[[np.ndarray], np.ndarray]]],
-    window_ms: float,
-    out: Path,
-) -> Path:
-    """(a) antisymmetric and (b) symmetric STDP windows dw(dt) on dt in [-window_ms, window_ms] (ms).
-
-    Each curve is ``(label, f)`` with ``f`` mapping an array of dt = t_post - t_pre (ms) to
-    weight changes dw (same shape; scalar-only callables are vectorised).
-    """
-    dt = np.linspace(-float(window_ms), float(window_ms), 601)
-    fig = new_figure(10.0, 4.0)
-    ax_a, ax_b = fig.subplots(1, 2)
-    for ax, curves, title in (
-        (ax_a, antisymmetric, "(a) antisymmetric STDP"),
-        (ax_b, symmetric, "(b) symmetric STDP"),
-    ):
-        for label, f in curves:
-            try:
-                dw = np.asarray(f(dt), dtype=float)
-                if dw.shape != dt.shape:
-                    dw = np.broadcast_to(dw, dt.shape)
-            except (TypeError, ValueError):
-                dw = np.array([float(f(x)) for x in dt])
-            ax.plot(dt, dw, linewidth=1.4, label=str(label))
-        ax.axhline(0.0, color="black", linewidth=0.7)
-        ax.axvline(0.0, color="gray", linewidth=0.5, linestyle=":")
-        ax.set_xlim(dt[0], dt[-1])
-        ax.set_xlabel(r"$\Delta t = t_{post} - t_{pre}$ (ms)")
-        ax.set_ylabel(r"weight change $\Delta w$")
-        ax.set_title(title)
-        ax.grid(True, alpha=0.3)
-        if curves:
-            ax.legend(loc="best", fontsize="small")
-    fig.tight_layout()
-    return save_figure(fig, out)
-
-
-def plot_stdp_windows(stdp: Mapping[str, Any], out: Path) -> Path:
-    """Fig. stdp from a ``[network.stdp]`` config table: symmetric windows for several tau2 (and the
-    printed exp(+|dt|/tau2) form), antisymmetric windows for several S_a/S_b."""
-    s = stdp["s"]
-    sym = [
-        (f"tau2 = {t:g} ms", StdpRule(kind="symmetric", s=s, tau1_ms=stdp["tau1_ms"], tau2_ms=t))
-        for t in (10.0, 18.0, 30.0)
-    ]
-    sym.append(
-        ("tau2 = 18 ms, printed exp(+|dt|/tau2)", StdpRule(kind="symmetric", s=s, tau2_ms=18.0, decay_sign="printed"))
-    )
-    asym = [
-        (f"S_a = {a:g}, S_b = {b:g}", StdpRule(kind="antisymmetric", s_a=a, s_b=b))
-        for a, b in ((s, s), (s / 2, s), (s, s / 2))
-    ]
-    return plot_stdp(sym, asym, stdp["window_ms"], out)
-

@@ -11,9 +11,10 @@ from ..config import load_config
 from ..errors import DmsnnError
 from ..execution import Executor, using
 from ..outputs import write_json, write_text
+from ..tuning import run as tuning
+from ..tuning.algorithm1 import TuneSettings
 from ..worlds import make_world
-from . import planar2dof, summation, tuning, ur3
-from .algorithm1 import TuneSettings
+from . import planar2dof, summation, ur3
 
 EXPERIMENTS: dict[str, Callable[..., dict[str, Any]]] = {
     "planar2dof": planar2dof.reproduce,  # §III-B, Figs. err_trials, err_std, firing, weights_update, stdp, servo_2d

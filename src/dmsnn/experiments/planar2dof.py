@@ -21,9 +21,10 @@ from ..modelio import save_model
 from ..outputs import write_json, write_text
 from ..plotting import LINESTYLES, new_figure, save_figure
 from ..training.trainer import train
+from ..tuning.plots import plot_stdp_windows
 from ..worlds import servo_report
 from .evaluate import servo_2d_figure
-from .network_figures import plot_firing, plot_stdp_windows, plot_weights
+from .network_figures import plot_firing, plot_weights
 
 SUCCESS_THRESHOLD = 0.8  # e_mean is only drawn where >= 80 % of trials succeeded (paper Fig. err)
 FIRING_ITERATIONS = 6  # training iterations the firing figure shows

@@ -1,7 +1,9 @@
-"""Tuning toolkit: single-neuron phase-plane analysis and simulated rheobase (paper §II-F).
+"""Algorithm 1 of the paper (§II-F) and what it stands on: the single neuron's phase plane and simulated rheobase,
+the rules for C_E and S, and ``dmsnn tune``.
 
-See :mod:`dmsnn.tuning.phase_plane` (closed form), :mod:`dmsnn.tuning.responses` (simulated on the engine) and
-:mod:`dmsnn.tuning.plots` (figures).
+See :mod:`dmsnn.tuning.phase_plane` (closed form), :mod:`dmsnn.tuning.responses` (simulated on the engine),
+:mod:`dmsnn.tuning.rules` (C_E and S), :mod:`dmsnn.tuning.algorithm1` (the search: it trains and servoes),
+:mod:`dmsnn.tuning.run` (``dmsnn tune``: the search, its figures and report) and :mod:`dmsnn.tuning.plots` (figures).
 """
 
 from .phase_plane import Equilibrium, classify, equilibria, hopf_current, linearization, u_nullcline, v_nullcline

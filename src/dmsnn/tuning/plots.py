@@ -1,25 +1,35 @@
-"""Tuning figures: phase portrait (Fig. phase_portrait), coincidence detection (Fig. four_pre), f-I curves.
+"""Tuning figures: phase portrait (Fig. phase_portrait), coincidence detection (Fig. four_pre), f-I curves, and the
+STDP windows of the rule S tunes (Fig. stdp).
 
-Same style as :mod:`dmsnn.experiments.network_figures`: a stand-alone Agg :class:`Figure` (no pyplot),
+Same style as every figure of the package (:mod:`dmsnn.plotting`): a stand-alone Agg :class:`Figure` (no pyplot),
 written atomically as PNG by :func:`dmsnn.plotting.save_figure`; every function
 returns the written :class:`pathlib.Path`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
 
 from dmsnn.model.neurons import SPIKE_THRESHOLD_MV, IzhikevichParams
+from dmsnn.model.stdp import StdpRule
 from dmsnn.plotting import new_figure, save_figure
 
 from .phase_plane import equilibria, hopf_current, u_nullcline, v_nullcline
 from .responses import fi_curve, four_pre_response, min_weight_to_fire, phase_trajectory
 
-__all__ = ["plot_phase_portrait", "plot_four_pre", "plot_fi_curves", "plot_tuning_trace"]
+__all__ = [
+    "plot_phase_portrait",
+    "plot_four_pre",
+    "plot_fi_curves",
+    "plot_tuning_trace",
+    "plot_stdp",
+    "plot_stdp_windows",
+]
 
 _MARKERS = {  # kind -> (marker, filled)
     "stable node": ("o", True),
@@ -263,3 +273,60 @@ def plot_tuning_trace(log: Sequence[dict], out: Path | str) -> Path:
     ax.set_title("Algorithm 1: tuning b of the output neurons")
     fig.tight_layout()
     return save_figure(fig, out)
+
+
+def plot_stdp(
+    symmetric: Sequence[tuple[str, Callable[[np.ndarray], np.ndarray]]],
+    antisymmetric: Sequence[tuple[str, Callable[[np.ndarray], np.ndarray]]],
+    window_ms: float,
+    out: Path,
+) -> Path:
+    """(a) antisymmetric and (b) symmetric STDP windows dw(dt) on dt in [-window_ms, window_ms] (ms).
+
+    Each curve is ``(label, f)`` with ``f`` mapping an array of dt = t_post - t_pre (ms) to
+    weight changes dw (same shape; scalar-only callables are vectorised).
+    """
+    dt = np.linspace(-float(window_ms), float(window_ms), 601)
+    fig = new_figure(10.0, 4.0)
+    ax_a, ax_b = fig.subplots(1, 2)
+    for ax, curves, title in (
+        (ax_a, antisymmetric, "(a) antisymmetric STDP"),
+        (ax_b, symmetric, "(b) symmetric STDP"),
+    ):
+        for label, f in curves:
+            try:
+                dw = np.asarray(f(dt), dtype=float)
+                if dw.shape != dt.shape:
+                    dw = np.broadcast_to(dw, dt.shape)
+            except (TypeError, ValueError):
+                dw = np.array([float(f(x)) for x in dt])
+            ax.plot(dt, dw, linewidth=1.4, label=str(label))
+        ax.axhline(0.0, color="black", linewidth=0.7)
+        ax.axvline(0.0, color="gray", linewidth=0.5, linestyle=":")
+        ax.set_xlim(dt[0], dt[-1])
+        ax.set_xlabel(r"$\Delta t = t_{post} - t_{pre}$ (ms)")
+        ax.set_ylabel(r"weight change $\Delta w$")
+        ax.set_title(title)
+        ax.grid(True, alpha=0.3)
+        if curves:
+            ax.legend(loc="best", fontsize="small")
+    fig.tight_layout()
+    return save_figure(fig, out)
+
+
+def plot_stdp_windows(stdp: Mapping[str, Any], out: Path) -> Path:
+    """Fig. stdp from a ``[network.stdp]`` config table: symmetric windows for several tau2 (and the
+    printed exp(+|dt|/tau2) form), antisymmetric windows for several S_a/S_b."""
+    s = stdp["s"]
+    sym = [
+        (f"tau2 = {t:g} ms", StdpRule(kind="symmetric", s=s, tau1_ms=stdp["tau1_ms"], tau2_ms=t))
+        for t in (10.0, 18.0, 30.0)
+    ]
+    sym.append(
+        ("tau2 = 18 ms, printed exp(+|dt|/tau2)", StdpRule(kind="symmetric", s=s, tau2_ms=18.0, decay_sign="printed"))
+    )
+    asym = [
+        (f"S_a = {a:g}, S_b = {b:g}", StdpRule(kind="antisymmetric", s_a=a, s_b=b))
+        for a, b in ((s, s), (s / 2, s), (s, s / 2))
+    ]
+    return plot_stdp(sym, asym, stdp["window_ms"], out)

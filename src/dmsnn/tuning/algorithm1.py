@@ -25,10 +25,10 @@ from ..execution import Executor, using
 from ..model.trained import TrainedModel
 from ..robots import make_robot
 from ..training.trainer import make_samples, prepare, train
-from ..tuning.phase_plane import izhikevich_neuron
-from ..tuning.responses import describe
-from ..tuning.rules import excitatory_bound, learning_rate
 from ..worlds import servo_report
+from .phase_plane import izhikevich_neuron
+from .responses import describe
+from .rules import excitatory_bound, learning_rate
 
 HELD_OUT_SEED_OFFSET = 1000
 

@@ -11,11 +11,10 @@ from ..execution import Executor, using
 from ..model.neurons import IzhikevichParams
 from ..outputs import write_json, write_text
 from ..training.trainer import train
-from ..tuning.phase_plane import izhikevich_neuron
-from ..tuning.plots import plot_fi_curves, plot_four_pre, plot_phase_portrait, plot_tuning_trace
 from ..worlds import servo_report, train_and_servo
 from .algorithm1 import TuneSettings, tune
-from .network_figures import plot_stdp_windows
+from .phase_plane import izhikevich_neuron
+from .plots import plot_fi_curves, plot_four_pre, plot_phase_portrait, plot_stdp_windows, plot_tuning_trace
 
 COMPARED = ("success_rate", "e_mean_mm", "sigma_servoing_mm", "direction_error_deg", "xi")
 
