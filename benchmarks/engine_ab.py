@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-SIZES = {  # joints, task dims, preset (None: the defaults), overrides: as dmsnn.bench.SIZES
+SIZES = {  # joints, task dims, preset (None: the defaults), overrides: as dmsnn.tools.engine_bench.SIZES
     "2dof": (2, 2, None, []),
     "4dof": (4, 3, None, ["network.neurons_per_bundle=136"]),
     "2dof-conjunctive": (2, 2, "planar2dof", ["network.layout=conjunctive"]),

@@ -14,7 +14,7 @@ import argparse
 import time
 
 from dmsnn.config import load_config
-from dmsnn.execution import Executor
+from dmsnn.executor import Executor
 from dmsnn.experiments import sweep
 
 TINY = ["training.iterations=300", "servo.targets=2", "servo.repeats=1"]

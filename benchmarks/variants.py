@@ -17,23 +17,23 @@ import argparse
 
 import numpy as np
 
-from dmsnn import bench
 from dmsnn.config import load_config
 from dmsnn.engine import make_simulator
+from dmsnn.tools import engine_bench
 
 
 def compare(size: str, variants: list[tuple[str, tuple[str, ...]]], iterations: int = 800, rounds: int = 3) -> None:
     """Print one line per (label, overrides) of ``variants`` for the bench network ``size``."""
-    m, n, preset, base = bench.SIZES[size]
+    m, n, preset, base = engine_bench.SIZES[size]
     runs = []
     for label, overrides in variants:
         cfg = load_config(preset, (*base, *overrides))
-        ranges, spec, ext = bench.network_and_stimuli(cfg, m, n, iterations)
+        ranges, spec, ext = engine_bench.network_and_stimuli(cfg, m, n, iterations)
         runs.append((label, cfg, ranges, make_simulator(spec), ext))
     steps = runs[0][3].spec.timing.steps_per_iteration
-    trained = bench._interleaved_train_ms([(sim, ext) for _, _, _, sim, ext in runs], steps, chunks=16)
+    trained = engine_bench._interleaved_train_ms([(sim, ext) for _, _, _, sim, ext in runs], steps, chunks=16)
     pairs = [(cfg, sim) for _, cfg, _, sim, _ in runs]
-    control = bench._interleaved_control_ms(pairs, runs[0][2], m, n, seed=1, rounds=rounds)
+    control = engine_bench._interleaved_control_ms(pairs, runs[0][2], m, n, seed=1, rounds=rounds)
     for (label, _, _, sim, ext), (ms, counts), (plain, learning) in zip(runs, trained, control):
         moving = int(np.isnan(sim._settled_at).sum())
         print(
@@ -45,7 +45,7 @@ def compare(size: str, variants: list[tuple[str, tuple[str, ...]]], iterations: 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("size", choices=list(bench.SIZES))
+    parser.add_argument("size", choices=list(engine_bench.SIZES))
     parser.add_argument("variants", nargs="+", help='comma-separated KEY=VALUE overrides each ("": none)')
     parser.add_argument("--iterations", type=int, default=800)
     parser.add_argument("--rounds", type=int, default=3)

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from dmsnn.bench import _interleaved_train_ms
 from dmsnn.config import load_config
 from dmsnn.engine import make_simulator
 from dmsnn.model.from_config import build_spec, differential_map_layout
+from dmsnn.tools.engine_bench import _interleaved_train_ms
 
 
 def test_interleaved_chunks_give_the_spikes_and_weights_of_one_call() -> None:

@@ -106,8 +106,8 @@ def test_engine_config_keys_are_checked_and_chosen(tmp_path):
     with pytest.raises(ConfigError, match=r"engine.brian2.target must be one of \['numpy', 'cython'\]"):
         load_config("planar2dof", ["engine.brian2.target=cpp"])
     if "brian2" in available_backends():  # the backend checks its argument against the same declaration
-        from dmsnn.bench import network_and_stimuli
         from dmsnn.engine import make_simulator
+        from dmsnn.tools.engine_bench import network_and_stimuli
 
         _, spec, _ = network_and_stimuli(load_config("planar2dof"), 2, 2, 1)
         with pytest.raises(ConfigError, match=r"engine.brian2.target must be one of \['numpy', 'cython'\]"):

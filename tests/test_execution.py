@@ -9,7 +9,7 @@ import pytest
 from test_hostile_input import fake_scheduler, sweep_at
 
 from dmsnn.config import load_config
-from dmsnn.execution import Executor
+from dmsnn.executor import Executor
 from dmsnn.tuning.algorithm1 import TuneSettings, tune
 
 

@@ -392,10 +392,10 @@ def sweep_at(address: str, tmp_path: Path) -> int:
 
 def test_a_scheduler_address_that_accepts_and_never_answers(tmp_path: Path, capsys, monkeypatch) -> None:
     """The deadline covers the registration after the TCP connect, which Dask's own timeout does not."""
-    from dmsnn import execution
+    from dmsnn import executor
 
-    monkeypatch.setattr(execution, "CONNECT_TIMEOUT_S", 1)
-    monkeypatch.setattr(execution, "HANDSHAKE_GRACE_S", 1)
+    monkeypatch.setattr(executor, "CONNECT_TIMEOUT_S", 1)
+    monkeypatch.setattr(executor, "HANDSHAKE_GRACE_S", 1)
     t0 = time.perf_counter()
     with fake_scheduler() as address:
         assert sweep_at(address, tmp_path) == 2

@@ -1,4 +1,4 @@
-"""``dmsnn bench --loop`` (dmsnn.loop_bench): every servo preset's step on the clock, its figures and refusals. No
+"""``dmsnn bench --loop`` (dmsnn.tools.loop_bench): every servo preset's step on the clock, its figures and refusals. No
 figure is asserted against a speed: the machine decides those (docs/rate.md)."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import pytest
 
 from dmsnn.cli import main
 from dmsnn.errors import ConfigError
-from dmsnn.loop_bench import RATES_HZ, loop_lines, loop_presets, run_loop_bench
+from dmsnn.tools.loop_bench import RATES_HZ, loop_lines, loop_presets, run_loop_bench
 
 
 def test_the_presets_timed_are_the_servo_presets_of_the_kinematic_and_camera_worlds():

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from dmsnn.cli import main
-from dmsnn.peers import PEERS, PeerUnavailable, nest_ms
+from dmsnn.tools.peer_bench import PEERS, PeerUnavailable, nest_ms
 
 needs_brian2 = pytest.mark.skipif(find_spec("brian2") is None, reason="brian2 (.[reference]) not installed")
 

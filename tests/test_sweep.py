@@ -227,9 +227,9 @@ def test_a_scheduler_lost_mid_sweep_is_reported_with_a_nonzero_exit(dask_process
 
 
 def test_no_scheduler_at_the_address_is_refused(tmp_path, capsys, monkeypatch):
-    from dmsnn import execution
+    from dmsnn import executor
 
-    monkeypatch.setattr(execution, "CONNECT_TIMEOUT_S", 1)
+    monkeypatch.setattr(executor, "CONNECT_TIMEOUT_S", 1)
     out = tmp_path / "s"
     args = ["sweep", "planar2dof", "--grid", "network.layout=separate", "--scheduler", "tcp://127.0.0.1:9", "--out"]
     assert main([*args, str(out)]) == 2

@@ -111,8 +111,8 @@ def open_recording(args: argparse.Namespace, name: str) -> contextlib.AbstractCo
 
 
 def make_executor(args: argparse.Namespace) -> Any:
-    """The :class:`~dmsnn.execution.Executor` of --workers / --scheduler (connected on first use)."""
-    from ..execution import Executor, default_workers
+    """The :class:`~dmsnn.executor.Executor` of --workers / --scheduler (connected on first use)."""
+    from ..executor import Executor, default_workers
 
     if args.scheduler is not None:
         return Executor(scheduler=args.scheduler)

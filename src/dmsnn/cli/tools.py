@@ -12,8 +12,8 @@ from .common import DEFAULT_CONFIG, checked_flag, shown
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from ..bench import bench_lines, run_bench
     from ..outputs import check_output_file, write_json
+    from ..tools.engine_bench import bench_lines, run_bench
 
     if args.json:
         check_output_file(args.json, "--json")
@@ -31,9 +31,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _bench_loop(args: argparse.Namespace) -> int:
-    """``dmsnn bench --loop``: every servo preset's step on the clock (:mod:`dmsnn.loop_bench`)."""
-    from ..loop_bench import loop_lines, run_loop_bench
+    """``dmsnn bench --loop``: every servo preset's step on the clock (:mod:`dmsnn.tools.loop_bench`)."""
     from ..outputs import write_json
+    from ..tools.loop_bench import loop_lines, run_loop_bench
 
     if args.peers or args.sizes:
         raise DmsnnError("bench --loop times the servo presets' steps; --peers and --sizes are the engine bench's")

@@ -9,7 +9,7 @@ from typing import Any
 
 from ..config import load_config
 from ..errors import DmsnnError
-from ..execution import Executor, using
+from ..executor import Executor, using
 from ..outputs import write_json, write_text
 from ..tuning import run as tuning
 from ..tuning.algorithm1 import TuneSettings

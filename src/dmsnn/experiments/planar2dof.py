@@ -15,7 +15,7 @@ from matplotlib.lines import Line2D
 
 from ..config import validate
 from ..engine import SpikeMonitor
-from ..execution import Executor, using
+from ..executor import Executor, using
 from ..model.trained import TrainedModel
 from ..modelio import save_model
 from ..outputs import write_json, write_text

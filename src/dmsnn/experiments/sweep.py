@@ -1,6 +1,6 @@
 """``dmsnn sweep``: every grid point x training seed, trained and servoed with the config's own protocol.
 
-Each (point, seed) is one task of an :class:`~dmsnn.execution.Executor` (:func:`run`: a config
+Each (point, seed) is one task of an :class:`~dmsnn.executor.Executor` (:func:`run`: a config
 dict in, a plain row out). Planar configs run the servo protocol (``[servo]``, as ``dmsnn
 servo``); UR3 configs the held-out protocol (:mod:`dmsnn.worlds.camera.heldout`: trained on a recorded babbling
 run, servoed to the ``[visual_servo]`` targets with ground-truth marker positions). The seeds
@@ -41,7 +41,7 @@ from matplotlib.axes import Axes
 
 from ..config import SCHEMA, parse_override, set_value, validate
 from ..errors import ConfigError, OutputPathError
-from ..execution import Executor, SchedulerError
+from ..executor import Executor, SchedulerError
 from ..outputs import locked_dir, write_json, write_text
 from ..plotting import LINESTYLES, new_figure, save_figure
 from ..worlds import make_world

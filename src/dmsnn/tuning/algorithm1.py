@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..config import validate
-from ..execution import Executor, using
+from ..executor import Executor, using
 from ..model.trained import TrainedModel
 from ..robots import make_robot
 from ..training.trainer import make_samples, prepare, train

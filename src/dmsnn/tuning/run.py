@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from ..config import dumps_toml
-from ..execution import Executor, using
+from ..executor import Executor, using
 from ..model.neurons import IzhikevichParams
 from ..outputs import write_json, write_text
 from ..training.trainer import train

@@ -16,16 +16,16 @@ from typing import Any
 
 import numpy as np
 
-from .bench import bench_controller, network_and_stimuli
-from .config import load_config, preset_names
-from .control.controllers import DmsnnController
-from .control.rate import LoopClock, RateSettings, loop_summary
-from .control.visual_servo import VisualServoSettings
-from .engine import make_simulator
-from .errors import ConfigError
-from .robots import make_robot
-from .sensing import MarkerTracker
-from .worlds.camera import make_scene
+from ..config import load_config, preset_names
+from ..control.controllers import DmsnnController
+from ..control.rate import LoopClock, RateSettings, loop_summary
+from ..control.visual_servo import VisualServoSettings
+from ..engine import make_simulator
+from ..errors import ConfigError
+from ..robots import make_robot
+from ..sensing import MarkerTracker
+from ..worlds.camera import make_scene
+from .engine_bench import bench_controller, network_and_stimuli
 
 RATES_HZ = (30.0, 60.0, 125.0, 500.0)
 SECONDS_PER_RATE = 2.0

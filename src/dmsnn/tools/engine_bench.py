@@ -2,7 +2,7 @@
 (every neuron every step) beside the default one (settled inputs skipped, one thread) and the default one on every
 thread of Numba's pool (``engine.numba.threads``) in the same run, and a conjunctive network with the defaults of
 0.18.0 beside today's (:data:`PREVIOUS_DEFAULTS`); with ``peers``, Brian2 and NEST on the same network in the same
-run (:mod:`dmsnn.peers`)."""
+run (:mod:`dmsnn.tools.peer_bench`)."""
 
 from __future__ import annotations
 
@@ -11,16 +11,16 @@ from typing import Any
 
 import numpy as np
 
-from .config import load_config
-from .control.activity import activity_summary
-from .control.controllers import DmsnnController
-from .control.online_learning import AdaptiveDmsnnController
-from .engine import Simulator, backend_class, make_simulator, simulator_for
-from .errors import ConfigError
-from .model.from_config import build_spec, differential_map_layout
-from .model.network import NetworkSpec
-from .model.trained import TrainedModel
-from .peers import peer_ms
+from ..config import load_config
+from ..control.activity import activity_summary
+from ..control.controllers import DmsnnController
+from ..control.online_learning import AdaptiveDmsnnController
+from ..engine import Simulator, backend_class, make_simulator, simulator_for
+from ..errors import ConfigError
+from ..model.from_config import build_spec, differential_map_layout
+from ..model.network import NetworkSpec
+from ..model.trained import TrainedModel
+from .peer_bench import peer_ms
 
 # joints, task dims, preset (None: the defaults), overrides; the separate sizes keep the defaults' synapse settings
 SIZES: dict[str, tuple[int, int, str | None, tuple[str, ...]]] = {
@@ -68,7 +68,8 @@ def bench_network(
 ) -> dict[str, Any]:
     """Time ``Simulator.train`` on random stimuli for a preset's network (its layout and size); returns figures.
 
-    ``peer_iterations`` > 0 also times the peers (:func:`dmsnn.peers.peer_ms`) on the first of the same stimuli.
+    ``peer_iterations`` > 0 also times the peers (:func:`dmsnn.tools.peer_bench.peer_ms`) on the first of the same
+    stimuli.
     """
     cfg = load_config(preset, overrides)
     ranges, spec, ext = network_and_stimuli(cfg, n_joints, task_dim, iterations, seed)

@@ -29,9 +29,9 @@ from importlib.util import find_spec
 
 import numpy as np
 
-from .engine import Weights, make_simulator
-from .errors import DmsnnError
-from .model.network import NetworkSpec
+from ..engine import Weights, make_simulator
+from ..errors import DmsnnError
+from ..model.network import NetworkSpec
 
 PEERS = ("brian2 run per iteration", "brian2 network_operation", "nest")
 
