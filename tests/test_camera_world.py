@@ -1,5 +1,5 @@
-"""The camera world from a model file (sim/camera_arm.py): any MuJoCo arm as velocity servos, the marker at the
-kinematic tool point, and a camera-seen arm other than the UR3 trained and servoed from its MJCF and a preset.
+"""The camera world from a model file (worlds/camera/rendered_arm.py): any MuJoCo arm as velocity servos, the marker
+at the kinematic tool point, and a camera-seen arm other than the UR3 trained and servoed from its MJCF and a preset.
 
 Ground truth: the kinematic model of the same file (``MujocoArm``, itself tested against DH chains and closed
 forms in test_mujoco_arm.py), MuJoCo's own joint state, and the tracker's reading against the projected site.
@@ -21,8 +21,8 @@ from dmsnn.config import load_config  # noqa: E402
 from dmsnn.errors import ConfigError, ModelFileError  # noqa: E402
 from dmsnn.robots import arm_file_of, make_robot  # noqa: E402
 from dmsnn.sensing import MarkerTracker  # noqa: E402
-from dmsnn.sim.camera_arm import MujocoCameraArm  # noqa: E402
 from dmsnn.worlds import camera  # noqa: E402
+from dmsnn.worlds.camera.rendered_arm import MujocoCameraArm  # noqa: E402
 
 DATA = Path(__file__).parent / "data"
 CAMERA = {"pos_m": [1.4, 0.0, 0.45], "look_at_m": [0.3, 0.0, 0.3], "width": 320, "height": 240, "focal_px": 300.0}

@@ -27,8 +27,8 @@ from dmsnn.hardware.errors import import_extra  # noqa: E402
 from dmsnn.hardware.realsense import select_device  # noqa: E402
 from dmsnn.robots import make_robot  # noqa: E402
 from dmsnn.sensing import Camera, CameraIntrinsics, MarkerTracker  # noqa: E402
-from dmsnn.sim.camera_arm import MujocoCameraArm  # noqa: E402
 from dmsnn.worlds.camera import make_scene  # noqa: E402
+from dmsnn.worlds.camera.rendered_arm import MujocoCameraArm  # noqa: E402
 
 DEPTH_UNITS_M = 1e-4  # not the D415's 1 mm default, so that a scale assumed instead of read would show
 SERIAL = "sim-d415"

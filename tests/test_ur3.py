@@ -280,7 +280,7 @@ def test_joint_subset_direct_validation():
 @pytest.fixture(scope="module")
 def sim():
     """The camera world's UR3 with all six joints controlled (the scene's velocity servos on the shipped MJCF)."""
-    from dmsnn.sim.camera_arm import MujocoCameraArm
+    from dmsnn.worlds.camera.rendered_arm import MujocoCameraArm
 
     cfg = load_config("ur3-planar")
     s = MujocoCameraArm(UR3(tool_offset_m=MARKER_OFFSET).arm_file(), cfg["camera"])

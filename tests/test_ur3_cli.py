@@ -9,8 +9,8 @@ import pytest
 
 from dmsnn.cli import main
 from dmsnn.config import load_config
-from dmsnn.sim.camera_arm import MujocoCameraArm
 from dmsnn.worlds import camera
+from dmsnn.worlds.camera.rendered_arm import MujocoCameraArm
 
 SIM = ["--robot", "sim", "--camera", "sim"]
 

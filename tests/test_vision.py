@@ -19,7 +19,7 @@ from dmsnn.config import load_config  # noqa: E402
 from dmsnn.robots import arm_file_of, make_robot  # noqa: E402
 from dmsnn.sensing.camera import CameraIntrinsics, Frame  # noqa: E402
 from dmsnn.sensing.tracker import FirstOrderFilter, MarkerLost, MarkerTracker, Observation  # noqa: E402
-from dmsnn.sim.camera_arm import MujocoCameraArm  # noqa: E402
+from dmsnn.worlds.camera.rendered_arm import MujocoCameraArm  # noqa: E402
 
 PRESETS = ["ur3-planar", "ur3-spatial"]
 MARKER_RGB = (13, 217, 26)  # the MJCF marker colour 0.05 0.85 0.1, in 0..255

@@ -1,8 +1,8 @@
 """A robot as its model file describes it: what a simulated world needs to build the arm it shows.
 
 A kinematic model that has a MuJoCo model file (the UR3 and its shipped MJCF, an ``mjcf`` arm) answers
-:func:`arm_file_of` with an :class:`ArmFile`; the camera world (:mod:`dmsnn.sim.camera_arm`) builds its scene from
-that record alone, so a new camera-seen arm is its model file and a config, with no code of its own.
+:func:`arm_file_of` with an :class:`ArmFile`; the camera world (:mod:`dmsnn.worlds.camera.rendered_arm`) builds its
+scene from that record alone, so a new camera-seen arm is its model file and a config, with no code of its own.
 """
 
 from __future__ import annotations

@@ -23,7 +23,7 @@ from xml.etree import ElementTree
 import numpy as np
 
 # MuJoCo picks its OpenGL backend when first imported; this module can be the first, and the camera world renders
-# later in the same process: headless EGL unless the user chose (as dmsnn.sim.camera_arm sets it)
+# later in the same process: headless EGL unless the user chose (as dmsnn.worlds.camera.rendered_arm sets it)
 os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 

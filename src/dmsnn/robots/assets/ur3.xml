@@ -3,7 +3,7 @@
      link{i+1} is placed at (a_i, 0, d_i) and rotated by Rx(alpha_i).
      Joints are driven by velocity servos; gravity is compensated on every link (the
      real UR3 controller tracks joint-velocity commands), contacts are off. The camera world
-     (dmsnn/sim/camera_arm.py) adds the tracked marker at the tool point, flange + robot.tool_offset_m. -->
+     (dmsnn/worlds/camera/rendered_arm.py) adds the tracked marker at the tool point, flange + robot.tool_offset_m. -->
 <mujoco model="ur3">
   <compiler angle="radian"/>
   <option timestep="0.002" integrator="implicitfast"/>

@@ -1,7 +1,8 @@
 """The camera world: an arm (the paper's UR3, or any arm of a model file) seen by an RGB-D camera, in MuJoCo or on
 the real UR3 + RealSense (docs/ur3.md), servoed in the image.
 
-One module per job: :mod:`.scene` (the MuJoCo scene, the only one that knows the simulator),
+One module per job: :mod:`.rendered_arm` (any MuJoCo arm of a model file as velocity servos and a rendered RGB-D
+camera), :mod:`.scene` (the MuJoCo scene of a config, the only one that imports :mod:`.rendered_arm`),
 :mod:`.babbling` (recording and commanded motions through ``RobotArm`` + ``Camera``), :mod:`.dataset`
 (the file format), :mod:`.calibration` (the camera rotation from babbling), :mod:`.servo_protocol`
 (targets, controllers, trials), :mod:`.world` (one trial), :mod:`.devices` (``--robot`` / ``--camera``),

@@ -21,7 +21,7 @@ from ...sensing import MarkerLost, MarkerTracker, Observation
 
 def make_scene(cfg: Mapping[str, Any]):
     """The MuJoCo arm + camera for a config, the arm at its home posture (a ``MujocoCameraArm``)."""
-    from ...sim.camera_arm import MujocoCameraArm
+    from .rendered_arm import MujocoCameraArm
 
     arm = arm_file_of(make_robot(cfg["robot"]))
     if arm is None:

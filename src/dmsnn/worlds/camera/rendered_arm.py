@@ -24,9 +24,9 @@ import numpy as np
 os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 
-from ..robots import ArmFile  # noqa: E402
-from ..robots.mujoco_arm import mujoco_error_text  # noqa: E402
-from ..sensing.camera import CameraIntrinsics, CameraPose, Frame  # noqa: E402
+from ...robots import ArmFile  # noqa: E402
+from ...robots.mujoco_arm import mujoco_error_text  # noqa: E402
+from ...sensing.camera import CameraIntrinsics, CameraPose, Frame  # noqa: E402
 
 # MuJoCo cameras look along -z with y up; OpenCV cameras look along +z with y down.
 _MJ_TO_CV = np.diag([1.0, -1.0, -1.0])

@@ -1,1 +1,0 @@
-"""Simulated robots and sensors (MuJoCo); the control loop never imports this package."""
