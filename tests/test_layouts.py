@@ -13,7 +13,7 @@ from dmsnn.model.layouts import ConjunctiveLayout, SeparateLayout, Task, make_la
 from dmsnn.modelio import load_model, save_model
 from dmsnn.training import train
 from dmsnn.training.datasets import Samples
-from dmsnn.training.presentation import conditioned
+from dmsnn.training.presentation_fit import conditioned
 from dmsnn.training.trainer import prepare
 from dmsnn.worlds import servo_report
 

@@ -9,7 +9,7 @@ from dmsnn.config import load_config
 from dmsnn.control.controllers import DmsnnController
 from dmsnn.robots import make_robot
 from dmsnn.training.datasets import Samples
-from dmsnn.training.presentation import whitening_transform
+from dmsnn.training.presentation_fit import whitening_transform
 from dmsnn.training.trainer import mirrored, train_samples
 
 

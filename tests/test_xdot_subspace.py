@@ -17,7 +17,7 @@ from dmsnn.modelio import load_model, save_model
 from dmsnn.robots import PlanarArm
 from dmsnn.training.datasets import Samples
 from dmsnn.training.memory import network_size
-from dmsnn.training.presentation import regression_transform, subspace_transform, whitening_transform
+from dmsnn.training.presentation_fit import regression_transform, subspace_transform, whitening_transform
 from dmsnn.training.trainer import fit_linear_map, train
 
 

@@ -10,7 +10,7 @@ whose changed weights are then copied into the network that controls. Learner an
 separate simulators, so learning never perturbs the neuron state the readout depends on.
 
 Each sample is presented as the controller presents its queries (the model's presentation,
-:mod:`dmsnn.training.presentation`): ẋ in the coordinates the bundles code, ẋ and θ̇ scaled together
+:mod:`dmsnn.training.presentation_fit`): ẋ in the coordinates the bundles code, ẋ and θ̇ scaled together
 to the model's reference speed (exact: the map is linear in the velocity), and the sign of ẋ and θ̇
 flipped on a random half of the draws (the map is odd in the velocity; flipping removes
 the posture-dependent mean of servo motions, which always head toward the targets).

@@ -3,17 +3,17 @@
 Three things, each fitted from the training samples alone (no kinematic model):
 
 - the xdot bundles code z = T xdot, where T whitens the task velocities (``network.xdot_whitening``; identity
-  otherwise: :func:`dmsnn.training.presentation.whitening_transform`), or maps them onto a subspace
-  (``network.xdot_subspace``): their principal directions (:func:`dmsnn.training.presentation.subspace_transform`)
+  otherwise: :func:`dmsnn.training.presentation_fit.whitening_transform`), or maps them onto a subspace
+  (``network.xdot_subspace``): their principal directions (:func:`dmsnn.training.presentation_fit.subspace_transform`)
   or the rows of their least-squares map to the joint velocities (``network.xdot_basis = "regression"``:
-  :func:`dmsnn.training.presentation.regression_transform`);
+  :func:`dmsnn.training.presentation_fit.regression_transform`);
 - speeds: the map is linear in the velocity, so the layout may bring the training pairs to one speed
   (:meth:`Layout.speed_gain`, theta_dot scaled alike), and at control time and in online learning a velocity is
   brought to the reference speed (the median coded training speed) and the decoded theta_dot scaled back;
 - the control-time weight scale (:meth:`Layout.control_weight_scale`): the control network uses the learned
   weights times it.
 
-Training fits it (:func:`dmsnn.training.presentation.fit_presentation`), the trained model owns it
+Training fits it (:func:`dmsnn.training.presentation_fit.fit_presentation`), the trained model owns it
 (``TrainedModel.presentation``), the controller presents commands with :meth:`Presentation.command` and the online
 learner its observed pairs with :meth:`Presentation.taught`.
 """

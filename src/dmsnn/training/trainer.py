@@ -21,7 +21,7 @@ from ..settings import Babbling, Training, section
 from .datasets import Samples, babbling_samples, cycled, paper_samples
 from .memory import check_training_size, stream_batch_iterations
 from .posture_metric import resolve_joint_scales
-from .presentation import fit_presentation
+from .presentation_fit import fit_presentation
 
 
 def edge_margin(cfg: Mapping[str, Any], n_joints: int, task_dim: int) -> float:
@@ -252,7 +252,7 @@ def prepare(cfg: Mapping[str, Any], joint_ranges_rad: np.ndarray, samples: Sampl
     """Samples → the stream of ``training.iterations`` stimuli and the network that learns from it.
 
     Cycles the samples to the iteration count, mirrors them (``training.mirror_velocities``),
-    fits the linear reference map and the presentation (:func:`~.presentation.fit_presentation`: xdot whitened
+    fits the linear reference map and the presentation (:func:`~.presentation_fit.fit_presentation`: xdot whitened
     with ``network.xdot_whitening``, conditioned by the layout), and builds the spec over the resulting value
     ranges.
     """
