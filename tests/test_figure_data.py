@@ -13,13 +13,13 @@ from matplotlib.figure import Figure
 
 from dmsnn.experiments import adaptation, evaluate, network_figures, planar2dof, summation, sweep
 from dmsnn.experiments.adaptation import plot_adaptation
+from dmsnn.experiments.camera import report
+from dmsnn.experiments.camera.report import plot_babbling, plot_error_traces, plot_velocity_comparison
 from dmsnn.experiments.evaluate import plot_servo_2d
 from dmsnn.experiments.network_figures import plot_firing, plot_weights
 from dmsnn.experiments.planar2dof import plot_err_std, plot_err_trials
 from dmsnn.experiments.summation import plot_summation
 from dmsnn.experiments.sweep import plot_sweep
-from dmsnn.experiments.ur3 import report
-from dmsnn.experiments.ur3.report import plot_babbling, plot_error_traces, plot_velocity_comparison
 from dmsnn.tuning import plots
 from dmsnn.tuning.plots import plot_stdp
 

@@ -9,7 +9,7 @@ from dmsnn.config import load_config
 from dmsnn.control import LinearMapController, PinvController
 from dmsnn.control.visual_servo import VisualServoSettings, visual_servo_trial
 from dmsnn.errors import ModelFileError
-from dmsnn.experiments import ur3
+from dmsnn.experiments import camera
 from dmsnn.robots import make_robot
 from dmsnn.sensing import ArmSubset, MarkerTracker
 from dmsnn.worlds import camera as camera_world
@@ -139,7 +139,7 @@ def test_reproduce_quick_contract(tmp_path):
     one_target = load_config(
         "ur3-planar", ["training.iterations=200", "visual_servo.targets=1", "visual_servo.max_time_s=6"]
     )
-    res = ur3.reproduce(one_target, tmp_path, progress=False)
+    res = camera.reproduce(one_target, tmp_path, progress=False)
     data = json.loads((tmp_path / "results.json").read_text())
     for name in ("dmsnn", "pinv", "linear"):
         for key in ("success_rate", "n_targets", "median_time_to_reach_s", "final_error_px"):

@@ -14,13 +14,13 @@ from ..outputs import write_json, write_text
 from ..tuning import run as tuning
 from ..tuning.algorithm1 import TuneSettings
 from ..worlds import make_world
-from . import planar2dof, summation, ur3
+from . import camera, planar2dof, summation
 
 EXPERIMENTS: dict[str, Callable[..., dict[str, Any]]] = {
     "planar2dof": planar2dof.reproduce,  # §III-B, Figs. err_trials, err_std, firing, weights_update, stdp, servo_2d
     "summation": summation.reproduce,  # §III-A
-    "ur3-planar": ur3.reproduce,  # §IV-B
-    "ur3-spatial": ur3.reproduce,  # §IV-C
+    "ur3-planar": camera.reproduce,  # §IV-B
+    "ur3-spatial": camera.reproduce,  # §IV-C
 }
 TUNE_PRESET = "planar2dof"  # §II-F, Algorithm 1 and Figs. phase_portrait, four_pre
 QUICK_TUNE = (["training.iterations=1500", "servo.targets=3", "servo.repeats=1"], TuneSettings(max_steps=2))
