@@ -322,12 +322,12 @@ def test_adaptation_reproduce_on_the_planar_arm_writes_the_contract(tmp_path) ->
     assert [c["name"] for c in res["cases"]] == ["tool", "none"]
     keys = {
         "frozen_success_rate",
-        "adapting_success_rate_last20",
-        "adapting_median_time_s_last20",
+        "adapting_success_rate_last",
+        "adapting_median_time_s_last",
         "pinv_success_rate",
     }
     for c in res["cases"]:
-        assert keys <= set(c) and 0.0 <= c["adapting_success_rate_last20"] <= 1.0
+        assert keys <= set(c) and 0.0 <= c["adapting_success_rate_last"] <= 1.0
         assert len(c["trials"]["adapting"]["success"]) == 4
     assert res["cases"][1]["pinv_success_rate"] == 1.0  # nothing perturbed: the model-based baseline is exact
     assert set(res["drift_planar"]) == {"n_targets", "frozen", "adapting"}

@@ -262,16 +262,16 @@ def drift_check(world: Trained, n_targets: int) -> dict[str, Any]:
 
 
 def case_summary(name: str, seqs: Mapping[str, TargetRun], last: int) -> dict[str, Any]:
-    """The results.json entry of a case (the ``*_last20`` keys hold the last ``last`` targets)."""
+    """The results.json entry of a case (the ``*_last`` keys: over the last ``last`` targets)."""
     f, a, b = seqs["frozen"], seqs["adapting"], seqs["pinv"]
     return {
         "name": name,
         "frozen_success_rate": f.rate(),
-        "adapting_success_rate_last20": a.rate(last),
-        "adapting_median_time_s_last20": a.median_time(last),
+        "adapting_success_rate_last": a.rate(last),
+        "adapting_median_time_s_last": a.median_time(last),
         "pinv_success_rate": b.rate(),
-        "frozen_success_rate_last20": f.rate(last),
-        "frozen_median_time_s_last20": f.median_time(last),
+        "frozen_success_rate_last": f.rate(last),
+        "frozen_median_time_s_last": f.median_time(last),
         "adapting_success_rate": a.rate(),
         "last": last,
         "trials": {k: {"success": v.success, "time_s": v.time_s} for k, v in seqs.items()},
@@ -292,8 +292,8 @@ def report_markdown(results: Mapping[str, Any]) -> str:
     ]
     for c in results["cases"]:
         rows.append(
-            f"| {c['name']} | {c['frozen_success_rate']:.0%} | {c['frozen_success_rate_last20']:.0%} | "
-            f"{c['adapting_success_rate_last20']:.0%} | {c['adapting_median_time_s_last20']:.2f} | "
+            f"| {c['name']} | {c['frozen_success_rate']:.0%} | {c['frozen_success_rate_last']:.0%} | "
+            f"{c['adapting_success_rate_last']:.0%} | {c['adapting_median_time_s_last']:.2f} | "
             f"{c['pinv_success_rate']:.0%} |"
         )
     d = results["drift_planar"]
@@ -348,7 +348,7 @@ def reproduce(
         if progress:
             print(
                 f"  frozen {entry['frozen_success_rate']:.0%}, adapting last {last} "
-                f"{entry['adapting_success_rate_last20']:.0%}, pinv {entry['pinv_success_rate']:.0%}"
+                f"{entry['adapting_success_rate_last']:.0%}, pinv {entry['pinv_success_rate']:.0%}"
             )
     if "planar2dof" not in worlds:
         worlds["planar2dof"] = train_world("planar2dof", protocol, overrides, out, quick, None, progress)
