@@ -18,7 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from dmsnn.config import load_config
-from dmsnn.modelio import load_model, write_json
+from dmsnn.modelio import load_model
+from dmsnn.outputs import write_json
 from dmsnn.worlds import ServoRequest, make_world
 from dmsnn.worlds.camera import make_scene
 from dmsnn.worlds.camera.heldout import oracle_servo
@@ -31,7 +32,7 @@ def run(
     babbling run, if not beside it)."""
     model = load_model(path)
     world = make_world(model.settings.to_dict())
-    protocol = model.config[world.protocol_section]
+    protocol = model.settings.get(world.protocol_section)
     request = ServoRequest(
         targets=protocol["targets"] if targets is None else targets,
         seed=seed,

@@ -36,18 +36,20 @@ def Simulator(request):  # noqa: N802 - named like the class it stands for, as i
 
 
 @pytest.fixture
-def keep_figures(monkeypatch: pytest.MonkeyPatch) -> Callable[[ModuleType], list[Figure]]:
-    """``keep_figures(module)``: the figures ``module``'s plot functions draw from then on, kept whole in the list it
-    returns instead of saved (``save_figure`` clears a figure), so that a test reads what each Axes holds."""
+def keep_figures(monkeypatch: pytest.MonkeyPatch) -> Callable[..., list[Figure]]:
+    """``keep_figures(module, ...)``: the figures the modules' plot functions draw from then on, kept whole, in the
+    order drawn, in the list it returns instead of saved (``save_figure`` clears a figure), so that a test reads
+    what each Axes holds."""
 
-    def keep(module: ModuleType) -> list[Figure]:
+    def keep(*modules: ModuleType) -> list[Figure]:
         figures: list[Figure] = []
 
         def save(fig: Figure, out: Path | str) -> Path:
             figures.append(fig)
             return Path(out)
 
-        monkeypatch.setattr(module, "save_figure", save)
+        for module in modules:
+            monkeypatch.setattr(module, "save_figure", save)
         return figures
 
     return keep

@@ -9,8 +9,8 @@ import pytest
 from doubles import fake_scheduler, sweep_at
 
 from dmsnn.config import load_config
-from dmsnn.execution import Executor
-from dmsnn.experiments.algorithm1 import TuneSettings, tune
+from dmsnn.executor import Executor
+from dmsnn.tuning.algorithm1 import TuneSettings, tune
 
 
 @pytest.fixture(scope="module")

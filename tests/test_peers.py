@@ -10,7 +10,7 @@ import pytest
 from networks import tiny_spec
 
 from dmsnn.cli import main
-from dmsnn.peers import PEERS, PeerUnavailable, nest_ms
+from dmsnn.tools.peer_bench import PEERS, PeerUnavailable, nest_ms
 
 
 @pytest.mark.brian2

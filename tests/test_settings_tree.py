@@ -13,7 +13,7 @@ from dmsnn.robots import make_robot
 from dmsnn.settings import Control
 from dmsnn.settings_tree import Settings, load_settings
 from dmsnn.training import train
-from dmsnn.training.trainer import network_size
+from dmsnn.training.memory import network_size
 
 FOUR_LINKS = {"kind": "planar", "link_lengths_m": [0.2] * 4, "joint_ranges_deg": [[0.0, 90.0]] * 4}
 

@@ -10,7 +10,7 @@ from dmsnn.control.controllers import DmsnnController
 from dmsnn.robots import make_robot
 from dmsnn.settings_tree import load_settings
 from dmsnn.training.datasets import Samples
-from dmsnn.training.presentation import whitening_transform
+from dmsnn.training.presentation_fit import whitening_transform
 from dmsnn.training.trainer import mirrored, train_samples
 
 

@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.axes import Axes
 
 from ..config import load_config, parse_toml, read_text_file
 from ..control.controllers import Controller, DmsnnController
@@ -29,7 +30,8 @@ from ..control.protocol import run_targets
 from ..control.servo import ServoReport, ServoSettings, Trial, trial_pairs
 from ..control.visual_servo import VisualServoSettings
 from ..errors import ConfigError
-from ..modelio import write_json, write_text
+from ..outputs import write_json, write_text
+from ..plotting import new_figure, save_figure
 from ..robots import make_robot
 from ..sensing import MarkerTracker
 from ..settings_tree import load_settings
@@ -40,7 +42,6 @@ from ..worlds import camera as ur3
 from ..worlds.camera import CameraTrials, ServoTask
 from ..worlds.camera.heldout import OracleCamera, OracleTracker
 from ..worlds.perturbations import check_perturbation, perturb
-from . import figures
 
 PROTOCOL_FILE = "adaptation.toml"
 PRESETS = ("ur3-planar", "planar2dof")  # the worlds a case may perturb: the UR3 seen by the camera, the paper's arm
@@ -262,16 +263,16 @@ def drift_check(world: Trained, n_targets: int) -> dict[str, Any]:
 
 
 def case_summary(name: str, seqs: Mapping[str, TargetRun], last: int) -> dict[str, Any]:
-    """The results.json entry of a case (the ``*_last20`` keys hold the last ``last`` targets)."""
+    """The results.json entry of a case (the ``*_last`` keys: over the last ``last`` targets)."""
     f, a, b = seqs["frozen"], seqs["adapting"], seqs["pinv"]
     return {
         "name": name,
         "frozen_success_rate": f.rate(),
-        "adapting_success_rate_last20": a.rate(last),
-        "adapting_median_time_s_last20": a.median_time(last),
+        "adapting_success_rate_last": a.rate(last),
+        "adapting_median_time_s_last": a.median_time(last),
         "pinv_success_rate": b.rate(),
-        "frozen_success_rate_last20": f.rate(last),
-        "frozen_median_time_s_last20": f.median_time(last),
+        "frozen_success_rate_last": f.rate(last),
+        "frozen_median_time_s_last": f.median_time(last),
         "adapting_success_rate": a.rate(),
         "last": last,
         "trials": {k: {"success": v.success, "time_s": v.time_s} for k, v in seqs.items()},
@@ -292,8 +293,8 @@ def report_markdown(results: Mapping[str, Any]) -> str:
     ]
     for c in results["cases"]:
         rows.append(
-            f"| {c['name']} | {c['frozen_success_rate']:.0%} | {c['frozen_success_rate_last20']:.0%} | "
-            f"{c['adapting_success_rate_last20']:.0%} | {c['adapting_median_time_s_last20']:.2f} | "
+            f"| {c['name']} | {c['frozen_success_rate']:.0%} | {c['frozen_success_rate_last']:.0%} | "
+            f"{c['adapting_success_rate_last']:.0%} | {c['adapting_median_time_s_last']:.2f} | "
             f"{c['pinv_success_rate']:.0%} |"
         )
     d = results["drift_planar"]
@@ -348,14 +349,14 @@ def reproduce(
         if progress:
             print(
                 f"  frozen {entry['frozen_success_rate']:.0%}, adapting last {last} "
-                f"{entry['adapting_success_rate_last20']:.0%}, pinv {entry['pinv_success_rate']:.0%}"
+                f"{entry['adapting_success_rate_last']:.0%}, pinv {entry['pinv_success_rate']:.0%}"
             )
     if "planar2dof" not in worlds:
         worlds["planar2dof"] = train_world("planar2dof", protocol, overrides, out, quick, None, progress)
     if progress:
         print(f"drift check: planar arm, {n_drift} targets, frozen / adapting ...")
     drift = drift_check(worlds["planar2dof"], n_drift)
-    figures.plot_adaptation(
+    plot_adaptation(
         {k: {c: (v.success, v.time_s) for c, v in s.items()} for k, s in series.items()}, out / "adaptation.png"
     )
     results = {
@@ -377,3 +378,36 @@ def reproduce(
     write_json(out / "results.json", results)
     write_text(out / "report.md", report_markdown(results))
     return results
+
+
+def plot_adaptation(
+    cases: Mapping[str, Mapping[str, tuple[Sequence[bool], Sequence[float]]]], out: Path, window: int = 5
+) -> Path:
+    """Fig. adaptation: per case (row), success (running mean over ``window`` targets) and time to target (s)
+    against the target index, for each controller (frozen, adapting, pinv)."""
+    fig = new_figure(9.0, 1.8 * len(cases) + 0.6)
+    styles = {"frozen": ("tab:blue", "o"), "adapting": ("tab:red", "s"), "pinv": ("tab:gray", "^")}
+    for row, (name, runs) in enumerate(cases.items()):
+        left: Axes = fig.add_subplot(len(cases), 2, 2 * row + 1)
+        right: Axes = fig.add_subplot(len(cases), 2, 2 * row + 2)
+        for ctrl, (success, times) in runs.items():
+            color, marker = styles.get(ctrl, ("black", "."))
+            s = np.asarray(success, float)
+            idx = np.arange(1, len(s) + 1)
+            running = np.array([s[max(0, k - window + 1) : k + 1].mean() for k in range(len(s))])
+            left.plot(idx, running, color=color, label=ctrl, linewidth=1.2)
+            right.plot(idx, np.asarray(times, float), marker, color=color, markersize=3, linestyle="none", label=ctrl)
+        left.set_ylim(-0.05, 1.05)
+        left.set_ylabel(f"{name}\nsuccess")
+        right.set_ylabel("time (s)")
+        for ax in (left, right):
+            ax.grid(True, alpha=0.3)
+        if row == 0:
+            left.legend(loc="lower right", fontsize="small")
+            left.set_title(f"success, running mean of {window} targets", fontsize="small")
+            right.set_title("time to target (reached only)", fontsize="small")
+    left.set_xlabel("target")
+    right.set_xlabel("target")
+    fig.tight_layout()
+    return save_figure(fig, out)
+

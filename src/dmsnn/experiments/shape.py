@@ -22,7 +22,8 @@ from typing import Any
 import numpy as np
 
 from ..config import SHAPE_CONTROLLERS, load_config
-from ..modelio import save_model, write_json, write_text
+from ..modelio import save_model
+from ..outputs import write_json, write_text
 from ..plotting import new_figure, save_figure, save_gif
 from ..trained import TrainedModel
 from ..worlds import make_world

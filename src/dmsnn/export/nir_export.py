@@ -25,7 +25,7 @@ import numpy as np
 from .. import __version__
 from ..errors import ConfigError
 from ..model.network import NetworkSpec
-from ..modelio import atomic_write, write_json
+from ..outputs import atomic_write, write_json
 from ..trained import TrainedModel
 from .sidecar import build_sidecar, sidecar_path
 

@@ -21,14 +21,15 @@ from typing import Any
 import numpy as np
 
 from ..config import validate
-from ..execution import Executor, using
+from ..executor import Executor, using
 from ..robots import make_robot
 from ..settings_tree import load_settings
 from ..trained import TrainedModel
 from ..training.trainer import make_samples, prepare, train
-from ..tuning.analysis import describe, izhikevich_neuron
-from ..tuning.rules import excitatory_bound, learning_rate
 from ..worlds import servo_report
+from .phase_plane import izhikevich_neuron
+from .responses import describe
+from .rules import excitatory_bound, learning_rate
 
 HELD_OUT_SEED_OFFSET = 1000
 

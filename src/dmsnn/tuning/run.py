@@ -7,16 +7,15 @@ from pathlib import Path
 from typing import Any
 
 from ..config import dumps_toml
-from ..execution import Executor, using
+from ..executor import Executor, using
 from ..model.neurons import IzhikevichParams
-from ..modelio import write_json, write_text
+from ..outputs import write_json, write_text
 from ..settings_tree import load_settings
 from ..training.trainer import train
-from ..tuning.analysis import izhikevich_neuron
-from ..tuning.plots import plot_fi_curves, plot_four_pre, plot_phase_portrait, plot_tuning_trace
 from ..worlds import servo_report, train_and_servo
-from . import figures
 from .algorithm1 import TuneSettings, tune
+from .phase_plane import izhikevich_neuron
+from .plots import plot_fi_curves, plot_four_pre, plot_phase_portrait, plot_stdp_windows, plot_tuning_trace
 
 COMPARED = ("success_rate", "e_mean_mm", "sigma_servoing_mm", "direction_error_deg", "xi")
 
@@ -38,7 +37,7 @@ def neuron_figures(cfg: Mapping[str, Any], out: Path) -> list[Path]:
             ],
             out / "fi_curves.png",
         ),
-        figures.plot_stdp_windows(net["stdp"], out / "stdp.png"),
+        plot_stdp_windows(net["stdp"], out / "stdp.png"),
     ]
 
 
