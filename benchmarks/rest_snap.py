@@ -1,6 +1,5 @@
-"""The rest snap's cost and gain: training iterations and control periods with ``network.conjunctive.rest_snap_mv``
-off and on (the conjunctive layout's, which replaces ``network.drive.rest_snap_mv``), on the same stimuli, taking
-turns.
+"""The rest snap's cost and gain: training iterations and control periods with ``network.drive.rest_snap_mv``
+off and on (its "auto" is on with the conjunctive layout), on the same stimuli, taking turns.
 
     python benchmarks/rest_snap.py [--sizes 4dof-conjunctive,7dof-conjunctive] [--snaps false,0.001]
                                    [--iterations 800] [--rounds 3]
@@ -21,11 +20,11 @@ from variants import compare
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", default="4dof-conjunctive,7dof-conjunctive", help="of dmsnn bench's sizes")
-    parser.add_argument("--snaps", default="false,0.001", help="network.conjunctive.rest_snap_mv (false: off)")
+    parser.add_argument("--snaps", default="false,0.001", help="network.drive.rest_snap_mv (false: off)")
     parser.add_argument("--iterations", type=int, default=800)
     parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
-    snaps = [(f"rest_snap_mv={snap}", (f"network.conjunctive.rest_snap_mv={snap}",)) for snap in args.snaps.split(",")]
+    snaps = [(f"rest_snap_mv={snap}", (f"network.drive.rest_snap_mv={snap}",)) for snap in args.snaps.split(",")]
     for size in args.sizes.split(","):
         compare(size, snaps, args.iterations, args.rounds)
 

@@ -2,9 +2,9 @@
 snap (docs/layouts.md).
 
 "auto" stands for the conjunctive layout on an arm of more than two joints, for the paper's separate layout on the
-paper's 2-DOF arm; the paper's presets name their layout. The conjunctive layout gives its output bundles
-``network.conjunctive.neurons_per_bundle`` neurons (68) and its inputs a rest snap of 0.001 mV; a model file written
-before either existed loads as it was trained.
+paper's 2-DOF arm; the paper's presets name their layout. The conjunctive layout resolves ``network.neurons_per_bundle
+= "auto"`` for its output bundles to 68 neurons and ``network.drive.rest_snap_mv = "auto"`` to 0.001 mV; a model file
+written before either existed loads as it was trained.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from dmsnn.training.trainer import network_size
 
 PLANAR4 = '[robot]\nkind = "planar"\nlink_lengths_m = [0.3, 0.25, 0.2, 0.15]\n'
 PLANAR4 += "joint_ranges_deg = [[0, 60], [20, 80], [10, 70], [10, 70]]\n"
+MODELS_0_19 = Path(__file__).parent / "data" / "models-0.19"  # written by dmsnn 0.19.0 (tests/test_one_key.py)
 PAPER_PRESETS = ("planar2dof", "planar2dof-lif", "planar2dof-long", "planar3link", "ur3-planar", "ur3-spatial")
 
 
@@ -73,11 +74,11 @@ def test_the_conjunctive_layout_has_its_own_output_size_and_rest_snap(planar4: P
     spec = train(cfg).model.spec
     assert [b.size for b in spec.outputs] == [68] * 4 and spec.drive.rest_snap_mv == 0.001
     rows = _by_key(effective_settings(planar4))
-    assert rows["network.neurons_per_bundle"] == (68, "layout conjunctive [config: 36, default]")
-    assert rows["network.drive.rest_snap_mv"] == (0.001, "layout conjunctive [config: false, default]")
-    # false: the network's own (36 outputs, and its snap: off by default)
-    off = ["training.iterations=20", "network.conjunctive.neurons_per_bundle=false"]
-    spec = train(load_config(planar4, [*off, "network.conjunctive.rest_snap_mv=false"])).model.spec
+    assert rows["network.neurons_per_bundle"] == (68, 'auto: conjunctive layout [config: "auto", default]')
+    assert rows["network.drive.rest_snap_mv"] == (0.001, 'auto: conjunctive layout [config: "auto", default]')
+    # the paper's values, set: used by this layout too
+    off = ["training.iterations=20", "network.neurons_per_bundle=36"]
+    spec = train(load_config(planar4, [*off, "network.drive.rest_snap_mv=false"])).model.spec
     assert [b.size for b in spec.outputs] == [36] * 4 and spec.drive.rest_snap_mv is None
     separate = train(load_config(planar4, ["training.iterations=20", "network.layout=separate"])).model.spec
     assert [b.size for b in separate.outputs] == [36] * 4 and separate.drive.rest_snap_mv is None
@@ -102,8 +103,8 @@ def test_the_presets_keep_the_output_size_their_figures_were_measured_with() -> 
 @pytest.mark.parametrize(
     ("override", "message"),
     [
-        ("network.conjunctive.neurons_per_bundle=1", r"network\.conjunctive\.neurons_per_bundle must be .*\[2, 4096\]"),
-        ("network.conjunctive.rest_snap_mv=2.0", r"network\.conjunctive\.rest_snap_mv must be .*\(0\.0, 1\.0\]"),
+        ("network.neurons_per_bundle=1", r"network\.neurons_per_bundle must be .*\[2, 4096\]"),
+        ("network.drive.rest_snap_mv=2.0", r"network\.drive\.rest_snap_mv must be .*\(0\.0, 1\.0\]"),
         ("network.layout=grid", r"network\.layout must be one of \['auto', 'separate', 'conjunctive'\]"),
     ],
 )
@@ -133,15 +134,13 @@ def test_older_model_files_load_as_they_were_trained(tmp_path: Path) -> None:
 
     old = load_model(_rewrite(sep, tmp_path / "old.npz", no_layout))
     assert old.layout.name == "separate" and old.spec.n_neurons == 8 * 36
-    # a conjunctive model of 0.18: its outputs of the network's size, no rest snap
-    cfg = load_config("planar3link", ["training.iterations=20", "network.layout=conjunctive"])
-    conj = train(load_config(cfg, ["network.conjunctive.neurons_per_bundle=false"])).model
-    path = save_model(conj, tmp_path / "c.npz")
 
+    # a conjunctive model of 0.18 (a 0.19.0 file without the keys 0.19 added): its outputs of the network's size, no
+    # rest snap
     def before_019(net: dict) -> None:
         for key in ("neurons_per_bundle", "rest_snap_mv"):
             del net["conjunctive"][key]
 
-    back = load_model(_rewrite(path, tmp_path / "c018.npz", before_019))
-    assert [b.size for b in back.spec.outputs] == [36] * 3 and back.spec.drive.rest_snap_mv is None
-    assert back.spec.n_neurons == conj.spec.n_neurons
+    back = load_model(_rewrite(MODELS_0_19 / "conjunctive.npz", tmp_path / "c018.npz", before_019))
+    assert [b.size for b in back.spec.outputs] == [36] * 2 and back.spec.drive.rest_snap_mv is None
+    assert back.spec.n_neurons == 1900 + 2 * 36

@@ -4,13 +4,14 @@ import pytest
 
 from dmsnn.config import load_config, parse_override, preset_names
 from dmsnn.errors import ConfigError
+from dmsnn.model.layouts import LAYOUTS
 
 
 def test_presets_load_and_validate():
     assert {"planar2dof", "planar3link", "planar2dof-long"} <= set(preset_names())
     for name in preset_names():
-        cfg = load_config(name)
-        assert cfg["network"]["neurons_per_bundle"] >= 2
+        net = load_config(name)["network"]
+        assert LAYOUTS[net["layout"]].output_size_of(net) >= 2
 
 
 def test_paper_values_in_preset():

@@ -1,4 +1,4 @@
-"""`dmsnn config`: every setting the engine gets and where it came from, the layout's replacements shown as such."""
+"""`dmsnn config`: every setting the engine gets and where it came from, an "auto" shown as what it stands for."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 
 from dmsnn.cli import main
 from dmsnn.config import effective_settings, load_config
-from dmsnn.model.layouts.base import SPEC_FIELDS
+from dmsnn.model.layouts.base import AUTO_KEYS
 from dmsnn.training import train
 
 
@@ -16,29 +16,32 @@ def _by_key(rows):
     return {key: (value, where) for key, value, where in rows}
 
 
-def test_the_conjunctive_layout_shows_what_it_replaces() -> None:
+def test_the_conjunctive_layout_shows_what_its_auto_stands_for() -> None:
     rows = _by_key(effective_settings("planar2dof", ["network.layout=conjunctive"]))
-    assert rows["network.stdp.s"] == (0.02, "layout conjunctive [config: 0.005, default]")
-    assert rows["network.drive.input_floor"] == (0.05, "layout conjunctive [config: 0.0, default]")
-    assert rows["network.synapses.incoming_budget"] == (None, "layout conjunctive [config: 128.0, default]")
+    assert rows["network.stdp.s"] == (0.02, 'auto: conjunctive layout [config: "auto", default]')
+    assert rows["network.drive.input_floor"] == (0.05, 'auto: conjunctive layout [config: "auto", default]')
+    assert rows["network.synapses.incoming_budget"] == (None, 'auto: conjunctive layout [config: "auto", default]')
+    assert rows["network.neurons_per_bundle"] == (36, "preset planar2dof")  # set: used by this layout too
     assert rows["network.layout"] == ("conjunctive", "--set")
     assert rows["robot.link_lengths_m"] == ([0.3, 0.3], "preset planar2dof")
     assert rows["servo.seed"] == (100, "default")
 
 
-def test_the_separate_layout_replaces_nothing() -> None:
-    rows = effective_settings("planar2dof")
-    assert not [r for r in rows if r[2].startswith("layout")]
-    assert _by_key(rows)["network.stdp.s"] == (0.005, "default")
+def test_the_separate_layout_resolves_auto_to_the_papers_values() -> None:
+    rows = _by_key(effective_settings("planar2dof"))
+    assert rows["network.stdp.s"] == (0.005, 'auto: separate layout [config: "auto", default]')
+    assert rows["network.synapses.incoming_budget"] == (128.0, 'auto: separate layout [config: "auto", default]')
 
 
 @pytest.mark.parametrize("layout", ["separate", "conjunctive"])
 def test_what_is_shown_is_what_the_engine_gets(layout: str) -> None:
-    """Every key the rows show as replaced by the layout holds, in the built spec, exactly the value shown."""
-    cfg = load_config("planar2dof", [f"network.layout={layout}", "training.iterations=20"])
-    spec = train(cfg).model.spec
-    rows = _by_key(effective_settings("planar2dof", [f"network.layout={layout}", "training.iterations=20"]))
-    for key, (part, field) in SPEC_FIELDS.items():
+    """Every key whose value depends on the layout holds, in the built spec, exactly the value shown."""
+    overrides = [f"network.layout={layout}", "training.iterations=20", "network.neurons_per_bundle=auto"]
+    spec = train(load_config("planar2dof", overrides)).model.spec
+    rows = _by_key(effective_settings("planar2dof", overrides))
+    assert [b.size for b in spec.outputs] == [rows["network.neurons_per_bundle"][0]] * 2
+    for key in (k for k in AUTO_KEYS if k != "network.neurons_per_bundle"):
+        part, field = key.split(".")[1:]
         assert getattr(getattr(spec, part), field) == rows[key][0], key
 
 
@@ -56,7 +59,7 @@ def test_the_command_prints_one_line_a_setting(capsys: pytest.CaptureFixture) ->
     lines = capsys.readouterr().out.splitlines()
     line = next(x for x in lines if x.startswith("network.stdp.s "))
     assert line.split("#")[0].strip() == "network.stdp.s = 0.02"
-    assert line.split("#")[1].strip() == "layout conjunctive [config: 0.005, default]"
+    assert line.split("#")[1].strip() == 'auto: conjunctive layout [config: "auto", default]'
     assert len(lines) == len(effective_settings("planar2dof", ["network.layout=conjunctive"]))
     assert main(["config", "planar2dof", "--set", "network.stdp.s=-1"]) == 2
 

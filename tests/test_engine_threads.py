@@ -21,8 +21,8 @@ from dmsnn.errors import ConfigError
 CASES = [
     ("planar2dof", []),  # no floor: nothing settles
     ("planar2dof", ["network.layout=conjunctive"]),
-    ("planar2dof", ["network.layout=conjunctive", "network.conjunctive.rest_snap_mv=0.01"]),
-    ("planar2dof", ["network.layout=conjunctive", "network.conjunctive.rest_snap_mv=false"]),
+    ("planar2dof", ["network.layout=conjunctive", "network.drive.rest_snap_mv=0.01"]),
+    ("planar2dof", ["network.layout=conjunctive", "network.drive.rest_snap_mv=false"]),
     ("planar2dof", ["network.synapses.outgoing_budget=6.0", "network.synapses.incoming_budget=8.0"]),
     ("planar2dof", ["network.stdp.pairing=all"]),
     ("planar2dof-lif", ["network.layout=conjunctive"]),

@@ -3,6 +3,7 @@
 import json
 import os
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +12,8 @@ from dmsnn.config import load_config
 from dmsnn.errors import ModelFileError
 from dmsnn.modelio import FORMAT_VERSION, atomic_write, load_model, save_model, write_json, write_text
 from dmsnn.training import train
+
+MODELS_0_19 = Path(__file__).parent / "data" / "models-0.19"  # written by dmsnn 0.19.0 (tests/test_one_key.py)
 
 
 @pytest.fixture(scope="module")
@@ -107,24 +110,22 @@ def test_version_1_file_reads_with_identity_transform(model, tmp_path):
 
 
 def test_a_file_from_before_the_input_floor_reads_with_no_floor(tmp_path):
-    """A conjunctive model written by dmsnn < 0.7 was trained with every input current kept."""
-    conj = train(load_config("planar2dof", ["network.layout=conjunctive", "training.iterations=20"])).model
-    assert conj.spec.drive.input_floor == 0.05
-    path = save_model(conj, tmp_path / "m.npz")
+    """A conjunctive model written by dmsnn < 0.7 was trained with every input current kept (a file of 0.19.0, whose
+    [network.conjunctive] held the layout's floor, without it)."""
+    path = MODELS_0_19 / "conjunctive.npz"
     assert load_model(path).spec.drive.input_floor == 0.05
     _rewrite_header(path, tmp_path / "old.npz", lambda h: h["config"]["network"]["conjunctive"].pop("input_floor"))
     back = load_model(tmp_path / "old.npz")
     assert back.spec.drive.input_floor == 0.0
-    assert back.config["network"]["conjunctive"]["input_floor"] == 0.0
+    assert back.config["network"]["drive"]["input_floor"] == 0.0
 
 
 def test_a_file_from_before_the_centres_margin_reads_with_the_centres_on_the_box(tmp_path):
     """A centres-code model written by dmsnn < 0.10 spread its centres over the joint box itself and drew its
-    postures uniformly: read with both margins 0, so that it rebuilds the code it was trained with."""
-    cfg = load_config("ur5e-kinematic", ["training.iterations=20", "network.conjunctive.max_input_neurons=640"])
-    model = train(cfg).model
-    assert model.spec.inputs[0].codes[0].margin == 0.15
-    path = save_model(model, tmp_path / "m.npz")
+    postures uniformly: read with both margins 0, so that it rebuilds the code it was trained with (a centres-code
+    file of 0.19.0 without them)."""
+    path = MODELS_0_19 / "conjunctive-set.npz"
+    assert load_model(path).spec.inputs[0].codes[0].margin == 0.15
 
     def as_older(header):
         for key in ("centres_margin", "edge_margin"):

@@ -40,7 +40,7 @@ def test_the_settled_path_and_the_dense_loop_snap_alike():
 
 
 def test_the_snap_changes_the_network_and_brings_inputs_to_rest_sooner():
-    plain_overrides = [*SNAP[:-1], "network.conjunctive.rest_snap_mv=false"]  # the layout's own snap off too
+    plain_overrides = [*SNAP[:-1], "network.drive.rest_snap_mv=false"]  # off: the layout's "auto" is on
     (snapped, ext), (plain, _) = (spec_and_currents("planar2dof", o, 20) for o in (SNAP, plain_overrides))
     assert snapped.drive.rest_snap_mv == 0.001 and plain.drive.rest_snap_mv is None
     rest_v, rest_u = (r[: snapped.n_inputs] for r in resting_state(snapped))

@@ -34,7 +34,7 @@ def spec_and_currents(preset: str, overrides: list[str], k: int, seed: int = 0):
 
 CASES = [
     ("planar2dof", ["network.drive.input_floor=0.05"]),
-    ("planar2dof", ["network.layout=conjunctive", "network.conjunctive.input_floor=0.01"]),
+    ("planar2dof", ["network.layout=conjunctive", "network.drive.input_floor=0.01"]),
 ]
 
 
@@ -77,7 +77,7 @@ def test_control_runs_and_set_state_after_training_stay_bit_identical():
 def test_without_a_floor_the_settled_path_still_runs():
     """With no floor a Gaussian tail gives every input a new current each run, so nothing settles; the settled
     path runs all the same: its layer-by-layer loop is the faster one (docs/engine.md), and it is exact."""
-    spec, _ = spec_and_currents("planar2dof", ["network.layout=conjunctive", "network.conjunctive.input_floor=0"], 1)
+    spec, _ = spec_and_currents("planar2dof", ["network.layout=conjunctive", "network.drive.input_floor=0"], 1)
     assert make_simulator(spec)._topology.skip_settled is True
 
 

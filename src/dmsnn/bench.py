@@ -1,7 +1,7 @@
 """Engine benchmark: ms per 80 ms training iteration (exact STDP, after JIT) and per control period; the dense loop
 (every neuron every step) beside the default one (settled inputs skipped, one thread) and the default one on every
 thread of Numba's pool (``engine.numba.threads``) in the same run, and a conjunctive network with the defaults of
-0.18.0 beside today's (:data:`PREVIOUS_DEFAULTS`); with ``peers``, Brian2 and NEST on the same network in the same
+0.18.0 beside today's (:func:`previous_defaults`); with ``peers``, Brian2 and NEST on the same network in the same
 run (:mod:`dmsnn.peers`)."""
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from .control.online_learning import AdaptiveDmsnnController
 from .engine import Simulator, backend_class, make_simulator, simulator_for
 from .errors import ConfigError
 from .model.from_config import build_spec, differential_map_layout
+from .model.layouts import SeparateLayout
 from .model.network import NetworkSpec
 from .model.trained import TrainedModel
 from .peers import peer_ms
@@ -47,10 +48,15 @@ LEARNING_BUDGET_MS = {"4dof-conjunctive": 1.0}
 DEFAULT_LEARNING_BUDGET_MS = 5.0
 BENCH_CHUNKS = 8  # the timed loops take turns in this many chunks of their stimuli (_interleaved_train_ms)
 BENCH_ROUNDS = 3  # control periods: the least of this many rounds, taking turns (_interleaved_control_ms)
-# the conjunctive layout's defaults before 0.19.0 (no rest snap, the network's output size): conjunctive networks are
-# also timed with them, beside today's defaults (docs/engine.md)
-PREVIOUS_DEFAULTS = ("network.conjunctive.rest_snap_mv=false", "network.conjunctive.neurons_per_bundle=false")
 PAPER_MS = 10.0  # paper Table compare: 80 ms of simulated time took 10 ms on NeMo
+
+
+def previous_defaults(preset: str | None, overrides: tuple[str, ...]) -> tuple[str, ...]:
+    """The conjunctive layout's defaults before 0.19.0, as overrides of ``preset``: no rest snap, and the output size
+    the config gives the paper's layout (0.18 gave the conjunctive layout the network's). Conjunctive networks are
+    also timed with them, beside today's defaults (docs/engine.md)."""
+    net = load_config(preset, (*overrides, "network.layout=separate"))["network"]
+    return ("network.drive.rest_snap_mv=false", f"network.neurons_per_bundle={SeparateLayout.output_size_of(net)}")
 
 
 PEER_SIZES = ("2dof", "4dof")  # the sizes the peers run (the conjunctive ones are much slower on them)
@@ -82,7 +88,8 @@ def bench_network(
         "silent": (make_simulator(spec), silent, None),
     }
     if cfg["network"]["layout"] == "conjunctive":  # the defaults of 0.18.0, on the same samples (its own outputs)
-        cfg_old = load_config(preset, (*overrides, *PREVIOUS_DEFAULTS))
+        previous = previous_defaults(preset, overrides)
+        cfg_old = load_config(preset, (*overrides, *previous))
         _, spec_old, ext_old = network_and_stimuli(cfg_old, n_joints, task_dim, iterations, seed)
         variants["previous"] = (make_simulator(spec_old), ext_old, cfg_old)
     threads = backend_class("numba").max_threads()
@@ -97,7 +104,7 @@ def bench_network(
     activity = control_activity(cfg, ranges, variants["default"][0], n_joints, task_dim, seed + 1)
     extra: dict[str, Any] = {"threads": threads}
     if "previous" in train:
-        extra["previous_defaults"] = list(PREVIOUS_DEFAULTS)
+        extra["previous_defaults"] = list(previous)
         extra["previous_n_neurons"] = variants["previous"][0].spec.n_neurons
         extra["previous_ms_per_iteration"] = train["previous"][0]
         extra["previous_control_ms_per_period"], extra["previous_control_learning_ms_per_period"] = control["previous"]

@@ -21,7 +21,9 @@ from typing import Any
 import tomli_w
 
 from .errors import ConfigError
-from .model.layouts import Task, make_layout
+from .model.layouts import LAYOUTS, Task, make_layout
+from .model.layouts.base import AUTO_KEYS, paper_values
+from .model.layouts.conjunctive import AUTO_WEIGHT_SCALES
 from .model.neurons import DEFAULT_MODEL
 from .params import number, params_of, toml_value
 from .settings import SECTIONS, defaults
@@ -264,10 +266,111 @@ def load_config(source: str | Path | Mapping[str, Any] | None = None, overrides:
 
 
 def _merged(source: str | Path | Mapping[str, Any] | None, overrides: Iterable[str]) -> dict[str, Any]:
-    """Defaults ← file or preset name (or dict) ← overrides, as given (not validated: "auto" still "auto")."""
-    cfg = with_defaults({} if source is None else source if isinstance(source, Mapping) else _read(source))
+    """Defaults ← file or preset name (or dict) ← overrides, as given (not validated: "auto" still "auto"), the
+    file's ``[with_layout.NAME]`` values of the run's layout taken in beneath the overrides."""
+    given = _given(source)
+    cfg = with_defaults({k: v for k, v in given.items() if k != "with_layout"})
+    overrides = list(overrides)
+    keys = {".".join(parse_override(text)[0]) for text in overrides}
+    for old, key in OLD_CONJUNCTIVE_KEYS.items():
+        if f"network.conjunctive.{old}" in keys:
+            raise ConfigError(
+                f"network.conjunctive.{old} is {key} since dmsnn 0.20 (one key for every layout): set that"
+            )
     apply_overrides(cfg, overrides)
+    _take_layout_values(cfg, given, keys)
     return cfg
+
+
+def _given(source: str | Path | Mapping[str, Any] | None) -> dict[str, Any]:
+    """The config file or preset (or dict) as given, its 0.19 keys migrated (:func:`_migrated_0_19`)."""
+    if source is None:
+        return {}
+    return _migrated_0_19(copy.deepcopy(dict(source)) if isinstance(source, Mapping) else _read(source))
+
+
+# The keys of [network.conjunctive] that dmsnn 0.19 had for values of the network's own keys, with the key each is
+# now; with that layout they replaced those keys (its outgoing budget replaced the incoming one too)
+OLD_CONJUNCTIVE_KEYS = {
+    "s": "network.stdp.s",
+    "input_current": "network.drive.input_current",
+    "input_floor": "network.drive.input_floor",
+    "rest_snap_mv": "network.drive.rest_snap_mv",
+    "neurons_per_bundle": "network.neurons_per_bundle",
+    "outgoing_budget": "network.synapses.outgoing_budget",
+}
+
+
+def _migrated_0_19(given: dict[str, Any]) -> dict[str, Any]:
+    """A config as written for dmsnn 0.19, whose ``[network.conjunctive]`` set the network's values for that layout:
+    each such key becomes the same value in ``[with_layout.conjunctive]`` (``false`` for the output size or the rest
+    snap meant the network's own: the file's, else the paper's). ConfigError where the file sets the network's own
+    key to another value (one of the two was ignored), and for ``centres_weight_scale`` (now ``weight_scale``,
+    whose "auto" depends on the posture code)."""
+    network = given.get("network")
+    conj = network.get("conjunctive") if isinstance(network, dict) else None
+    if not isinstance(conj, dict):
+        return given
+    if "centres_weight_scale" in conj:
+        raise ConfigError(
+            "network.conjunctive.centres_weight_scale is network.conjunctive.weight_scale since dmsnn 0.20 (one "
+            f'multiplier; "auto": {AUTO_WEIGHT_SCALES}, by the posture code): set that one'
+        )
+    file_values = _leaves(given)
+    for old in [k for k in OLD_CONJUNCTIVE_KEYS if k in conj]:
+        key, value = OLD_CONJUNCTIVE_KEYS[old], conj.pop(old)
+        if value is False or value is None:
+            value = file_values.get(key, paper_values()[key])
+        pairs = {key: value} | ({"network.synapses.incoming_budget": False} if old == "outgoing_budget" else {})
+        for new, v in pairs.items():
+            if new in file_values and file_values[new] != v:
+                raise ConfigError(
+                    f"network.conjunctive.{old} = {toml_value(value)} (dmsnn 0.19's key for the conjunctive layout) "
+                    f"and {new} = {toml_value(file_values[new])}: one key holds this value now; keep {new} (or give "
+                    "the conjunctive layout its own in [with_layout.conjunctive])"
+                )
+            set_value(given, ["with_layout", "conjunctive", *new.split(".")], v, "[with_layout.conjunctive]")
+    return given
+
+
+def _take_layout_values(cfg: dict[str, Any], given: Mapping[str, Any], overridden: set[str]) -> None:
+    """Set in ``cfg`` (in place) the values the file gives in ``[with_layout.NAME]`` for the run's layout
+    (``network.layout``, "auto" resolved on ``cfg``'s robot), each a key of :data:`AUTO_KEYS` checked as that key,
+    unless ``--set`` gives it (``overridden``). ConfigError for another key, an unknown layout, or a value the file
+    also gives as the key itself, differently."""
+    from .robots import make_robot
+
+    tables = given.get("with_layout", {})
+    if not isinstance(tables, dict):
+        raise ConfigError("[with_layout] must be a table of layout names")
+    scoped: dict[str, dict[str, Any]] = {}
+    for name, table in tables.items():
+        if name not in LAYOUTS or not isinstance(table, dict):
+            raise ConfigError(f"[with_layout.{name}]: a table per layout, one of {sorted(LAYOUTS)}")
+        scoped[name] = _leaves(table)
+        for key, value in scoped[name].items():
+            if key not in AUTO_KEYS:
+                raise ConfigError(
+                    f"with_layout.{name}.{key}: only the keys whose default depends on the layout may be given for "
+                    f"one layout: {list(AUTO_KEYS)}"
+                )
+            section, field = key.rsplit(".", 1)
+            SCHEMA[section][field](f"with_layout.{name}.{key}", value)
+    layout = cfg["network"]["layout"]
+    if layout == "auto":
+        try:
+            layout = auto_layout(make_robot(cfg["robot"]).n_joints)[0]
+        except (ValueError, TypeError, KeyError):  # validate refuses the robot, naming the field
+            return
+    file_values = _leaves({k: v for k, v in given.items() if k != "with_layout"})
+    for key, value in scoped.get(layout, {}).items():
+        if key in file_values and file_values[key] != value:
+            raise ConfigError(
+                f"with_layout.{layout}.{key} = {toml_value(value)} and {key} = {toml_value(file_values[key])}: "
+                f"give one of them"
+            )
+        if key not in overridden:
+            set_value(cfg, key.split("."), value, f"with_layout.{layout}.{key}")
 
 
 def _leaves(node: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -325,6 +428,12 @@ def _auto_resolved(
         out["network.layout"] = auto_layout(n_joints)
     if cfg["network"]["layout"] == "conjunctive" and cfg["network"]["conjunctive"]["directions"] == "auto":
         out["network.conjunctive.directions"] = (layout.n_directions, f"auto: a {task_dim}-D task")
+    if cfg["network"]["layout"] == "conjunctive" and cfg["network"]["conjunctive"]["weight_scale"] == "auto":
+        out["network.conjunctive.weight_scale"] = (layout.control_weight_scale(), f"auto: {layout.posture[0]} code")
+    values, given = layout.auto_values(), _leaves(cfg)
+    for key in AUTO_KEYS:
+        if given[key] == "auto":
+            out[key] = (values[key], f"auto: {layout.name} layout")
     arm = f"auto: {n_joints} joints for a {task_dim}-D task"
     for key, value in zip(("path_gain_per_s", "integral_gain_per_s"), auto_loop_gains(n_joints, task_dim)):
         if cfg["servo"][key] == "auto":
@@ -335,10 +444,9 @@ def _auto_resolved(
 def effective_settings(source: str | Path | None = None, overrides: Iterable[str] = ()) -> list[tuple[str, Any, str]]:
     """Every setting of the validated config as (dotted key, value, where it came from), in the defaults' order.
 
-    Where: ``default``, ``preset NAME`` or ``file PATH`` (the config given), ``--set``, or ``layout NAME`` for the
-    keys the network layout replaces (the engine gets that value, not the config's: :meth:`Layout.config_overrides`;
-    the config's value and origin follow in brackets), or ``auto: ...`` for an "auto" setting, shown as the value
-    it stands for on the config's robot."""
+    Where: ``default``, ``preset NAME`` or ``file PATH`` (the config given; ``[with_layout.NAME]`` added for a value
+    the file gives for the run's layout only), ``--set``, or ``auto: ...`` for an "auto" setting, shown as the value
+    it stands for on the config's robot and layout (``auto: conjunctive layout``...)."""
     from .robots import make_robot
 
     overrides = list(overrides)
@@ -346,22 +454,21 @@ def effective_settings(source: str | Path | None = None, overrides: Iterable[str
     cfg = validate(requested)
     origin = {key: "default" for key in _leaves(defaults())}
     if source is not None:
-        given = _read(source)
+        given = _given(source)
         if "robot" in given:  # a robot table is described whole: the defaults' robot keys are not in the config
             origin = {k: v for k, v in origin.items() if not k.startswith("robot.")}
         where = f"preset {source}" if str(source) in preset_names() else f"file {source}"
+        scoped = given.pop("with_layout", {}).get(cfg["network"]["layout"], {})
         origin |= {key: where for key in _leaves(given)}
+        origin |= {key: f"{where} [with_layout.{cfg['network']['layout']}]" for key in _leaves(scoped)}
     for text in overrides:
         origin[".".join(parse_override(text)[0])] = "--set"
     robot = make_robot(cfg["robot"])
     layout = make_layout(cfg["network"], Task.differential_map(robot.n_joints, robot.task_dim))
-    replaced = layout.config_overrides()
     auto = _auto_resolved(cfg, requested, layout, robot.n_joints, robot.task_dim)
     rows = []
     for key, value in _leaves(cfg).items():
-        if key in replaced:
-            rows.append((key, replaced[key], f"layout {layout.name} [config: {toml_value(value)}, {origin[key]}]"))
-        elif key in auto:
+        if key in auto:
             given = f"{toml_value('auto')}, {origin.get(key, 'default')}"  # what every "auto" key was given
             rows.append((key, auto[key][0], f"{auto[key][1]} [config: {given}]"))
         else:

@@ -29,10 +29,10 @@ from typing import IO, Any
 
 import numpy as np
 
-from .config import validate, with_defaults
+from .config import OLD_CONJUNCTIVE_KEYS, validate, with_defaults
 from .engine import Weights
 from .errors import ConfigError, ModelFileError, OutputPathError
-from .model.from_config import coded_dim
+from .model.from_config import coded_dim, differential_map_layout
 from .model.trained import PostureRecord, TrainedModel
 from .robots import make_robot
 from .training.trainer import network_size
@@ -483,7 +483,7 @@ def load_model(path: str | Path) -> TrainedModel:
             older = _world_of_older_files(
                 _conjunctive_of_older_files(_layout_of_older_files(header["config"])), "posture_theta" in members
             )
-            config = validate(with_defaults(older))
+            config = _validated_one_key(with_defaults(older), *members["linear_map"][0])
             _posture_record_present(path, header, config, "posture_theta" in members or "posture_x" in members)
             spec_shape = _network_shape(path, config, header, members)
             w_exc, w_inh, lin = z["w_exc"], z["w_inh"], z["linear_map"]
@@ -605,12 +605,56 @@ def _layout_of_older_files(config: Any) -> Any:
 
 
 def _conjunctive_of_older_files(config: Any) -> Any:
-    """``config`` with each :data:`OLDER_CONJUNCTIVE` setting it has none of set to its older value."""
+    """``config`` with each :data:`OLDER_CONJUNCTIVE` setting it has none of set to its older value, where it is a
+    file's of dmsnn 0.19 or older (whose ``[network.conjunctive]`` always holds ``s``: :data:`CONJUNCTIVE_0_19`)."""
     network = config.get("network") if isinstance(config, dict) else None
     conj = network.get("conjunctive") if isinstance(network, dict) else None
-    if isinstance(conj, dict) and not OLDER_CONJUNCTIVE.keys() <= conj.keys():
+    if isinstance(conj, dict) and "s" in conj and not OLDER_CONJUNCTIVE.keys() <= conj.keys():
         return {**config, "network": {**network, "conjunctive": {**OLDER_CONJUNCTIVE, **conj}}}
     return config
+
+
+# dmsnn 0.19's [network.conjunctive] keys for values of the network's own keys (dmsnn.config.OLD_CONJUNCTIVE_KEYS)
+# and centres_weight_scale, each with the value 0.19 read where a file has none (its default)
+CONJUNCTIVE_0_19 = {
+    "s": 0.02,
+    "input_current": 12.0,
+    "input_floor": 0.05,
+    "rest_snap_mv": 0.001,
+    "neurons_per_bundle": 68,
+    "outgoing_budget": 24.0,
+    "centres_weight_scale": 64.0,
+}
+
+
+def _validated_one_key(config: Any, n_joints: int, task_dim: int) -> dict[str, Any]:
+    """``config`` validated; where it is a file's of dmsnn 0.19 or older (its ``[network.conjunctive]`` holds
+    :data:`CONJUNCTIVE_0_19` keys), those keys migrated as that version read them: with the conjunctive layout each
+    one not off replaced the network's own key (the outgoing budget turned the incoming one off), and
+    ``centres_weight_scale`` replaced ``weight_scale`` with the centres code; with the separate layout they were
+    unused, and are dropped."""
+    network = config.get("network") if isinstance(config, dict) else None
+    conj = network.get("conjunctive") if isinstance(network, dict) else None
+    if not isinstance(conj, dict) or not conj.keys() & CONJUNCTIVE_0_19.keys():
+        return validate(config)
+    conj = dict(conj)
+    old = {key: conj.pop(key, value) for key, value in CONJUNCTIVE_0_19.items()}
+    centres_scale = old.pop("centres_weight_scale")
+    network = {k: dict(v) if isinstance(v, dict) else v for k, v in network.items()} | {"conjunctive": conj}
+    if network.get("layout") == "conjunctive":
+        for key, value in old.items():
+            *parts, name = OLD_CONJUNCTIVE_KEYS[key].split(".")[1:]
+            node = network.get(parts[0]) if parts else network
+            if value is not None and isinstance(node, dict):
+                node[name] = value
+        if isinstance(network.get("synapses"), dict):
+            network["synapses"]["incoming_budget"] = None
+    validated = validate({**config, "network": network})
+    if validated["network"]["layout"] == "conjunctive" and centres_scale != conj.get("weight_scale"):
+        if differential_map_layout(validated, n_joints, task_dim).posture[0] == "centres":
+            validated["network"]["conjunctive"]["weight_scale"] = centres_scale
+            validated = validate(validated)
+    return validated
 
 
 def _postures(path: Path, arrays: list[np.ndarray], linear_shape: tuple[int, ...]) -> PostureRecord | None:

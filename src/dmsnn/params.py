@@ -58,6 +58,20 @@ def param(default: Any, check: Check, unit: str = "", doc: str = "", paper: bool
     return dataclasses.field(default=value, metadata=meta)
 
 
+def layout_param(value: Any, check: Check, unit: str = "", doc: str = "", paper: bool = False) -> Any:
+    """A dataclass field declaring a setting whose value depends on the network layout: its config default is
+    ``"auto"``, which the layout resolves (:meth:`dmsnn.model.layouts.Layout.auto_values`); ``value`` is the paper's
+    (separate) layout's, and the field's own default (a spec built without a config gets it)."""
+    field = param(value, check, unit, doc, paper)
+    meta = {"param": Param("auto", auto_or(check), unit, doc, paper), "layout_value": field.default}
+    return dataclasses.field(default=field.default, metadata=meta)
+
+
+def layout_values(cls: type) -> dict[str, Any]:
+    """The paper's layout's value of each :func:`layout_param` setting of a dataclass (its field default)."""
+    return {f.name: f.metadata["layout_value"] for f in dataclasses.fields(cls) if "layout_value" in f.metadata}
+
+
 def params_of(cls: type) -> dict[str, Param]:
     """The declared settings of a dataclass, in declaration order."""
     return {f.name: f.metadata["param"] for f in dataclasses.fields(cls) if "param" in f.metadata}
@@ -125,6 +139,15 @@ def optional(inner: Check) -> Check:
         return inner(field, value)
 
     return Check(check, f"false (off) or {inner.allowed}")
+
+
+def auto_or(inner: Check) -> Check:
+    """``"auto"`` (resolved where the setting is used), else ``inner``."""
+
+    def check(field: str, value: Any) -> Any:
+        return value if value == "auto" else inner(field, value)
+
+    return Check(check, f'"auto" or {inner.allowed}')
 
 
 def pair(lo: float, hi: float) -> Check:

@@ -18,6 +18,7 @@ from typing import Any
 from .engine import BACKENDS
 from .engine.options import TABLES as ENGINE_TABLES
 from .model.layouts import LAYOUTS
+from .model.layouts.base import AUTO_KEYS, PAPER_NEURONS_PER_BUNDLE
 from .model.layouts.conjunctive import ConjunctiveLayout
 from .model.network import DriveSpec, InhibitionSpec, SynapseSpec, TimingSpec
 from .model.neurons import NEURON_TABLE
@@ -28,6 +29,7 @@ from .params import (
     SEEDS,
     choice,
     choices,
+    layout_param,
     number,
     number_or_choice,
     numbers,
@@ -68,11 +70,11 @@ class Network:
         '"separate": 1-D bundles (the paper\'s); "conjunctive": joint (theta, direction) code; "auto": conjunctive '
         "for an arm of more than 2 joints, else separate (docs/layouts.md)",
     )
-    neurons_per_bundle: int = param(
-        36,
+    neurons_per_bundle: int = layout_param(
+        PAPER_NEURONS_PER_BUNDLE,
         number(2, 4096, integer=True),
         "",
-        "neurons per bundle (the outputs' too, unless the layout sets its own)",
+        "neurons per bundle: the separate layout's inputs and outputs, the conjunctive layout's outputs",
         paper=True,
     )
     tuning_width_steps: float = param(1.5, number(0.0, 100.0, lo_open=True), "grid steps", "Gaussian tuning sigma")
@@ -457,6 +459,15 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
 
+def _auto_note(key: str) -> str:
+    """What "auto" stands for with each layout, for a key of :data:`AUTO_KEYS` (else nothing)."""
+    if key not in AUTO_KEYS:
+        return ""
+    return (
+        ' ("auto": ' + ", ".join(f"{toml_value(cls.auto_values()[key])} {name}" for name, cls in LAYOUTS.items()) + ")"
+    )
+
+
 def reference() -> str:
     """Every setting as Markdown tables, one per config table: default, allowed values, unit, meaning ([paper]:
     the paper's value). docs/settings.md is this text (tested), written by ``dmsnn config --reference``."""
@@ -469,6 +480,11 @@ def reference() -> str:
         "is written from those declarations by `dmsnn config --reference` (a test keeps it current).",
         "`dmsnn config CONFIG [--set ...]` prints the values a run gets and where each came from.",
         "",
+        'A default of `"auto"` is resolved where the value is used; for the keys whose value depends on the network',
+        "layout, each layout resolves it to its own (given in brackets). A value a config or `--set` gives is used by",
+        "every layout; a config file may give one of these keys for one layout only, in a table `[with_layout.NAME]`",
+        "(`network.stdp.s = 0.003` there), beneath `--set` (docs/layouts.md).",
+        "",
         "## [robot]",
         "",
         "Described whole by a config's `[robot]` table (its keys depend on `kind`: docs/robots.md); the default is",
@@ -479,7 +495,7 @@ def reference() -> str:
         lines += ["", f"## [{name}]", "", f"{summary} Declared by `{cls.__module__}.{cls.__qualname__}`.", ""]
         lines += ["| key | default | allowed | unit | meaning |", "|---|---|---|---|---|"]
         for key, p in params_of(cls).items():
-            doc = _cell(p.doc) + (" **[paper]**" if p.paper else "")
+            doc = _cell(p.doc + _auto_note(f"{name}.{key}")) + (" **[paper]**" if p.paper else "")
             default = _cell(toml_value(p.default))
             lines.append(f"| `{key}` | `{default}` | {_cell(p.check.allowed)} | {p.unit} | {doc} |")
     return "\n".join(lines) + "\n"

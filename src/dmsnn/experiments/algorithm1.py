@@ -67,7 +67,7 @@ def step_config(cfg: Mapping[str, Any], b: float, settings: TuneSettings) -> tup
     spec = prepared.spec
     out = izhikevich_neuron(new["network"]["output_neuron"], "network.output_neuron")
     analysis = describe(out, new["network"]["drive"]["output_bias"] * out.bifurcation_current)
-    ce = excitatory_bound(spec, settings.target_rate_hz, settings.rho)
+    ce = excitatory_bound(spec, settings.target_rate_hz, settings.rho, prepared.values)
     c_e = float(np.clip(ce["c_e"], 0.5, 50.0))
     lr = learning_rate(spec, prepared.values, itr, c_e)
     new["network"]["synapses"].update(c_e=c_e, c_i=-c_e)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import time
 from collections.abc import Mapping
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -222,7 +223,7 @@ def _figures(
         out / "weights_update.png",
         vmax=cfg["network"]["synapses"]["c_e"],
     )
-    figures.plot_stdp_windows(cfg["network"]["stdp"], out / "stdp.png")
+    figures.plot_stdp_windows(asdict(spec.stdp), out / "stdp.png")  # the rule it trained with ("auto" resolved)
     layouts = [(f"{main['layout']} layout ({main['n_neurons']} neurons)", model)] + [
         (f"{r['layout']} layout ({r['n_neurons']} neurons)", r["model"])
         for r in runs

@@ -22,11 +22,20 @@ from ..engine import Weights, simulator_for
 from ..model import NetworkSpec
 from ..model.from_config import layout_spec
 from ..model.layouts import ConjunctiveLayout, Layout, SeparateLayout, Task
+from ..model.layouts.base import paper_values, resolve_auto
 from ..modelio import write_json, write_text
 from ..training.trainer import learn
 from . import figures
 
 LAYOUTS = ("1d", "2d")
+# the settings both layouts resolve to the paper's values where they are "auto" (the others, "2d" to the conjunctive
+# layout's: its input floor and rest snap)
+PAPER_SCALE = (
+    "network.stdp.s",
+    "network.drive.input_current",
+    "network.synapses.incoming_budget",
+    "network.synapses.outgoing_budget",
+)
 TASK = Task(scalars=("n1", "n2"), outputs=("n_sum",))
 
 
@@ -36,26 +45,18 @@ def summation_layout(cfg: Mapping[str, Any], layout: str) -> Layout:
     n, width = sm["neurons_per_bundle"], net["tuning_width_steps"]
     if layout == "1d":
         return SeparateLayout(TASK, n, width, neurons_per_bundle=n, width_steps=width)
-    if layout == "2d":  # the network's own plasticity settings, as for (a): the comparison is of layouts only
-        return ConjunctiveLayout(
-            TASK,
-            n,
-            width,
-            grid=n,
-            width_steps=width,
-            s=None,
-            outgoing_budget=None,
-            input_current=None,
-            weight_scale=1.0,
-        )
+    if layout == "2d":
+        return ConjunctiveLayout(TASK, n, width, grid=n, width_steps=width, weight_scale=1.0)
     raise ValueError(f"layout must be one of {list(LAYOUTS)}, got {layout!r}")
 
 
 def summation_spec(cfg: Mapping[str, Any], layout: str) -> NetworkSpec:
-    """The network of one layout (``"1d"`` separate or ``"2d"`` joint encoding)."""
+    """The network of one layout (``"1d"`` separate or ``"2d"`` joint encoding). Both have the paper's plasticity
+    and drive scale (:data:`PAPER_SCALE`, where "auto"): the comparison is of layouts only."""
     lo, hi = cfg["summation"]["value_range"]
     ranges = {"n1": (lo, hi), "n2": (lo, hi), "n_sum": (2 * lo, 2 * hi)}
-    return layout_spec(cfg, summation_layout(cfg, layout), ranges)
+    net = resolve_auto(cfg["network"], paper_values(), PAPER_SCALE)
+    return layout_spec({**cfg, "network": net}, summation_layout(cfg, layout), ranges)
 
 
 def _values(cfg: Mapping[str, Any], layout: str, pairs: np.ndarray) -> dict[str, np.ndarray]:

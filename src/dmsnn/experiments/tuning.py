@@ -8,6 +8,7 @@ from typing import Any
 
 from ..config import dumps_toml
 from ..execution import Executor, using
+from ..model.layouts import LAYOUTS
 from ..model.neurons import IzhikevichParams
 from ..modelio import write_json, write_text
 from ..training.trainer import train
@@ -37,7 +38,7 @@ def neuron_figures(cfg: Mapping[str, Any], out: Path) -> list[Path]:
             ],
             out / "fi_curves.png",
         ),
-        figures.plot_stdp_windows(net["stdp"], out / "stdp.png"),
+        figures.plot_stdp_windows(LAYOUTS[net["layout"]].resolve(net)["stdp"], out / "stdp.png"),
     ]
 
 

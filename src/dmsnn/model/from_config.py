@@ -13,9 +13,9 @@ from .neurons import neuron_from_table
 from .stdp import StdpRule
 
 
-def spec_from_config(cfg: Mapping[str, Any], bundles: tuple[Bundle, ...]) -> NetworkSpec:
-    """A network of the given bundles with the synapse, STDP, inhibition, drive and timing settings of ``cfg``."""
-    net = cfg["network"]
+def spec_from_config(net: Mapping[str, Any], bundles: tuple[Bundle, ...]) -> NetworkSpec:
+    """A network of the given bundles with the synapse, STDP, inhibition, drive and timing settings of the
+    ``[network]`` table ``net`` (its "auto" settings resolved: :meth:`Layout.resolve`)."""
     return NetworkSpec(
         bundles,
         synapses=SynapseSpec(**net["synapses"]),
@@ -27,10 +27,10 @@ def spec_from_config(cfg: Mapping[str, Any], bundles: tuple[Bundle, ...]) -> Net
 
 
 def layout_spec(cfg: Mapping[str, Any], layout: Layout, ranges: Ranges) -> NetworkSpec:
-    """The network of ``layout`` over ``ranges``, with the settings the layout owns applied."""
+    """The network of ``layout`` over ``ranges``, its "auto" settings resolved for the layout."""
     net = cfg["network"]
     bundles = layout.bundles(ranges, neuron_from_table(net["input_neuron"]), neuron_from_table(net["output_neuron"]))
-    return layout.adjust(spec_from_config(cfg, bundles))
+    return spec_from_config(layout.resolve(net), bundles)
 
 
 def coded_dim(cfg: Mapping[str, Any], n_joints: int, task_dim: int) -> int:

@@ -14,14 +14,13 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..params import choice, number, optional, param
+from ..params import choice, layout_param, number, optional, param
 from .coding import CentresCode, DirectionCode, PopulationCode
 from .inhibition import lateral_inhibition
 from .neurons import NeuronModel
 from .stdp import StdpRule
 
 Role = Literal["input", "output"]
-# ranges shared by a general setting and the conjunctive layout's setting that replaces it
 INPUT_CURRENT = number(0.0, 1000.0)
 INPUT_FLOOR = number(0.0, 0.5)  # a fraction of the peak input current (docs/engine.md)
 BUDGET = number(0.0, 1e9, lo_open=True)
@@ -121,8 +120,12 @@ class SynapseSpec:
         "",
         "the inhibitory synapse of a pair gets the same STDP change (NeMo) or its opposite",
     )
-    incoming_budget: float | None = param(128.0, optional(BUDGET), "", "per-output cap on sum |w| (not in the paper)")
-    outgoing_budget: float | None = param(False, optional(BUDGET), "", "per-input cap on sum |w| (not in the paper)")
+    incoming_budget: float | None = layout_param(
+        128.0, optional(BUDGET), "", "per-output cap on sum |w| (not in the paper)"
+    )
+    outgoing_budget: float | None = layout_param(
+        False, optional(BUDGET), "", "per-input cap on sum |w| (not in the paper)"
+    )
 
 
 @dataclass(frozen=True)
@@ -153,17 +156,17 @@ class DriveSpec:
     the engine integrates it; every backend applies it after the reset; docs/engine.md).
     """
 
-    input_current: float = param(4.0, INPUT_CURRENT, "x I*", "peak input current, of the input neuron's I*")
+    input_current: float = layout_param(4.0, INPUT_CURRENT, "x I*", "peak input current, of the input neuron's I*")
     teacher_current: float = param(
         4.0, number(0.0, 1000.0), "x I*", "peak teaching current in training, of the output neuron's I*"
     )
     output_bias: float = param(
         0.75, number(0.0, 10.0), "x I*", "control-time tonic current of the outputs, of their I*"
     )
-    input_floor: float = param(
+    input_floor: float = layout_param(
         0.0, INPUT_FLOOR, "", "input currents below this fraction of their peak are 0 (docs/engine.md)"
     )
-    rest_snap_mv: float | None = param(
+    rest_snap_mv: float | None = layout_param(
         None,
         optional(REST_SNAP),
         "mV",

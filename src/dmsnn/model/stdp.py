@@ -7,12 +7,12 @@ from typing import Literal
 
 import numpy as np
 
-from ..params import choice, number, param
+from ..params import choice, layout_param, number, param
 
 RuleKind = Literal["symmetric", "antisymmetric"]
 DecaySign = Literal["negative", "printed"]
 Pairing = Literal["nearest", "all"]
-STDP_AMPLITUDE = number(0.0, 100.0)  # also the conjunctive layout's network.conjunctive.s
+STDP_AMPLITUDE = number(0.0, 100.0)
 TIME_CONSTANT = number(0.0, 1000.0, lo_open=True)
 
 
@@ -37,7 +37,9 @@ class StdpRule:
     """
 
     kind: RuleKind = param("symmetric", choice("symmetric", "antisymmetric"), "", "learning window", paper=True)
-    s: float = param(0.005, STDP_AMPLITUDE, "", "symmetric amplitude S (the paper's 0.05 saturates with 1 ms pulses)")
+    s: float = layout_param(
+        0.005, STDP_AMPLITUDE, "", "symmetric amplitude S (the paper's 0.05 saturates with 1 ms pulses)"
+    )
     tau1_ms: float = param(20.0, TIME_CONSTANT, "ms", "symmetric: potentiation for |dt| < tau1", paper=True)
     tau2_ms: float = param(18.0, TIME_CONSTANT, "ms", "symmetric: decay of the window", paper=True)
     s_a: float = param(0.005, number(0.0, 100.0), "", "antisymmetric depression amplitude S_a")

@@ -27,27 +27,42 @@ S is then set so that these pairs would reach C_E after ``fill`` * Itr* iteratio
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from ..model import NetworkSpec
+from ..model.network import floored
 from ..model.neurons import NeuronModel
 from ..training.trainer import learn
 from .analysis import fi_curve
 
 
-def input_spike_rate(spec: NetworkSpec, n_positions: int = 9) -> float:
-    """R: mean total spikes per ms of all input neurons for encoded values across each bundle's range."""
+def input_spike_rate(
+    spec: NetworkSpec, n_positions: int = 9, values: Mapping[str, np.ndarray] | None = None, n_samples: int = 100
+) -> float:
+    """R: mean total spikes per ms of all input neurons. A 1-D bundle's (the paper's layout) over ``n_positions``
+    values across its range; a product-code bundle's (the conjunctive layout's, whose joint posture and direction
+    space has no one range to sweep) over the first ``n_samples`` of the training ``values`` given for it, from its
+    currents as the engine gets them (floored)."""
     total = 0.0
     for b in spec.inputs:
-        if len(b.codes) != 1:
-            raise ValueError("input_spike_rate handles 1-D input bundles")
-        code = b.codes[0]
-        values = np.linspace(code.lo, code.hi, n_positions)
-        currents = spec.drive.input_current * b.neuron.bifurcation_current * code.encode(values)  # (positions, size)
-        rates_hz = fi_curve(b.neuron, currents.ravel()).reshape(currents.shape)
+        peak = spec.drive.input_current * b.neuron.bifurcation_current
+        if len(b.codes) == 1:
+            code = b.codes[0]
+            currents = peak * code.encode(np.linspace(code.lo, code.hi, n_positions))  # (positions, size)
+        elif values is not None and b.name in values:
+            act = b.encode_batch(np.asarray(values[b.name])[:n_samples])  # (samples, size)
+            currents = floored(peak * act, act, spec.drive.input_floor)
+        else:
+            raise ValueError(f"input bundle {b.name} is a product code: its rate needs the training values")
+        on = currents > 0  # most of a product code is off at any one value: only the others are simulated
+        rates_hz = np.zeros(currents.shape)
+        rates_hz[on] = fi_curve(b.neuron, currents[on])
+        if not on.all():
+            rates_hz[~on] = fi_curve(b.neuron, [0.0])[0]
         total += rates_hz.sum(axis=1).mean() / 1000.0
     return float(total)
 
@@ -63,10 +78,13 @@ def current_for_rate(params: NeuronModel, rate_hz: float, i_max: float | None = 
     return float(currents[above[0]])
 
 
-def excitatory_bound(spec: NetworkSpec, target_rate_hz: float = 15.0, rho: float = 0.5) -> dict[str, float]:
-    """C_E from the rule above, with the quantities it is made of."""
+def excitatory_bound(
+    spec: NetworkSpec, target_rate_hz: float = 15.0, rho: float = 0.5, values: Mapping[str, np.ndarray] | None = None
+) -> dict[str, float]:
+    """C_E from the rule above, with the quantities it is made of (``values``: the training values, which a
+    product-code input layer's rate is averaged over: :func:`input_spike_rate`)."""
     out = spec.outputs[0].neuron
-    r = input_spike_rate(spec)
+    r = input_spike_rate(spec, values=values)
     i_target = current_for_rate(out, target_rate_hz)
     bias = spec.drive.output_bias * out.bifurcation_current
     c_e = (i_target - bias) / (rho * r)
@@ -110,7 +128,7 @@ def learning_rate(
 
 def rule_summary(spec: NetworkSpec, values: dict[str, np.ndarray], itr_star: int, **kw: Any) -> dict[str, float]:
     """C_E and S for this network and data, as the tuning rules compute them."""
-    ce = excitatory_bound(spec)
+    ce = excitatory_bound(spec, values=values)
     lr = learning_rate(spec, values, itr_star, ce["c_e"], **kw)
     return {**ce, "s": lr.s, "g_per_iteration": lr.g_per_iteration}
 

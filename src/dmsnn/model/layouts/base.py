@@ -12,29 +12,57 @@ nothing of simulation.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, replace
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
+from ...params import layout_values
 from ..coding import PopulationCode
-from ..network import Bundle, NetworkSpec, Role
+from ..network import Bundle, DriveSpec, NetworkSpec, Role, SynapseSpec
 from ..neurons import NeuronModel
+from ..stdp import StdpRule
 from .product_encoder import ProductEncoder
 
-# The config keys a layout may replace (Layout.config_overrides), and the NetworkSpec part and field each sets;
-# and the output bundles' size, which the layout applies itself when it builds them (Layout.output_size_of).
-SPEC_FIELDS: dict[str, tuple[str, str]] = {
-    "network.stdp.s": ("stdp", "s"),
-    "network.drive.input_current": ("drive", "input_current"),
-    "network.drive.input_floor": ("drive", "input_floor"),
-    "network.drive.rest_snap_mv": ("drive", "rest_snap_mv"),
-    "network.synapses.incoming_budget": ("synapses", "incoming_budget"),
-    "network.synapses.outgoing_budget": ("synapses", "outgoing_budget"),
-}
+# The settings whose default, "auto", each layout resolves to a value of its own (Layout.auto_values), by config
+# key: the output bundles' size (Layout.output_size_of) and NetworkSpec fields (the part and field the key names)
+AUTO_KEYS = (
+    "network.neurons_per_bundle",
+    "network.stdp.s",
+    "network.drive.input_current",
+    "network.drive.input_floor",
+    "network.drive.rest_snap_mv",
+    "network.synapses.incoming_budget",
+    "network.synapses.outgoing_budget",
+)
 
-OUTPUT_SIZE_KEY = "network.neurons_per_bundle"
+# The paper's bundle size (§III-B: 36 neurons a bundle, 216 for the 2-DOF arm): network.neurons_per_bundle = "auto"
+# with the separate layout (its declaration, dmsnn.settings.Network, takes it from here)
+PAPER_NEURONS_PER_BUNDLE = 36
+
+
+def paper_values() -> dict[str, Any]:
+    """The paper's layout's value of each setting of :data:`AUTO_KEYS`: the declared values of the spec's fields
+    (:func:`dmsnn.params.layout_param`) and :data:`PAPER_NEURONS_PER_BUNDLE`."""
+    parts = {"stdp": StdpRule, "drive": DriveSpec, "synapses": SynapseSpec}
+    out: dict[str, Any] = {"network.neurons_per_bundle": PAPER_NEURONS_PER_BUNDLE}
+    for part, cls in parts.items():
+        out |= {f"network.{part}.{name}": value for name, value in layout_values(cls).items()}
+    return out
+
+
+def resolve_auto(net: Mapping[str, Any], values: Mapping[str, Any], keys: Iterable[str] = AUTO_KEYS) -> dict[str, Any]:
+    """A copy of the ``[network]`` table with each of ``keys`` (of :data:`AUTO_KEYS`) that is ``"auto"`` set to its
+    value in ``values``; a value the config sets is kept."""
+    out = {k: dict(v) if isinstance(v, Mapping) else v for k, v in net.items()}
+    for key in keys:
+        *parts, name = key.split(".")[1:]
+        node = out[parts[0]] if parts else out
+        if node[name] == "auto":
+            node[name] = values[key]
+    return out
+
 
 Ranges = Mapping[str, list[float] | tuple[float, float]]
 Encoder = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -129,9 +157,21 @@ class Layout(ABC):
         return dict(net[cls.name])
 
     @classmethod
+    def auto_values(cls) -> dict[str, Any]:
+        """The value each setting of :data:`AUTO_KEYS` has with this layout where the config leaves it ``"auto"``:
+        the paper's (:func:`paper_values`) unless a layout has its own."""
+        return paper_values()
+
+    @classmethod
+    def resolve(cls, net: Mapping[str, Any]) -> dict[str, Any]:
+        """The ``[network]`` config table with every ``"auto"`` of :data:`AUTO_KEYS` resolved for this layout."""
+        return resolve_auto(net, cls.auto_values())
+
+    @classmethod
     def output_size_of(cls, net: Mapping[str, Any]) -> int:
-        """Neurons per output bundle from the ``[network]`` config table: ``network.neurons_per_bundle``."""
-        return int(net["neurons_per_bundle"])
+        """Neurons per output bundle from the ``[network]`` config table: ``network.neurons_per_bundle``, "auto"
+        resolved for this layout."""
+        return int(resolve_auto(net, cls.auto_values(), ("network.neurons_per_bundle",))["neurons_per_bundle"])
 
     @classmethod
     @abstractmethod
@@ -152,22 +192,6 @@ class Layout(ABC):
     # first command itself (True: a direction code has no zero-velocity input); in that case the
     # settling spikes are a readout of that command and enter the decoding window.
     settles_on_command: ClassVar[bool] = False
-
-    def config_overrides(self) -> dict[str, Any]:
-        """The config keys whose values this layout replaces, each with the value the engine gets instead (keys of
-        :data:`SPEC_FIELDS`, and :data:`OUTPUT_SIZE_KEY`; none by default). ``dmsnn config`` shows them as set by
-        the layout."""
-        return {}
-
-    def adjust(self, spec: NetworkSpec) -> NetworkSpec:
-        """The spec with :meth:`config_overrides` applied: the synapse, drive and plasticity settings the layout
-        owns (the output size is already the layout's own: :attr:`output_size`)."""
-        for key, value in self.config_overrides().items():
-            if key == OUTPUT_SIZE_KEY:
-                continue
-            part, field = SPEC_FIELDS[key]
-            spec = replace(spec, **{part: replace(getattr(spec, part), **{field: value})})
-        return spec
 
     def control_weight_scale(self) -> float:
         """Control-time multiplier of the learned weights (1: use them as learned)."""

@@ -16,9 +16,11 @@ The velocity's size is not coded: the differential map is linear in it, so train
 are brought to the median speed (theta_dot scaled with them, :meth:`speed_gain`) and the
 controller scales the decoded command back, as it already does for the separate layout.
 
-The layout owns the drive and plasticity scale that fit its input statistics: the input
-current, the STDP amplitude ``s``, a per-input cap on the outgoing weights instead of the
-per-output budget, and a control-time weight scale (docs/layouts.md says why each is needed).
+The network's drive and plasticity settings left at ``"auto"`` get the values that fit this
+layout's input statistics (:data:`AUTO_VALUES`: the input current, the STDP amplitude ``s``, a
+per-input cap on the outgoing weights instead of the per-output budget, ...; a value the config
+sets is used as given), and the learned weights a control-time scale (docs/layouts.md says why
+each is needed).
 """
 
 from __future__ import annotations
@@ -31,16 +33,29 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
-from ...params import choice, number, number_or_choice, optional, param, scales_or_choice
+from ...params import auto_or, choice, number, number_or_choice, param, scales_or_choice
 from ..coding import CentresCode, DirectionCode
-from ..network import BUDGET, INPUT_CURRENT, INPUT_FLOOR, REST_SNAP, Bundle, Code, NetworkSpec
+from ..network import Bundle, Code, NetworkSpec
 from ..neurons import NeuronModel
-from ..stdp import STDP_AMPLITUDE
-from .base import OUTPUT_SIZE_KEY, Layout, Ranges, Task, range_code
+from .base import Layout, Ranges, Task, range_code
 from .product_encoder import ProductEncoder
 
 POSTURE_CODES = ("auto", "grid", "centres")
 WIDTH = number(0.0, 100.0, lo_open=True)
+# The settings of the network this layout resolves "auto" to (dmsnn.model.layouts.base.AUTO_KEYS): 68 outputs a
+# bundle, the STDP amplitude, input current and floor and the rest snap that fit its input statistics, and a per-input
+# cap on the outgoing weights instead of the per-output budget (docs/layouts.md says why each is needed)
+AUTO_VALUES = {
+    "network.neurons_per_bundle": 68,
+    "network.stdp.s": 0.02,
+    "network.drive.input_current": 12.0,
+    "network.drive.input_floor": 0.05,
+    "network.drive.rest_snap_mv": 0.001,
+    "network.synapses.incoming_budget": None,
+    "network.synapses.outgoing_budget": 24.0,
+}
+# weight_scale = "auto": the control-time multiplier of each posture code
+AUTO_WEIGHT_SCALES = {"grid": 3.0, "centres": 64.0}
 # directions = "auto": preferred directions by the velocity's dimension. 16 on the circle (the 2-D tasks' figures);
 # 32 on the sphere, where 16 leave 0.89 rad between neighbours (docs/layouts.md: 32 is what the 3-D arms measured)
 AUTO_DIRECTIONS = {1: 2, 2: 16, 3: 32}
@@ -113,7 +128,7 @@ class ConjunctiveLayout(Layout):
         "network.conjunctive.max_input_neurons",
         "network.conjunctive.grid",
         "network.conjunctive.directions",
-        "network.conjunctive.neurons_per_bundle",
+        "network.neurons_per_bundle",
     )
     settles_on_command: ClassVar[bool] = True
     joints_per_neuron: int = param(
@@ -128,32 +143,14 @@ class ConjunctiveLayout(Layout):
         'preferred directions of xdot (circle for 2-D tasks, sphere for 3-D); "auto": 16 for 2-D, 32 for 3-D',
     )
     direction_width_steps: float = param(0.75, WIDTH, "mean spacings", "angular tuning sigma of the directions")
-    input_current: float | None = param(
-        12.0, INPUT_CURRENT, "x I*", "peak input current (replaces network.drive.input_current)"
-    )
-    input_floor: float | None = param(
-        0.05,
-        INPUT_FLOOR,
+    weight_scale: float | str = param(
+        "auto",
+        auto_or(WIDTH),
         "",
-        "input currents below this fraction of the peak are 0 (replaces network.drive.input_floor)",
+        f'control-time multiplier of the learned weights; "auto": {AUTO_WEIGHT_SCALES["grid"]:g} with the grid '
+        f"code, {AUTO_WEIGHT_SCALES['centres']:g} with the centres code (its narrower fields drive fewer inputs per "
+        "stimulus)",
     )
-    s: float | None = param(0.02, STDP_AMPLITUDE, "", "STDP amplitude with this layout (replaces network.stdp.s)")
-    outgoing_budget: float | None = param(
-        24.0, BUDGET, "", "per-input cap on sum |w| (replaces network.synapses.incoming_budget)"
-    )
-    neurons_per_bundle: int | None = param(
-        68,
-        optional(number(2, 4096, integer=True)),
-        "",
-        "output neurons per bundle with this layout (replaces network.neurons_per_bundle; false: that one)",
-    )
-    rest_snap_mv: float | None = param(
-        0.001,
-        optional(REST_SNAP),
-        "mV",
-        "rest snap with this layout (replaces network.drive.rest_snap_mv; false: that one)",
-    )
-    weight_scale: float = param(3.0, WIDTH, "", "control-time multiplier of the learned weights (grid code)")
     min_speed_fraction: float = param(
         0.5, number(0.0, 1.0), "", "training samples slower than this x the median speed are dropped"
     )
@@ -168,9 +165,6 @@ class ConjunctiveLayout(Layout):
         19500, number(2, 1_000_000, integer=True), "", "budget of input neurons (auto picks the grid below it)"
     )
     centres_width: float = param(0.7, WIDTH, "mean nearest-centre distances", "centres code: Gaussian sigma")
-    centres_weight_scale: float = param(
-        64.0, WIDTH, "", "centres code: control-time multiplier (replaces weight_scale)"
-    )
     joint_scales: str | tuple[float, ...] | list[float] = param(
         "data",
         scales_or_choice("data", "equal"),
@@ -275,34 +269,14 @@ class ConjunctiveLayout(Layout):
         return np.where(keep, ref / np.where(keep, speed, 1.0), 0.0)
 
     @classmethod
-    def output_size_of(cls, net: Mapping[str, Any]) -> int:
-        """``network.conjunctive.neurons_per_bundle``, or ``network.neurons_per_bundle`` where that is off."""
-        return int(net[cls.name]["neurons_per_bundle"] or net["neurons_per_bundle"])
-
-    def config_overrides(self) -> dict[str, Any]:
-        """The output bundles' size, the STDP amplitude, input current and floor, the rest snap, and the per-input
-        weight cap in place of the per-output one (each unless its setting here is None: then the network's own)."""
-        out: dict[str, Any] = {}
-        if self.neurons_per_bundle is not None:
-            out[OUTPUT_SIZE_KEY] = self.output_size
-        if self.s is not None:
-            out["network.stdp.s"] = self.s
-        if self.input_current is not None:
-            out["network.drive.input_current"] = self.input_current
-        if self.input_floor is not None:
-            out["network.drive.input_floor"] = self.input_floor
-        if self.rest_snap_mv is not None:
-            out["network.drive.rest_snap_mv"] = self.rest_snap_mv
-        if self.outgoing_budget is not None:
-            out["network.synapses.incoming_budget"] = None
-            out["network.synapses.outgoing_budget"] = self.outgoing_budget
-        return out
+    def auto_values(cls) -> dict[str, Any]:
+        """:data:`AUTO_VALUES` (docs/layouts.md says why each differs from the paper's)."""
+        return dict(AUTO_VALUES)
 
     def training_edge_margin(self) -> float:
         """``edge_margin`` with the centres code, else 0 (the product grid has centres on the range's ends)."""
         return self.edge_margin if self.posture[0] == "centres" else 0.0
 
     def control_weight_scale(self) -> float:
-        """``weight_scale`` with the product grid, ``centres_weight_scale`` with the centres code (its narrower
-        fields drive fewer inputs per stimulus)."""
-        return self.weight_scale if self.posture[0] == "grid" else self.centres_weight_scale
+        """``weight_scale``, "auto" resolved by the posture code in use (:data:`AUTO_WEIGHT_SCALES`)."""
+        return float(AUTO_WEIGHT_SCALES[self.posture[0]] if self.weight_scale == "auto" else self.weight_scale)

@@ -31,8 +31,8 @@ class SeparateLayout(Layout):
 
     @classmethod
     def settings(cls, net: Mapping[str, Any]) -> dict[str, Any]:
-        """The paper's layout uses the general bundle size and width."""
-        return {"neurons_per_bundle": net["neurons_per_bundle"], "width_steps": net["tuning_width_steps"]}
+        """The paper's layout uses the general bundle size ("auto": the paper's 36) and width."""
+        return {"neurons_per_bundle": cls.output_size_of(net), "width_steps": net["tuning_width_steps"]}
 
     def _names(self) -> tuple[str, ...]:
         return self.task.scalars + self.task.velocity_names
