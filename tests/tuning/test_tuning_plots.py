@@ -10,7 +10,8 @@ from drawn import legend_texts
 
 from dmsnn.model.neurons import SPIKE_THRESHOLD_MV, IzhikevichParams
 from dmsnn.tuning import plots
-from dmsnn.tuning.analysis import fi_curve, four_pre_response, hopf_current, min_weight_to_fire, phase_trajectory
+from dmsnn.tuning.phase_plane import hopf_current
+from dmsnn.tuning.responses import fi_curve, four_pre_response, min_weight_to_fire, phase_trajectory
 
 OUT = IzhikevichParams(0.02, 0.15, -55.0, 6.0)  # the presets' output neuron: b > a, a Hopf point
 INTEGRATOR = IzhikevichParams(0.02, -0.1, -55.0, 6.0)  # the paper's integrator: b < a, no Hopf point

@@ -6,6 +6,7 @@ import copy
 import math
 import time
 from collections.abc import Mapping, Sequence
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -230,7 +231,7 @@ def _figures(
         out / "weights_update.png",
         vmax=cfg["network"]["synapses"]["c_e"],
     )
-    plot_stdp_windows(cfg["network"]["stdp"], out / "stdp.png")
+    plot_stdp_windows(asdict(spec.stdp), out / "stdp.png")  # the rule it trained with ("auto" resolved)
     layouts = [(f"{main['layout']} layout ({main['n_neurons']} neurons)", model)] + [
         (f"{r['layout']} layout ({r['n_neurons']} neurons)", r["model"])
         for r in runs

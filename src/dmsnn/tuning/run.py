@@ -8,6 +8,7 @@ from typing import Any
 
 from ..config import dumps_toml
 from ..executor import Executor, using
+from ..model.layouts import LAYOUTS
 from ..model.neurons import IzhikevichParams
 from ..outputs import write_json, write_text
 from ..settings_tree import load_settings
@@ -37,7 +38,7 @@ def neuron_figures(cfg: Mapping[str, Any], out: Path) -> list[Path]:
             ],
             out / "fi_curves.png",
         ),
-        plot_stdp_windows(net["stdp"], out / "stdp.png"),
+        plot_stdp_windows(LAYOUTS[net["layout"]].resolve(net)["stdp"], out / "stdp.png"),
     ]
 
 
