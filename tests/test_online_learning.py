@@ -17,12 +17,7 @@ from dmsnn.control import (
     servo_trial,
     trial_pairs,
 )
-from dmsnn.control.online_learning import (
-    ReplayBuffer,
-    VelocityPairs,
-    coding_inverse_from_probes,
-    refit_coding_inverse,
-)
+from dmsnn.control.online_learning import ReplayBuffer, VelocityPairs, refit_coding_inverse
 from dmsnn.errors import ConfigError
 from dmsnn.robots import make_robot
 from dmsnn.training.trainer import train
@@ -41,7 +36,6 @@ def test_settings_defaults_match_the_default_config() -> None:
         "control.online_learning.min_speed_ratio=-1",
         "control.online_learning.min_error_deg=200",
         "control.online_learning.coding_rate=1.5",
-        "control.online_learning.coding_range_fraction=-0.1",
     ],
 )
 def test_bad_online_learning_settings_name_the_key(override: str) -> None:
@@ -182,27 +176,13 @@ def _rotation(deg: float) -> np.ndarray:
 def test_the_coding_refit_moves_the_inverse_toward_what_the_code_did() -> None:
     rng = np.random.default_rng(0)
     inverse, z, xdot = rng.normal(size=(6, 3)), rng.normal(size=3), rng.normal(size=6)
-    new = refit_coding_inverse(inverse, z, xdot, 1.0, 1.0)
+    new = refit_coding_inverse(inverse, z, xdot, 1.0)
     np.testing.assert_allclose(new @ z, xdot, atol=1e-12)
     across = rng.normal(size=3)
     across -= (across @ z) / (z @ z) * z
     np.testing.assert_allclose(new @ across, inverse @ across, atol=1e-12)  # codes orthogonal to z: as they were
-    half = refit_coding_inverse(inverse, z, xdot, 0.5, 0.5)
+    half = refit_coding_inverse(inverse, z, xdot, 0.5)
     np.testing.assert_allclose(half @ z, 0.5 * (inverse @ z + xdot), atol=1e-12)
-
-
-def test_the_coding_refit_without_its_range_step_keeps_the_task_directions_it_codes() -> None:
-    """range_rate 0: D's columns stay in their span (the coding T = pinv(D) keeps its rows' span, the task directions
-    it reads), and the part of the error inside that span is corrected at the rate: exactly at rate 1."""
-    rng = np.random.default_rng(3)
-    inverse, z, xdot = rng.normal(size=(6, 3)), rng.normal(size=3), rng.normal(size=6)
-    new = refit_coding_inverse(inverse, z, xdot, 1.0, 0.0)
-    onto = inverse @ np.linalg.pinv(inverse)  # the projection onto the span of D's columns
-    np.testing.assert_allclose(onto @ new, new, atol=1e-12)
-    np.testing.assert_allclose(new @ z, onto @ xdot, atol=1e-12)
-    outside = xdot - onto @ xdot
-    both = refit_coding_inverse(inverse, z, xdot, 1.0, 0.5)
-    np.testing.assert_allclose(both @ z, onto @ xdot + 0.5 * outside, atol=1e-12)
 
 
 @pytest.mark.parametrize("deg", [30.0, 90.0, 170.0])
@@ -219,100 +199,8 @@ def test_the_coding_refit_in_a_closed_loop_finds_the_coding_of_a_turned_sensor(d
         inverse = np.linalg.pinv(t0)
         for _ in range(400):
             z = np.linalg.pinv(inverse) @ rng.normal(size=t0.shape[1])
-            inverse = refit_coding_inverse(inverse, z, turn @ np.linalg.pinv(t0) @ z, 0.5, 0.5)
+            inverse = refit_coding_inverse(inverse, z, turn @ np.linalg.pinv(t0) @ z, 0.5)
         np.testing.assert_allclose(np.linalg.pinv(inverse), t0 @ turn.T, atol=1e-9)
-
-
-def test_probe_moves_recover_the_coding_of_a_turned_sensor_and_the_refit_keeps_it() -> None:
-    """Closed form, as above: a network that inverts the trained coding T0 and a sensor turned by M. One probe per
-    coded axis (any nonzero size, either sign) gives D = M pinv(T0) at once, so the coding T0 M^T; there the refit
-    sees no error, with or without its range step. Without the probes, the refit without its range step cannot turn
-    6 features coded on 3 axes by a random rotation: the task directions it reads stay T0's."""
-    rng = np.random.default_rng(4)
-    q6, _ = np.linalg.qr(rng.normal(size=(6, 6)))
-    cases = [(np.array([[2.0, 0.3], [0.1, 0.7]]), _rotation(90.0)), (rng.normal(size=(3, 6)), q6)]
-    for t0, turn in cases:
-        codes = np.diag(rng.choice([-1.0, 1.0], len(t0)) * rng.uniform(0.5, 2.0, len(t0)))
-        seen = codes @ (turn @ np.linalg.pinv(t0)).T
-        inverse = coding_inverse_from_probes(codes, seen)
-        np.testing.assert_allclose(np.linalg.pinv(inverse), t0 @ turn.T, atol=1e-9)
-        z = rng.normal(size=len(t0))
-        kept = refit_coding_inverse(inverse, z, turn @ np.linalg.pinv(t0) @ z, 0.25, 0.0)
-        np.testing.assert_allclose(kept, inverse, atol=1e-12)
-    t0, turn = cases[1]
-    inverse = np.linalg.pinv(t0)
-    for _ in range(400):
-        z = np.linalg.pinv(inverse) @ rng.normal(size=6)
-        inverse = refit_coding_inverse(inverse, z, turn @ np.linalg.pinv(t0) @ z, 0.5, 0.0)
-    rows = np.linalg.pinv(inverse)
-    np.testing.assert_allclose(rows @ np.linalg.pinv(t0) @ t0, rows, atol=1e-9)  # still in T0's row span
-    assert np.linalg.norm(rows - t0 @ turn.T) > 0.1 * np.linalg.norm(t0)
-
-
-def _probing(sensor_turn: np.ndarray, robot, log: list[np.ndarray]):
-    """A probe for the planar arm seen through a sensor turned by ``sensor_turn``: the posture it is moved to is
-    logged, the turned hand position read."""
-
-    def probe(q: np.ndarray) -> np.ndarray:
-        log.append(np.array(q, dtype=float))
-        return sensor_turn @ robot.fk(q)
-
-    return probe
-
-
-@pytest.fixture(scope="module")
-def conjunctive_model():
-    """The planar arm's conjunctive network, short training: one that commands at any posture from its first period."""
-    cfg = load_config("planar2dof", ["network.layout=conjunctive", "training.iterations=600"])
-    return train(cfg).model
-
-
-def test_coding_probes_move_out_and_back_once_and_fit_what_they_saw(conjunctive_model) -> None:
-    """Before the first trial only: per coded axis, one move whose largest joint step is probe_step, then back to
-    the start; the coding's inverse then maps each probe's code to the velocity the sensor saw over it exactly.
-    Through a sensor turned 90 deg, the probed coding's first command moves the hand within 30 deg of the desired
-    direction, where the trained coding's goes about 90 deg off."""
-    from dataclasses import replace
-
-    trained = conjunctive_model
-    cfg = load_config(
-        trained.config, ["control.online_learning.coding_rate=0.25", "control.online_learning.coding_probes=true"]
-    )
-    model, robot, turn = replace(trained, config=cfg), make_robot(trained.config["robot"]), _rotation(90.0)
-    visited: list[np.ndarray] = []
-    step = np.deg2rad([2.0, 2.0])
-    ctrl = AdaptiveDmsnnController(model, probe=_probing(turn, robot, visited), probe_step=step)
-    q = np.deg2rad([45.0, 75.0])
-    ctrl.reset(q)
-    assert ctrl.probe_moves == 4 and len(visited) == 5
-    for back in visited[::2]:
-        np.testing.assert_array_equal(back, q)
-    period = ctrl.pairs.period_s
-    inverse = np.linalg.pinv(ctrl.presentation.xdot_transform)
-    for out in visited[1::2]:
-        assert np.max(np.abs(out - q) / step) == pytest.approx(1.0)
-        seen = turn @ (robot.fk(out) - robot.fk(q)) / period
-        code = ctrl.presentation.xdot_transform @ seen
-        np.testing.assert_allclose(inverse @ code, seen, atol=1e-9)  # the seen velocity is in the fitted map
-    ctrl.reset(q)
-    assert ctrl.probe_moves == 4 and len(visited) == 5  # a later trial does not probe again
-
-    def first_move_error_deg(c: DmsnnController) -> float:
-        c.reset(q)
-        v = np.array([0.1, 0.0])
-        moved = turn @ robot.jacobian(q) @ c.command(q, v)
-        return float(np.degrees(np.arccos(moved @ v / np.linalg.norm(moved) / np.linalg.norm(v))))
-
-    assert first_move_error_deg(ctrl) < 30.0
-    assert first_move_error_deg(DmsnnController(trained)) > 60.0
-
-
-def test_coding_probes_need_a_world_that_probes(planar_model) -> None:
-    from dataclasses import replace
-
-    cfg = load_config(planar_model.config, ["control.online_learning.coding_probes=true"])
-    with pytest.raises(ConfigError, match=r"control\.online_learning\.coding_probes"):
-        AdaptiveDmsnnController(replace(planar_model, config=cfg))
 
 
 def test_the_adapting_controller_refits_its_coding_from_the_moves_it_sees(planar_model) -> None:
@@ -333,7 +221,7 @@ def test_the_adapting_controller_refits_its_coding_from_the_moves_it_sees(planar
     for k in range(13):
         ctrl.observe(q, x, 0.02 * k)
         if asked is not None and np.linalg.norm(turn @ asked) >= 0.02:  # the period that ended here, past the gate
-            inverse = refit_coding_inverse(inverse, np.linalg.pinv(inverse) @ asked, turn @ asked, 0.5, 0.5)
+            inverse = refit_coding_inverse(inverse, np.linalg.pinv(inverse) @ asked, turn @ asked, 0.5)
         asked = 0.1 * rng.normal(size=2) / np.sqrt(2)
         ctrl.command(q, asked)
         x = x + 0.02 * turn @ asked

@@ -160,20 +160,6 @@ class OnlineLearningSettings:
     coding_rate: float = param(
         0.0, number(0.0, 1.0), "", "step of the input coding's rank-1 refit per period past the speed gates (0: kept)"
     )
-    coding_range_fraction: float = param(
-        1.0,
-        number(0.0, 1.0),
-        "",
-        "the refit's step on the part of each error outside the coding's range, x coding_rate (1: the rule of 0.19.0; "
-        "0: the task directions coded stay those of training or of the probes)",
-    )
-    coding_probes: bool = param(
-        False,
-        BOOLEAN,
-        "",
-        "before the first trial, seed the coding refit from one probe move per coded axis, out and back (a world "
-        "that can probe: the cable)",
-    )
     seed: int = param(0, SEED, "", "replay draws and mirror signs")
 
     @classmethod

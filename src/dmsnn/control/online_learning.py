@@ -34,25 +34,19 @@ periods (past the speed and range gates): the code z = T ẋ_cmd the network was
 the sensor saw, correct T's inverse by Broyden's rank-1 rule (:func:`refit_coding_inverse`). A
 sensor turned or rescaled after training changes the map by a linear transform of ẋ, which STDP on
 the posture-coded weights must relearn cell by cell; the refit absorbs it in T, and the trained
-weights stay right (docs/shape.md, "Adaptation"); ``coding_range_fraction`` sets the step on the part of the
-error outside the coding's current range (the task directions it reads), as a fraction of it. The samples are
-coded when they are replayed, so STDP always learns in the current coding.
-With ``coding_probes`` the refit is seeded before the first trial, in a world that can probe (the cable's:
-``probe(pose) -> task position``): one move per coded axis, made with the network's own command for that code,
-then a move back, as Broyden's estimate starts from exploratory moves (:func:`coding_inverse_from_probes`).
+weights stay right (docs/shape.md, "Adaptation"). The samples are coded when they are replayed, so
+STDP always learns in the current coding.
 No model, no teacher beyond the robot's own motion: only the encoders and the sensor.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import replace
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from ..engine import simulator_for
-from ..errors import ConfigError, SensorError
 from ..model.layouts import theta_name
 from ..model.trained import TrainedModel
 from ..settings import OnlineLearningSettings, section
@@ -135,33 +129,13 @@ class ReplayBuffer:
         return self.theta[idx], sign * self.xdot[idx], sign * self.thetadot[idx]
 
 
-def refit_coding_inverse(
-    inverse: np.ndarray, z: np.ndarray, xdot: np.ndarray, rate: float, range_rate: float
-) -> np.ndarray:
+def refit_coding_inverse(inverse: np.ndarray, z: np.ndarray, xdot: np.ndarray, rate: float) -> np.ndarray:
     """The coding's inverse D (task_dim, coded) corrected after one period: the network was asked the code ``z``
-    (the command carried out, as the bundles coded it) and the sensor saw ``xdot`` (m/s). Broyden's rank-1 rule,
-    the forward way: D + (rate r_in + range_rate r_out) z^T / |z|^2, the error r = xdot - D z split into its part
-    r_in in the span of D's columns and the rest r_out. It moves D z toward what the code made the task do and
-    leaves codes orthogonal to z alone. The coding is pinv(D): trained, D = pinv(T). With equal rates (the rule of
-    0.19.0), for a sensor turned by an orthogonal M after training, D converges to M pinv(T) and the coding to
-    T M^T, the trained coding of the new sensor. ``range_rate`` 0 keeps D's span, so the coding reads the same task
-    directions: where the task has more dimensions than the code (a cable's shape), r_out is mostly how the
-    directions the gripper reaches turn from pose to pose, which one coding cannot follow."""
-    residual = xdot - inverse @ z
-    inside = inverse @ (np.linalg.pinv(inverse) @ residual)
-    return inverse + np.outer(rate * inside + range_rate * (residual - inside), z) / float(z @ z)
-
-
-def coding_inverse_from_probes(codes: np.ndarray, seen: np.ndarray) -> np.ndarray:
-    """The coding's inverse D (task_dim, coded) that fits probe moves exactly: row k of ``codes`` (k, coded) is the
-    code a probe move carried out, row k of ``seen`` (k, task_dim) the task velocity (m/s) the sensor saw over it.
-    D = seenᵀ pinv(codesᵀ): with one probe per coded axis, D z_k = ẋ_k for every probe, the rate-1 rank-1 refit of
-    each in turn. For a network that inverts the trained coding T0 and a sensor turned by M, D = M pinv(T0)."""
-    return np.asarray(seen, dtype=float).T @ np.linalg.pinv(np.asarray(codes, dtype=float).T)
-
-
-Probe = Callable[[np.ndarray], np.ndarray]
-"""``probe(q) -> x``: move the robot to posture ``q`` and read the sensed task position (a world's exploratory move)."""
+    (the command carried out, as the bundles coded it) and the sensor saw ``xdot`` (m/s). D + rate (xdot - D z)
+    z^T / |z|^2 (Broyden's rank-1 rule, the forward way) moves D z toward what the code made the task do, and leaves
+    codes orthogonal to z alone. The coding is pinv(D): trained, D = pinv(T); for a sensor turned by an orthogonal
+    M after training, D converges to M pinv(T) and the coding to T M^T, the trained coding of the new sensor."""
+    return inverse + rate / float(z @ z) * np.outer(xdot - inverse @ z, z)
 
 
 class AdaptiveDmsnnController(DmsnnController):
@@ -169,10 +143,8 @@ class AdaptiveDmsnnController(DmsnnController):
 
     ``period_s``: the control period the loop observes at (default ``control.period_ms``);
     ``filter_lambda``: the first-order filter applied to the observed positions and angles (the
-    visual loop passes ``vision.filter_lambda``; exact kinematic sensing needs none); ``probe`` and ``probe_step``
-    (the largest probe move per joint, the joints' units): how the world makes exploratory moves, needed by
-    ``coding_probes``. The adapted weights persist across :meth:`reset` (a new trial); :meth:`adapted_model` returns
-    them as a model.
+    visual loop passes ``vision.filter_lambda``; exact kinematic sensing needs none). The adapted
+    weights persist across :meth:`reset` (a new trial); :meth:`adapted_model` returns them as a model.
     """
 
     name = "dmsnn-adapting"
@@ -183,18 +155,9 @@ class AdaptiveDmsnnController(DmsnnController):
         settings: OnlineLearningSettings | None = None,
         period_s: float | None = None,
         filter_lambda: float = 1.0,
-        probe: Probe | None = None,
-        probe_step: np.ndarray | None = None,
     ) -> None:
         super().__init__(model)
         self.settings = settings if settings is not None else OnlineLearningSettings.from_config(model.config)
-        if self.settings.coding_probes and (probe is None or probe_step is None):
-            raise ConfigError(
-                "control.online_learning.coding_probes = true needs a world that makes probe moves (the cable's); "
-                "set it to false here"
-            )
-        self._probe, self._probe_step = probe, None if probe_step is None else np.asarray(probe_step, dtype=float)
-        self.probe_moves = 0  # exploratory moves made (coding_probes): out and back per coded axis
         period = period_s if period_s is not None else section(model.config, "control").period_ms / 1e3
         self.pairs = VelocityPairs(period, filter_lambda)
         self.buffer = ReplayBuffer(self.settings.buffer_size, self.n_joints, self.task_dim)
@@ -237,42 +200,10 @@ class AdaptiveDmsnnController(DmsnnController):
             self._commanded = float(np.asarray(qdot, dtype=float) @ ret) / norm2 * self._commanded
 
     def reset(self, q: np.ndarray) -> None:
-        """A new trial: fresh control-network state and sample pairing; the learned weights and buffer stay. Before
-        the first trial, with ``coding_probes``, the coding is seeded from probe moves at ``q``
-        (:meth:`_probe_coding`)."""
-        if self.settings.coding_probes and self.probe_moves == 0:
-            self._probe_coding(check_reading("q", q, self.n_joints))
+        """A new trial: fresh control-network state and sample pairing; the learned weights and buffer stay."""
         super().reset(q)
         self.pairs.reset()
         self._commanded = None
-
-    def _probe_coding(self, q: np.ndarray) -> None:
-        """One probe per coded axis k: the network's command for the code e_k at ``q`` (once its readout window is
-        full), scaled so that its largest
-        joint move is ``probe_step`` (reversed, with its code, where that leaves the trained ranges), then a move
-        back to ``q``. The codes carried out and the task velocities seen fit the coding's inverse exactly
-        (:func:`coding_inverse_from_probes`); the refit then goes on from each servo move."""
-        assert self._probe is not None and self._probe_step is not None  # checked in __init__
-        period = self.pairs.period_s
-        axes = np.eye(self._coding_inverse.shape[1])
-        codes, seen = np.empty_like(axes), np.empty((len(axes), self._coding_inverse.shape[0]))
-        before = self._probe(q)
-        for k, code in enumerate(axes):
-            DmsnnController.reset(self, q)  # the command of the code alone, from a fresh network, its window full
-            for _ in range(self.readout_periods):
-                move = DmsnnController.command(self, q, self._coding_inverse @ code) * period
-            largest = float(np.max(np.abs(move) / self._probe_step))
-            if not largest > 0:
-                raise SensorError(f"coding probe: the network's command for coded axis {k} at q = {q.tolist()} is 0")
-            scale = 1.0 / largest
-            if np.any(q + scale * move > self._theta_hi) or np.any(q + scale * move < self._theta_lo):
-                scale = -scale
-            codes[k] = scale / period * code  # the code of the move's velocity (the map is linear in the velocity)
-            seen[k] = (self._probe(q + scale * move) - before) / period
-            before = self._probe(q)
-            self.probe_moves += 2
-        self._coding_inverse = coding_inverse_from_probes(codes, seen)
-        self.presentation = replace(self.presentation, xdot_transform=np.linalg.pinv(self._coding_inverse))
 
     def observe(self, q: np.ndarray, x: np.ndarray, time_s: float) -> None:
         """Learn from the period that ends at this measurement of q (rad) and x (m) (see :class:`Learner`)."""
@@ -300,9 +231,7 @@ class AdaptiveDmsnnController(DmsnnController):
         z = self.presentation.xdot_transform @ commanded
         if not float(z @ z) > 0:
             return
-        s = self.settings
-        outside = s.coding_rate * s.coding_range_fraction
-        self._coding_inverse = refit_coding_inverse(self._coding_inverse, z, xdot, s.coding_rate, outside)
+        self._coding_inverse = refit_coding_inverse(self._coding_inverse, z, xdot, self.settings.coding_rate)
         self.presentation = replace(self.presentation, xdot_transform=np.linalg.pinv(self._coding_inverse))
         self.coding_refits += 1
 
@@ -329,20 +258,14 @@ class AdaptiveDmsnnController(DmsnnController):
 
 
 def dmsnn_controller(
-    model: TrainedModel,
-    filter_lambda: float = 1.0,
-    period_s: float | None = None,
-    adapting: bool = False,
-    probe: Probe | None = None,
-    probe_step: np.ndarray | None = None,
+    model: TrainedModel, filter_lambda: float = 1.0, period_s: float | None = None, adapting: bool = False
 ) -> DmsnnController:
     """The model's controller: adapting when ``adapting`` or its ``control.online_learning.enabled`` is true (with
     that table's settings), else frozen.
 
     ``filter_lambda``: the sensor's first-order filter (the visual loop's ``vision.filter_lambda``); ``period_s``:
-    the loop's period (s; default ``control.period_ms``); ``probe``, ``probe_step``: the world's exploratory moves
-    (:class:`AdaptiveDmsnnController`; used by ``coding_probes``)."""
+    the loop's period (s; default ``control.period_ms``)."""
     settings = OnlineLearningSettings.from_config(model.config)
     if adapting or settings.enabled:
-        return AdaptiveDmsnnController(model, settings, period_s, filter_lambda, probe, probe_step)
+        return AdaptiveDmsnnController(model, settings, period_s, filter_lambda)
     return DmsnnController(model)

@@ -31,7 +31,7 @@ from ...settings import ShapeServo, section
 from ...training.datasets import Samples
 from ...training.trainer import TrainingRun, train_samples
 from ..base import Checkpoint, Log, ServoRequest
-from .baselines import EXPLORE_DELTA, BroydenController, FdJacobianController, fd_jacobian, plant_probe
+from .baselines import BroydenController, FdJacobianController, fd_jacobian, plant_probe
 from .camera import CableCamera
 from .dataset import load_babbling, save_babbling
 from .features import FourierFeatures, PointFeatures
@@ -199,13 +199,7 @@ class CableWorld:
     def controller(self, model: TrainedModel, name: str, plant: CablePlant, sensor: Sensor) -> Controller:
         """The one controller factory of this world (:data:`~dmsnn.config.SHAPE_CONTROLLERS`)."""
         if name in ("dmsnn", "dmsnn-adapting"):
-            return dmsnn_controller(
-                model,
-                period_s=self.settings.period_s,
-                adapting=name == "dmsnn-adapting",
-                probe=plant_probe(plant, sensor),
-                probe_step=np.array(EXPLORE_DELTA),
-            )
+            return dmsnn_controller(model, period_s=self.settings.period_s, adapting=name == "dmsnn-adapting")
         if name == "linear":
             return LinearMapController(model.linear_map)
         if name == "broyden":
