@@ -16,7 +16,8 @@ from dmsnn.errors import ConfigError
 from dmsnn.model import DriveSpec, InhibitionSpec, StdpRule, SynapseSpec, TimingSpec
 from dmsnn.model.from_config import build_spec
 from dmsnn.params import number, param, params_of
-from dmsnn.settings import SECTIONS, defaults, reference, section
+from dmsnn.settings import SECTIONS, defaults, section
+from dmsnn.settings_reference import reference
 
 REFERENCE = ROOT / "docs" / "settings.md"
 KEYS = [(name, key) for name, cls in SECTIONS.items() for key in params_of(cls)]

@@ -82,7 +82,7 @@ def cmd_config(args: argparse.Namespace) -> int:
     if args.reference:
         if args.config is not None or args.overrides or args.json:
             raise DmsnnError("config --reference prints every setting's declaration: give no CONFIG, --set or --json")
-        from ..settings import reference
+        from ..settings_reference import reference
 
         print(reference(), end="")
         return 0
