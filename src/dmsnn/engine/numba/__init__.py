@@ -17,10 +17,11 @@ whatever the count. ``threads=None`` runs each stage directly, as one part: the 
 that start threads (it prunes tests of an argument against None), so the parallel wrappers, slow to compile,
 are compiled only for a simulator that uses them.
 
-The kernels are compiled with ``cache=True``; Numba inlines the helpers of the other modules into each cached
-kernel, so the split costs no speed. Numba's cache checks only the file of the kernel it compiled, though: a
-cached kernel does not see a change to a helper in another module of this package. :mod:`.cache` keeps a
-fingerprint of the package's sources beside the cache and drops every cached kernel when it changes.
+The kernels are compiled with ``cache=True``; Numba compiles the helpers of the other modules into each cached
+kernel, inlined (the neuron models' loops too: :mod:`.neurons`). Numba's cache checks only the file of the kernel
+it compiled, though: a cached kernel does not see a change to a helper in another module of this package.
+:mod:`.cache` keeps a fingerprint of the package's sources beside the cache and drops every cached kernel when it
+changes.
 """
 
 from .cache import cached_kernels, drop_stale, fingerprint

@@ -9,23 +9,38 @@ own, with no test of the model at run time (nengo's ``Builder.register``, done b
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from enum import IntEnum
 from importlib import import_module
 from pkgutil import iter_modules
 
 import numpy as np
+from numba import njit
 from numba.core import types
+from numba.core.dispatcher import Dispatcher
+from numba.core.errors import NumbaIRAssumptionWarning
 from numba.extending import overload
 
 from ....model.neurons import NeuronModel
 from .base import NumbaNeuron
 
+# Inlining a loop from an overload, Numba's SSA check warns, once per compile, that the loop's phi variables are not
+# in scope (NumbaIRAssumptionWarning, "an internal pedantic check"). The kernels still give the dense loop's and
+# Brian2's spikes and weights, bit for bit (tests/test_settled_inputs.py, tests/test_crosscheck.py): only these
+# warnings, of these two loops, are silenced.
+warnings.filterwarnings(
+    "ignore", r"variable '_(v_substep|u_step)__locals__impl_[\w.]+' is not in scope", NumbaIRAssumptionWarning
+)
 NUMBA_NEURONS: dict[type[NeuronModel], NumbaNeuron] = {
     n.model: n
     for n in (import_module(f"{__name__}.{m.name}").NEURON for m in iter_modules(__path__) if m.name != "base")
 }
-_BY_TAG = {type(n.tag): n for n in NUMBA_NEURONS.values()}
+# per tag class: the model's two loops compiled to be inlined where they are called (a call per sub-step, with its
+# seven arrays, made the settled path twice as slow)
+_LOOPS = {
+    type(n.tag): (njit(inline="always")(n.v_substep), njit(inline="always")(n.u_step)) for n in NUMBA_NEURONS.values()
+}
 
 
 def numba_neuron(model: type[NeuronModel]) -> NumbaNeuron:
@@ -36,9 +51,10 @@ def numba_neuron(model: type[NeuronModel]) -> NumbaNeuron:
     return NUMBA_NEURONS[model]
 
 
-def _registered(tag: types.Type) -> NumbaNeuron | None:
-    """The model whose tag has the Numba type ``tag``, or None (no implementation: Numba names the call)."""
-    return _BY_TAG.get(tag.instance_class) if isinstance(tag, types.EnumMember) else None
+def _loops(tag: types.Type) -> tuple[Dispatcher, Dispatcher] | None:
+    """The v and u loops of the model whose tag has the Numba type ``tag``, or None (no implementation: Numba
+    names the call)."""
+    return _LOOPS.get(tag.instance_class) if isinstance(tag, types.EnumMember) else None
 
 
 def v_substep(
@@ -67,10 +83,11 @@ def one_model(a: IntEnum, b: IntEnum) -> bool:
 
 
 # The typing functions below take the stubs' parameters, annotations included: Numba matches each implementation's
-# signature to theirs. They receive Numba types, and return the tag's model's loop (None: no implementation).
+# signature to theirs. They receive Numba types, and return the call of the tag's model's loop (inlined there),
+# or None: no implementation.
 
 
-@overload(v_substep)
+@overload(v_substep, inline="always")
 def _v_substep(
     tag: IntEnum,
     v: np.ndarray,
@@ -82,16 +99,40 @@ def _v_substep(
     h: float,
     n: int,
 ) -> Callable[..., None] | None:
-    neuron = _registered(tag)
-    return None if neuron is None else neuron.v_substep
+    loops = _loops(tag)
+    if loops is None:
+        return None
+    loop = loops[0]
+
+    def impl(
+        tag: IntEnum,
+        v: np.ndarray,
+        u: np.ndarray,
+        cur: np.ndarray,
+        p0: np.ndarray,
+        p1: np.ndarray,
+        peak: np.ndarray,
+        h: float,
+        n: int,
+    ) -> None:
+        loop(tag, v, u, cur, p0, p1, peak, h, n)
+
+    return impl
 
 
-@overload(u_step)
+@overload(u_step, inline="always")
 def _u_step(
     tag: IntEnum, u: np.ndarray, v: np.ndarray, p0: np.ndarray, p1: np.ndarray, dt: float, n: int
 ) -> Callable[..., None] | None:
-    neuron = _registered(tag)
-    return None if neuron is None else neuron.u_step
+    loops = _loops(tag)
+    if loops is None:
+        return None
+    loop = loops[1]
+
+    def impl(tag: IntEnum, u: np.ndarray, v: np.ndarray, p0: np.ndarray, p1: np.ndarray, dt: float, n: int) -> None:
+        loop(tag, u, v, p0, p1, dt, n)
+
+    return impl
 
 
 @overload(one_model)
