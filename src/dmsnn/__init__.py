@@ -1,3 +1,3 @@
 """dmsnn: Differential Mapping Spiking Neural Network for sensor-based robot control."""
 
-__version__ = "0.19.0"
+__version__ = "0.20.0"
