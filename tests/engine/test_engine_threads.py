@@ -1,7 +1,7 @@
 """The Numba engine's threads (``engine.numba.threads``): any count gives the same bits as the dense loop.
 
 The settled path runs the input layer in chunks, the output layer in groups of whole bundles and the STDP
-update in parts of its columns and inputs, each part on a thread (:mod:`dmsnn.engine.numba`). Every neuron
+update in parts of its columns and inputs, each part on a thread (:mod:`dmsnn.engine.kernels`). Every neuron
 and synapse sees the same operations in the same order whatever the parts, so training, control runs and
 learning must agree bit for bit with one thread and with the dense loop, whatever the machine's cores (Numba
 runs more parts than threads one after another).
@@ -15,7 +15,7 @@ from test_settled_inputs import spec_and_currents
 
 from dmsnn.config import load_config
 from dmsnn.engine import make_simulator, simulator_for
-from dmsnn.engine.numba.parts import bundle_groups, even_parts
+from dmsnn.engine.kernels import _bundle_groups, _even_parts
 from dmsnn.errors import ConfigError
 
 CASES = [
@@ -60,7 +60,7 @@ def test_output_groups_hold_whole_bundles():
     n_out = spec.n_neurons - spec.n_inputs
     starts = {int(s) for s in np.unique(net.out_lo)}
     for parts in (1, 2, 3, 8):
-        bounds = bundle_groups(net.out_lo, n_out, parts)
+        bounds = _bundle_groups(net.out_lo, n_out, parts)
         assert bounds[0] == 0 and bounds[-1] == n_out
         assert np.all(np.diff(bounds) > 0)
         assert len(bounds) - 1 == min(parts, len(starts))  # two bundles: never more than two groups
@@ -69,7 +69,7 @@ def test_output_groups_hold_whole_bundles():
 
 @pytest.mark.parametrize(("n", "parts", "expected"), [(10, 3, [0, 3, 6, 10]), (2, 4, [0, 1, 2]), (0, 2, [0, 0])])
 def test_even_parts(n, parts, expected):
-    assert even_parts(n, parts).tolist() == expected
+    assert _even_parts(n, parts).tolist() == expected
 
 
 def test_the_config_sets_the_threads():

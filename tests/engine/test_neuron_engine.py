@@ -17,7 +17,7 @@ import pytest
 from networks import FAST, N_PER, OUT, tiny_spec
 
 from dmsnn.engine import Raster, SpikeMonitor, Weights
-from dmsnn.engine.numba.integrate import Topology, run_steps
+from dmsnn.engine.kernels import Topology, run_steps
 from dmsnn.model import InhibitionSpec, IzhikevichParams, NetworkSpec, StdpRule, SynapseSpec
 from dmsnn.model.layouts import SeparateLayout, Task
 from dmsnn.model.neurons import SPIKE_THRESHOLD_MV

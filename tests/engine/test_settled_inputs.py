@@ -1,7 +1,7 @@
 """The engine's settled-input path against its dense loop, and the input floor that lets inputs settle.
 
 The default backend skips an input whose last step left its state bit-identical under the same current
-(``engine.numba.skip_settled``, :func:`dmsnn.engine.numba.integrate.run_steps`). That must be exact: the same spikes,
+(``engine.numba.skip_settled``, :func:`dmsnn.engine.kernels.run_steps`). That must be exact: the same spikes,
 states and weights as the dense loop, bit for bit, whatever ran before (training, control sequences, a set
 state). These tests compare the two on networks where most inputs do settle (so the skipping is exercised, and
 checked to be).
@@ -132,7 +132,7 @@ def test_the_config_chooses_the_loop():
 def test_settled_inputs_are_found_at_the_end_of_every_eighth_step_of_a_run():
     """The settled path looks for settled inputs only at the end of every ``SETTLE_CHECK_STEPS``-th step of a
     run: runs shorter than that never skip an input, longer ones do, and runs of any length stay exact."""
-    from dmsnn.engine.numba.integrate import SETTLE_CHECK_STEPS
+    from dmsnn.engine.kernels import SETTLE_CHECK_STEPS
 
     spec, ext = spec_and_currents("planar2dof", CASES[1][1], 30)
     for steps, settles in ((SETTLE_CHECK_STEPS - 1, False), (SETTLE_CHECK_STEPS + 5, True)):

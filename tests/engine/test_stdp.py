@@ -10,9 +10,7 @@ import pytest
 from scipy.integrate import quad
 
 from dmsnn.engine.base import PlasticityRule
-from dmsnn.engine.numba.integrate import Topology
-from dmsnn.engine.numba.stdp import stdp_update
-from dmsnn.engine.numba.weights import Plasticity
+from dmsnn.engine.kernels import Plasticity, Topology, stdp_update
 from dmsnn.engine.stdp_numpy import stdp_step
 from dmsnn.model import StdpRule
 

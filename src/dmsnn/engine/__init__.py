@@ -1,8 +1,8 @@
 """Simulation engine: runs a network description on a backend. :func:`make_simulator` is the one place that builds
 a simulator.
 
-Backends: ``"numba"`` (the default, :mod:`~dmsnn.engine.numba`) and ``"brian2"``
-(:mod:`~dmsnn.engine.brian2`, the reference: ``pip install -e ".[reference]"``).
+Backends: ``"numba"`` (the default, :mod:`~dmsnn.engine.numba_backend`) and ``"brian2"``
+(:mod:`~dmsnn.engine.brian2_backend`, the reference: ``pip install -e ".[reference]"``).
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from .base import Raster, Simulator, SpikeMonitor, State
 
 # backend name -> (module, class, the package it needs)
 BACKENDS: dict[str, tuple[str, str, str]] = {
-    "numba": ("dmsnn.engine.numba.backend", "NumbaSimulator", "numba"),
-    "brian2": ("dmsnn.engine.brian2.backend", "Brian2Simulator", "brian2"),
+    "numba": ("dmsnn.engine.numba_backend", "NumbaSimulator", "numba"),
+    "brian2": ("dmsnn.engine.brian2_backend", "Brian2Simulator", "brian2"),
 }
 
 

@@ -2,7 +2,7 @@
 
 A backend turns a :class:`~dmsnn.model.network.NetworkSpec` into something that runs; the
 interface fixes the numerical scheme every backend must follow (module docstring of
-:mod:`dmsnn.engine.numba.backend`), so that the same spec, weights and input sequence give
+:mod:`dmsnn.engine.numba_backend`), so that the same spec, weights and input sequence give
 the same spikes on any backend (``dmsnn crosscheck`` measures how closely they agree).
 """
 
@@ -75,7 +75,7 @@ class SpikeMonitor:
 
 
 class PlasticityRule(NamedTuple):
-    """The STDP rule's constants as the backends apply them (see :func:`dmsnn.engine.numba.stdp.stdp_update`)."""
+    """The STDP rule's constants as the backends apply them (see :func:`dmsnn.engine.kernels.stdp_update`)."""
 
     table: np.ndarray  # the window sampled at the time step: entry k is Dt = (k - K) steps
     nearest: bool  # nearest-spike pairing (else all pairs)

@@ -1,6 +1,6 @@
 """The STDP step written a second time, vectorised with NumPy, for the reference backend.
 
-Independent of the Numba kernel (:func:`dmsnn.engine.numba.stdp.stdp_update`): pairs come from
+Independent of the Numba kernel (:func:`dmsnn.engine.kernels.stdp_update`): pairs come from
 a broadcast of post against pre spike times instead of per-neuron loops, the nearest pre
 spike of each part of the window from a sort. It applies the same rule to one iteration's
 raster (see that kernel's docstring), and sums the changes in the same order, so the two

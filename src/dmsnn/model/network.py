@@ -7,7 +7,7 @@ order, then outputs.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Literal
@@ -242,11 +242,12 @@ class NetworkSpec:
                 return b
         raise KeyError(f"no bundle named {name!r}; have {[b.name for b in self.bundles]}")
 
-    def per_neuron(self, values: Callable[[NeuronModel], Sequence[float]], role: Role | None = None) -> np.ndarray:
-        """``values`` of each bundle's neuron model, one row for each of its neurons: shape (n_neurons, k), inputs
-        first, or (n, k) for the neurons of one ``role``. How a backend lays out its neurons' parameters."""
-        bundles = self.inputs + self.outputs if role is None else self.inputs if role == "input" else self.outputs
-        return np.vstack([np.tile([list(values(b.neuron))], (b.size, 1)) for b in bundles])
+    def neuron_params(self) -> np.ndarray:
+        """Per-neuron kernel numbers: the model's four (:meth:`NeuronModel.kernel_params`; (a, b, c, d) for
+        Izhikevich) and its spike threshold (mV), shape (n_neurons, 5)."""
+        bundles = self.inputs + self.outputs
+        rows = [np.tile([*b.neuron.kernel_params(), b.neuron.spike_threshold], (b.size, 1)) for b in bundles]
+        return np.vstack(rows)
 
     def population_model(self, role: str) -> str:
         """The one neuron model of the inputs (``role`` "input") or of the outputs ("output"); the engines

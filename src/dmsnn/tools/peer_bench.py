@@ -1,7 +1,7 @@
 """Peer simulators timed on the same network as ``dmsnn bench``: Brian2 and NEST (``dmsnn bench --peers``).
 
 * **Brian2** (cython target, warm cache): the reference backend itself
-  (:mod:`dmsnn.engine.brian2.backend`), so the network is exactly the engine's, STDP step
+  (:mod:`dmsnn.engine.brian2_backend`), so the network is exactly the engine's, STDP step
   included (written in NumPy: Brian2's synapse code cannot express the rule). Two stepping
   styles: one ``Network.run`` per 80 ms iteration, and one ``Network.run`` for all iterations
   with a ``network_operation`` between them.
@@ -76,7 +76,7 @@ def nest_ms(spec: NetworkSpec, ext: np.ndarray, warmup: int = 2) -> float:
     nest.ResetKernel()
     nest.resolution = spec.timing.dt_ms
     nest.local_num_threads = 1
-    params = spec.per_neuron(lambda neuron: (neuron.a, neuron.b, neuron.c, neuron.d))
+    params = spec.neuron_params()
     neurons = nest.Create("izhikevich", spec.n_neurons)
     neurons.set({"a": params[:, 0], "b": params[:, 1], "c": params[:, 2], "d": params[:, 3]})
     pre, post = neurons[: spec.n_inputs], neurons[spec.n_inputs :]

@@ -1,15 +1,12 @@
 """Neuron models and their registry: ``network.input_neuron.model`` / ``output_neuron.model`` name one.
 
-A new model is a :class:`NeuronModel` subclass in its own module of this package (found here, into
-:data:`NEURON_MODELS`), its loops for the Numba kernels in a module of :mod:`dmsnn.engine.numba.neurons` and its
-Brian2 statements in :mod:`dmsnn.engine.brian2.neurons`: three files, and its tests.
+A new model is a :class:`NeuronModel` subclass in its own module, listed in :data:`NEURON_MODELS`, with its
+Numba kernel in :mod:`dmsnn.engine.kernels` (the Brian2 backend reads the model's own statements).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from importlib import import_module
-from pkgutil import iter_modules
 from typing import Any
 
 from ...errors import ConfigError
@@ -18,20 +15,7 @@ from .base import NeuronModel, Parameter
 from .izhikevich import SPIKE_THRESHOLD_MV, IzhikevichParams
 from .lif import LifParams
 
-
-def _models() -> dict[str, type[NeuronModel]]:
-    """Every :class:`NeuronModel` defined in a module of this package, by config name, in module order."""
-    models: dict[str, type[NeuronModel]] = {}
-    for info in iter_modules(__path__):
-        module = import_module(f"{__name__}.{info.name}")
-        for obj in vars(module).values():
-            if isinstance(obj, type) and issubclass(obj, NeuronModel) and obj.__module__ == module.__name__:
-                if obj is not NeuronModel:
-                    models[obj.model] = obj
-    return models
-
-
-NEURON_MODELS: dict[str, type[NeuronModel]] = _models()
+NEURON_MODELS: dict[str, type[NeuronModel]] = {m.model: m for m in (IzhikevichParams, LifParams)}
 DEFAULT_MODEL = IzhikevichParams.model  # a table without ``model`` is the paper's neuron
 
 

@@ -1,10 +1,11 @@
 """What a neuron model is to dmsnn: its parameters (units, ranges), its two state variables, I* and rest.
 
-A model describes; the backends simulate. Every model has two state variables, ``v`` (membrane potential, mV)
-and ``u`` (the model's second variable). The integration scheme is shared: per step of ``dt``, ``substeps``
-sub-steps of v, then one step of u, then threshold and reset. How each backend integrates a model is the
-backend's own, registered by model class: the Numba kernels' loops in :mod:`dmsnn.engine.numba.neurons`, the
-Brian2 statements in :mod:`dmsnn.engine.brian2.neurons`.
+A model describes; the engines simulate. Every model has two state variables, ``v`` (membrane potential, mV)
+and ``u`` (the model's second variable), five numbers per neuron for the kernels (:meth:`NeuronModel.kernel_params`)
+and the update written as Brian2 statements, one binary operation each, so that the reference backend keeps the
+IEEE order of the Numba kernel (:mod:`dmsnn.engine.brian2_backend`). The integration scheme is shared: per step
+of ``dt``, ``substeps`` sub-steps of v, then one step of u, then threshold and reset (v <- reset value,
+u <- u + jump); the Numba kernel of each model lives in :mod:`dmsnn.engine.kernels`.
 """
 
 from __future__ import annotations
@@ -35,6 +36,9 @@ class NeuronModel(ABC):
     model: ClassVar[str]
     parameters: ClassVar[tuple[Parameter, ...]]
     u_meaning: ClassVar[str]  # what the second state variable is
+    brian2_substep: ClassVar[str]  # one sub-step of v: reads v, u, cur, h and the parameters, ends with ``v = ...``
+    brian2_u_step: ClassVar[str]  # one step of u: reads v, u, dt_step and the parameters, ends with ``u = ...``
+    brian2_reset: ClassVar[str]  # the reset after a spike
 
     @property
     @abstractmethod
@@ -50,3 +54,8 @@ class NeuronModel(ABC):
     @abstractmethod
     def spike_threshold(self) -> float:
         """v (mV) at which a spike is emitted and the state reset."""
+
+    @abstractmethod
+    def kernel_params(self) -> tuple[float, float, float, float]:
+        """The four per-neuron numbers of the kernels: two the v and u updates read, then the reset value of v and
+        the jump of u at a spike (the threshold is :attr:`spike_threshold`)."""

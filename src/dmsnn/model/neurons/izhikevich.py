@@ -32,6 +32,24 @@ class IzhikevichParams(NeuronModel):
         Parameter("d", "mV/ms", -50.0, 50.0, "after-spike jump of u"),
     )
     u_meaning: ClassVar[str] = "recovery variable (mV/ms)"
+    # v advances while it is below threshold (NeMo's scheme); the product by int(...) keeps the IEEE result
+    brian2_substep: ClassVar[str] = """k1 = 0.04 * v
+k2 = k1 + 5.0
+k3 = k2 * v
+k4 = k3 + 140.0
+k5 = k4 - u
+k6 = k5 + cur
+k7 = h * k6
+k8 = v + k7
+v = k8 * int(v < v_peak) + v * int(v >= v_peak)
+"""
+    brian2_u_step: ClassVar[str] = """m1 = b * v
+m2 = m1 - u
+m3 = dt_step * a
+m4 = m3 * m2
+u = u + m4
+"""
+    brian2_reset: ClassVar[str] = "v = c\nu = u + d"
 
     @property
     def bifurcation_current(self) -> float:
@@ -56,3 +74,6 @@ class IzhikevichParams(NeuronModel):
     @property
     def spike_threshold(self) -> float:
         return SPIKE_THRESHOLD_MV
+
+    def kernel_params(self) -> tuple[float, float, float, float]:
+        return self.a, self.b, self.c, self.d

@@ -38,6 +38,18 @@ class LifParams(NeuronModel):
         Parameter("t_ref", "ms", 0.0, 100.0, "refractory period: v held at v_reset"),
     )
     u_meaning: ClassVar[str] = "refractory time left (ms)"
+    brian2_substep: ClassVar[str] = """k1 = v_rest - v
+k2 = k1 / tau_m
+k3 = k2 + cur
+k4 = h * k3
+k5 = v + k4
+g1 = int(v < v_peak) * int(u <= 0)
+v = k5 * g1 + v * (1 - g1)
+"""
+    brian2_u_step: ClassVar[str] = """m1 = u - dt_step
+u = m1 * int(m1 > 0)
+"""
+    brian2_reset: ClassVar[str] = "v = v_reset\nu = u + t_ref"
 
     def __post_init__(self) -> None:
         if not (self.v_th > self.v_rest and self.v_th > self.v_reset):
@@ -58,6 +70,9 @@ class LifParams(NeuronModel):
     @property
     def spike_threshold(self) -> float:
         return self.v_th
+
+    def kernel_params(self) -> tuple[float, float, float, float]:
+        return self.tau_m, self.v_rest, self.v_reset, self.t_ref
 
     def firing_rate_hz(self, current: float) -> float:
         """The continuous-time rate under a constant current: 1 / (t_ref + tau_m ln((v_inf - v_reset) / (v_inf -

@@ -1,11 +1,11 @@
-"""The default backend: :class:`NumbaSimulator`, the Numba kernels of this package on arrays built from the spec.
+"""The default backend: the Numba kernels of :mod:`dmsnn.engine.kernels` on arrays compiled from the spec.
 
 Integration scheme (per time step ``dt``), the one every backend follows: the total current
 I = external + synaptic pulses received from spikes of the previous step; v advances by
 ``substeps`` forward-Euler sub-steps of dt/substeps (stopping early once v reaches threshold, 30 mV for
 the Izhikevich neuron), then u advances by one Euler step of dt, then a neuron at threshold spikes and is
-reset (v <- c, u <- u + d for the Izhikevich neuron; :mod:`.neurons` for each model's update). This is NeMo's
-scheme (the simulator the paper used). A spike of neuron i at step t adds W[i, j] to the current of neuron j at
+reset (v <- c, u <- u + d; :mod:`dmsnn.model.neurons` for each model's update). This is NeMo's scheme
+(the simulator the paper used). A spike of neuron i at step t adds W[i, j] to the current of neuron j at
 step t + 1 only.
 """
 
@@ -14,29 +14,22 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ...model.network import NetworkSpec
-from ...model.neurons import NEURON_MODELS
-from ...model.weights import Weights
-from ..base import Pair, PlasticityRule, Raster, Simulator, SpikeMonitor, output_bundle_bounds, rest_snap
-from ..options import NumbaEngine, checked
-from .integrate import Topology, run_steps
-from .neurons import numba_neuron
-from .stdp import stdp_update, train_batch
-from .weights import Plasticity, copy_weight_lines
+from ..model.network import NetworkSpec
+from ..model.weights import Weights
+from .base import Pair, PlasticityRule, Raster, Simulator, SpikeMonitor, output_bundle_bounds, rest_snap
+from .kernels import KERNELS, Plasticity, Topology, copy_weight_lines, run_steps, stdp_update, train_batch
+from .options import NumbaEngine, checked
 
 
 def topology(spec: NetworkSpec) -> Topology:
-    """The kernels' view of a spec's fixed structure: neuron parameters, lateral weights, bundle bounds, clock, and
-    each population's neuron model's tag (the kernels compile for the pair of tags)."""
+    """The kernels' view of a spec's fixed structure: neuron parameters, lateral weights, bundle bounds, clock."""
     lo, hi = output_bundle_bounds(spec)
-    params = np.ascontiguousarray(
-        spec.per_neuron(lambda model: (*numba_neuron(type(model)).numbers(model), model.spike_threshold)).T
-    )
+    params = np.ascontiguousarray(spec.neuron_params().T)
     lateral = np.ascontiguousarray(spec.lateral_matrix())
     dt, substeps = float(spec.timing.dt_ms), int(spec.timing.substeps)
-    tags = [numba_neuron(NEURON_MODELS[spec.population_model(role)]).tag for role in ("input", "output")]
+    models = [KERNELS[spec.population_model(role)] for role in ("input", "output")]
     snap, rest = rest_snap(spec)
-    return Topology(params, spec.n_inputs, lateral, lo, hi, dt, substeps, True, *tags, snap, rest)
+    return Topology(params, spec.n_inputs, lateral, lo, hi, dt, substeps, True, *models, snap, rest)
 
 
 class NumbaSimulator(Simulator):
@@ -45,7 +38,7 @@ class NumbaSimulator(Simulator):
 
     ``skip_settled`` (``[engine.numba]``): skip an input whose last step left its state bit-identical until its
     current changes, and run the input layer, then the output layer (exact: the same spikes and weights as the
-    dense loop, :func:`~.integrate.run_steps`); False integrates every neuron at every step (the dense loop, for
+    dense loop, :func:`~.kernels.run_steps`); False integrates every neuron at every step (the dense loop, for
     comparison: ``dmsnn bench``). ``threads``: the input layer, the output layer's groups of bundles and the STDP
     update run in this many parts, each on a thread of Numba's pool (at most ``numba.config.NUMBA_NUM_THREADS``
     at once). The parts do the same operations on every neuron and synapse, so the results are the same bits

@@ -1,8 +1,8 @@
 """The reference backend: the same network built from Brian2's own objects (``pip install -e ".[reference]"``).
 
 Two ``NeuronGroup`` objects hold the input and the output neurons; a ``run_regularly`` block
-integrates each with NeMo's scheme (the module docstring of :mod:`dmsnn.engine.numba.backend`) in
-its neuron model's statements (:mod:`.neurons`), written one binary operation per
+integrates each with NeMo's scheme (the module docstring of :mod:`dmsnn.engine.numba_backend`) in
+its neuron model's statements (:mod:`dmsnn.model.neurons`), written one binary operation per
 statement so that Brian2's code generation, which reorders sums and products, keeps the IEEE
 order of the Numba kernel; ``threshold``/``reset`` fire and reset.
 Two ``Synapses`` objects carry the one-step current pulses: the plastic input→output pairs
@@ -26,13 +26,12 @@ from __future__ import annotations
 import brian2 as b2
 import numpy as np
 
-from ...model.network import NetworkSpec
-from ...model.neurons import NEURON_MODELS
-from ...model.weights import Weights
-from ..base import PlasticityRule, Raster, Simulator, SpikeMonitor, output_bundle_bounds, rest_snap
-from ..options import Brian2Engine, checked
-from ..stdp_numpy import stdp_step
-from .neurons import brian2_neuron
+from ..model.network import NetworkSpec
+from ..model.neurons import NEURON_MODELS
+from ..model.weights import Weights
+from .base import PlasticityRule, Raster, Simulator, SpikeMonitor, output_bundle_bounds, rest_snap
+from .options import Brian2Engine, checked
+from .stdp_numpy import stdp_step
 
 STRICT_GCC_FLAGS = ["-w", "-O3", "-ffp-contract=off", "-std=c++11"]
 
@@ -48,21 +47,22 @@ dt_step : 1 (shared, constant)
 
 def _population(spec: NetworkSpec, role: str, common: dict) -> tuple[b2.NeuronGroup, object]:
     """One ``NeuronGroup`` for the input (or output) neurons, integrated by a ``run_regularly`` block of their
-    model's statements (:mod:`.neurons`), and that block."""
+    model's statements (:mod:`dmsnn.model.neurons`), and that block."""
+    bundles = spec.inputs if role == "input" else spec.outputs
     model = NEURON_MODELS[spec.population_model(role)]  # one model per population, as in the Numba kernel
-    statements = brian2_neuron(model)
     names = [p.name for p in model.parameters]
     equations = _STATE + "".join(f"{name} : 1 (constant)\n" for name in names)
     if role == "input":
         equations += "rest_v : 1 (constant)\nrest_u : 1 (constant)\nrest_snap : 1 (shared, constant)\n"
-    values = spec.per_neuron(lambda neuron: (*(getattr(neuron, k) for k in names), neuron.spike_threshold), role)
-    g = b2.NeuronGroup(len(values), equations, threshold="v >= v_peak", reset=statements.reset, **common)
+    n = sum(b.size for b in bundles)
+    g = b2.NeuronGroup(n, equations, threshold="v >= v_peak", reset=model.brian2_reset, **common)
+    values = np.vstack([np.tile([[getattr(b.neuron, k) for k in names]], (b.size, 1)) for b in bundles])
     for k, name in enumerate(names):
         setattr(g, name, values[:, k])
-    g.v_peak = values[:, -1]
+    g.v_peak = np.repeat([b.neuron.spike_threshold for b in bundles], [b.size for b in bundles])
     g.h = spec.timing.dt_ms / spec.timing.substeps
     g.dt_step = spec.timing.dt_ms
-    code = "cur = I_ext + I_syn\nI_syn = 0\n" + statements.substep * spec.timing.substeps + statements.u_step
+    code = "cur = I_ext + I_syn\nI_syn = 0\n" + model.brian2_substep * spec.timing.substeps + model.brian2_u_step
     return g, g.run_regularly(code, when="groups", **common)
 
 
