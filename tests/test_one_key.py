@@ -231,3 +231,11 @@ def test_a_model_file_of_0_19_loads_to_the_network_it_was_trained_as(name: str) 
     got += (spec.synapses.incoming_budget, spec.synapses.outgoing_budget, spec.n_inputs, spec.n_outputs)
     assert (*got, model.presentation.weight_scale) == MODELS[name]
     assert "s" not in model.settings.get("network.conjunctive")  # migrated: one key each
+
+
+@pytest.mark.parametrize("layout", [[], {"a": 1}, 3])
+def test_a_layout_that_is_no_name_is_refused_naming_the_key(layout) -> None:
+    """The [with_layout] tables are looked up by the run's layout: one that is no name is refused as validate refuses
+    it (found by the config fuzz test: a list raised TypeError)."""
+    with pytest.raises(ConfigError, match="network.layout"):
+        load_config({"network": {"layout": layout}})

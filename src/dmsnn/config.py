@@ -357,6 +357,8 @@ def _take_layout_values(cfg: dict[str, Any], given: Mapping[str, Any], overridde
             section, field = key.rsplit(".", 1)
             SCHEMA[section][field](f"with_layout.{name}.{key}", value)
     layout = cfg["network"]["layout"]
+    if not isinstance(layout, str):
+        return  # validate refuses it, naming network.layout
     if layout == "auto":
         try:
             layout = auto_layout(make_robot(cfg["robot"]).n_joints)[0]
