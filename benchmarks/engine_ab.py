@@ -47,7 +47,7 @@ except ImportError:  # 0.2.0
 try:
     from dmsnn.model.from_config import build_spec
 except ImportError:  # 0.2.0
-    from dmsnn.training.trainer import build_spec
+    from dmsnn.model.from_config import build_spec
 names = [f"theta{i + 1}" for i in range(m)] + [f"xdot{i + 1}" for i in range(n)]
 names += [f"thetadot{i + 1}" for i in range(m)]
 spec = build_spec(load_config(preset, overrides), {k: [-1.0, 1.0] for k in names}, m, n)

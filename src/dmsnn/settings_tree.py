@@ -17,8 +17,9 @@ from pathlib import Path
 from typing import Any
 
 from .config import merged_config, set_value, validate
-from .model.from_config import coded_dim, differential_map_layout
+from .model.from_config import coded_dim, differential_map_layout, layout_spec
 from .model.layouts import Layout
+from .model.network import NetworkSpec
 from .params import params_of
 from .settings import SECTIONS
 
@@ -161,6 +162,10 @@ class Settings:
         if key not in self._layouts:
             self._layouts[key] = differential_map_layout(self._config, *key)
         return self._layouts[key]
+
+    def spec_for(self, ranges: Mapping[str, list[float]], n_joints: int, task_dim: int) -> NetworkSpec:
+        """The differential-map network over the bundle ``ranges``, on the layout :meth:`layout_for` built."""
+        return layout_spec(self._config, self.layout_for(n_joints, task_dim), ranges)
 
     def coded_dim(self, n_joints: int, task_dim: int) -> int:
         """How many task-velocity coordinates the velocity bundles code (``network.xdot_subspace``)."""

@@ -14,7 +14,6 @@ from typing import Any
 import numpy as np
 
 from .errors import ConfigError
-from .model.from_config import build_spec
 from .model.kinematics import Kinematics
 from .model.layouts import Layout
 from .model.network import NetworkSpec
@@ -155,7 +154,7 @@ class TrainedModel:
     @cached_property
     def spec(self) -> NetworkSpec:
         """The network this model's weights belong to (built once, as :attr:`layout`)."""
-        return build_spec(self.settings.to_dict(), self.ranges, self.n_joints, self.task_dim)
+        return self.settings.spec_for(self.ranges, self.n_joints, self.task_dim)
 
     @property
     def presentation(self) -> Presentation:

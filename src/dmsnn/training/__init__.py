@@ -1,7 +1,8 @@
 """Training data and STDP training of the differential map."""
 
+from ..model.from_config import build_spec
 from .datasets import Samples, babbling_samples, paper_samples
-from .trainer import TrainingRun, build_spec, train
+from .trainer import TrainingRun, train
 
 __all__ = [
     "Samples",

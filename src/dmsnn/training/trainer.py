@@ -11,7 +11,6 @@ import numpy as np
 
 from ..engine import Raster, Simulator, SpikeMonitor, Weights, simulator_for
 from ..model import NetworkSpec
-from ..model.from_config import build_spec
 from ..model.layouts import Layout, Task, data_ranges
 from ..model.presentation import Presentation
 from ..progress import progress_bar
@@ -266,7 +265,7 @@ def prepare(settings: Settings, joint_ranges_rad: np.ndarray, samples: Samples) 
     net = settings.network
     presentation, samples = fit_presentation(layout, samples, n_iter, net.xdot_whitening, dims, net.xdot_basis, linear)
     ranges = bundle_ranges(settings, joint_ranges_rad, samples)
-    spec = build_spec(settings.to_dict(), ranges, n_joints, task_dim)
+    spec = settings.spec_for(ranges, n_joints, task_dim)
     return Prepared(settings, layout, spec, samples, ranges, presentation, linear)
 
 
